@@ -1,0 +1,690 @@
+//! The shadelab pack: the schema shared by the cooker (which writes it) and the player (which
+//! memory-maps it). This crate knows nothing of XML or GPUs.
+//!
+//! # Layout of a `.pack` file
+//!
+//! ```text
+//! offset  size  field
+//! 0       8     MAGIC, b"SHDLPACK"
+//! 8       4     format version (u32, little endian), FORMAT_VERSION
+//! 12      4     flags (reserved, 0)
+//! 16      8     archive length in bytes (u64, little endian)
+//! 24      32    blake3 hash of the archive bytes
+//! 56      8     reserved (0)
+//! 64      ...   the rkyv archive of a [`Pack`]
+//! ```
+//!
+//! The header is checked before the archive is touched, so a pack of another version is refused
+//! with a message that names the version it found. [`access`] then validates the archive with
+//! bytecheck; [`access_trusted`] skips validation, is `unsafe`, and is only sound for bytes whose
+//! hash has been checked against the header by [`verify_hash`] (or that this process wrote).
+//!
+//! Bulk data (vertex streams, indices, texture mips) is stored as [`Blob`]s: arrays of 32-bit
+//! words, so that every blob starts 4-byte aligned inside the archive and can be handed to the GPU
+//! straight from the memory map ([`ArchivedBlob::as_bytes`]).
+//!
+//! # Conventions
+//!
+//! Everything is Y up, metres, right-handed (see `SHADING.md`). Matrices are column-major
+//! `[f32; 16]`. Node transforms are kept as the COLLADA transform stack in the *source* frame
+//! ([`TransformOp`]) so that animation channels can target single elements; the converted local
+//! matrix is `axis · L(ops) · axis⁻¹` ([`Pack::axis`], [`local_matrix`]). Vertex data, bounds,
+//! light and camera parameters are already converted.
+
+use rkyv::{Archive, Deserialize, Serialize};
+
+pub mod math;
+
+pub use math::{local_matrix, IDENTITY};
+
+/// First eight bytes of every pack.
+pub const MAGIC: [u8; 8] = *b"SHDLPACK";
+/// Version of the schema below. Bump on any change to a type in this crate.
+pub const FORMAT_VERSION: u32 = 1;
+/// Size of the fixed header in front of the archive. A multiple of 16, so the archive is aligned
+/// wherever the file is (memory maps are page aligned).
+pub const HEADER_LEN: usize = 64;
+/// Index meaning "none" in `u32` index fields (`Node::parent`, material bindings…).
+pub const NONE: u32 = u32::MAX;
+
+/// Errors reading a pack.
+#[derive(Debug, thiserror::Error)]
+pub enum PackError {
+    #[error("not a shadelab pack: {len} bytes is shorter than the {HEADER_LEN}-byte header")]
+    TooShort { len: usize },
+    #[error("not a shadelab pack: magic is {found:?}, expected \"SHDLPACK\"")]
+    BadMagic { found: [u8; 8] },
+    #[error("pack format version {found} is not supported (this build reads version {FORMAT_VERSION}); re-cook the scene")]
+    Version { found: u32 },
+    #[error("truncated pack: header announces {expected} archive bytes, file holds {found}")]
+    Truncated { expected: u64, found: u64 },
+    #[error("pack archive is not 16-byte aligned in memory (read it with `read_aligned` or map it)")]
+    Misaligned,
+    #[error("pack archive hash does not match its header: the file is damaged")]
+    HashMismatch,
+    #[error("pack archive is invalid: {0}")]
+    Invalid(String),
+}
+
+/// The fixed header in front of the archive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Header {
+    pub version: u32,
+    pub archive_len: u64,
+    pub archive_hash: [u8; 32],
+}
+
+impl Header {
+    /// Reads and checks the header: magic, version, and that the archive fits in `bytes`.
+    pub fn read(bytes: &[u8]) -> Result<Header, PackError> {
+        if bytes.len() < HEADER_LEN {
+            return Err(PackError::TooShort { len: bytes.len() });
+        }
+        let magic: [u8; 8] = bytes[0..8].try_into().unwrap();
+        if magic != MAGIC {
+            return Err(PackError::BadMagic { found: magic });
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
+        if version != FORMAT_VERSION {
+            return Err(PackError::Version { found: version });
+        }
+        let archive_len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
+        let found = (bytes.len() - HEADER_LEN) as u64;
+        if archive_len != found {
+            return Err(PackError::Truncated {
+                expected: archive_len,
+                found,
+            });
+        }
+        let archive_hash: [u8; 32] = bytes[24..56].try_into().unwrap();
+        Ok(Header {
+            version,
+            archive_len,
+            archive_hash,
+        })
+    }
+
+    fn to_bytes(self) -> [u8; HEADER_LEN] {
+        let mut out = [0u8; HEADER_LEN];
+        out[0..8].copy_from_slice(&MAGIC);
+        out[8..12].copy_from_slice(&self.version.to_le_bytes());
+        out[16..24].copy_from_slice(&self.archive_len.to_le_bytes());
+        out[24..56].copy_from_slice(&self.archive_hash);
+        out
+    }
+}
+
+/// Serialises a pack: header followed by the archive. Deterministic: the same pack gives the
+/// same bytes.
+pub fn to_bytes(pack: &Pack) -> Result<Vec<u8>, PackError> {
+    let archive = rkyv::to_bytes::<rkyv::rancor::Error>(pack)
+        .map_err(|e| PackError::Invalid(e.to_string()))?;
+    let header = Header {
+        version: FORMAT_VERSION,
+        archive_len: archive.len() as u64,
+        archive_hash: *blake3::hash(&archive).as_bytes(),
+    };
+    let mut out = Vec::with_capacity(HEADER_LEN + archive.len());
+    out.extend_from_slice(&header.to_bytes());
+    out.extend_from_slice(&archive);
+    Ok(out)
+}
+
+fn archive_slice(bytes: &[u8]) -> Result<&[u8], PackError> {
+    Header::read(bytes)?;
+    let archive = &bytes[HEADER_LEN..];
+    if (archive.as_ptr() as usize) % 16 != 0 {
+        return Err(PackError::Misaligned);
+    }
+    Ok(archive)
+}
+
+/// Checks the header, then validates the whole archive. Cost grows with the number of objects
+/// in the pack, not with its bulk data: blobs are validated as plain word arrays.
+pub fn access(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
+    let archive = archive_slice(bytes)?;
+    rkyv::access::<ArchivedPack, rkyv::rancor::Error>(archive)
+        .map_err(|e| PackError::Invalid(e.to_string()))
+}
+
+/// Checks the archive's blake3 hash against the header.
+pub fn verify_hash(bytes: &[u8]) -> Result<(), PackError> {
+    let header = Header::read(bytes)?;
+    if *blake3::hash(&bytes[HEADER_LEN..]).as_bytes() != header.archive_hash {
+        return Err(PackError::HashMismatch);
+    }
+    Ok(())
+}
+
+/// Checks the header only and returns the archive without validating it.
+///
+/// # Safety
+/// The archive bytes must be a valid archive of [`Pack`] of this format version: bytes this
+/// process serialised with [`to_bytes`], or bytes whose hash [`verify_hash`] accepted (the hash
+/// was written by the cooker over a valid archive). Anything else is undefined behaviour.
+pub unsafe fn access_trusted(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
+    let archive = archive_slice(bytes)?;
+    // SAFETY: the caller guarantees the archive is valid (see above).
+    Ok(unsafe { rkyv::access_unchecked::<ArchivedPack>(archive) })
+}
+
+/// Reads a file into a 16-byte aligned buffer, for callers that do not memory-map.
+pub fn read_aligned(path: &std::path::Path) -> std::io::Result<rkyv::util::AlignedVec<16>> {
+    let bytes = std::fs::read(path)?;
+    let mut out = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
+    out.extend_from_slice(&bytes);
+    Ok(out)
+}
+
+/// Bulk bytes stored as little-endian 32-bit words, so they are 4-byte aligned in the archive.
+/// `len` is the length in bytes (the last word may be padded with zeros).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct Blob {
+    pub words: Vec<u32>,
+    pub len: u32,
+}
+
+impl Blob {
+    /// Copies `bytes` into a blob (padding to a whole word).
+    pub fn from_bytes(bytes: &[u8]) -> Blob {
+        let mut words = vec![0u32; bytes.len().div_ceil(4)];
+        for (w, chunk) in words.iter_mut().zip(bytes.chunks(4)) {
+            let mut b = [0u8; 4];
+            b[..chunk.len()].copy_from_slice(chunk);
+            *w = u32::from_le_bytes(b);
+        }
+        Blob {
+            words,
+            len: bytes.len() as u32,
+        }
+    }
+
+    /// Blob of little-endian f32s.
+    pub fn from_f32s(values: &[f32]) -> Blob {
+        Blob {
+            words: values.iter().map(|v| v.to_bits()).collect(),
+            len: (values.len() * 4) as u32,
+        }
+    }
+
+    /// The bytes (little endian).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out: Vec<u8> = self.words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        out.truncate(self.len as usize);
+        out
+    }
+}
+
+impl ArchivedBlob {
+    /// The stored bytes, borrowed from the archive (zero-copy).
+    pub fn as_bytes(&self) -> &[u8] {
+        let words = self.words.as_slice();
+        // SAFETY: archived u32 words are plain 4-byte integers without padding (rkyv's `u32_le`
+        // under the default little-endian format), so their memory is `words.len() * 4`
+        // initialised bytes, valid for the lifetime of `self`.
+        let all = unsafe {
+            std::slice::from_raw_parts(words.as_ptr() as *const u8, std::mem::size_of_val(words))
+        };
+        &all[..(self.len.to_native() as usize).min(all.len())]
+    }
+
+    /// Reads the bytes as f32s (copying, for CPU-side checks; the GPU path uses `as_bytes`).
+    pub fn to_f32s(&self) -> Vec<f32> {
+        self.words
+            .iter()
+            .map(|w| f32::from_bits(w.to_native()))
+            .collect()
+    }
+}
+
+/// An axis-aligned box. Empty when `min > max` on any axis.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+}
+
+impl Aabb {
+    pub const EMPTY: Aabb = Aabb {
+        min: [f32::INFINITY; 3],
+        max: [f32::NEG_INFINITY; 3],
+    };
+
+    pub fn is_empty(&self) -> bool {
+        (0..3).any(|i| self.min[i] > self.max[i])
+    }
+
+    pub fn extend(&mut self, p: [f32; 3]) {
+        for i in 0..3 {
+            self.min[i] = self.min[i].min(p[i]);
+            self.max[i] = self.max[i].max(p[i]);
+        }
+    }
+
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        let mut out = *self;
+        if !other.is_empty() {
+            out.extend(other.min);
+            out.extend(other.max);
+        }
+        out
+    }
+
+    /// Length of the diagonal (0 for an empty box).
+    pub fn diagonal(&self) -> f32 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        (0..3)
+            .map(|i| (self.max[i] - self.min[i]).powi(2))
+            .sum::<f32>()
+            .sqrt()
+    }
+}
+
+impl ArchivedAabb {
+    pub fn get(&self) -> Aabb {
+        Aabb {
+            min: self.min.map(|v| v.to_native()),
+            max: self.max.map(|v| v.to_native()),
+        }
+    }
+}
+
+/// The scene features a pack calls for, so the player compiles and draws only those.
+pub mod features {
+    pub const DIFFUSE_TEXTURE: u32 = 1 << 0;
+    pub const SPECULAR_TEXTURE: u32 = 1 << 1;
+    pub const EMISSION_TEXTURE: u32 = 1 << 2;
+    pub const NORMAL_MAP: u32 = 1 << 3;
+    pub const SPECULAR: u32 = 1 << 4;
+    pub const EMISSION: u32 = 1 << 5;
+    pub const TRANSPARENCY: u32 = 1 << 6;
+    pub const AMBIENT_LIGHT: u32 = 1 << 7;
+    pub const DIRECTIONAL_LIGHT: u32 = 1 << 8;
+    pub const POINT_LIGHT: u32 = 1 << 9;
+    pub const SPOT_LIGHT: u32 = 1 << 10;
+    pub const ANIMATION: u32 = 1 << 11;
+
+    /// Names of the bits, in bit order, for reports.
+    pub const NAMES: [&str; 12] = [
+        "diffuse_texture",
+        "specular_texture",
+        "emission_texture",
+        "normal_map",
+        "specular",
+        "emission",
+        "transparency",
+        "ambient_light",
+        "directional_light",
+        "point_light",
+        "spot_light",
+        "animation",
+    ];
+}
+
+/// A cooked scene.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Pack {
+    /// File name of the source `.dae`.
+    pub source_name: String,
+    /// The blake3 cache key of the cook (inputs, settings, versions) that names the pack file.
+    pub source_hash: [u8; 32],
+    /// `CARGO_PKG_VERSION` of the cooker that wrote it.
+    pub cooker_version: String,
+    /// Source-to-pack frame conversion (up axis and unit), column-major. Applied to node
+    /// transforms as `axis · L · axis⁻¹`; already applied to everything else.
+    pub axis: [f32; 16],
+    pub meshes: Vec<Mesh>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    /// Nodes in document order; a parent always comes before its children.
+    pub nodes: Vec<Node>,
+    pub mesh_instances: Vec<MeshInstance>,
+    /// Instantiated lights (one entry per `<instance_light>`).
+    pub lights: Vec<Light>,
+    /// Instantiated cameras (one entry per `<instance_camera>`), in document order.
+    pub cameras: Vec<Camera>,
+    pub animations: Vec<AnimationChannel>,
+    /// Bounds of all mesh instances in world space (rest pose), metres.
+    pub world_aabb: Aabb,
+    /// Bit set of [`features`].
+    pub features: u32,
+    /// Warnings the cooker issued (unsupported elements, missing textures…).
+    pub warnings: Vec<String>,
+}
+
+/// Which optional vertex streams a mesh has.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[rkyv(derive(Debug, PartialEq, Eq))]
+pub enum IndexFormat {
+    U16,
+    U32,
+}
+
+/// A consolidated mesh: welded, optimised, with one index range per material symbol.
+/// Streams are separate (non-interleaved) so a depth or G-buffer pass can bind only what it reads.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Mesh {
+    /// The COLLADA `<geometry>` id.
+    pub name: String,
+    pub vertex_count: u32,
+    /// `[f32; 3]` per vertex, metres, mesh space.
+    pub positions: Blob,
+    /// `[f32; 3]` per vertex, unit length.
+    pub normals: Blob,
+    /// `[f32; 4]` per vertex (MikkTSpace; w is the bitangent sign), only when a material of
+    /// the mesh has a normal map.
+    pub tangents: Option<Blob>,
+    /// `[f32; 2]` per vertex, only when a material of the mesh has a texture.
+    pub uvs: Option<Blob>,
+    pub index_format: IndexFormat,
+    pub index_count: u32,
+    /// Triangle list, counter-clockwise front faces.
+    pub indices: Blob,
+    pub submeshes: Vec<Submesh>,
+    /// Mesh-space bounds.
+    pub aabb: Aabb,
+}
+
+/// A range of a mesh's index buffer drawn with one material.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Submesh {
+    pub first_index: u32,
+    pub index_count: u32,
+    /// The `material` symbol of the primitive, bound per instance.
+    pub material_symbol: String,
+    pub aabb: Aabb,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[rkyv(derive(Debug, PartialEq, Eq))]
+pub enum ShadingModel {
+    Constant,
+    Lambert,
+    Phong,
+    Blinn,
+}
+
+/// A material slot: a linear colour, or a texture that stands for it.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq)]
+pub struct Slot {
+    /// Linear RGBA colour (used when there is no texture).
+    pub color: [f32; 4],
+    /// Index into `Pack::textures`, or [`NONE`].
+    pub texture: u32,
+}
+
+/// A profile_COMMON material, resolved to the terms of SHADING.md.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Material {
+    /// The COLLADA `<material>` id (or `"default"` for the cooker's fallback material).
+    pub name: String,
+    pub model: ShadingModel,
+    pub emission: Slot,
+    pub diffuse: Slot,
+    pub specular: Slot,
+    /// Blinn–Phong exponent s.
+    pub shininess: f32,
+    /// Index into `Pack::textures` of a tangent-space normal map, or [`NONE`].
+    pub normal_map: u32,
+    /// Opacity in [0, 1] from `<transparent>`/`<transparency>`; 1 is opaque.
+    pub opacity: f32,
+    pub double_sided: bool,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[rkyv(derive(Debug, PartialEq, Eq))]
+pub enum TextureFormat {
+    /// BC7, sRGB colour.
+    Bc7Srgb,
+    /// BC5, two linear channels (normal map X and Y; Z is reconstructed).
+    Bc5Unorm,
+    /// Uncompressed RGBA8 sRGB (placeholders and textures too small to compress).
+    Rgba8Srgb,
+    /// Uncompressed RGBA8 linear.
+    Rgba8Unorm,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Mip {
+    pub width: u32,
+    pub height: u32,
+    pub data: Blob,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Texture {
+    /// The COLLADA `<image>` id.
+    pub name: String,
+    /// The image URI as written in the file.
+    pub uri: String,
+    pub width: u32,
+    pub height: u32,
+    pub format: TextureFormat,
+    /// Mip chain, largest first.
+    pub mips: Vec<Mip>,
+    /// True when the image was missing or undecodable and a placeholder stands in.
+    pub placeholder: bool,
+}
+
+/// One element of a COLLADA transform stack, in the source frame. Angles in degrees.
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub enum TransformOp {
+    Translate([f32; 3]),
+    /// Axis x, y, z and angle in degrees.
+    Rotate([f32; 4]),
+    Scale([f32; 3]),
+    /// Column-major (COLLADA writes row-major; the cooker transposes).
+    Matrix([f32; 16]),
+    /// Eye, interest, up.
+    Lookat([f32; 9]),
+    /// Angle in degrees, rotation axis, translation axis.
+    Skew([f32; 7]),
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Node {
+    /// The COLLADA node id (or name when it has no id).
+    pub name: String,
+    /// Index of the parent node, or [`NONE`] for a root.
+    pub parent: u32,
+    /// The transform stack, outermost first, in the source frame.
+    pub ops: Vec<TransformOp>,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct MeshInstance {
+    pub node: u32,
+    pub mesh: u32,
+    /// Material index per submesh (always valid: unbound symbols get the default material).
+    pub materials: Vec<u32>,
+    /// World-space bounds in the rest pose.
+    pub world_aabb: Aabb,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[rkyv(derive(Debug, PartialEq, Eq))]
+pub enum LightKind {
+    Ambient,
+    Directional,
+    Point,
+    Spot,
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Light {
+    /// The COLLADA `<light>` id.
+    pub name: String,
+    pub node: u32,
+    pub kind: LightKind,
+    /// Linear RGB.
+    pub color: [f32; 3],
+    pub constant_attenuation: f32,
+    /// Per metre (converted from the file's unit).
+    pub linear_attenuation: f32,
+    /// Per square metre (converted from the file's unit).
+    pub quadratic_attenuation: f32,
+    /// Full cone angle θ in degrees (spot lights).
+    pub falloff_angle: f32,
+    pub falloff_exponent: f32,
+    /// Radius of the light's bounded volume in metres (SHADING.md).
+    pub radius: f32,
+    /// Direction the light shines in node-local (converted) space: the source −Z.
+    pub direction: [f32; 3],
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub enum Projection {
+    /// Full angles in degrees, either may be missing; aspect ratio if the file gives one.
+    Perspective {
+        yfov: Option<f32>,
+        xfov: Option<f32>,
+        aspect: Option<f32>,
+    },
+    /// Half-extents in metres.
+    Orthographic {
+        xmag: Option<f32>,
+        ymag: Option<f32>,
+        aspect: Option<f32>,
+    },
+}
+
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// The COLLADA `<camera>` id.
+    pub name: String,
+    pub node: u32,
+    pub projection: Projection,
+    /// Metres.
+    pub znear: f32,
+    pub zfar: f32,
+    /// View direction in node-local (converted) space: the source −Z.
+    pub forward: [f32; 3],
+    /// Up in node-local (converted) space: the source +Y.
+    pub up: [f32; 3],
+}
+
+/// A sampled animation curve driving one transform op of a node (or one of its elements).
+#[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct AnimationChannel {
+    pub node: u32,
+    /// Index into the node's `ops`.
+    pub op: u32,
+    /// Element of the op's value array (`Translate` x/y/z = 0/1/2, `Rotate` angle = 3,
+    /// `Matrix` column-major index), or [`NONE`] when the channel writes the whole value.
+    pub element: u32,
+    /// Key times in seconds, ascending.
+    pub times: Vec<f32>,
+    /// `times.len() * stride` values, in the source frame and unit.
+    pub values: Vec<f32>,
+    pub stride: u32,
+    /// Step interpolation (hold) instead of linear. Curves are resampled to linear by the cooker.
+    pub step: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Pack {
+        Pack {
+            source_name: "a.dae".into(),
+            source_hash: [7; 32],
+            cooker_version: "0".into(),
+            axis: IDENTITY,
+            meshes: vec![Mesh {
+                name: "m".into(),
+                vertex_count: 3,
+                positions: Blob::from_f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+                normals: Blob::from_f32s(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]),
+                tangents: None,
+                uvs: None,
+                index_format: IndexFormat::U16,
+                index_count: 3,
+                indices: Blob::from_bytes(&[0, 0, 1, 0, 2, 0]),
+                submeshes: vec![],
+                aabb: Aabb {
+                    min: [0.0; 3],
+                    max: [1.0, 1.0, 0.0],
+                },
+            }],
+            materials: vec![],
+            textures: vec![],
+            nodes: vec![],
+            mesh_instances: vec![],
+            lights: vec![],
+            cameras: vec![],
+            animations: vec![],
+            world_aabb: Aabb::EMPTY,
+            features: 0,
+            warnings: vec![],
+        }
+    }
+
+    fn aligned(bytes: &[u8]) -> rkyv::util::AlignedVec<16> {
+        let mut v = rkyv::util::AlignedVec::<16>::new();
+        v.extend_from_slice(bytes);
+        v
+    }
+
+    #[test]
+    fn round_trip_and_zero_copy_bytes() {
+        let bytes = aligned(&to_bytes(&sample()).unwrap());
+        verify_hash(&bytes).unwrap();
+        let pack = access(&bytes).unwrap();
+        assert_eq!(pack.meshes[0].vertex_count.to_native(), 3);
+        assert_eq!(pack.meshes[0].indices.as_bytes(), &[0, 0, 1, 0, 2, 0]);
+        let p = pack.meshes[0].positions.as_bytes();
+        assert_eq!(p.len(), 36);
+        assert_eq!(f32::from_le_bytes(p[12..16].try_into().unwrap()), 1.0);
+        // The blob lies inside the archive: zero-copy.
+        let range = bytes.as_ptr_range();
+        assert!(range.contains(&p.as_ptr()));
+    }
+
+    #[test]
+    fn deterministic() {
+        assert_eq!(to_bytes(&sample()).unwrap(), to_bytes(&sample()).unwrap());
+    }
+
+    #[test]
+    fn refuses_foreign_truncated_and_other_versions() {
+        let good = to_bytes(&sample()).unwrap();
+        assert!(matches!(
+            access(&aligned(&good[..10])),
+            Err(PackError::TooShort { .. })
+        ));
+        let mut foreign = good.clone();
+        foreign[0] = b'X';
+        assert!(matches!(
+            access(&aligned(&foreign)),
+            Err(PackError::BadMagic { .. })
+        ));
+        let mut old = good.clone();
+        old[8] = 99;
+        let err = access(&aligned(&old)).unwrap_err();
+        assert!(err.to_string().contains("version 99"), "{err}");
+        assert!(matches!(
+            access(&aligned(&good[..good.len() - 1])),
+            Err(PackError::Truncated { .. })
+        ));
+        let mut damaged = good.clone();
+        let n = damaged.len();
+        damaged[n - 5] ^= 0xff;
+        assert!(matches!(
+            verify_hash(&aligned(&damaged)),
+            Err(PackError::HashMismatch)
+        ));
+    }
+
+    #[test]
+    fn garbage_archive_is_an_error_not_a_crash() {
+        let good = to_bytes(&sample()).unwrap();
+        for i in (HEADER_LEN..good.len()).step_by(7) {
+            let mut bad = good.clone();
+            bad[i] = bad[i].wrapping_add(0x55);
+            let _ = access(&aligned(&bad)); // must not panic
+        }
+    }
+}
