@@ -213,6 +213,7 @@ pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene>
     let opts = roxmltree::ParsingOptions {
         allow_dtd: true,
         nodes_limit: u32::MAX,
+        ..Default::default()
     };
     let doc = timings.time("parse", || roxmltree::Document::parse_with_options(&text, opts)).map_err(|e| {
         CookError::Xml {
