@@ -1,0 +1,302 @@
+//! The wgpu context: instance, adapter, device and queue, headless or for a window's surface.
+//!
+//! The adapter is chosen in this order: Vulkan before other backends, then discrete, integrated,
+//! virtual, CPU (lavapipe) and other devices. `WGPU_BACKEND` (e.g. `gl`) narrows the backends.
+//! Optional features are requested when the adapter has them, and every one that is missing is
+//! listed by [`Capabilities::report`], together with what the player does instead:
+//!
+//! | feature | used for | without it |
+//! |---|---|---|
+//! | `TIMESTAMP_QUERY` | per-pass GPU timings | timings reported as unavailable |
+//! | `TIMESTAMP_QUERY_INSIDE_ENCODERS`, `_PASSES` | finer timings | pass-boundary timings only |
+//! | `PIPELINE_STATISTICS_QUERY` | vertex/fragment invocation counts | not reported |
+//! | `TEXTURE_COMPRESSION_BC` | BC7/BC5 textures of the pack | each BC texture is replaced by a placeholder, with a warning |
+//! | `POLYGON_MODE_LINE` | wireframe view | wireframe unavailable |
+//!
+//! Validation errors of wgpu are not panics here: they are collected ([`GpuContext::take_errors`])
+//! and turned into errors by the caller.
+
+use std::fmt::Write as _;
+use std::sync::{Arc, Mutex};
+
+/// An optional feature, its use and its fallback.
+struct Wanted {
+    feature: wgpu::Features,
+    name: &'static str,
+    fallback: &'static str,
+}
+
+const WANTED: [Wanted; 6] = [
+    Wanted {
+        feature: wgpu::Features::TIMESTAMP_QUERY,
+        name: "TIMESTAMP_QUERY",
+        fallback: "no GPU pass timings",
+    },
+    Wanted {
+        feature: wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS,
+        name: "TIMESTAMP_QUERY_INSIDE_ENCODERS",
+        fallback: "timings at pass boundaries only",
+    },
+    Wanted {
+        feature: wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES,
+        name: "TIMESTAMP_QUERY_INSIDE_PASSES",
+        fallback: "timings at pass boundaries only",
+    },
+    Wanted {
+        feature: wgpu::Features::PIPELINE_STATISTICS_QUERY,
+        name: "PIPELINE_STATISTICS_QUERY",
+        fallback: "no shader invocation counts",
+    },
+    Wanted {
+        feature: wgpu::Features::TEXTURE_COMPRESSION_BC,
+        name: "TEXTURE_COMPRESSION_BC",
+        fallback: "BC7/BC5 textures are replaced by placeholders",
+    },
+    Wanted {
+        feature: wgpu::Features::POLYGON_MODE_LINE,
+        name: "POLYGON_MODE_LINE",
+        fallback: "no wireframe view",
+    },
+];
+
+/// What the device can do beyond the WebGPU baseline.
+#[derive(Debug, Clone)]
+pub struct Capabilities {
+    /// The optional features requested and granted.
+    pub features: wgpu::Features,
+    /// Optional features the adapter lacks.
+    pub missing: wgpu::Features,
+    /// Nanoseconds per timestamp tick.
+    pub timestamp_period_ns: f32,
+    pub limits: wgpu::Limits,
+}
+
+impl Capabilities {
+    pub fn timestamps(&self) -> bool {
+        self.features.contains(wgpu::Features::TIMESTAMP_QUERY)
+    }
+    pub fn pipeline_statistics(&self) -> bool {
+        self.features
+            .contains(wgpu::Features::PIPELINE_STATISTICS_QUERY)
+    }
+    pub fn bc(&self) -> bool {
+        self.features
+            .contains(wgpu::Features::TEXTURE_COMPRESSION_BC)
+    }
+    pub fn wireframe(&self) -> bool {
+        self.features.contains(wgpu::Features::POLYGON_MODE_LINE)
+    }
+
+    /// One line per optional feature: granted, or missing and what the player does instead.
+    pub fn report(&self) -> String {
+        let mut out = String::new();
+        for w in &WANTED {
+            if self.features.contains(w.feature) {
+                let _ = writeln!(out, "  feature {:<32} yes", w.name);
+            } else {
+                let _ = writeln!(out, "  feature {:<32} MISSING: {}", w.name, w.fallback);
+            }
+        }
+        out
+    }
+}
+
+/// Why no GPU context could be made.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter found (backends tried: {backends}). On Linux without a GPU install Mesa's lavapipe: apt-get install -y mesa-vulkan-drivers")]
+    NoAdapter { backends: String },
+    #[error("the adapter refused a device: {0}")]
+    Device(#[from] wgpu::RequestDeviceError),
+    #[error("GPU error: {0}")]
+    Validation(String),
+    #[error("cannot create a surface for the window: {0}")]
+    Surface(#[from] wgpu::CreateSurfaceError),
+}
+
+/// Instance, adapter, device, queue and what they can do.
+pub struct GpuContext {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub caps: Capabilities,
+    pub info: wgpu::AdapterInfo,
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+fn device_rank(t: wgpu::DeviceType) -> u32 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+/// The backend sets to try, in order: `WGPU_BACKEND` when set, else Vulkan alone (so no GL/EGL
+/// initialisation noise when Vulkan works), then every other backend.
+pub fn backend_candidates() -> Vec<wgpu::Backends> {
+    match wgpu::Backends::from_env() {
+        Some(b) => vec![b],
+        None => vec![
+            wgpu::Backends::VULKAN,
+            wgpu::Backends::all().difference(wgpu::Backends::VULKAN),
+        ],
+    }
+}
+
+/// A new instance for `backends`.
+pub fn new_instance(backends: wgpu::Backends) -> wgpu::Instance {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = backends;
+    wgpu::Instance::new(desc)
+}
+
+impl GpuContext {
+    /// A context without a window.
+    pub fn headless() -> Result<GpuContext, GpuError> {
+        let mut last = None;
+        for backends in backend_candidates() {
+            match Self::with_instance(new_instance(backends), backends, None) {
+                Ok(ctx) => return Ok(ctx),
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(last.unwrap_or(GpuError::NoAdapter {
+            backends: "none".into(),
+        }))
+    }
+
+    /// A context whose adapter can present to `surface` (when given), made from `instance`
+    /// (the one the surface was created from).
+    pub fn with_instance(
+        instance: wgpu::Instance,
+        backends: wgpu::Backends,
+        surface: Option<&wgpu::Surface<'_>>,
+    ) -> Result<GpuContext, GpuError> {
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        if let Some(s) = surface {
+            adapters.retain(|a| a.is_surface_supported(s));
+        }
+        adapters.sort_by_key(|a| {
+            let info = a.get_info();
+            (
+                u32::from(info.backend != wgpu::Backend::Vulkan),
+                device_rank(info.device_type),
+            )
+        });
+        let Some(adapter) = adapters.into_iter().next() else {
+            return Err(GpuError::NoAdapter {
+                backends: format!("{backends:?}"),
+            });
+        };
+        let info = adapter.get_info();
+        let available = adapter.features();
+        let mut wanted = wgpu::Features::empty();
+        for w in &WANTED {
+            wanted |= w.feature;
+        }
+        let mut features = available & wanted;
+        // The "inside" timestamp features are only valid together with TIMESTAMP_QUERY.
+        if !features.contains(wgpu::Features::TIMESTAMP_QUERY) {
+            features.remove(
+                wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS
+                    | wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES,
+            );
+        }
+        if !features.contains(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS) {
+            features.remove(wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES);
+        }
+        let limits = adapter.limits();
+        let required_limits = wgpu::Limits {
+            max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
+            max_buffer_size: limits.max_buffer_size,
+            max_texture_dimension_2d: limits.max_texture_dimension_2d,
+            max_color_attachment_bytes_per_sample: limits.max_color_attachment_bytes_per_sample,
+            ..wgpu::Limits::default()
+        }
+        .using_resolution(limits.clone());
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+                label: Some("shadelab device"),
+                required_features: features,
+                required_limits: required_limits.clone(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            }))?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let msg = e.to_string();
+            eprintln!("wgpu error: {msg}");
+            if let Ok(mut v) = sink.lock() {
+                v.push(msg);
+            }
+        }));
+        let caps = Capabilities {
+            features,
+            missing: wanted.difference(features),
+            timestamp_period_ns: queue.get_timestamp_period(),
+            limits: device.limits(),
+        };
+        Ok(GpuContext {
+            instance,
+            adapter,
+            device,
+            queue,
+            caps,
+            info,
+            errors,
+        })
+    }
+
+    /// "name (backend, driver info)".
+    pub fn describe(&self) -> String {
+        let i = &self.info;
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            i.name, i.backend, i.device_type, i.driver, i.driver_info
+        )
+    }
+
+    /// The GPU errors reported since the last call.
+    pub fn take_errors(&self) -> Vec<String> {
+        match self.errors.lock() {
+            Ok(mut v) => std::mem::take(&mut *v),
+            Err(_) => vec!["GPU error log poisoned".into()],
+        }
+    }
+
+    /// Err with every GPU error reported since the last call, if any.
+    pub fn check_errors(&self) -> Result<(), GpuError> {
+        let errors = self.take_errors();
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(GpuError::Validation(errors.join("; ")))
+        }
+    }
+
+    /// Blocks until the GPU has finished the submitted work.
+    pub fn wait(&self) {
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs on lavapipe in CI: a context exists and its capabilities are reported.
+    #[test]
+    fn headless_context_reports_its_capabilities() {
+        let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+        let report = ctx.caps.report();
+        println!("adapter: {}\n{report}", ctx.describe());
+        assert_eq!(report.lines().count(), WANTED.len());
+        assert!(ctx.take_errors().is_empty());
+    }
+}

@@ -1,0 +1,668 @@
+//! Opening a pack: memory map, header check, one validation, zero-copy upload.
+//!
+//! The order is fixed:
+//!
+//! 1. **map** the file read-only ([`memmap2`]); nothing is read into memory.
+//! 2. **header**: [`shadelab_format::Header::read`] checks magic, version and length before the
+//!    archive is touched, so a foreign, truncated or old pack is refused with a message that
+//!    says which.
+//! 3. **validate** once with [`shadelab_format::access`] (bytecheck over the object graph; the
+//!    bulk blobs are word arrays, so the cost follows the object count, not the bulk size), then
+//!    [`check_references`]: every index the rest of the player follows (parents, meshes,
+//!    materials, textures, nodes, animation targets) is in range, every blob is as long as its
+//!    counts say, every submesh range lies inside its index buffer, every mip is the size its
+//!    format and extent demand. After this, no code of the player indexes out of bounds on a
+//!    pack's word.
+//! 4. **upload** ([`upload_mesh`], [`upload_texture`]): vertex streams, indices and texture mips
+//!    go from the map to wgpu (`ArchivedBlob::as_bytes`, borrowed from the mapped pages) with no
+//!    intermediate `Vec`; wgpu's own staging copy is the only one.
+//!
+//! What the validation does not cover: the *values* inside index buffers are not compared with
+//! the vertex count (that would read the bulk data). wgpu runs Vulkan with robust buffer access,
+//! so an out-of-range index reads zeros or a clamped vertex; it cannot read outside the buffer.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use shadelab_format::{
+    self as format, ArchivedBlob, ArchivedIndexFormat, ArchivedMesh, ArchivedPack, ArchivedTexture,
+    ArchivedTextureFormat, NONE,
+};
+use wgpu::util::DeviceExt;
+
+/// Why a pack could not be opened. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PackOpenError {
+    #[error("{path}: cannot read the pack: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Format {
+        path: PathBuf,
+        source: format::PackError,
+    },
+    #[error("{path}: pack is inconsistent: {what}")]
+    Inconsistent { path: PathBuf, what: String },
+}
+
+/// How long opening took, by step.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OpenTimings {
+    /// `open` + `mmap` of the file.
+    pub map: Duration,
+    /// Header check, bytecheck validation and [`check_references`].
+    pub validate: Duration,
+}
+
+/// A pack memory-mapped and validated in this process.
+pub struct PackFile {
+    path: PathBuf,
+    map: memmap2::Mmap,
+    /// Time spent opening it.
+    pub timings: OpenTimings,
+}
+
+impl fmt::Debug for PackFile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("PackFile")
+            .field("path", &self.path)
+            .field("bytes", &self.map.len())
+            .finish()
+    }
+}
+
+impl PackFile {
+    /// Maps `path`, checks the header, validates the archive and its references.
+    pub fn open(path: &Path) -> Result<PackFile, PackOpenError> {
+        let io = |source| PackOpenError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let t0 = Instant::now();
+        let file = std::fs::File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        if len < format::HEADER_LEN as u64 {
+            // Mapping an empty file fails on some systems; say what is wrong instead.
+            return Err(PackOpenError::Format {
+                path: path.to_path_buf(),
+                source: format::PackError::TooShort { len: len as usize },
+            });
+        }
+        // SAFETY: the map is read-only and lives as long as `PackFile`. Mutating a mapped file
+        // behind our back would be undefined behaviour; packs are never modified in place: the
+        // cooker writes a temporary file and renames it over the old one, which leaves the
+        // pages we mapped untouched (the old inode stays alive while mapped).
+        let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+        let t1 = Instant::now();
+        let fmt_err = |source| PackOpenError::Format {
+            path: path.to_path_buf(),
+            source,
+        };
+        format::Header::read(&map).map_err(fmt_err)?;
+        let pack = format::access(&map).map_err(fmt_err)?;
+        check_references(pack).map_err(|what| PackOpenError::Inconsistent {
+            path: path.to_path_buf(),
+            what,
+        })?;
+        let t2 = Instant::now();
+        Ok(PackFile {
+            path: path.to_path_buf(),
+            map,
+            timings: OpenTimings {
+                map: t1 - t0,
+                validate: t2 - t1,
+            },
+        })
+    }
+
+    /// The validated pack, borrowed from the map.
+    pub fn pack(&self) -> &ArchivedPack {
+        // `open` checked that the map holds at least the header.
+        let archive = self.map.get(format::HEADER_LEN..).unwrap_or_default();
+        // SAFETY: `open` validated these exact bytes with `format::access` (bytecheck, after the
+        // header and 16-byte alignment checks) in this process, and the map is read-only and
+        // never modified in place (see `open`), so they are still a valid `ArchivedPack`. This
+        // is what `format::access_trusted` documents as sound; we only skip re-validation.
+        unsafe { rkyv::access_unchecked::<ArchivedPack>(archive) }
+    }
+
+    /// The file this pack was mapped from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Size of the mapped file in bytes.
+    pub fn len(&self) -> usize {
+        self.map.len()
+    }
+
+    /// True for an empty map (never, for a pack that opened).
+    pub fn is_empty(&self) -> bool {
+        self.map.is_empty()
+    }
+
+    /// The mapped bytes (header and archive).
+    pub fn bytes(&self) -> &[u8] {
+        &self.map
+    }
+}
+
+/// Bytes per element of an index format.
+pub fn index_size(f: &ArchivedIndexFormat) -> u64 {
+    match f {
+        ArchivedIndexFormat::U16 => 2,
+        ArchivedIndexFormat::U32 => 4,
+    }
+}
+
+/// Bytes a mip of `width` × `height` texels takes in `format`.
+pub fn mip_bytes(format: &ArchivedTextureFormat, width: u32, height: u32) -> u64 {
+    let (w, h) = (width as u64, height as u64);
+    match format {
+        ArchivedTextureFormat::Bc7Srgb | ArchivedTextureFormat::Bc5Unorm => {
+            w.div_ceil(4) * h.div_ceil(4) * 16
+        }
+        ArchivedTextureFormat::Rgba8Srgb | ArchivedTextureFormat::Rgba8Unorm => w * h * 4,
+    }
+}
+
+fn blob_at_least(blob: &ArchivedBlob, bytes: u64, what: &dyn Fn() -> String) -> Result<(), String> {
+    let have = blob.as_bytes().len() as u64;
+    if have < bytes {
+        return Err(format!("{} holds {have} bytes, expected {bytes}", what()));
+    }
+    Ok(())
+}
+
+fn index_ok(i: u32, len: usize) -> bool {
+    (i as usize) < len
+}
+
+/// Checks every cross reference and blob size of a validated pack (see the module doc). Cost:
+/// one pass over the objects; bulk bytes are measured, not read.
+pub fn check_references(pack: &ArchivedPack) -> Result<(), String> {
+    let n_nodes = pack.nodes.len();
+    let n_meshes = pack.meshes.len();
+    let n_materials = pack.materials.len();
+    let n_textures = pack.textures.len();
+    for (i, node) in pack.nodes.iter().enumerate() {
+        let p = node.parent.to_native();
+        if p != NONE && p as usize >= i {
+            return Err(format!(
+                "node {i} ({:?}) has parent {p}, which does not come before it",
+                node.name.as_str()
+            ));
+        }
+    }
+    for (i, mesh) in pack.meshes.iter().enumerate() {
+        let name = mesh.name.as_str();
+        let v = mesh.vertex_count.to_native() as u64;
+        blob_at_least(&mesh.positions, v * 12, &|| {
+            format!("mesh {i} ({name:?}) positions")
+        })?;
+        blob_at_least(&mesh.normals, v * 12, &|| {
+            format!("mesh {i} ({name:?}) normals")
+        })?;
+        if let Some(t) = mesh.tangents.as_ref() {
+            blob_at_least(t, v * 16, &|| format!("mesh {i} ({name:?}) tangents"))?;
+        }
+        if let Some(uv) = mesh.uvs.as_ref() {
+            blob_at_least(uv, v * 8, &|| format!("mesh {i} ({name:?}) uvs"))?;
+        }
+        let count = mesh.index_count.to_native() as u64;
+        blob_at_least(
+            &mesh.indices,
+            count * index_size(&mesh.index_format),
+            &|| format!("mesh {i} ({name:?}) indices"),
+        )?;
+        for (s, sub) in mesh.submeshes.iter().enumerate() {
+            let end = sub.first_index.to_native() as u64 + sub.index_count.to_native() as u64;
+            if end > count {
+                return Err(format!(
+                    "mesh {i} ({name:?}) submesh {s} ends at index {end}, past the {count} indices"
+                ));
+            }
+        }
+    }
+    let tex_ref = |t: u32, what: &dyn Fn() -> String| -> Result<(), String> {
+        if t != NONE && !index_ok(t, n_textures) {
+            return Err(format!("{} refers to texture {t} of {n_textures}", what()));
+        }
+        Ok(())
+    };
+    for (i, m) in pack.materials.iter().enumerate() {
+        let name = m.name.as_str();
+        let what = |slot: &str| format!("material {i} ({name:?}) {slot}");
+        tex_ref(m.diffuse.texture.to_native(), &|| what("diffuse"))?;
+        tex_ref(m.specular.texture.to_native(), &|| what("specular"))?;
+        tex_ref(m.emission.texture.to_native(), &|| what("emission"))?;
+        tex_ref(m.normal_map.to_native(), &|| what("normal map"))?;
+    }
+    for (i, t) in pack.textures.iter().enumerate() {
+        let name = t.name.as_str();
+        if t.mips.is_empty() {
+            return Err(format!("texture {i} ({name:?}) has no mips"));
+        }
+        let (w, h) = (t.width.to_native(), t.height.to_native());
+        if w == 0 || h == 0 {
+            return Err(format!("texture {i} ({name:?}) is {w}×{h}"));
+        }
+        if t.mips.len() > 32 {
+            return Err(format!("texture {i} ({name:?}) has {} mips", t.mips.len()));
+        }
+        for (level, mip) in t.mips.iter().enumerate() {
+            let (ew, eh) = ((w >> level).max(1), (h >> level).max(1));
+            let (mw, mh) = (mip.width.to_native(), mip.height.to_native());
+            if (mw, mh) != (ew, eh) {
+                return Err(format!(
+                    "texture {i} ({name:?}) mip {level} is {mw}×{mh}, expected {ew}×{eh}"
+                ));
+            }
+            blob_at_least(&mip.data, mip_bytes(&t.format, mw, mh), &|| {
+                format!("texture {i} ({name:?}) mip {level}")
+            })?;
+        }
+    }
+    for (i, inst) in pack.mesh_instances.iter().enumerate() {
+        let (node, mesh) = (inst.node.to_native(), inst.mesh.to_native());
+        if !index_ok(node, n_nodes) {
+            return Err(format!(
+                "mesh instance {i} refers to node {node} of {n_nodes}"
+            ));
+        }
+        let Some(m) = pack.meshes.get(mesh as usize) else {
+            return Err(format!(
+                "mesh instance {i} refers to mesh {mesh} of {n_meshes}"
+            ));
+        };
+        if inst.materials.len() != m.submeshes.len() {
+            return Err(format!(
+                "mesh instance {i} binds {} materials to {} submeshes",
+                inst.materials.len(),
+                m.submeshes.len()
+            ));
+        }
+        for mat in inst.materials.iter() {
+            let mat = mat.to_native();
+            if !index_ok(mat, n_materials) {
+                return Err(format!(
+                    "mesh instance {i} refers to material {mat} of {n_materials}"
+                ));
+            }
+        }
+    }
+    for (i, l) in pack.lights.iter().enumerate() {
+        let node = l.node.to_native();
+        if node != NONE && !index_ok(node, n_nodes) {
+            return Err(format!("light {i} refers to node {node} of {n_nodes}"));
+        }
+    }
+    for (i, c) in pack.cameras.iter().enumerate() {
+        let node = c.node.to_native();
+        if node != NONE && !index_ok(node, n_nodes) {
+            return Err(format!("camera {i} refers to node {node} of {n_nodes}"));
+        }
+    }
+    for (i, a) in pack.animations.iter().enumerate() {
+        let node = a.node.to_native();
+        let Some(n) = pack.nodes.get(node as usize) else {
+            return Err(format!(
+                "animation channel {i} targets node {node} of {n_nodes}"
+            ));
+        };
+        let op = a.op.to_native();
+        if !index_ok(op, n.ops.len()) {
+            return Err(format!(
+                "animation channel {i} targets op {op} of node {node}, which has {}",
+                n.ops.len()
+            ));
+        }
+        let stride = a.stride.to_native() as u64;
+        if stride == 0 || a.times.len() as u64 * stride != a.values.len() as u64 {
+            return Err(format!(
+                "animation channel {i} has {} keys of stride {stride} but {} values",
+                a.times.len(),
+                a.values.len()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A mesh's vertex streams and indices on the GPU. Streams stay separate, as in the pack.
+#[derive(Debug)]
+pub struct GpuMesh {
+    pub positions: wgpu::Buffer,
+    pub normals: wgpu::Buffer,
+    pub tangents: Option<wgpu::Buffer>,
+    pub uvs: Option<wgpu::Buffer>,
+    pub indices: wgpu::Buffer,
+    pub index_format: wgpu::IndexFormat,
+    pub index_count: u32,
+    pub vertex_count: u32,
+    /// Bytes uploaded for this mesh.
+    pub bytes: u64,
+}
+
+fn buffer_from_blob(
+    device: &wgpu::Device,
+    label: &str,
+    blob: &ArchivedBlob,
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    // `as_bytes` borrows the mapped pages; `create_buffer_init` copies them once into the
+    // buffer's mapped-at-creation memory (and pads the size to COPY_BUFFER_ALIGNMENT; blobs are
+    // whole words already).
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: blob.as_bytes(),
+        usage,
+    })
+}
+
+/// Uploads a mesh straight from the map. `None` for a mesh with nothing to draw (no vertices
+/// or no indices).
+pub fn upload_mesh(device: &wgpu::Device, index: usize, mesh: &ArchivedMesh) -> Option<GpuMesh> {
+    let vertex_count = mesh.vertex_count.to_native();
+    let index_count = mesh.index_count.to_native();
+    if vertex_count == 0 || index_count == 0 {
+        return None;
+    }
+    let vertex = wgpu::BufferUsages::VERTEX;
+    let label = |stream: &str| format!("pack mesh {index} {stream}");
+    let positions = buffer_from_blob(device, &label("positions"), &mesh.positions, vertex);
+    let normals = buffer_from_blob(device, &label("normals"), &mesh.normals, vertex);
+    let tangents = mesh
+        .tangents
+        .as_ref()
+        .map(|b| buffer_from_blob(device, &label("tangents"), b, vertex));
+    let uvs = mesh
+        .uvs
+        .as_ref()
+        .map(|b| buffer_from_blob(device, &label("uvs"), b, vertex));
+    let indices = buffer_from_blob(
+        device,
+        &label("indices"),
+        &mesh.indices,
+        wgpu::BufferUsages::INDEX,
+    );
+    let bytes = [
+        Some(&mesh.positions),
+        Some(&mesh.normals),
+        mesh.tangents.as_ref(),
+        mesh.uvs.as_ref(),
+        Some(&mesh.indices),
+    ]
+    .iter()
+    .flatten()
+    .map(|b| b.as_bytes().len() as u64)
+    .sum();
+    Some(GpuMesh {
+        positions,
+        normals,
+        tangents,
+        uvs,
+        indices,
+        index_format: match mesh.index_format {
+            ArchivedIndexFormat::U16 => wgpu::IndexFormat::Uint16,
+            ArchivedIndexFormat::U32 => wgpu::IndexFormat::Uint32,
+        },
+        index_count,
+        vertex_count,
+        bytes,
+    })
+}
+
+/// The wgpu format of a pack texture format.
+pub fn wgpu_format(format: &ArchivedTextureFormat) -> wgpu::TextureFormat {
+    match format {
+        ArchivedTextureFormat::Bc7Srgb => wgpu::TextureFormat::Bc7RgbaUnormSrgb,
+        ArchivedTextureFormat::Bc5Unorm => wgpu::TextureFormat::Bc5RgUnorm,
+        ArchivedTextureFormat::Rgba8Srgb => wgpu::TextureFormat::Rgba8UnormSrgb,
+        ArchivedTextureFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
+    }
+}
+
+/// Why a texture was not uploaded as it is (the caller substitutes a placeholder and says so).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TextureRefusal {
+    #[error("texture {index} ({name:?}) is BC-compressed and this adapter has no TEXTURE_COMPRESSION_BC")]
+    NoBc { index: usize, name: String },
+    #[error("texture {index} ({name:?}) is {width}×{height}: BC textures need sides that are multiples of 4")]
+    BcSize {
+        index: usize,
+        name: String,
+        width: u32,
+        height: u32,
+    },
+    #[error("texture {index} ({name:?}) is {width}×{height}, over this adapter's limit of {max}")]
+    TooLarge {
+        index: usize,
+        name: String,
+        width: u32,
+        height: u32,
+        max: u32,
+    },
+}
+
+/// An uploaded texture.
+#[derive(Debug)]
+pub struct GpuTexture {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    pub bytes: u64,
+}
+
+/// Uploads every mip of a texture straight from the map with `queue.write_texture`. Refuses
+/// BC textures when `bc_supported` is false, and sizes the adapter cannot hold.
+pub fn upload_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    index: usize,
+    tex: &ArchivedTexture,
+    bc_supported: bool,
+) -> Result<GpuTexture, TextureRefusal> {
+    let (width, height) = (tex.width.to_native(), tex.height.to_native());
+    let name = tex.name.as_str().to_string();
+    let compressed = matches!(
+        tex.format,
+        ArchivedTextureFormat::Bc7Srgb | ArchivedTextureFormat::Bc5Unorm
+    );
+    if compressed && !bc_supported {
+        return Err(TextureRefusal::NoBc { index, name });
+    }
+    if compressed && (width % 4 != 0 || height % 4 != 0) {
+        return Err(TextureRefusal::BcSize {
+            index,
+            name,
+            width,
+            height,
+        });
+    }
+    let max = device.limits().max_texture_dimension_2d;
+    if width > max || height > max {
+        return Err(TextureRefusal::TooLarge {
+            index,
+            name,
+            width,
+            height,
+            max,
+        });
+    }
+    let format = wgpu_format(&tex.format);
+    // `check_references` guaranteed 1..=32 mips of the right extents.
+    let mip_level_count = tex.mips.len() as u32;
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(&format!("pack texture {index} {name}")),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let mut bytes = 0;
+    for (level, mip) in tex.mips.iter().enumerate() {
+        let (w, h) = (mip.width.to_native(), mip.height.to_native());
+        let (bytes_per_row, rows) = if compressed {
+            (w.div_ceil(4) * 16, h.div_ceil(4))
+        } else {
+            (w * 4, h)
+        };
+        let data = mip.data.as_bytes();
+        let need = (bytes_per_row as usize) * (rows as usize);
+        let data = &data[..need.min(data.len())];
+        bytes += data.len() as u64;
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            data,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(bytes_per_row),
+                rows_per_image: Some(rows),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    Ok(GpuTexture {
+        texture,
+        view,
+        bytes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing;
+
+    fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    #[test]
+    fn opens_a_good_pack_and_borrows_blobs_from_the_map() {
+        let dir = tempfile::tempdir().unwrap();
+        let bytes = format::to_bytes(&testing::triangle_pack()).unwrap();
+        let p = write(dir.path(), "good.pack", &bytes);
+        let pf = PackFile::open(&p).unwrap();
+        let pack = pf.pack();
+        assert_eq!(pack.meshes.len(), 1);
+        let blob = pack.meshes[0].positions.as_bytes();
+        assert_eq!(blob.len(), 36);
+        assert!(pf.bytes().as_ptr_range().contains(&blob.as_ptr()));
+    }
+
+    #[test]
+    fn refuses_damaged_truncated_and_foreign_files_naming_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = format::to_bytes(&testing::triangle_pack()).unwrap();
+        let mut cases: Vec<(&str, Vec<u8>, &str)> = vec![
+            ("empty.pack", vec![], "shorter than"),
+            (
+                "foreign.pack",
+                b"PK\x03\x04 this is a zip file, not a pack, honest......".repeat(2),
+                "magic",
+            ),
+            (
+                "truncated.pack",
+                good[..good.len() - 9].to_vec(),
+                "truncated",
+            ),
+        ];
+        let mut old = good.clone();
+        old[8] = 7;
+        cases.push(("old.pack", old, "version 7"));
+        // Damage the archive's root: a garbled relative pointer must be caught by validation.
+        let mut damaged = good.clone();
+        let n = damaged.len();
+        for b in &mut damaged[n - 16..n] {
+            *b ^= 0xA5;
+        }
+        cases.push(("damaged.pack", damaged, "invalid"));
+        for (name, bytes, needle) in cases {
+            let p = write(dir.path(), name, &bytes);
+            let err = PackFile::open(&p).unwrap_err().to_string();
+            assert!(err.contains(name), "{name}: {err}");
+            assert!(err.contains(needle), "{name}: expected {needle:?} in {err}");
+        }
+        let missing = dir.path().join("missing.pack");
+        let err = PackFile::open(&missing).unwrap_err().to_string();
+        assert!(err.contains("missing.pack"), "{err}");
+    }
+
+    #[test]
+    fn every_byte_flip_is_an_error_or_a_consistent_pack() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = format::to_bytes(&testing::triangle_pack()).unwrap();
+        let p = dir.path().join("flip.pack");
+        for i in (format::HEADER_LEN..good.len()).step_by(3) {
+            let mut bad = good.clone();
+            bad[i] ^= 0x5A;
+            std::fs::write(&p, &bad).unwrap();
+            if let Ok(pf) = PackFile::open(&p) {
+                // Whatever survived validation must be internally consistent.
+                check_references(pf.pack()).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn inconsistent_references_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut pack = testing::triangle_pack();
+        pack.mesh_instances[0].mesh = 5;
+        let p = write(
+            dir.path(),
+            "dangling.pack",
+            &format::to_bytes(&pack).unwrap(),
+        );
+        let err = PackFile::open(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("dangling.pack") && err.contains("refers to mesh 5 of 1"),
+            "{err}"
+        );
+
+        let mut pack = testing::triangle_pack();
+        pack.meshes[0].submeshes[0].index_count = 6;
+        let p = write(dir.path(), "range.pack", &format::to_bytes(&pack).unwrap());
+        let err = PackFile::open(&p).unwrap_err().to_string();
+        assert!(err.contains("past the 3 indices"), "{err}");
+
+        let mut pack = testing::triangle_pack();
+        pack.meshes[0].vertex_count = 4;
+        let p = write(dir.path(), "short.pack", &format::to_bytes(&pack).unwrap());
+        let err = PackFile::open(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("positions holds 36 bytes, expected 48"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn mip_sizes() {
+        assert_eq!(mip_bytes(&ArchivedTextureFormat::Bc7Srgb, 1, 1), 16);
+        assert_eq!(mip_bytes(&ArchivedTextureFormat::Bc5Unorm, 8, 6), 64);
+        assert_eq!(mip_bytes(&ArchivedTextureFormat::Rgba8Unorm, 3, 2), 24);
+    }
+}
