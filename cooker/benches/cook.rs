@@ -1,0 +1,360 @@
+//! The cooker's speed benchmark (issue 2, "Speed"): one run reports cold cook time and MB/s,
+//! peak memory, no-op re-cook time, and `assimp info` on the same file as the peer.
+//!
+//! ```text
+//! cargo bench -p cooker --bench cook
+//! ```
+//!
+//! It generates `target/bench-data/grid-N.dae` once (`cooker/examples/gen_grid.rs`, N = 1000 by
+//! default: about 100 MB), then spawns the real `cooker` binary:
+//!
+//! 1. **cold**: `cooker build FILE --out DIR --timings` into an empty DIR, best of
+//!    `BENCH_COLD_REPS` (default 2); the phase table of the best run is printed;
+//! 2. **no-op**: the same command again with the pack in place, median of `BENCH_NOOP_REPS`
+//!    (default 5);
+//! 3. **peer**: `assimp info FILE` (Debian's assimp-utils), best of `BENCH_ASSIMP_REPS`
+//!    (default 1); skipped with a note when assimp is not installed.
+//!
+//! Peak memory is the maximum resident set size of each child, from `wait4(2)`. The input file
+//! is in the OS page cache for every run (it was just written or read), for the cooker and for
+//! assimp alike. The report is printed as markdown and written to
+//! `target/bench-data/cook-report.md`; `docs/BENCHMARKS.md` records the figures.
+//!
+//! Environment: `GRID_N` (grid size), `BENCH_COLD_REPS`, `BENCH_NOOP_REPS`, `BENCH_ASSIMP_REPS`.
+//! Targets (issue 2): cold cook at least 4× faster than assimp, peak memory under 3× the file
+//! size, no-op under 5 % of the cold cook. The benchmark reports; it asserts nothing.
+
+#[path = "../examples/gen_grid.rs"]
+#[allow(dead_code)]
+mod gen_grid;
+
+use std::fmt::Write as _;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A child that runs longer than this is killed and reported as failed.
+const CHILD_TIMEOUT: Duration = Duration::from_secs(900);
+
+/// What one child run cost.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    wall: Duration,
+    /// Peak resident set size in bytes.
+    max_rss: u64,
+    ok: bool,
+}
+
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|v| *v > 0)
+        .unwrap_or(default)
+}
+
+/// `target/` of this build: the bench runs as `target/<profile>/deps/cook-<hash>`.
+fn target_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.ancestors().nth(3).map(Path::to_path_buf))
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"))
+}
+
+/// Runs `cmd` with stdout and stderr going to `log`, and measures its wall time and peak RSS
+/// with `wait4`, so each child's peak is its own (RUSAGE_CHILDREN would give the maximum over all
+/// children so far).
+fn run(cmd: &mut Command, log: &Path) -> std::io::Result<Run> {
+    let out = File::create(log)?;
+    let err = out.try_clone()?;
+    let start = Instant::now();
+    let child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(out))
+        .stderr(Stdio::from(err))
+        .spawn()?;
+    let pid = child.id() as libc::pid_t;
+    loop {
+        let mut status: libc::c_int = 0;
+        // SAFETY: an all-zero rusage is a valid value of the plain C struct.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: `pid` is our own child, not yet reaped (std's `Child` never waited on it);
+        // `status` and `usage` are valid for writes.
+        let r = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut usage) };
+        if r == pid {
+            let wall = start.elapsed();
+            let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+            return Ok(Run {
+                wall,
+                max_rss: usage.ru_maxrss.max(0) as u64 * 1024,
+                ok,
+            });
+        }
+        if r < 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        if start.elapsed() > CHILD_TIMEOUT {
+            // SAFETY: plain syscall on our own child's pid, which is not reaped yet.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn secs(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 1.0 {
+        format!("{:.0} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
+fn mb(bytes: u64) -> f64 {
+    bytes as f64 / 1e6
+}
+
+fn best(runs: &[Run]) -> Option<Run> {
+    runs.iter().copied().filter(|r| r.ok).min_by_key(|r| r.wall)
+}
+
+fn median(runs: &[Run]) -> Option<Run> {
+    let mut ok: Vec<Run> = runs.iter().copied().filter(|r| r.ok).collect();
+    ok.sort_by_key(|r| r.wall);
+    ok.get(ok.len() / 2).copied()
+}
+
+fn packs_in(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "pack"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!("{cpu}, {cores} cores available")
+}
+
+fn main() {
+    if let Err(e) = bench() {
+        eprintln!("cook bench: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn bench() -> Result<(), Box<dyn std::error::Error>> {
+    let n = env_usize("GRID_N", 1000);
+    let cold_reps = env_usize("BENCH_COLD_REPS", 2);
+    let noop_reps = env_usize("BENCH_NOOP_REPS", 5);
+    let assimp_reps = env_usize("BENCH_ASSIMP_REPS", 1);
+    let data = target_dir().join("bench-data");
+    std::fs::create_dir_all(&data)?;
+    let dae = data.join(format!("grid-{n}.dae"));
+    if !dae.exists() {
+        let start = Instant::now();
+        let tmp = data.join(format!("grid-{n}.dae.tmp"));
+        let bytes = gen_grid::write_grid(&tmp, n)?;
+        std::fs::rename(&tmp, &dae)?;
+        eprintln!(
+            "generated {} ({:.1} MB) in {}",
+            dae.display(),
+            mb(bytes),
+            secs(start.elapsed())
+        );
+    }
+    let size = std::fs::metadata(&dae)?.len();
+    let cooker = env!("CARGO_BIN_EXE_cooker");
+    let out = data.join("cook-out");
+    let build = || {
+        let mut c = Command::new(cooker);
+        c.arg("build")
+            .arg(&dae)
+            .arg("--out")
+            .arg(&out)
+            .arg("--timings");
+        c
+    };
+
+    // 1. Cold cooks, each into an empty output folder.
+    let mut cold = Vec::new();
+    let mut best_log = String::new();
+    for i in 0..cold_reps {
+        let _ = std::fs::remove_dir_all(&out);
+        let log = data.join(format!("cold-{i}.log"));
+        let r = run(&mut build(), &log)?;
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        eprintln!(
+            "cold cook {}: {} ({}), peak {:.0} MB",
+            i + 1,
+            secs(r.wall),
+            if r.ok { "ok" } else { "FAILED" },
+            mb(r.max_rss)
+        );
+        if !r.ok {
+            eprintln!("{text}");
+        } else if best(&cold).is_none_or(|b| r.wall < b.wall) {
+            best_log = text;
+        }
+        cold.push(r);
+    }
+    let packs = packs_in(&out);
+    let Some(cold_best) = best(&cold) else {
+        return Err(format!("every cold cook failed; see {}", data.display()).into());
+    };
+    if packs.len() != 1 {
+        return Err(format!(
+            "expected one pack in {}, found {}",
+            out.display(),
+            packs.len()
+        )
+        .into());
+    }
+    let pack_size = std::fs::metadata(&packs[0])?.len();
+    let cold_peak = cold
+        .iter()
+        .filter(|r| r.ok)
+        .map(|r| r.max_rss)
+        .max()
+        .unwrap_or(0);
+
+    // 2. No-op re-cooks: the pack is in place, nothing may change.
+    let before = std::fs::metadata(&packs[0])?.modified()?;
+    let mut noop = Vec::new();
+    for i in 0..noop_reps {
+        let r = run(&mut build(), &data.join(format!("noop-{i}.log")))?;
+        noop.push(r);
+    }
+    let noop_med = median(&noop).ok_or("every no-op re-cook failed")?;
+    let untouched =
+        packs_in(&out).len() == 1 && std::fs::metadata(&packs[0])?.modified()? == before;
+
+    // 3. The peer.
+    let mut assimp = Vec::new();
+    let have_assimp = Command::new("assimp")
+        .arg("version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok();
+    if have_assimp {
+        for i in 0..assimp_reps {
+            let mut c = Command::new("assimp");
+            c.arg("info").arg(&dae);
+            let r = run(&mut c, &data.join(format!("assimp-{i}.log")))?;
+            eprintln!(
+                "assimp info {}: {} ({}), peak {:.0} MB",
+                i + 1,
+                secs(r.wall),
+                if r.ok { "ok" } else { "FAILED" },
+                mb(r.max_rss)
+            );
+            assimp.push(r);
+        }
+    }
+    let assimp_best = best(&assimp);
+
+    // The report.
+    let cold_s = cold_best.wall.as_secs_f64();
+    let yes = |b: bool| if b { "yes" } else { "**no**" };
+    let mut md = String::new();
+    let _ = writeln!(md, "Machine: {}.", machine());
+    let _ = writeln!(
+        md,
+        "Input: `{}`, {n} × {n} quads, {:.1} MB; pack {:.1} MB.\n",
+        dae.file_name().unwrap_or_default().to_string_lossy(),
+        mb(size),
+        mb(pack_size)
+    );
+    let _ = writeln!(md, "| measure | value | target | met |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| cold cook (best of {}) | {} = {:.1} MB/s | | |",
+        cold_reps,
+        secs(cold_best.wall),
+        mb(size) / cold_s
+    );
+    match assimp_best {
+        Some(a) => {
+            let ratio = a.wall.as_secs_f64() / cold_s;
+            let _ = writeln!(
+                md,
+                "| `assimp info` (best of {}) | {} = {:.1} MB/s | | |",
+                assimp_reps,
+                secs(a.wall),
+                mb(size) / a.wall.as_secs_f64()
+            );
+            let _ = writeln!(
+                md,
+                "| assimp / cooker | {ratio:.2}× | ≥ 4× | {} |",
+                yes(ratio >= 4.0)
+            );
+        }
+        None => {
+            let why = if have_assimp {
+                "failed"
+            } else {
+                "not installed"
+            };
+            let _ = writeln!(md, "| `assimp info` | {why} | | |");
+        }
+    }
+    let peak_ratio = cold_peak as f64 / size as f64;
+    let _ = writeln!(
+        md,
+        "| cooker peak RSS (max over cold cooks) | {:.0} MB = {:.2}× file | < 3× | {} |",
+        mb(cold_peak),
+        peak_ratio,
+        yes(peak_ratio < 3.0)
+    );
+    if let Some(a) = assimp_best {
+        let _ = writeln!(
+            md,
+            "| assimp peak RSS | {:.0} MB = {:.2}× file | | |",
+            mb(a.max_rss),
+            a.max_rss as f64 / size as f64
+        );
+    }
+    let noop_ratio = noop_med.wall.as_secs_f64() / cold_s;
+    let _ = writeln!(
+        md,
+        "| no-op re-cook (median of {}) | {} = {:.2} % of cold{} | < 5 % | {} |",
+        noop_reps,
+        secs(noop_med.wall),
+        noop_ratio * 100.0,
+        if untouched {
+            ""
+        } else {
+            " (**pack was rewritten**)"
+        },
+        yes(noop_ratio < 0.05 && untouched)
+    );
+    let _ = writeln!(
+        md,
+        "| no-op peak RSS | {:.0} MB | | |",
+        mb(noop_med.max_rss)
+    );
+    let _ = writeln!(md, "\n`cooker build --timings` of the best cold cook:\n");
+    let _ = writeln!(md, "```text\n{}\n```", best_log.trim_end());
+    println!("{md}");
+    let report = data.join("cook-report.md");
+    std::fs::write(&report, &md)?;
+    eprintln!("report written to {}", report.display());
+    Ok(())
+}
