@@ -16,3 +16,6 @@ pub mod testing;
 
 pub use gpu::{Capabilities, GpuContext};
 pub use pack::PackFile;
+pub mod camera;
+pub mod cull;
+pub mod scene;
