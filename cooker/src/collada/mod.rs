@@ -237,8 +237,8 @@ fn lower(path: &Path, doc: &roxmltree::Document) -> Result<Scene> {
     let (images, materials) = material::lower(&ctx)?;
     scene.images = images;
     scene.materials = materials;
-    nodes::lower(&ctx, &mut scene)?;
-    animation::lower(&ctx, &mut scene)?;
+    let targets = nodes::lower(&ctx, &mut scene)?;
+    animation::lower(&ctx, &mut scene, &targets)?;
     scene.warnings.extend(ctx.warnings.into_inner().unwrap());
     Ok(scene)
 }
