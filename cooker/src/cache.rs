@@ -1,1 +1,646 @@
-//! TODO
+//! Stages 1 and 6 of the cooker: the cache key (**hash**) and the pack file (**write**).
+//!
+//! # The key
+//!
+//! [`key`] is a blake3 hash over, in this order and each length-prefixed: a domain string,
+//! [`FORMAT_VERSION`](shadelab_format::FORMAT_VERSION), the cooker's `CARGO_PKG_VERSION`, the
+//! settings ([`Settings::to_bytes`]), the `.dae` file name and bytes, then for every file the
+//! document references ([`crate::collada::referenced_files`]), sorted by its path relative to
+//! the `.dae`'s folder, that path and the blake3 hash of its bytes, or a "missing" marker.
+//! Anything the pack depends on is in the key; nothing else is (not the folder the project
+//! lives in, not the time, not the thread count).
+//!
+//! # The cache folder
+//!
+//! A scene cooks to `<out>/<stem>-<first 16 hex digits of the key>.pack`. When that file exists
+//! and its header is valid (magic, version, length), the scene is up to date and nothing is
+//! written. Packs are written atomically ([`write_atomic`]): a temporary file with a unique
+//! name in the same folder, fsync, rename; so a crash or a second cooker running at the same
+//! time never leaves a partial pack under a pack's name.
+//!
+//! Next to the packs, `<stem>.manifest.json` remembers, per source file (by canonical path,
+//! since two folders may hold scenes of the same stem), the key, pack name and per-input hashes
+//! of its last cook. It serves the log only: it lets [`decide`] say *which* input changed, and
+//! lets the cooker remove the pack that a re-cook replaces (the previous pack of the same
+//! source, unless another source's entry names it). Packs of other sources are never touched.
+//! A lost or damaged manifest costs a less precise log line and one stale pack, never a wrong
+//! pack: the key alone decides whether to cook.
+
+use crate::collada;
+use crate::settings::Settings;
+use serde_json::{json, Map, Value};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// Domain separation for the key, so no other blake3 use can collide with it.
+pub const DOMAIN: &str = "shadelab cooker cache key v1";
+
+/// One input of a cook and the hash of its bytes (`None`: missing or unreadable).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Input {
+    /// Path relative to the `.dae`'s folder, `/`-separated (the `.dae` itself: its file name).
+    pub name: String,
+    pub hash: Option<[u8; 32]>,
+}
+
+/// A cache key and what went into it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Key {
+    pub hash: [u8; 32],
+    /// The `.dae` first, then the referenced files sorted by name.
+    pub inputs: Vec<Input>,
+    pub settings: Vec<u8>,
+}
+
+impl Key {
+    /// All 64 hex digits.
+    pub fn hex(&self) -> String {
+        hex(&self.hash)
+    }
+
+    /// The first 16 hex digits, as in pack file names.
+    pub fn short(&self) -> String {
+        self.hex()[..16].to_string()
+    }
+}
+
+/// Lower-case hex of bytes.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn name_relative_to(dir: &Path, file: &Path) -> String {
+    let rel = file.strip_prefix(dir).unwrap_or(file);
+    rel.components()
+        .map(|c| c.as_os_str().to_string_lossy())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+fn hash_file(path: &Path) -> Option<[u8; 32]> {
+    let file = std::fs::File::open(path).ok()?;
+    if !file.metadata().ok()?.is_file() {
+        return None;
+    }
+    let mut h = blake3::Hasher::new();
+    h.update_reader(file).ok()?;
+    Some(*h.finalize().as_bytes())
+}
+
+/// The cache key of a `.dae` whose bytes are `bytes` (see the module doc).
+pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
+    use rayon::prelude::*;
+    let dir = dae.parent().unwrap_or(Path::new(""));
+    let referenced: Vec<PathBuf> = match collada::text::decode(dae, bytes) {
+        Ok(text) => collada::referenced_files(dae, &text),
+        // Not text: the cook fails anyway, and the key covers the bytes.
+        Err(_) => Vec::new(),
+    };
+    let mut refs: Vec<Input> = referenced
+        .par_iter()
+        .map(|p| Input {
+            name: name_relative_to(dir, p),
+            hash: hash_file(p),
+        })
+        .collect();
+    refs.sort_by(|a, b| a.name.cmp(&b.name));
+    refs.dedup_by(|a, b| a.name == b.name);
+
+    let settings = settings.to_bytes();
+    let dae_name = dae
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut h = blake3::Hasher::new();
+    let field = |h: &mut blake3::Hasher, b: &[u8]| {
+        h.update(&(b.len() as u64).to_le_bytes());
+        h.update(b);
+    };
+    field(&mut h, DOMAIN.as_bytes());
+    field(&mut h, &shadelab_format::FORMAT_VERSION.to_le_bytes());
+    field(&mut h, env!("CARGO_PKG_VERSION").as_bytes());
+    field(&mut h, &settings);
+    field(&mut h, dae_name.as_bytes());
+    field(&mut h, bytes);
+    h.update(&(refs.len() as u64).to_le_bytes());
+    for r in &refs {
+        field(&mut h, r.name.as_bytes());
+        match &r.hash {
+            Some(x) => {
+                h.update(&[1]);
+                h.update(x);
+            }
+            None => {
+                h.update(&[0]);
+                h.update(b"missing");
+            }
+        }
+    }
+    let mut inputs = vec![Input {
+        name: dae_name,
+        hash: Some(*blake3::hash(bytes).as_bytes()),
+    }];
+    inputs.extend(refs);
+    Key {
+        hash: *h.finalize().as_bytes(),
+        inputs,
+        settings,
+    }
+}
+
+/// The file stem of a `.dae` (`scene` for `scene.DAE`).
+pub fn stem(dae: &Path) -> String {
+    dae.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into())
+}
+
+/// `<out>/<stem>-<key16>.pack`.
+pub fn pack_path(out: &Path, dae: &Path, key: &Key) -> PathBuf {
+    out.join(format!("{}-{}.pack", stem(dae), key.short()))
+}
+
+/// What is at a pack's path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PackState {
+    Missing,
+    /// Present, but its header is not a valid header of this format version, or its length
+    /// disagrees with the header.
+    Damaged,
+    Valid,
+}
+
+/// Checks a pack's header (magic, version, archive length against the file's) without
+/// reading the archive.
+pub fn pack_state(path: &Path) -> PackState {
+    let Ok(mut f) = std::fs::File::open(path) else {
+        return PackState::Missing;
+    };
+    let Ok(len) = f.metadata().map(|m| m.len()) else {
+        return PackState::Damaged;
+    };
+    let mut header = [0u8; shadelab_format::HEADER_LEN];
+    if f.read_exact(&mut header).is_err() {
+        return PackState::Damaged;
+    }
+    let version = u32::from_le_bytes([header[8], header[9], header[10], header[11]]);
+    let mut archive_len = [0u8; 8];
+    archive_len.copy_from_slice(&header[16..24]);
+    let archive_len = u64::from_le_bytes(archive_len);
+    let ok = header[..8] == shadelab_format::MAGIC
+        && version == shadelab_format::FORMAT_VERSION
+        && archive_len.checked_add(shadelab_format::HEADER_LEN as u64) == Some(len);
+    if ok {
+        PackState::Valid
+    } else {
+        PackState::Damaged
+    }
+}
+
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder (named from the
+/// target, the process id, a counter and the clock, so concurrent writers never share one),
+/// fsync, rename over `path`. On any error the temporary file is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let tmp = dir.join(format!(
+        ".{name}.{}-{}-{nanos:08x}.tmp",
+        std::process::id(),
+        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = (|| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    } else {
+        // Make the rename itself durable (best effort: not every platform can open a folder).
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    result
+}
+
+/// What the manifest remembers of a source's last cook.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Record {
+    pub key: String,
+    pub pack: String,
+    pub format_version: u32,
+    pub cooker_version: String,
+    pub settings: String,
+    /// (name, hex hash or `None` for missing), the `.dae` first.
+    pub inputs: Vec<(String, Option<String>)>,
+}
+
+impl Record {
+    fn new(key: &Key, pack: &Path) -> Record {
+        Record {
+            key: key.hex(),
+            pack: pack
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            format_version: shadelab_format::FORMAT_VERSION,
+            cooker_version: env!("CARGO_PKG_VERSION").into(),
+            settings: hex(&key.settings),
+            inputs: key
+                .inputs
+                .iter()
+                .map(|i| (i.name.clone(), i.hash.map(|h| hex(&h))))
+                .collect(),
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        let inputs: Vec<Value> = self
+            .inputs
+            .iter()
+            .map(|(n, h)| json!({ "path": n, "hash": h }))
+            .collect();
+        json!({
+            "key": self.key,
+            "pack": self.pack,
+            "format_version": self.format_version,
+            "cooker_version": self.cooker_version,
+            "settings": self.settings,
+            "inputs": inputs,
+        })
+    }
+
+    fn from_json(v: &Value) -> Option<Record> {
+        let s = |k: &str| v.get(k)?.as_str().map(str::to_string);
+        let inputs = v
+            .get("inputs")?
+            .as_array()?
+            .iter()
+            .map(|i| {
+                let name = i.get("path")?.as_str()?.to_string();
+                let hash = i.get("hash").and_then(Value::as_str).map(str::to_string);
+                Some((name, hash))
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(Record {
+            key: s("key")?,
+            pack: s("pack")?,
+            format_version: u32::try_from(v.get("format_version")?.as_u64()?).ok()?,
+            cooker_version: s("cooker_version")?,
+            settings: s("settings")?,
+            inputs,
+        })
+    }
+}
+
+/// `<out>/<stem>.manifest.json`.
+pub fn manifest_path(out: &Path, dae: &Path) -> PathBuf {
+    out.join(format!("{}.manifest.json", stem(dae)))
+}
+
+/// The manifest's name for a source: its canonical path where it has one.
+fn source_id(dae: &Path) -> String {
+    std::fs::canonicalize(dae)
+        .unwrap_or_else(|_| dae.to_path_buf())
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn read_manifest(path: &Path) -> Map<String, Value> {
+    std::fs::read(path)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<Value>(&b).ok())
+        .and_then(|v| v.get("scenes")?.as_object().cloned())
+        .unwrap_or_default()
+}
+
+/// The last cook of `dae` recorded in `out`, if any.
+pub fn previous(out: &Path, dae: &Path) -> Option<Record> {
+    let scenes = read_manifest(&manifest_path(out, dae));
+    Record::from_json(scenes.get(&source_id(dae))?)
+}
+
+/// Serialises read-modify-write of manifests within this process (scenes of the same stem can
+/// cook at the same time). Across processes the last writer wins, which loses at most a log
+/// detail.
+static MANIFEST_LOCK: Mutex<()> = Mutex::new(());
+
+/// Records a finished cook in the manifest and removes the pack it replaces (see the module
+/// doc). Errors here are returned for the log; the pack itself is already in place.
+pub fn record(out: &Path, dae: &Path, key: &Key, pack: &Path) -> std::io::Result<()> {
+    let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let path = manifest_path(out, dae);
+    let mut scenes = read_manifest(&path);
+    let id = source_id(dae);
+    let new = Record::new(key, pack);
+    let old = scenes.get(&id).and_then(Record::from_json);
+    scenes.insert(id.clone(), new.to_json());
+    if let Some(old) = old {
+        let still_named = scenes
+            .iter()
+            .any(|(k, v)| *k != id && v.get("pack").and_then(Value::as_str) == Some(&old.pack));
+        let stale = out.join(&old.pack);
+        if old.pack != new.pack && !still_named && !old.pack.contains(['/', '\\']) {
+            let _ = std::fs::remove_file(stale);
+        }
+    }
+    let text = serde_json::to_string_pretty(&json!({ "version": 1, "scenes": scenes }))
+        .map_err(std::io::Error::other)?;
+    write_atomic(&path, text.as_bytes())
+}
+
+/// Whether to cook, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Decision {
+    pub cook: bool,
+    /// One line for the log: "up to date", "--force", "inputs changed: a.png"…
+    pub reason: String,
+    /// More lines for `--why`: keys, and each changed input with its old and new hash.
+    pub details: Vec<String>,
+}
+
+/// Decides whether the pack at `pack` for `key` must be cooked, with the reason, from the
+/// pack's state and the source's previous manifest record.
+pub fn decide(pack: &Path, key: &Key, previous: Option<&Record>, force: bool) -> Decision {
+    let name = pack
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut details = vec![format!("key {}", key.hex())];
+    let state = pack_state(pack);
+    if force {
+        return Decision {
+            cook: true,
+            reason: "--force".into(),
+            details,
+        };
+    }
+    match state {
+        PackState::Valid => {
+            return Decision {
+                cook: false,
+                reason: "up to date".into(),
+                details,
+            }
+        }
+        PackState::Damaged => {
+            return Decision {
+                cook: true,
+                reason: format!("pack {name} is damaged (bad header)"),
+                details,
+            }
+        }
+        PackState::Missing => {}
+    }
+    let Some(prev) = previous else {
+        return Decision {
+            cook: true,
+            reason: format!("no pack for key {} (first cook)", key.short()),
+            details,
+        };
+    };
+    let was = prev.key.get(..16).unwrap_or(&prev.key).to_string();
+    if prev.key == key.hex() {
+        return Decision {
+            cook: true,
+            reason: format!("pack {name} was removed"),
+            details,
+        };
+    }
+    details.push(format!("previous key {}", prev.key));
+    let mut changed: Vec<String> = Vec::new();
+    let show = |h: &Option<String>| {
+        h.as_deref()
+            .map_or("missing".to_string(), |h| h[..h.len().min(16)].to_string())
+    };
+    let now: Vec<(String, Option<String>)> = key
+        .inputs
+        .iter()
+        .map(|i| (i.name.clone(), i.hash.map(|h| hex(&h))))
+        .collect();
+    for (n, h) in &now {
+        match prev.inputs.iter().find(|(pn, _)| pn == n) {
+            Some((_, ph)) if ph == h => {}
+            Some((_, ph)) => {
+                changed.push(n.clone());
+                details.push(format!("{n}: {} → {}", show(ph), show(h)));
+            }
+            None => {
+                changed.push(format!("{n} (new)"));
+                details.push(format!("{n}: new input, {}", show(h)));
+            }
+        }
+    }
+    for (pn, _) in &prev.inputs {
+        if !now.iter().any(|(n, _)| n == pn) {
+            changed.push(format!("{pn} (no longer referenced)"));
+            details.push(format!("{pn}: no longer referenced"));
+        }
+    }
+    if prev.settings != hex(&key.settings) {
+        changed.push("cook settings".into());
+    }
+    if prev.cooker_version != env!("CARGO_PKG_VERSION") {
+        changed.push(format!(
+            "cooker version ({} → {})",
+            prev.cooker_version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    if prev.format_version != shadelab_format::FORMAT_VERSION {
+        changed.push(format!(
+            "format version ({} → {})",
+            prev.format_version,
+            shadelab_format::FORMAT_VERSION
+        ));
+    }
+    let reason = if changed.is_empty() {
+        format!("no pack for key {} (was key {was})", key.short())
+    } else {
+        format!("inputs changed: {} (was key {was})", changed.join(", "))
+    };
+    Decision {
+        cook: true,
+        reason,
+        details,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings::TextureQuality;
+
+    fn dae(dir: &Path, texture: &str) -> (PathBuf, Vec<u8>) {
+        let path = dir.join("s.dae");
+        let text = format!("<COLLADA><library_images><image id=\"i\"><init_from>{texture}</init_from></image></library_images></COLLADA>");
+        std::fs::write(&path, &text).unwrap();
+        (path, text.into_bytes())
+    }
+
+    #[test]
+    fn key_covers_every_input() {
+        let dir = tempfile::tempdir().unwrap();
+        let (path, bytes) = dae(dir.path(), "tex/a.png");
+        let missing = key(&path, &bytes, &Settings::default());
+        assert_eq!(missing.inputs.len(), 2);
+        assert_eq!(
+            missing.inputs[1],
+            Input {
+                name: "tex/a.png".into(),
+                hash: None
+            }
+        );
+        std::fs::create_dir(dir.path().join("tex")).unwrap();
+        std::fs::write(dir.path().join("tex/a.png"), b"one").unwrap();
+        let one = key(&path, &bytes, &Settings::default());
+        assert_ne!(one.hash, missing.hash);
+        assert_eq!(one, key(&path, &bytes, &Settings::default()), "stable");
+        std::fs::write(dir.path().join("tex/a.png"), b"two").unwrap();
+        let two = key(&path, &bytes, &Settings::default());
+        assert_ne!(one.hash, two.hash);
+        let best = key(
+            &path,
+            &bytes,
+            &Settings {
+                texture_quality: TextureQuality::Best,
+            },
+        );
+        assert_ne!(best.hash, two.hash);
+        let mut other = bytes.clone();
+        other.push(b' ');
+        assert_ne!(key(&path, &other, &Settings::default()).hash, two.hash);
+        assert_eq!(
+            pack_path(Path::new("cache"), &path, &two),
+            Path::new("cache").join(format!("s-{}.pack", &two.hex()[..16]))
+        );
+    }
+
+    #[test]
+    fn key_does_not_depend_on_the_folder() {
+        let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        for d in [&a, &b] {
+            std::fs::write(d.path().join("t.png"), b"texels").unwrap();
+        }
+        let (pa, ba) = dae(a.path(), "t.png");
+        let (pb, bb) = dae(b.path(), "t.png");
+        assert_eq!(
+            key(&pa, &ba, &Settings::default()).hash,
+            key(&pb, &bb, &Settings::default()).hash
+        );
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temporary_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out").join("x.pack");
+        write_atomic(&target, b"first").unwrap();
+        write_atomic(&target, b"second").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"second");
+        let names: Vec<_> = std::fs::read_dir(dir.path().join("out"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("x.pack")]);
+        // A failing rename (the target is a folder) removes the temporary file.
+        let blocked = dir.path().join("out").join("blocked.pack");
+        std::fs::create_dir(&blocked).unwrap();
+        std::fs::write(blocked.join("keep"), b"").unwrap();
+        assert!(write_atomic(&blocked, b"data").is_err());
+        let mut names: Vec<_> = std::fs::read_dir(dir.path().join("out"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            vec![std::ffi::OsString::from("blocked.pack"), "x.pack".into()]
+        );
+    }
+
+    #[test]
+    fn header_check() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.pack");
+        assert_eq!(pack_state(&p), PackState::Missing);
+        let pack = shadelab_format::Pack {
+            source_name: "a.dae".into(),
+            source_hash: [0; 32],
+            cooker_version: "0".into(),
+            axis: shadelab_format::IDENTITY,
+            meshes: vec![],
+            materials: vec![],
+            textures: vec![],
+            nodes: vec![],
+            mesh_instances: vec![],
+            lights: vec![],
+            cameras: vec![],
+            animations: vec![],
+            world_aabb: shadelab_format::Aabb::EMPTY,
+            features: 0,
+            warnings: vec![],
+        };
+        let bytes = shadelab_format::to_bytes(&pack).unwrap();
+        std::fs::write(&p, &bytes).unwrap();
+        assert_eq!(pack_state(&p), PackState::Valid);
+        std::fs::write(&p, &bytes[..bytes.len() - 1]).unwrap();
+        assert_eq!(pack_state(&p), PackState::Damaged);
+        std::fs::write(&p, b"SHDL").unwrap();
+        assert_eq!(pack_state(&p), PackState::Damaged);
+    }
+
+    #[test]
+    fn decisions_say_what_changed() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cache");
+        std::fs::write(dir.path().join("t.png"), b"v1").unwrap();
+        let (path, bytes) = dae(dir.path(), "t.png");
+        let k1 = key(&path, &bytes, &Settings::default());
+        let p1 = pack_path(&out, &path, &k1);
+        let d = decide(&p1, &k1, previous(&out, &path).as_ref(), false);
+        assert!(d.cook && d.reason.contains("first cook"), "{d:?}");
+        write_atomic(&p1, b"not really a pack").unwrap();
+        record(&out, &path, &k1, &p1).unwrap();
+        assert!(decide(&p1, &k1, previous(&out, &path).as_ref(), false)
+            .reason
+            .contains("damaged"));
+        assert_eq!(decide(&p1, &k1, None, true).reason, "--force");
+
+        std::fs::write(dir.path().join("t.png"), b"v2").unwrap();
+        let k2 = key(&path, &bytes, &Settings::default());
+        let p2 = pack_path(&out, &path, &k2);
+        let d = decide(&p2, &k2, previous(&out, &path).as_ref(), false);
+        assert!(d.cook);
+        assert_eq!(
+            d.reason,
+            format!("inputs changed: t.png (was key {})", k1.short())
+        );
+        assert!(d.details.iter().any(|l| l.starts_with("t.png: ")), "{d:?}");
+        // Recording the new cook removes the pack it replaces.
+        write_atomic(&p2, b"x").unwrap();
+        record(&out, &path, &k2, &p2).unwrap();
+        assert!(!p1.exists() && p2.exists());
+        assert_eq!(previous(&out, &path).unwrap().key, k2.hex());
+    }
+}

@@ -1,1 +1,1164 @@
-//! TODO
+//! Stage 3, consolidate: each [`scene::Geometry`](crate::scene::Geometry) becomes one
+//! [`format::Mesh`], ready for the GPU.
+//!
+//! Per geometry, in this order (one function per step):
+//!
+//! 1. **attributes** ([`needs`]): the materials that the scene's instances bind to the
+//!    geometry's symbols decide which streams the mesh keeps: UVs only when one of them has a
+//!    texture, tangents only when one has a normal map. Normals and positions are always kept.
+//! 2. **normals** ([`part_normals`]): a part without normals gets angle-weighted normals
+//!    (each triangle adds its unit face normal times its angle at the corner to the vertices at
+//!    that *position*, so the surface is smooth across UV seams; no crease angle). Given
+//!    normals are normalised; zero-length or non-finite ones are replaced by the generated
+//!    normal of their vertex, so no normal is ever NaN.
+//! 3. **weld** ([`weld`]): the parts are merged into one vertex set, one submesh per material
+//!    symbol (parts with the same symbol share a submesh, in order of first appearance).
+//!    Vertices equal in every attribute the mesh keeps become one, compared by bit pattern
+//!    with −0.0 equal to 0.0, through a hash table of vertex indices (no per-corner copies).
+//!    Degenerate triangles (a repeated vertex or zero area, see [`degenerate`]) are dropped,
+//!    and only vertices of the remaining triangles are kept.
+//! 4. **tangents** ([`tangents`]): MikkTSpace (the `mikktspace` crate) per corner, for meshes
+//!    with a normal map only; corners whose tangents differ split their vertex.
+//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh,
+//!    then vertex-fetch order over the whole mesh (vertices in order of first use).
+//! 6. **pack** ([`pack`]): separate streams as blobs, u16 indices when
+//!    `vertex_count <= 65535`, mesh-space bounds per mesh and per submesh.
+//!
+//! Geometries are consolidated in parallel (rayon); the output does not depend on the
+//! schedule.
+
+use crate::error::{CookError, Result};
+use crate::scene::{Geometry, Part, Scene};
+use glam::Vec3;
+use rayon::prelude::*;
+use shadelab_format::{self as format, Aabb, Blob, IndexFormat};
+use std::path::Path;
+
+/// "No vertex yet" in remap tables.
+const NONE: u32 = u32::MAX;
+
+/// Which optional streams a mesh keeps, from the materials bound to it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Needs {
+    /// A bound material has a texture (any slot or a normal map).
+    pub uvs: bool,
+    /// A bound material has a normal map.
+    pub tangents: bool,
+}
+
+/// Per geometry (same order as `scene.geometries`), the materials (indices into
+/// `scene.materials`) that any instance binds to a symbol the geometry uses: sorted, unique.
+/// Unbound symbols get the fallback material, which has no textures, so it adds nothing here.
+pub fn bound_materials(scene: &Scene) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new(); scene.geometries.len()];
+    for inst in &scene.instances {
+        let Some(g) = scene.geometries.get(inst.geometry) else {
+            continue;
+        };
+        for (symbol, material) in &inst.bindings {
+            if *material < scene.materials.len()
+                && g.parts.iter().any(|p| p.material_symbol == *symbol)
+            {
+                out[inst.geometry].push(*material);
+            }
+        }
+    }
+    for m in &mut out {
+        m.sort_unstable();
+        m.dedup();
+    }
+    out
+}
+
+/// The streams that a set of materials needs.
+pub fn needs(scene: &Scene, materials: &[usize]) -> Needs {
+    let mut n = Needs::default();
+    for m in materials.iter().filter_map(|&i| scene.materials.get(i)) {
+        let textured = [m.emission, m.diffuse, m.specular]
+            .iter()
+            .any(|s| s.texture.is_some());
+        n.uvs |= textured || m.normal_map.is_some();
+        n.tangents |= m.normal_map.is_some();
+    }
+    n
+}
+
+/// Consolidates every geometry of the scene, in parallel. `meshes[i]` is `scene.geometries[i]`.
+/// A geometry whose triangles are all degenerate gives a mesh with no vertices and no
+/// submeshes (the encoder skips its instances).
+pub fn consolidate(scene: &Scene) -> Result<Vec<format::Mesh>> {
+    let bound = bound_materials(scene);
+    let results: Vec<Result<format::Mesh>> = scene
+        .geometries
+        .par_iter()
+        .zip(bound.par_iter())
+        .map(|(g, m)| consolidate_geometry(&scene.source, g, needs(scene, m)))
+        .collect();
+    // The first error in document order, whatever the schedule.
+    results.into_iter().collect()
+}
+
+/// Consolidates one geometry (steps 2–6 of the module doc).
+pub fn consolidate_geometry(file: &Path, g: &Geometry, needs: Needs) -> Result<format::Mesh> {
+    for part in &g.parts {
+        check_part(file, g, part)?;
+    }
+    let mut welded = weld(g, needs);
+    if needs.tangents {
+        welded = tangents(welded);
+    }
+    optimise(&mut welded);
+    Ok(pack(&g.id, welded))
+}
+
+/// The front end promises consistent parts; a broken promise is an error, not a panic.
+fn check_part(file: &Path, g: &Geometry, part: &Part) -> Result<()> {
+    let fail = |message: String| CookError::Element {
+        file: file.to_path_buf(),
+        line: 0,
+        element: format!("library_geometries/geometry[@id={}]", g.id),
+        message,
+    };
+    let n = part.positions.len();
+    if part.indices.len() % 3 != 0 {
+        return Err(fail(format!(
+            "part with material \"{}\" has {} indices, not a whole number of triangles",
+            part.material_symbol,
+            part.indices.len()
+        )));
+    }
+    if let Some(&i) = part.indices.iter().find(|&&i| i as usize >= n) {
+        return Err(fail(format!(
+            "index {i} out of range of {n} vertices (material \"{}\")",
+            part.material_symbol
+        )));
+    }
+    if part.normals.as_ref().is_some_and(|v| v.len() != n)
+        || part.uvs.as_ref().is_some_and(|v| v.len() != n)
+    {
+        return Err(fail(format!(
+            "part with material \"{}\" has streams of different lengths",
+            part.material_symbol
+        )));
+    }
+    Ok(())
+}
+
+/// True when a triangle has zero area at f32 precision: the sine of its angle at `a` is below
+/// 1e-7 (this includes repeated positions, where an edge has zero length). Computed in f64.
+pub fn degenerate(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> bool {
+    let d = |p: [f32; 3]| {
+        [
+            p[0] as f64 - a[0] as f64,
+            p[1] as f64 - a[1] as f64,
+            p[2] as f64 - a[2] as f64,
+        ]
+    };
+    let (e1, e2) = (d(b), d(c));
+    let cross = [
+        e1[1] * e2[2] - e1[2] * e2[1],
+        e1[2] * e2[0] - e1[0] * e2[2],
+        e1[0] * e2[1] - e1[1] * e2[0],
+    ];
+    let len2 = |v: [f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    !(len2(cross) > 1e-14 * len2(e1) * len2(e2))
+}
+
+/// -0.0 → 0.0, so both weld together (and the pack holds one spelling of zero).
+#[inline]
+fn canon(v: f32) -> f32 {
+    if v == 0.0 {
+        0.0
+    } else {
+        v
+    }
+}
+
+#[inline]
+fn hash_words(words: &[u32]) -> u64 {
+    // FxHash-style word mixing, then a murmur3 finaliser so low bits are usable as a slot.
+    let mut h: u64 = 0;
+    for &w in words {
+        h = (h.rotate_left(5) ^ w as u64).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^ (h >> 33)
+}
+
+/// An open-addressing hash set of vertex indices. The keys live in the caller's vertex
+/// arrays, so the table costs 8 bytes per vertex at most. Sized once for an upper bound of
+/// the entries, so it never grows and its load factor stays at or below one half.
+struct Table {
+    slots: Vec<u32>,
+    mask: usize,
+}
+
+impl Table {
+    fn new(max_entries: usize) -> Table {
+        let size = (max_entries.max(8) * 2).next_power_of_two();
+        Table {
+            slots: vec![NONE; size],
+            mask: size - 1,
+        }
+    }
+
+    /// The index equal to the key (`eq`), or the empty slot where the key belongs.
+    #[inline]
+    fn find(&self, hash: u64, eq: impl Fn(u32) -> bool) -> Result<u32, usize> {
+        let mut slot = hash as usize & self.mask;
+        loop {
+            let id = self.slots[slot];
+            if id == NONE {
+                return Err(slot);
+            }
+            if eq(id) {
+                return Ok(id);
+            }
+            slot = (slot + 1) & self.mask;
+        }
+    }
+
+    /// Fills an empty slot that [`Table::find`] returned.
+    #[inline]
+    fn set(&mut self, slot: usize, id: u32) {
+        self.slots[slot] = id;
+    }
+}
+
+/// Unit normals for a part's vertices: given ones normalised, missing or broken ones
+/// generated (angle-weighted, by position). Never NaN.
+pub fn part_normals(part: &Part) -> Vec<[f32; 3]> {
+    let unit = |n: [f32; 3]| {
+        let v = Vec3::from(n);
+        let l = v.length();
+        (l.is_finite() && l > 1e-20).then(|| (v / l).to_array())
+    };
+    match &part.normals {
+        Some(given) => {
+            let mut generated: Option<Vec<[f32; 3]>> = None;
+            given
+                .iter()
+                .enumerate()
+                .map(|(i, &n)| {
+                    unit(n).unwrap_or_else(|| {
+                        generated.get_or_insert_with(|| generate_normals(part))[i]
+                    })
+                })
+                .collect()
+        }
+        None => generate_normals(part),
+    }
+}
+
+/// Angle-weighted normals: every non-degenerate triangle adds its unit face normal times its
+/// interior angle at a corner to that corner's position (vertices at equal positions share the
+/// sum). A position whose sum cancels (two opposite faces) takes the normal of its first face;
+/// one in no triangle gets +Y.
+fn generate_normals(part: &Part) -> Vec<[f32; 3]> {
+    let p = &part.positions;
+    // Weld by position bits within the part.
+    let mut table = Table::new(p.len());
+    let mut rep: Vec<u32> = Vec::new(); // representative vertex per unique position
+    let key = |v: [f32; 3]| {
+        [
+            canon(v[0]).to_bits(),
+            canon(v[1]).to_bits(),
+            canon(v[2]).to_bits(),
+        ]
+    };
+    let pos_id: Vec<u32> = (0..p.len())
+        .map(|i| {
+            let k = key(p[i]);
+            match table.find(hash_words(&k), |id| key(p[rep[id as usize] as usize]) == k) {
+                Ok(id) => id,
+                Err(slot) => {
+                    let id = rep.len() as u32;
+                    rep.push(i as u32);
+                    table.set(slot, id);
+                    id
+                }
+            }
+        })
+        .collect();
+    drop(table);
+    let mut sum = vec![Vec3::ZERO; rep.len()];
+    let mut first = vec![Vec3::ZERO; rep.len()];
+    for t in part.indices.chunks_exact(3) {
+        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+        if degenerate(p[a], p[b], p[c]) {
+            continue;
+        }
+        let (pa, pb, pc) = (Vec3::from(p[a]), Vec3::from(p[b]), Vec3::from(p[c]));
+        let face = (pb - pa).cross(pc - pa).normalize_or_zero();
+        let angle = |o: Vec3, u: Vec3, v: Vec3| {
+            (u - o)
+                .normalize_or_zero()
+                .dot((v - o).normalize_or_zero())
+                .clamp(-1.0, 1.0)
+                .acos()
+        };
+        for (i, w) in [
+            (a, angle(pa, pb, pc)),
+            (b, angle(pb, pc, pa)),
+            (c, angle(pc, pa, pb)),
+        ] {
+            let id = pos_id[i] as usize;
+            sum[id] += face * w;
+            if first[id] == Vec3::ZERO {
+                first[id] = face;
+            }
+        }
+    }
+    let unit: Vec<[f32; 3]> = sum
+        .iter()
+        .zip(&first)
+        .map(|(s, f)| {
+            let n = s.normalize_or_zero();
+            if n != Vec3::ZERO {
+                n.to_array()
+            } else if *f != Vec3::ZERO {
+                f.to_array()
+            } else {
+                [0.0, 1.0, 0.0]
+            }
+        })
+        .collect();
+    pos_id.iter().map(|&id| unit[id as usize]).collect()
+}
+
+/// A welded, indexed mesh between the steps of this stage.
+#[derive(Debug, Clone, Default)]
+pub struct Welded {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    /// Present when the mesh keeps UVs.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// Present after [`tangents`].
+    pub tangents: Option<Vec<[f32; 4]>>,
+    pub indices: Vec<u32>,
+    /// (symbol, first index, index count), in order of first appearance of the symbol.
+    pub submeshes: Vec<(String, usize, usize)>,
+}
+
+impl Welded {
+    fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+}
+
+/// Merges the parts of a geometry into one welded vertex set (step 3). The parts' indices must
+/// be in range ([`check_part`]).
+pub fn weld(g: &Geometry, needs: Needs) -> Welded {
+    let upper: usize = g.parts.iter().map(|p| p.positions.len()).sum();
+    let mut out = Welded {
+        uvs: needs.uvs.then(Vec::new),
+        ..Welded::default()
+    };
+    let mut table = Table::new(upper);
+    // Symbols in order of first appearance.
+    let mut symbols: Vec<&str> = Vec::new();
+    for p in &g.parts {
+        if !symbols.contains(&p.material_symbol.as_str()) {
+            symbols.push(&p.material_symbol);
+        }
+    }
+    for symbol in symbols {
+        let first = out.indices.len();
+        for part in g.parts.iter().filter(|p| p.material_symbol == symbol) {
+            weld_part(part, &mut out, &mut table);
+        }
+        let count = out.indices.len() - first;
+        if count > 0 {
+            out.submeshes.push((symbol.to_string(), first, count));
+        }
+    }
+    out
+}
+
+fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
+    let normals = part_normals(part);
+    let mut remap = vec![NONE; part.positions.len()];
+    let p = &part.positions;
+    for t in part.indices.chunks_exact(3) {
+        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+        if degenerate(p[a], p[b], p[c]) {
+            continue;
+        }
+        let mut tri = [0u32; 3];
+        for (k, &i) in [a, b, c].iter().enumerate() {
+            if remap[i] == NONE {
+                let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
+                remap[i] = insert_vertex(out, table, p[i], normals[i], uv);
+            }
+            tri[k] = remap[i];
+        }
+        // Equal welded vertices mean equal positions, which `degenerate` has already dropped;
+        // the check stays so that the invariant does not rest on that reasoning alone.
+        if tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2] {
+            out.indices.extend_from_slice(&tri);
+        }
+    }
+}
+
+fn insert_vertex(
+    out: &mut Welded,
+    table: &mut Table,
+    p: [f32; 3],
+    n: [f32; 3],
+    uv: [f32; 2],
+) -> u32 {
+    let p = p.map(canon);
+    let n = n.map(canon);
+    // Non-finite UVs would weld by bits but sample garbage; they become 0.
+    let uv = uv.map(|v| if v.is_finite() { canon(v) } else { 0.0 });
+    let keep_uv = out.uvs.is_some();
+    let mut key = [0u32; 8];
+    for i in 0..3 {
+        key[i] = p[i].to_bits();
+        key[3 + i] = n[i].to_bits();
+    }
+    let len = if keep_uv {
+        key[6] = uv[0].to_bits();
+        key[7] = uv[1].to_bits();
+        8
+    } else {
+        6
+    };
+    let bits3 = |v: [f32; 3]| v.map(f32::to_bits);
+    let bits2 = |v: [f32; 2]| v.map(f32::to_bits);
+    let found = table.find(hash_words(&key[..len]), |id| {
+        let id = id as usize;
+        bits3(out.positions[id]) == bits3(p)
+            && bits3(out.normals[id]) == bits3(n)
+            && out.uvs.as_ref().is_none_or(|u| bits2(u[id]) == bits2(uv))
+    });
+    match found {
+        Ok(id) => id,
+        Err(slot) => {
+            let id = out.positions.len() as u32;
+            out.positions.push(p);
+            out.normals.push(n);
+            if let Some(u) = out.uvs.as_mut() {
+                u.push(uv);
+            }
+            table.set(slot, id);
+            id
+        }
+    }
+}
+
+/// MikkTSpace input: the welded mesh as a triangle list, tangents written per corner.
+struct Mikk<'a> {
+    w: &'a Welded,
+    uvs: &'a [[f32; 2]],
+    corner_tangents: Vec<[f32; 4]>,
+}
+
+impl Mikk<'_> {
+    fn vertex(&self, face: usize, vert: usize) -> usize {
+        self.w.indices[face * 3 + vert] as usize
+    }
+}
+
+impl mikktspace::Geometry for Mikk<'_> {
+    fn num_faces(&self) -> usize {
+        self.w.indices.len() / 3
+    }
+    fn num_vertices_of_face(&self, _face: usize) -> usize {
+        3
+    }
+    fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.w.positions[self.vertex(face, vert)]
+    }
+    fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+        self.w.normals[self.vertex(face, vert)]
+    }
+    fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+        self.uvs
+            .get(self.vertex(face, vert))
+            .copied()
+            .unwrap_or([0.0; 2])
+    }
+    fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
+        if let Some(t) = self.corner_tangents.get_mut(face * 3 + vert) {
+            *t = tangent;
+        }
+    }
+}
+
+/// A unit tangent with a ±1 sign: MikkTSpace's where it is usable, otherwise any unit vector
+/// perpendicular to the normal (degenerate UVs), so the shader never sees NaN.
+fn sane_tangent(t: [f32; 4], n: [f32; 3]) -> [f32; 4] {
+    let sign = if t[3] < 0.0 { -1.0 } else { 1.0 };
+    let v = Vec3::new(t[0], t[1], t[2]);
+    let l = v.length();
+    let v = if l.is_finite() && l > 1e-12 {
+        v / l
+    } else {
+        Vec3::from(n).any_orthonormal_vector()
+    };
+    [canon(v.x), canon(v.y), canon(v.z), sign]
+}
+
+/// Step 4: MikkTSpace tangents per corner; a vertex whose corners disagree is split, then
+/// the mesh is welded again on (vertex, tangent).
+pub fn tangents(w: Welded) -> Welded {
+    let corners = w.indices.len();
+    let uvs: &[[f32; 2]] = w.uvs.as_deref().unwrap_or(&[]);
+    let mut mikk = Mikk {
+        w: &w,
+        uvs,
+        corner_tangents: vec![[0.0; 4]; corners],
+    };
+    if corners == 0 || !mikktspace::generate_tangents(&mut mikk) {
+        // Nothing usable: fall back per corner below (all zero → perpendicular to the normal).
+        mikk.corner_tangents.iter_mut().for_each(|t| *t = [0.0; 4]);
+    }
+    let corner_tangents = mikk.corner_tangents;
+
+    let mut out = Welded {
+        uvs: w.uvs.as_ref().map(|_| Vec::new()),
+        tangents: Some(Vec::new()),
+        submeshes: w.submeshes.clone(),
+        ..Welded::default()
+    };
+    let mut source: Vec<u32> = Vec::new(); // old vertex of each new vertex
+    let mut new_tangents: Vec<[f32; 4]> = Vec::new();
+    let mut table = Table::new(corners);
+    let mut indices = Vec::with_capacity(corners);
+    for (corner, &v) in w.indices.iter().enumerate() {
+        let t = sane_tangent(corner_tangents[corner], w.normals[v as usize]);
+        let tb = t.map(f32::to_bits);
+        let key = [v, tb[0], tb[1], tb[2], tb[3]];
+        let found = table.find(hash_words(&key), |id| {
+            source[id as usize] == v && new_tangents[id as usize].map(f32::to_bits) == tb
+        });
+        let id = match found {
+            Ok(id) => id,
+            Err(slot) => {
+                let id = source.len() as u32;
+                source.push(v);
+                new_tangents.push(t);
+                table.set(slot, id);
+                id
+            }
+        };
+        indices.push(id);
+    }
+    drop(table);
+    out.indices = indices;
+    out.positions = source.iter().map(|&v| w.positions[v as usize]).collect();
+    out.normals = source.iter().map(|&v| w.normals[v as usize]).collect();
+    if let Some(u) = &w.uvs {
+        out.uvs = Some(source.iter().map(|&v| u[v as usize]).collect());
+    }
+    out.tangents = Some(new_tangents);
+    out
+}
+
+/// Step 5: meshopt vertex cache and overdraw per submesh, then vertex fetch order.
+pub fn optimise(w: &mut Welded) {
+    let n = w.vertex_count();
+    if n == 0 {
+        return;
+    }
+    let position_bytes = meshopt::typed_to_bytes(&w.positions);
+    for &(_, first, count) in &w.submeshes {
+        let range = &mut w.indices[first..first + count];
+        meshopt::optimize_vertex_cache_in_place(range, n);
+        if let Ok(adapter) = meshopt::VertexDataAdapter::new(position_bytes, 12, 0) {
+            meshopt::optimize_overdraw_in_place(range, &adapter, 1.05);
+        }
+    }
+    // Vertex fetch: number vertices in order of first use (every vertex is used).
+    let mut remap = vec![NONE; n];
+    let mut next = 0u32;
+    for i in w.indices.iter_mut() {
+        let r = &mut remap[*i as usize];
+        if *r == NONE {
+            *r = next;
+            next += 1;
+        }
+        *i = *r;
+    }
+    fn permute<T: Copy + Default>(v: &mut Vec<T>, remap: &[u32]) {
+        let mut out = vec![T::default(); v.len()];
+        for (old, &new) in remap.iter().enumerate() {
+            if let Some(slot) = out.get_mut(new as usize) {
+                *slot = v[old];
+            }
+        }
+        *v = out;
+    }
+    permute(&mut w.positions, &remap);
+    permute(&mut w.normals, &remap);
+    if let Some(u) = w.uvs.as_mut() {
+        permute(u, &remap);
+    }
+    if let Some(t) = w.tangents.as_mut() {
+        permute(t, &remap);
+    }
+}
+
+/// Step 6: the pack's mesh.
+pub fn pack(name: &str, w: Welded) -> format::Mesh {
+    let aabb_of = |indices: &[u32]| {
+        let mut b = Aabb::EMPTY;
+        for &i in indices {
+            b.extend(w.positions[i as usize]);
+        }
+        b
+    };
+    let mut aabb = Aabb::EMPTY;
+    for &p in &w.positions {
+        aabb.extend(p);
+    }
+    let submeshes = w
+        .submeshes
+        .iter()
+        .map(|(symbol, first, count)| format::Submesh {
+            first_index: *first as u32,
+            index_count: *count as u32,
+            material_symbol: symbol.clone(),
+            aabb: aabb_of(&w.indices[*first..first + count]),
+        })
+        .collect();
+    let vertex_count = w.vertex_count();
+    let (index_format, indices) = if vertex_count <= 65535 {
+        (IndexFormat::U16, u16_blob(&w.indices))
+    } else {
+        (
+            IndexFormat::U32,
+            Blob {
+                len: (w.indices.len() * 4) as u32,
+                words: w.indices.clone(),
+            },
+        )
+    };
+    format::Mesh {
+        name: name.to_string(),
+        vertex_count: vertex_count as u32,
+        positions: Blob::from_f32s(w.positions.as_flattened()),
+        normals: Blob::from_f32s(w.normals.as_flattened()),
+        tangents: w
+            .tangents
+            .as_ref()
+            .map(|t| Blob::from_f32s(t.as_flattened())),
+        uvs: w.uvs.as_ref().map(|u| Blob::from_f32s(u.as_flattened())),
+        index_format,
+        index_count: w.indices.len() as u32,
+        indices,
+        submeshes,
+        aabb,
+    }
+}
+
+/// Indices below 65536 as little-endian u16s, two per word.
+fn u16_blob(indices: &[u32]) -> Blob {
+    Blob {
+        words: indices
+            .chunks(2)
+            .map(|c| (c[0] & 0xffff) | (c.get(1).map_or(0, |&i| i & 0xffff) << 16))
+            .collect(),
+        len: (indices.len() * 2) as u32,
+    }
+}
+
+/// Reads a mesh's indices back as u32 (for tests and tools).
+pub fn indices_of(mesh: &format::Mesh) -> Vec<u32> {
+    let bytes = mesh.indices.to_bytes();
+    match mesh.index_format {
+        IndexFormat::U16 => bytes
+            .chunks_exact(2)
+            .map(|c| u16::from_le_bytes([c[0], c[1]]) as u32)
+            .collect(),
+        IndexFormat::U32 => bytes
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Instance, Material, Slot, TextureRef};
+
+    fn part(symbol: &str, positions: Vec<[f32; 3]>, indices: Vec<u32>) -> Part {
+        Part {
+            material_symbol: symbol.into(),
+            positions,
+            normals: None,
+            uvs: None,
+            indices,
+        }
+    }
+
+    fn geometry(parts: Vec<Part>) -> Geometry {
+        Geometry {
+            id: "g".into(),
+            parts,
+        }
+    }
+
+    fn mesh(parts: Vec<Part>, needs: Needs) -> format::Mesh {
+        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs).unwrap()
+    }
+
+    fn f32s(b: &Blob) -> Vec<f32> {
+        b.to_bytes()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect()
+    }
+
+    const CORNERS: [[f32; 3]; 8] = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [0.0, 1.0, 1.0],
+    ];
+    /// Counter-clockwise from outside, with the face normal.
+    const FACES: [([usize; 4], [f32; 3]); 6] = [
+        ([0, 3, 2, 1], [0.0, 0.0, -1.0]),
+        ([4, 5, 6, 7], [0.0, 0.0, 1.0]),
+        ([0, 1, 5, 4], [0.0, -1.0, 0.0]),
+        ([3, 7, 6, 2], [0.0, 1.0, 0.0]),
+        ([0, 4, 7, 3], [-1.0, 0.0, 0.0]),
+        ([1, 2, 6, 5], [1.0, 0.0, 0.0]),
+    ];
+
+    /// A unit cube as a triangle soup: 36 vertices, one per corner of each triangle (the worst
+    /// a front end could hand over), with per-face normals and per-face UVs when asked.
+    fn soup_cube(normals: bool, uvs: bool) -> Part {
+        let quad_uv = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let mut p = part("m", vec![], vec![]);
+        let (mut ns, mut ts) = (vec![], vec![]);
+        for (face, n) in FACES {
+            for k in [0, 1, 2, 0, 2, 3] {
+                p.indices.push(p.positions.len() as u32);
+                p.positions.push(CORNERS[face[k]]);
+                ns.push(n);
+                ts.push(quad_uv[k]);
+            }
+        }
+        p.normals = normals.then_some(ns);
+        p.uvs = uvs.then_some(ts);
+        p
+    }
+
+    #[test]
+    fn cube_with_face_normals_welds_to_24_vertices() {
+        let m = mesh(vec![soup_cube(true, false)], Needs::default());
+        assert_eq!(m.vertex_count, 24);
+        assert_eq!(m.index_count, 36);
+        assert_eq!(m.index_format, IndexFormat::U16);
+        assert!(m.uvs.is_none() && m.tangents.is_none());
+        assert_eq!(
+            m.aabb,
+            Aabb {
+                min: [0.0; 3],
+                max: [1.0; 3]
+            }
+        );
+    }
+
+    #[test]
+    fn cube_without_normals_welds_to_8_vertices_with_diagonal_normals() {
+        // Generated normals are smooth by position, so the 8 corners stay 8 vertices; the
+        // angle weighting (90° per face at every corner, however the quads are split) makes
+        // each normal the exact diagonal.
+        let m = mesh(vec![soup_cube(false, false)], Needs::default());
+        assert_eq!(m.vertex_count, 8);
+        let p = f32s(&m.positions);
+        let n = f32s(&m.normals);
+        for v in 0..8 {
+            let dir = Vec3::new(p[3 * v] - 0.5, p[3 * v + 1] - 0.5, p[3 * v + 2] - 0.5).normalize();
+            let got = Vec3::new(n[3 * v], n[3 * v + 1], n[3 * v + 2]);
+            assert!((got - dir).length() < 1e-5, "vertex {v}: {got} vs {dir}");
+        }
+    }
+
+    #[test]
+    fn uvs_kept_only_when_needed() {
+        // Per-face UVs on a cube with face normals: 24 vertices either way (the UVs do not
+        // split more), but the stream is only there when a material has a texture.
+        let with = mesh(
+            vec![soup_cube(true, true)],
+            Needs {
+                uvs: true,
+                tangents: false,
+            },
+        );
+        assert_eq!(with.vertex_count, 24);
+        assert_eq!(with.uvs.as_ref().unwrap().len, 24 * 8);
+        let without = mesh(vec![soup_cube(true, true)], Needs::default());
+        assert!(without.uvs.is_none());
+        // Without normals (generated smooth by position), UVs are what splits the 8 positions:
+        // with UVs kept, one vertex per distinct (position, UV) pair (20 of them: some corners
+        // have the same UV on two faces), with UVs dropped they weld back to 8.
+        let soup = soup_cube(false, true);
+        let pairs: std::collections::BTreeSet<_> = soup
+            .positions
+            .iter()
+            .zip(soup.uvs.as_ref().unwrap())
+            .map(|(p, t)| (p.map(f32::to_bits), t.map(f32::to_bits)))
+            .collect();
+        assert_eq!(pairs.len(), 20);
+        let gen_uv = mesh(
+            vec![soup_cube(false, true)],
+            Needs {
+                uvs: true,
+                tangents: false,
+            },
+        );
+        assert_eq!(gen_uv.vertex_count, 20);
+        let gen = mesh(vec![soup_cube(false, true)], Needs::default());
+        assert_eq!(gen.vertex_count, 8);
+    }
+
+    #[test]
+    fn negative_zero_welds_with_zero() {
+        let mut a = part(
+            "m",
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [-0.0, 0.0, -0.0],
+            ],
+            vec![0, 1, 2, 3, 1, 2],
+        );
+        a.normals = Some(vec![
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0],
+            [-0.0, 0.0, 1.0],
+            [0.0, -0.0, 1.0],
+        ]);
+        let m = mesh(vec![a], Needs::default());
+        assert_eq!(m.vertex_count, 3);
+        assert!(f32s(&m.positions)
+            .iter()
+            .all(|v| v.to_bits() != (-0.0f32).to_bits()));
+    }
+
+    #[test]
+    fn degenerate_triangles_and_unreferenced_vertices_are_dropped() {
+        let p = part(
+            "m",
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [2.0, 0.0, 0.0], // collinear with 0 and 1
+                [0.0, 0.0, 0.0], // same position as 0
+                [9.0, 9.0, 9.0], // unreferenced
+            ],
+            vec![
+                0, 1, 2, // kept
+                0, 0, 1, // repeated index
+                0, 1, 3, // zero area (collinear)
+                4, 0, 2, // repeated position
+            ],
+        );
+        let m = mesh(vec![p], Needs::default());
+        assert_eq!(m.index_count, 3);
+        assert_eq!(m.vertex_count, 3);
+        assert_eq!(
+            m.aabb,
+            Aabb {
+                min: [0.0; 3],
+                max: [1.0, 1.0, 0.0]
+            }
+        );
+        assert!(degenerate([0.0; 3], [1.0, 0.0, 0.0], [0.5, 1e-9, 0.0]));
+        assert!(!degenerate([0.0; 3], [1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0]));
+    }
+
+    #[test]
+    fn parts_merge_by_symbol_and_share_vertices() {
+        let quad = |s: &str, z: f32, flip: bool| {
+            let mut p = part(
+                s,
+                vec![[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]],
+                if flip {
+                    vec![0, 2, 1, 0, 3, 2]
+                } else {
+                    vec![0, 1, 2, 0, 2, 3]
+                },
+            );
+            p.normals = Some(vec![[0.0, 0.0, 1.0]; 4]);
+            p
+        };
+        // Two parts with symbol "a" (one triangle each, sharing an edge), one with "b".
+        let mut a1 = quad("a", 0.0, false);
+        a1.indices.truncate(3);
+        let mut a2 = quad("a", 0.0, false);
+        a2.indices.drain(..3);
+        let b = quad("b", 1.0, false);
+        let m = mesh(vec![a1, b, a2], Needs::default());
+        assert_eq!(m.submeshes.len(), 2);
+        assert_eq!(m.submeshes[0].material_symbol, "a");
+        assert_eq!(m.submeshes[0].index_count, 6);
+        assert_eq!(m.submeshes[1].material_symbol, "b");
+        assert_eq!(m.submeshes[1].first_index, 6);
+        assert_eq!(m.vertex_count, 8); // the shared edge of "a" welded
+        assert_eq!(
+            m.submeshes[0].aabb,
+            Aabb {
+                min: [0.0; 3],
+                max: [1.0, 1.0, 0.0]
+            }
+        );
+        assert_eq!(
+            m.submeshes[1].aabb,
+            Aabb {
+                min: [0.0, 0.0, 1.0],
+                max: [1.0; 3]
+            }
+        );
+    }
+
+    #[test]
+    fn broken_normals_are_repaired_never_nan() {
+        let mut p = part(
+            "m",
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            vec![0, 1, 2],
+        );
+        p.normals = Some(vec![[0.0, 0.0, 2.0], [0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]]);
+        let m = mesh(vec![p], Needs::default());
+        assert_eq!(
+            f32s(&m.normals),
+            vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]
+        );
+    }
+
+    #[test]
+    fn out_of_range_index_is_an_error() {
+        let p = part("m", vec![[0.0; 3]; 3], vec![0, 1, 3]);
+        let err = consolidate_geometry(Path::new("t.dae"), &geometry(vec![p]), Needs::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("geometry[@id=g]") && err.contains("index 3"),
+            "{err}"
+        );
+    }
+
+    /// A rows × cols grid of vertices (quads between them).
+    fn grid(rows: u32, cols: u32) -> Part {
+        let mut p = part("m", vec![], vec![]);
+        for r in 0..rows {
+            for c in 0..cols {
+                p.positions.push([c as f32, r as f32, 0.0]);
+            }
+        }
+        for r in 0..rows - 1 {
+            for c in 0..cols - 1 {
+                let i = r * cols + c;
+                p.indices
+                    .extend_from_slice(&[i, i + 1, i + cols + 1, i, i + cols + 1, i + cols]);
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn index_width_follows_vertex_count() {
+        let small = mesh(vec![grid(3, 21845)], Needs::default());
+        assert_eq!(small.vertex_count, 65535);
+        assert_eq!(small.index_format, IndexFormat::U16);
+        assert_eq!(small.indices.len, small.index_count * 2);
+        let big = mesh(vec![grid(2, 32768)], Needs::default());
+        assert_eq!(big.vertex_count, 65536);
+        assert_eq!(big.index_format, IndexFormat::U32);
+        assert_eq!(big.indices.len, big.index_count * 4);
+        assert_eq!(indices_of(&big).into_iter().max(), Some(65535));
+    }
+
+    /// Triangles as sets of positions, rotation-normalised, for order-independent comparison.
+    fn triangles(m: &format::Mesh) -> Vec<[[u32; 3]; 3]> {
+        let p = f32s(&m.positions);
+        let idx = indices_of(m);
+        let mut out: Vec<[[u32; 3]; 3]> = idx
+            .chunks_exact(3)
+            .map(|t| {
+                let v = |i: u32| {
+                    let i = i as usize * 3;
+                    [p[i].to_bits(), p[i + 1].to_bits(), p[i + 2].to_bits()]
+                };
+                let tri = [v(t[0]), v(t[1]), v(t[2])];
+                let k = (0..3).min_by_key(|&k| tri[k]).unwrap();
+                [tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]]
+            })
+            .collect();
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn optimisation_keeps_every_triangle_and_its_winding() {
+        let g = grid(20, 30);
+        let m = mesh(vec![g.clone()], Needs::default());
+        let identity = pack("g", {
+            let mut w = weld(&geometry(vec![g]), Needs::default());
+            w.tangents = None;
+            w
+        });
+        assert_eq!(m.index_count, 19 * 29 * 6);
+        assert_eq!(triangles(&m), triangles(&identity));
+        // Vertex fetch order: vertices appear in order of first use.
+        let mut seen = 0;
+        for i in indices_of(&m) {
+            assert!(i <= seen);
+            if i == seen {
+                seen += 1;
+            }
+        }
+    }
+
+    #[test]
+    fn tangents_follow_u_and_are_unit() {
+        let mut p = part(
+            "m",
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            vec![0, 1, 2, 0, 2, 3],
+        );
+        p.normals = Some(vec![[0.0, 0.0, 1.0]; 4]);
+        p.uvs = Some(vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]);
+        let m = mesh(
+            vec![p.clone()],
+            Needs {
+                uvs: true,
+                tangents: true,
+            },
+        );
+        assert_eq!(m.vertex_count, 4);
+        let t = f32s(m.tangents.as_ref().unwrap());
+        assert_eq!(t.len(), 16);
+        for v in t.chunks_exact(4) {
+            assert!(
+                (Vec3::new(v[0], v[1], v[2]) - Vec3::X).length() < 1e-5,
+                "{v:?}"
+            );
+            assert!(v[3] == 1.0 || v[3] == -1.0);
+        }
+        // No normal map, no tangents.
+        assert!(mesh(
+            vec![p],
+            Needs {
+                uvs: true,
+                tangents: false
+            }
+        )
+        .tangents
+        .is_none());
+    }
+
+    #[test]
+    fn tangents_without_uvs_are_finite() {
+        let m = mesh(
+            vec![soup_cube(true, false)],
+            Needs {
+                uvs: true,
+                tangents: true,
+            },
+        );
+        let t = f32s(m.tangents.as_ref().unwrap());
+        assert!(t.iter().all(|v| v.is_finite()));
+        assert!(t
+            .chunks_exact(4)
+            .all(|v| (Vec3::new(v[0], v[1], v[2]).length() - 1.0).abs() < 1e-5));
+    }
+
+    fn textured(id: &str, diffuse: Option<usize>, normal: Option<usize>) -> Material {
+        Material {
+            id: id.into(),
+            diffuse: Slot {
+                color: [1.0; 4],
+                texture: diffuse.map(|image| TextureRef { image }),
+            },
+            normal_map: normal.map(|image| TextureRef { image }),
+            ..Material::fallback()
+        }
+    }
+
+    #[test]
+    fn needs_come_from_instance_bindings() {
+        let scene = Scene {
+            geometries: vec![
+                geometry(vec![soup_cube(true, true)]),
+                geometry(vec![soup_cube(true, true)]),
+                geometry(vec![soup_cube(true, true)]),
+            ],
+            materials: vec![
+                textured("plain", None, None),
+                textured("tex", Some(0), None),
+                textured("bumpy", Some(0), Some(1)),
+            ],
+            instances: vec![
+                Instance {
+                    node: 0,
+                    geometry: 0,
+                    bindings: vec![("m".into(), 0)],
+                },
+                Instance {
+                    node: 0,
+                    geometry: 1,
+                    bindings: vec![("m".into(), 1)],
+                },
+                // A binding for a symbol the geometry does not use counts for nothing.
+                Instance {
+                    node: 0,
+                    geometry: 1,
+                    bindings: vec![("other".into(), 2)],
+                },
+                Instance {
+                    node: 0,
+                    geometry: 2,
+                    bindings: vec![("m".into(), 0)],
+                },
+                Instance {
+                    node: 0,
+                    geometry: 2,
+                    bindings: vec![("m".into(), 2)],
+                },
+            ],
+            ..Scene::default()
+        };
+        assert_eq!(bound_materials(&scene), vec![vec![0], vec![1], vec![0, 2]]);
+        let meshes = consolidate(&scene).unwrap();
+        assert!(meshes[0].uvs.is_none() && meshes[0].tangents.is_none());
+        assert!(meshes[1].uvs.is_some() && meshes[1].tangents.is_none());
+        assert!(meshes[2].uvs.is_some() && meshes[2].tangents.is_some());
+    }
+
+    #[test]
+    fn deterministic_across_thread_counts() {
+        let scene = Scene {
+            geometries: (0..8)
+                .map(|i| geometry(vec![grid(10 + i, 12), soup_cube(false, true)]))
+                .collect(),
+            ..Scene::default()
+        };
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| consolidate(&scene).unwrap())
+        };
+        assert_eq!(run(1), run(4));
+    }
+}

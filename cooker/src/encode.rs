@@ -1,1 +1,544 @@
-//! TODO
+//! Stage 5, encode: the scene, its consolidated meshes and its cooked textures become one
+//! [`format::Pack`].
+//!
+//! 1. **materials** ([`used_materials`]): the scene's materials that an instance binds to a
+//!    symbol its geometry uses, in document order; a submesh whose symbol no instance binds
+//!    gets the grey fallback material ([`Material::fallback`]), appended once at the end when
+//!    needed. Texture references become indices into the pack's textures.
+//! 2. **nodes**: copied in document order (parents before children; a parent that breaks that
+//!    order is dropped with a warning, so world matrices can be computed in one pass).
+//! 3. **mesh instances**: one per `<instance_geometry>` whose mesh has triangles, with one
+//!    material per submesh and world-space bounds: the node's world matrix (the product of
+//!    [`shadelab_format::local_matrix`] along the parent chain, with the pack's axis) applied to
+//!    the mesh box by Arvo's method, which gives the exact bounds of the transformed box.
+//! 4. **scene bounds, lights**: `world_aabb` is the union of the instance bounds; a point or
+//!    spot light without a finite radius (0, see SHADING.md) gets the diagonal of that box, or
+//!    1 m when the box is empty or a point.
+//! 5. **features**: the [`format::features`] bits the materials and lights call for.
+//!
+//! Everything here is sequential and ordered by the scene, so the pack is deterministic.
+
+use crate::consolidate::bound_materials;
+use crate::scene::{Material, Scene, Slot};
+use crate::textures::{Cooked, Usage};
+use glam::{Mat4, Vec4};
+use shadelab_format::{self as format, features, Aabb, LightKind, ShadingModel, NONE};
+
+/// The scene materials a pack holds (indices into `scene.materials`, ascending): those bound by
+/// an instance to a symbol its geometry uses.
+pub fn used_materials(scene: &Scene) -> Vec<usize> {
+    let mut used: Vec<usize> = bound_materials(scene).into_iter().flatten().collect();
+    used.sort_unstable();
+    used.dedup();
+    used
+}
+
+/// Bounds of `b` transformed by the affine matrix `m` (Arvo 1990): per output axis, the
+/// translation plus, per input axis, the smaller and larger of the two products. Exact for the
+/// transformed box, so it contains every transformed vertex.
+pub fn transform_aabb(m: &Mat4, b: &Aabb) -> Aabb {
+    if b.is_empty() {
+        return Aabb::EMPTY;
+    }
+    let t = m.w_axis;
+    let mut out = Aabb {
+        min: [t.x, t.y, t.z],
+        max: [t.x, t.y, t.z],
+    };
+    let cols = [m.x_axis, m.y_axis, m.z_axis];
+    for i in 0..3 {
+        for (j, col) in cols.iter().enumerate() {
+            let a = col[i];
+            let (e, f) = (a * b.min[j], a * b.max[j]);
+            out.min[i] += e.min(f);
+            out.max[i] += e.max(f);
+        }
+    }
+    out
+}
+
+fn slot(s: &Slot, textures: &Cooked) -> format::Slot {
+    format::Slot {
+        color: s.color,
+        texture: s
+            .texture
+            .and_then(|t| textures.index.get(&(t.image, Usage::Color)).copied())
+            .unwrap_or(NONE),
+    }
+}
+
+fn material(m: &Material, textures: &Cooked) -> format::Material {
+    format::Material {
+        name: m.id.clone(),
+        model: m.model,
+        emission: slot(&m.emission, textures),
+        diffuse: slot(&m.diffuse, textures),
+        specular: slot(&m.specular, textures),
+        shininess: m.shininess,
+        normal_map: m
+            .normal_map
+            .and_then(|t| textures.index.get(&(t.image, Usage::Normal)).copied())
+            .unwrap_or(NONE),
+        opacity: m.opacity,
+        double_sided: m.double_sided,
+    }
+}
+
+/// The feature bits of a pack's materials, lights and animations.
+pub fn feature_bits(pack: &format::Pack) -> u32 {
+    let mut bits = 0;
+    let lit = |c: [f32; 4]| c[..3].iter().any(|&v| v > 0.0);
+    for m in &pack.materials {
+        let mut set = |cond: bool, bit: u32| {
+            if cond {
+                bits |= bit;
+            }
+        };
+        set(m.diffuse.texture != NONE, features::DIFFUSE_TEXTURE);
+        set(m.specular.texture != NONE, features::SPECULAR_TEXTURE);
+        set(m.emission.texture != NONE, features::EMISSION_TEXTURE);
+        set(m.normal_map != NONE, features::NORMAL_MAP);
+        set(
+            matches!(m.model, ShadingModel::Phong | ShadingModel::Blinn)
+                && (m.specular.texture != NONE || lit(m.specular.color)),
+            features::SPECULAR,
+        );
+        set(
+            m.emission.texture != NONE || lit(m.emission.color),
+            features::EMISSION,
+        );
+        set(m.opacity < 1.0, features::TRANSPARENCY);
+    }
+    for l in &pack.lights {
+        bits |= match l.kind {
+            LightKind::Ambient => features::AMBIENT_LIGHT,
+            LightKind::Directional => features::DIRECTIONAL_LIGHT,
+            LightKind::Point => features::POINT_LIGHT,
+            LightKind::Spot => features::SPOT_LIGHT,
+        };
+    }
+    if !pack.animations.is_empty() {
+        bits |= features::ANIMATION;
+    }
+    bits
+}
+
+/// Assembles the pack. `meshes[i]` is the consolidated `scene.geometries[i]`; `textures` was
+/// cooked for [`used_materials`]. `source_hash` is the cache key.
+pub fn encode(
+    scene: &Scene,
+    meshes: Vec<format::Mesh>,
+    textures: Cooked,
+    source_hash: [u8; 32],
+) -> format::Pack {
+    let mut warnings = scene.warnings.clone();
+    warnings.extend(textures.warnings.iter().cloned());
+    let file = scene.source.display();
+
+    // 1. Materials.
+    let used = used_materials(scene);
+    let mut pack_index = vec![NONE; scene.materials.len()];
+    let mut materials: Vec<format::Material> = Vec::with_capacity(used.len() + 1);
+    for &m in &used {
+        pack_index[m] = materials.len() as u32;
+        materials.push(material(&scene.materials[m], &textures));
+    }
+    let mut default_material = NONE;
+
+    // 2. Nodes and their world matrices.
+    let mut nodes = scene.nodes.clone();
+    let mut world: Vec<Mat4> = Vec::with_capacity(nodes.len());
+    for (i, node) in nodes.iter_mut().enumerate() {
+        if node.parent != NONE && node.parent as usize >= i {
+            warnings.push(format!(
+                "{file}: node \"{}\" comes before its parent {}; it is made a root",
+                node.name, node.parent
+            ));
+            node.parent = NONE;
+        }
+        let local = format::local_matrix(&scene.axis, &node.ops);
+        world.push(match node.parent {
+            NONE => local,
+            p => world[p as usize] * local,
+        });
+    }
+
+    // 3. Mesh instances.
+    let mut mesh_instances = Vec::with_capacity(scene.instances.len());
+    let mut empty_warned = vec![false; meshes.len()];
+    for inst in &scene.instances {
+        let (Some(mesh), Some(w)) = (meshes.get(inst.geometry), world.get(inst.node as usize))
+        else {
+            warnings.push(format!(
+                "{file}: an instance names geometry {} at node {}, which do not exist; skipped",
+                inst.geometry, inst.node
+            ));
+            continue;
+        };
+        if mesh.submeshes.is_empty() {
+            if !std::mem::replace(&mut empty_warned[inst.geometry], true) {
+                warnings.push(format!(
+                    "{file}: geometry \"{}\" has no triangles left after consolidation; its instances are skipped",
+                    mesh.name
+                ));
+            }
+            continue;
+        }
+        let submesh_materials = mesh
+            .submeshes
+            .iter()
+            .map(|s| {
+                let bound = inst
+                    .bindings
+                    .iter()
+                    .find(|(symbol, _)| *symbol == s.material_symbol)
+                    .and_then(|(_, m)| pack_index.get(*m).copied())
+                    .filter(|&m| m != NONE);
+                bound.unwrap_or_else(|| {
+                    if default_material == NONE {
+                        default_material = materials.len() as u32;
+                        materials.push(material(&Material::fallback(), &textures));
+                    }
+                    default_material
+                })
+            })
+            .collect();
+        mesh_instances.push(format::MeshInstance {
+            node: inst.node,
+            mesh: inst.geometry as u32,
+            materials: submesh_materials,
+            world_aabb: transform_aabb(w, &mesh.aabb),
+        });
+    }
+
+    // 4. Scene bounds and light radii.
+    let world_aabb = mesh_instances
+        .iter()
+        .fold(Aabb::EMPTY, |b, i| b.union(&i.world_aabb));
+    let diagonal = world_aabb.diagonal();
+    let fallback_radius = if diagonal.is_finite() && diagonal > 0.0 {
+        diagonal
+    } else {
+        1.0
+    };
+    let node_ok = |n: u32, what: &str, name: &str, warnings: &mut Vec<String>| {
+        let ok = (n as usize) < nodes.len();
+        if !ok {
+            warnings.push(format!(
+                "{file}: {what} \"{name}\" names node {n}, which does not exist; skipped"
+            ));
+        }
+        ok
+    };
+    let mut lights = Vec::with_capacity(scene.lights.len());
+    for l in &scene.lights {
+        if !node_ok(l.node, "light", &l.name, &mut warnings) {
+            continue;
+        }
+        let mut l = l.clone();
+        if matches!(l.kind, LightKind::Point | LightKind::Spot)
+            && !(l.radius.is_finite() && l.radius > 0.0)
+        {
+            l.radius = fallback_radius;
+        }
+        lights.push(l);
+    }
+    let mut cameras = Vec::with_capacity(scene.cameras.len());
+    for c in &scene.cameras {
+        if node_ok(c.node, "camera", &c.name, &mut warnings) {
+            cameras.push(c.clone());
+        }
+    }
+    let mut animations = Vec::with_capacity(scene.animations.len());
+    for a in &scene.animations {
+        let op_ok = nodes
+            .get(a.node as usize)
+            .is_some_and(|n| (a.op as usize) < n.ops.len());
+        if op_ok {
+            animations.push(a.clone());
+        } else {
+            warnings.push(format!(
+                "{file}: an animation channel targets op {} of node {}, which does not exist; skipped",
+                a.op, a.node
+            ));
+        }
+    }
+
+    let mut pack = format::Pack {
+        source_name: scene
+            .source
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        source_hash,
+        cooker_version: env!("CARGO_PKG_VERSION").to_string(),
+        axis: scene.axis,
+        meshes,
+        materials,
+        textures: textures.textures,
+        nodes,
+        mesh_instances,
+        lights,
+        cameras,
+        animations,
+        world_aabb,
+        features: 0,
+        warnings,
+    };
+    // 5. Features.
+    pack.features = feature_bits(&pack);
+    pack
+}
+
+/// The world matrix of every node of a pack (rest pose), for tests and tools.
+pub fn world_matrices(pack: &format::Pack) -> Vec<Mat4> {
+    let mut out: Vec<Mat4> = Vec::with_capacity(pack.nodes.len());
+    for n in &pack.nodes {
+        let local = format::local_matrix(&pack.axis, &n.ops);
+        let parent = out
+            .get(n.parent as usize)
+            .copied()
+            .unwrap_or(Mat4::IDENTITY);
+        out.push(parent * local);
+    }
+    out
+}
+
+/// `p` transformed by `m` as a point.
+pub fn transform_point(m: &Mat4, p: [f32; 3]) -> [f32; 3] {
+    let v = *m * Vec4::new(p[0], p[1], p[2], 1.0);
+    [v.x, v.y, v.z]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::consolidate::consolidate;
+    use crate::scene::{Geometry, Instance, Part, TextureRef};
+    use shadelab_format::{Light, Node, TransformOp};
+
+    fn quad(symbol: &str) -> Part {
+        Part {
+            material_symbol: symbol.into(),
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            normals: Some(vec![[0.0, 0.0, 1.0]; 4]),
+            uvs: None,
+            indices: vec![0, 1, 2, 0, 2, 3],
+        }
+    }
+
+    fn node(name: &str, parent: u32, ops: Vec<TransformOp>) -> Node {
+        Node {
+            name: name.into(),
+            parent,
+            ops,
+        }
+    }
+
+    fn light(kind: LightKind, radius: f32) -> Light {
+        Light {
+            name: "l".into(),
+            node: 0,
+            kind,
+            color: [1.0; 3],
+            constant_attenuation: 1.0,
+            linear_attenuation: 0.0,
+            quadratic_attenuation: 0.0,
+            falloff_angle: 45.0,
+            falloff_exponent: 0.0,
+            radius,
+            direction: [0.0, 0.0, -1.0],
+        }
+    }
+
+    fn scene() -> Scene {
+        let red = Material {
+            id: "red".into(),
+            model: ShadingModel::Phong,
+            specular: Slot {
+                color: [0.5, 0.5, 0.5, 1.0],
+                texture: None,
+            },
+            ..Material::fallback()
+        };
+        let unused = Material {
+            id: "unused".into(),
+            diffuse: Slot {
+                color: [1.0; 4],
+                texture: Some(TextureRef { image: 0 }),
+            },
+            ..Material::fallback()
+        };
+        Scene {
+            source: "dir/s.dae".into(),
+            axis: format::IDENTITY,
+            unit: 1.0,
+            geometries: vec![Geometry {
+                id: "two".into(),
+                parts: vec![quad("a"), quad("b")],
+            }],
+            materials: vec![unused, red],
+            nodes: vec![
+                node("root", NONE, vec![TransformOp::Translate([10.0, 0.0, 0.0])]),
+                node("child", 0, vec![TransformOp::Rotate([0.0, 0.0, 1.0, 90.0])]),
+            ],
+            instances: vec![
+                Instance {
+                    node: 1,
+                    geometry: 0,
+                    bindings: vec![("a".into(), 1)],
+                },
+                Instance {
+                    node: 0,
+                    geometry: 0,
+                    bindings: vec![],
+                },
+            ],
+            lights: vec![
+                light(LightKind::Point, 0.0),
+                light(LightKind::Spot, 3.0),
+                light(LightKind::Ambient, 0.0),
+            ],
+            ..Scene::default()
+        }
+    }
+
+    fn pack_of(scene: &Scene) -> format::Pack {
+        let meshes = consolidate(scene).unwrap();
+        encode(scene, meshes, Cooked::default(), [1; 32])
+    }
+
+    #[test]
+    fn materials_bound_and_default_appended_once() {
+        let p = pack_of(&scene());
+        // Only "red" is bound; "unused" is left out; the default comes once, at the end.
+        let names: Vec<&str> = p.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, vec!["red", "default"]);
+        assert_eq!(p.mesh_instances.len(), 2);
+        assert_eq!(p.mesh_instances[0].materials, vec![0, 1]);
+        assert_eq!(p.mesh_instances[1].materials, vec![1, 1]);
+        assert_eq!(p.source_name, "s.dae");
+        assert_eq!(p.source_hash, [1; 32]);
+    }
+
+    #[test]
+    fn instance_bounds_follow_the_parent_chain() {
+        let p = pack_of(&scene());
+        // child: translate(10,0,0) · rotZ(90°): the unit quad [0,1]² goes to x ∈ [9, 10], y ∈ [0, 1].
+        let b = p.mesh_instances[0].world_aabb;
+        for (got, want) in b.min.iter().zip([9.0, 0.0, 0.0]) {
+            assert!((got - want).abs() < 1e-6, "{b:?}");
+        }
+        for (got, want) in b.max.iter().zip([10.0, 1.0, 0.0]) {
+            assert!((got - want).abs() < 1e-6, "{b:?}");
+        }
+        assert_eq!(
+            p.mesh_instances[1].world_aabb,
+            Aabb {
+                min: [10.0, 0.0, 0.0],
+                max: [11.0, 1.0, 0.0]
+            }
+        );
+        let w = p.world_aabb;
+        assert!((w.min[0] - 9.0).abs() < 1e-6 && w.max[0] == 11.0 && w.max[1] == 1.0);
+    }
+
+    #[test]
+    fn axis_conversion_applies_to_node_transforms() {
+        // Z_UP at 0.01 m per unit: the translation (0, 0, 100) in the file is 1 m up (+Y).
+        let mut s = scene();
+        s.axis = [
+            1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ]
+        .map(|v| v * 0.01);
+        s.axis[15] = 1.0;
+        s.nodes[0].ops = vec![TransformOp::Translate([0.0, 0.0, 100.0])];
+        s.instances.truncate(0);
+        s.instances.push(Instance {
+            node: 0,
+            geometry: 0,
+            bindings: vec![],
+        });
+        let p = pack_of(&s);
+        let b = p.mesh_instances[0].world_aabb;
+        assert!(
+            (b.min[1] - 1.0).abs() < 1e-6 && (b.max[1] - 2.0).abs() < 1e-6,
+            "{b:?}"
+        );
+    }
+
+    #[test]
+    fn arvo_contains_every_transformed_corner() {
+        let m = Mat4::from_scale_rotation_translation(
+            glam::Vec3::new(2.0, -1.0, 0.5),
+            glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 2.0),
+            glam::Vec3::new(5.0, -3.0, 7.0),
+        );
+        let b = Aabb {
+            min: [-1.0, 0.0, 2.0],
+            max: [3.0, 4.0, 2.5],
+        };
+        let t = transform_aabb(&m, &b);
+        let mut exact = Aabb::EMPTY;
+        for k in 0..8 {
+            let c = [
+                if k & 1 == 0 { b.min[0] } else { b.max[0] },
+                if k & 2 == 0 { b.min[1] } else { b.max[1] },
+                if k & 4 == 0 { b.min[2] } else { b.max[2] },
+            ];
+            exact.extend(transform_point(&m, c));
+        }
+        for i in 0..3 {
+            assert!(
+                (t.min[i] - exact.min[i]).abs() < 1e-5 && (t.max[i] - exact.max[i]).abs() < 1e-5
+            );
+        }
+        assert!(transform_aabb(&m, &Aabb::EMPTY).is_empty());
+    }
+
+    #[test]
+    fn lights_without_radius_get_the_scene_diagonal() {
+        let p = pack_of(&scene());
+        let d = p.world_aabb.diagonal();
+        assert!(d > 2.0);
+        assert_eq!(p.lights[0].radius, d);
+        assert_eq!(p.lights[1].radius, 3.0);
+        assert_eq!(p.lights[2].radius, 0.0, "ambient lights have no volume");
+        // An empty scene: 1 m.
+        let mut s = scene();
+        s.instances.clear();
+        assert_eq!(pack_of(&s).lights[0].radius, 1.0);
+    }
+
+    #[test]
+    fn features_and_node_order() {
+        let p = pack_of(&scene());
+        assert_eq!(
+            p.features,
+            features::SPECULAR
+                | features::POINT_LIGHT
+                | features::SPOT_LIGHT
+                | features::AMBIENT_LIGHT
+        );
+        let mut s = scene();
+        s.nodes[0].parent = 1; // a parent after its child
+        let p = pack_of(&s);
+        assert_eq!(p.nodes[0].parent, NONE);
+        assert!(p.warnings.iter().any(|w| w.contains("before its parent")));
+        for (i, n) in p.nodes.iter().enumerate() {
+            assert!(n.parent == NONE || (n.parent as usize) < i);
+        }
+    }
+
+    #[test]
+    fn deterministic() {
+        let a = format::to_bytes(&pack_of(&scene())).unwrap();
+        let b = format::to_bytes(&pack_of(&scene())).unwrap();
+        assert_eq!(a, b);
+    }
+}

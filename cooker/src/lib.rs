@@ -17,12 +17,15 @@
 //! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
 //! is deterministic: the same inputs give the same bytes.
 
+pub mod build;
 pub mod cache;
 pub mod collada;
 pub mod consolidate;
 pub mod encode;
 pub mod error;
+pub mod inspect;
 pub mod scene;
+pub mod settings;
 pub mod textures;
 pub mod timings;
 
