@@ -18,4 +18,6 @@ pub use gpu::{Capabilities, GpuContext};
 pub use pack::PackFile;
 pub mod camera;
 pub mod cull;
+pub mod renderer;
 pub mod scene;
+pub mod shaders;

@@ -1,0 +1,824 @@
+//! The scene on the GPU, shared by every technique: the pack's meshes and textures (uploaded
+//! once, straight from the map), the materials, the per-frame buffers (frame constants, draws,
+//! lights, per-draw light lists) and the culled, sorted draw list.
+//!
+//! # Bind groups (WGSL: `shaders/scene.inc.wgsl`)
+//!
+//! | group | binding | what | rebuilt |
+//! |---|---|---|---|
+//! | 0 | 0 | `Frame` uniform: eye-relative view-projection, ambient, viewport | per frame (contents) |
+//! | 0 | 1 | `array<Draw>`: model (eye-relative), normal matrix, material, light range | per frame |
+//! | 0 | 2 | `array<Light>`: the lights reaching the view, eye-relative | per frame |
+//! | 0 | 3 | `array<u32>`: per-draw light lists (indices into 2) | per frame |
+//! | 0 | 4 | `array<Material>` | once |
+//! | 1 | 0–4 | a material's diffuse, specular, emission and normal textures, sampler | once per material |
+//!
+//! Storage buffers grow (by doubling) when a frame needs more; there is no fixed limit on
+//! draws, lights, or lights per draw.
+//!
+//! # The frame ([`GpuScene::prepare`])
+//!
+//! 1. frustum-cull instances by their world boxes, and lights by their spheres;
+//! 2. for each visible instance, its light list: every directional light, and every point or
+//!    spot light whose sphere touches the instance's box;
+//! 3. one draw per (instance, submesh), its model matrix made eye-relative in f64;
+//! 4. opaque draws first, grouped by pipeline and material; transparent ones after, back to
+//!    front by the distance of their box centre along the view;
+//! 5. upload the four per-frame buffers.
+
+use glam::{DMat3, DMat4, Mat4};
+use shadelab_format::ArchivedPack;
+
+use crate::camera::View;
+use crate::cull::{Counters, Frustum};
+use crate::gpu::GpuContext;
+use crate::pack::{self, GpuMesh, GpuTexture};
+use crate::scene::{GpuLight, GpuMaterial, LightKind, Scene};
+use crate::shaders::{SurfaceVariant, DRAW_NEGATIVE_DETERMINANT};
+
+/// `Frame` in scene.inc.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuFrame {
+    pub view_proj: [f32; 16],
+    pub ambient: [f32; 4],
+    pub viewport: [f32; 4],
+    pub light_count: u32,
+    pub draw_count: u32,
+    pub time: f32,
+    pub flags: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuFrame>() == 112);
+
+/// `Draw` in scene.inc.wgsl (std430: mat3x3 columns padded to 16 bytes).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuDraw {
+    pub model: [f32; 16],
+    pub normal_matrix: [[f32; 4]; 3],
+    pub material: u32,
+    pub light_offset: u32,
+    pub light_count: u32,
+    pub flags: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuDraw>() == 128);
+
+/// One draw of the frame's list.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrawItem {
+    /// Index into the draw buffer; drawn as instance `draw..draw + 1`.
+    pub draw: u32,
+    pub mesh: u32,
+    pub first_index: u32,
+    pub index_count: u32,
+    pub material: u32,
+    /// Shader variant: material features (limited to what the mesh has) + the scene's light
+    /// kinds.
+    pub variant: SurfaceVariant,
+    pub double_sided: bool,
+    /// The world matrix mirrors (negative determinant): front faces wind clockwise.
+    pub mirrored: bool,
+    pub transparent: bool,
+    /// Distance of the instance's box centre along the view direction.
+    pub depth: f32,
+}
+
+impl DrawItem {
+    /// What a pipeline depends on besides the technique.
+    pub fn pipeline_key(&self) -> PipelineKey {
+        PipelineKey {
+            variant: self.variant,
+            double_sided: self.double_sided,
+            mirrored: self.mirrored,
+        }
+    }
+}
+
+/// The state a surface pipeline is built for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PipelineKey {
+    pub variant: SurfaceVariant,
+    pub double_sided: bool,
+    pub mirrored: bool,
+}
+
+impl PipelineKey {
+    pub fn primitive(&self) -> wgpu::PrimitiveState {
+        wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            strip_index_format: None,
+            front_face: if self.mirrored {
+                wgpu::FrontFace::Cw
+            } else {
+                wgpu::FrontFace::Ccw
+            },
+            cull_mode: if self.double_sided {
+                None
+            } else {
+                Some(wgpu::Face::Back)
+            },
+            unclipped_depth: false,
+            polygon_mode: wgpu::PolygonMode::Fill,
+            conservative: false,
+        }
+    }
+}
+
+const POSITION: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x3];
+const NORMAL: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
+const UV: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x2];
+const TANGENT: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![3 => Float32x4];
+
+/// The vertex buffer layouts of a variant, in slot order (see [`GpuScene::draw`]).
+pub fn vertex_layouts(variant: SurfaceVariant) -> Vec<wgpu::VertexBufferLayout<'static>> {
+    let layout = |stride, attributes: &'static [wgpu::VertexAttribute]| wgpu::VertexBufferLayout {
+        array_stride: stride,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes,
+    };
+    let mut v = vec![layout(12, &POSITION), layout(12, &NORMAL)];
+    if variant.uses_uvs() {
+        v.push(layout(8, &UV));
+    }
+    if variant.has(SurfaceVariant::NORMAL_MAP) {
+        v.push(layout(16, &TANGENT));
+    }
+    v
+}
+
+/// A storage buffer that grows.
+struct Growable {
+    buffer: wgpu::Buffer,
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+}
+
+impl Growable {
+    fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages) -> Growable {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: 256,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Growable {
+            buffer,
+            label,
+            usage,
+        }
+    }
+
+    /// Writes `bytes`, growing first when needed. Returns true when the buffer was replaced.
+    fn write(&mut self, ctx: &GpuContext, bytes: &[u8]) -> bool {
+        let need = (bytes.len() as u64)
+            .max(4)
+            .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        let mut grew = false;
+        if need > self.buffer.size() {
+            let size = need
+                .next_power_of_two()
+                .min(ctx.caps.limits.max_storage_buffer_binding_size)
+                .max(need);
+            self.buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size,
+                usage: self.usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            grew = true;
+        }
+        if !bytes.is_empty() {
+            let padded = bytes.len() as u64 % wgpu::COPY_BUFFER_ALIGNMENT != 0;
+            if padded {
+                let mut v = bytes.to_vec();
+                v.resize(need as usize, 0);
+                ctx.queue.write_buffer(&self.buffer, 0, &v);
+            } else {
+                ctx.queue.write_buffer(&self.buffer, 0, bytes);
+            }
+        }
+        grew
+    }
+}
+
+/// What one frame draws, prepared on the CPU and uploaded.
+#[derive(Debug, Clone)]
+pub struct FrameData {
+    pub view: View,
+    pub width: u32,
+    pub height: u32,
+    /// Eye-relative view-projection.
+    pub view_proj: Mat4,
+    /// Opaque draws first, then transparent ones (back to front).
+    pub items: Vec<DrawItem>,
+    pub opaque_count: usize,
+    pub counters: Counters,
+    /// The lights uploaded this frame (those reaching the view), eye-relative, in buffer
+    /// order; deferred techniques draw their volumes.
+    pub lights: Vec<GpuLight>,
+    /// Light-kind bits of the scene (every draw's variant includes them).
+    pub light_variant: SurfaceVariant,
+}
+
+impl FrameData {
+    pub fn opaque(&self) -> &[DrawItem] {
+        &self.items[..self.opaque_count.min(self.items.len())]
+    }
+    pub fn transparent(&self) -> &[DrawItem] {
+        &self.items[self.opaque_count.min(self.items.len())..]
+    }
+}
+
+/// The scene's GPU resources.
+pub struct GpuScene {
+    pub meshes: Vec<Option<GpuMesh>>,
+    pub textures: Vec<GpuTexture>,
+    pub materials: Vec<GpuMaterial>,
+    pub frame_layout: wgpu::BindGroupLayout,
+    pub material_layout: wgpu::BindGroupLayout,
+    pub material_bind_groups: Vec<wgpu::BindGroup>,
+    /// A bind group for group 1 with the placeholder textures (for passes that bind no
+    /// material).
+    pub empty_material_bind_group: wgpu::BindGroup,
+    frame_buffer: wgpu::Buffer,
+    draws: Growable,
+    lights: Growable,
+    light_indices: Growable,
+    material_buffer: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    /// Bytes of vertex, index and texture data uploaded from the pack.
+    pub uploaded_bytes: u64,
+    /// Things that were degraded (refused textures…), already printed.
+    pub warnings: Vec<String>,
+    /// Light-kind bits of the scene.
+    pub light_variant: SurfaceVariant,
+}
+
+fn solid_texture(
+    ctx: &GpuContext,
+    label: &str,
+    format: wgpu::TextureFormat,
+    rgba: [u8; 4],
+) -> GpuTexture {
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    ctx.queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        &rgba,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4),
+            rows_per_image: Some(1),
+        },
+        wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+    );
+    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    GpuTexture {
+        texture,
+        view,
+        bytes: 4,
+    }
+}
+
+fn storage_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+impl GpuScene {
+    /// Uploads the pack's meshes and textures and builds the materials. Textures the adapter
+    /// cannot take (BC without the feature, odd sizes) are replaced by placeholders, each with
+    /// a printed warning.
+    pub fn new(ctx: &GpuContext, pack: &ArchivedPack, scene: &Scene) -> GpuScene {
+        let device = &ctx.device;
+        let mut warnings = Vec::new();
+        let meshes: Vec<Option<GpuMesh>> = pack
+            .meshes
+            .iter()
+            .enumerate()
+            .map(|(i, m)| pack::upload_mesh(device, i, m))
+            .collect();
+        let white = solid_texture(
+            ctx,
+            "placeholder white",
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+            [255; 4],
+        );
+        let flat = solid_texture(
+            ctx,
+            "placeholder flat normal",
+            wgpu::TextureFormat::Rgba8Unorm,
+            [128, 128, 255, 255],
+        );
+        let missing = |ctx: &GpuContext, i: usize| {
+            solid_texture(
+                ctx,
+                &format!("placeholder for texture {i}"),
+                wgpu::TextureFormat::Rgba8UnormSrgb,
+                [255, 0, 255, 255],
+            )
+        };
+        let mut textures = Vec::with_capacity(pack.textures.len());
+        for (i, t) in pack.textures.iter().enumerate() {
+            match pack::upload_texture(device, &ctx.queue, i, t, ctx.caps.bc()) {
+                Ok(t) => textures.push(t),
+                Err(e) => {
+                    let msg = format!("{e}: drawn with a magenta placeholder");
+                    eprintln!("warning: {msg}");
+                    warnings.push(msg);
+                    textures.push(missing(ctx, i));
+                }
+            }
+        }
+        let uploaded_bytes = meshes.iter().flatten().map(|m| m.bytes).sum::<u64>()
+            + textures.iter().map(|t| t.bytes).sum::<u64>();
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("material sampler"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            address_mode_w: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            anisotropy_clamp: 8,
+            ..Default::default()
+        });
+        let vf = wgpu::ShaderStages::VERTEX_FRAGMENT;
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene frame bind group layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: vf,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: wgpu::BufferSize::new(
+                            std::mem::size_of::<GpuFrame>() as u64
+                        ),
+                    },
+                    count: None,
+                },
+                storage_entry(1, vf),
+                storage_entry(2, vf),
+                storage_entry(3, vf),
+                storage_entry(4, vf),
+            ],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene material bind group layout"),
+            entries: &[
+                texture_entry(0),
+                texture_entry(1),
+                texture_entry(2),
+                texture_entry(3),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::new).collect();
+        let tex = |t: Option<u32>, fallback: &GpuTexture| -> wgpu::TextureView {
+            t.and_then(|i| textures.get(i as usize))
+                .map(|t| t.view.clone())
+                .unwrap_or_else(|| fallback.view.clone())
+        };
+        let material_group = |label: &str, views: [wgpu::TextureView; 4]| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout: &material_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&views[0]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&views[1]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(&views[2]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(&views[3]),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
+                ],
+            })
+        };
+        let material_bind_groups = scene
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                material_group(
+                    &format!("material {i} {} bind group", m.name),
+                    [
+                        tex(m.diffuse.texture, &white),
+                        tex(m.specular.texture, &white),
+                        tex(m.emission.texture, &white),
+                        tex(m.normal_map, &flat),
+                    ],
+                )
+            })
+            .collect();
+        let empty_material_bind_group = material_group(
+            "empty material bind group",
+            [
+                white.view.clone(),
+                white.view.clone(),
+                white.view.clone(),
+                flat.view.clone(),
+            ],
+        );
+        let material_bytes: Vec<u8> = if materials.is_empty() {
+            vec![0; std::mem::size_of::<GpuMaterial>()]
+        } else {
+            bytemuck::cast_slice(&materials).to_vec()
+        };
+        use wgpu::util::DeviceExt;
+        let material_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("scene materials"),
+            contents: &material_bytes,
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("scene frame constants"),
+            size: std::mem::size_of::<GpuFrame>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let storage = wgpu::BufferUsages::STORAGE;
+        let draws = Growable::new(device, "scene draws", storage);
+        let lights = Growable::new(device, "scene lights", storage);
+        let light_indices = Growable::new(device, "scene light lists", storage);
+        let mut light_variant = 0;
+        for l in &scene.lights {
+            light_variant |= match l.kind {
+                LightKind::Ambient => 0,
+                LightKind::Directional => SurfaceVariant::DIRECTIONAL_LIGHTS,
+                LightKind::Point => SurfaceVariant::POINT_LIGHTS,
+                LightKind::Spot => SurfaceVariant::SPOT_LIGHTS,
+            };
+        }
+        let frame_bind_group = Self::make_frame_bind_group(
+            device,
+            &frame_layout,
+            &frame_buffer,
+            &draws.buffer,
+            &lights.buffer,
+            &light_indices.buffer,
+            &material_buffer,
+        );
+        GpuScene {
+            meshes,
+            textures,
+            materials,
+            frame_layout,
+            material_layout,
+            material_bind_groups,
+            empty_material_bind_group,
+            frame_buffer,
+            draws,
+            lights,
+            light_indices,
+            material_buffer,
+            frame_bind_group,
+            uploaded_bytes,
+            warnings,
+            light_variant: SurfaceVariant(light_variant),
+        }
+    }
+
+    fn make_frame_bind_group(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        frame: &wgpu::Buffer,
+        draws: &wgpu::Buffer,
+        lights: &wgpu::Buffer,
+        light_indices: &wgpu::Buffer,
+        materials: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene frame bind group"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: frame.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: draws.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: lights.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: light_indices.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: materials.as_entire_binding(),
+                },
+            ],
+        })
+    }
+
+    /// Group 0 for this frame.
+    pub fn frame_bind_group(&self) -> &wgpu::BindGroup {
+        &self.frame_bind_group
+    }
+
+    /// The variant a submesh of `mesh` with `material` draws with (material features limited
+    /// to the streams the mesh has, plus the scene's light kinds).
+    pub fn variant(&self, scene: &Scene, mesh: usize, material: u32) -> SurfaceVariant {
+        let Some(m) = scene.materials.get(material as usize) else {
+            return self.light_variant;
+        };
+        let (uvs, tangents) = scene
+            .meshes
+            .get(mesh)
+            .map(|m| (m.has_uvs, m.has_tangents))
+            .unwrap_or((false, false));
+        let mut v = self.light_variant.0;
+        if uvs {
+            if m.diffuse.texture.is_some() {
+                v |= SurfaceVariant::DIFFUSE_TEXTURE;
+            }
+            if m.specular.texture.is_some() {
+                v |= SurfaceVariant::SPECULAR_TEXTURE;
+            }
+            if m.emission.texture.is_some() {
+                v |= SurfaceVariant::EMISSION_TEXTURE;
+            }
+            if m.normal_map.is_some() && tangents {
+                v |= SurfaceVariant::NORMAL_MAP;
+            }
+        }
+        if m.is_transparent() {
+            v |= SurfaceVariant::ALPHA_BLEND;
+        }
+        SurfaceVariant(v)
+    }
+
+    /// Culls, builds the draw list and light lists, and uploads the frame (see the module
+    /// doc). `time` is passed to the shaders.
+    pub fn prepare(
+        &mut self,
+        ctx: &GpuContext,
+        scene: &Scene,
+        view: &View,
+        width: u32,
+        height: u32,
+        time: f32,
+    ) -> FrameData {
+        let (width, height) = (width.max(1), height.max(1));
+        let aspect = width as f32 / height as f32;
+        let view_proj = view.view_projection(aspect);
+        let frustum = Frustum::of_view(view, aspect);
+        let mut counters = Counters {
+            instances_total: scene.instances.len() as u32,
+            lights_total: scene.lights.len() as u32,
+            ..Default::default()
+        };
+        // Lights that reach the view, uploaded in this order.
+        let mut lights = Vec::new();
+        let mut light_world = Vec::new();
+        for l in &scene.world_lights {
+            let reaches = match l.kind {
+                LightKind::Ambient | LightKind::Directional => true,
+                LightKind::Point | LightKind::Spot => {
+                    frustum.intersects_sphere(l.position, l.radius as f64)
+                }
+            };
+            if reaches {
+                counters.lights_in_view += 1;
+                if l.kind != LightKind::Ambient {
+                    lights.push(GpuLight::new(l, view));
+                    light_world.push(l);
+                }
+            }
+        }
+        let forward = view.forward();
+        let mut draws: Vec<GpuDraw> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut items = Vec::new();
+        for inst in &scene.instances {
+            if !frustum.intersects_box(&inst.bounds) {
+                continue;
+            }
+            let Some(Some(mesh)) = self.meshes.get(inst.mesh) else {
+                continue;
+            };
+            let Some(scene_mesh) = scene.meshes.get(inst.mesh) else {
+                continue;
+            };
+            counters.instances_visible += 1;
+            counters.vertices += mesh.vertex_count as u64;
+            let world: DMat4 = scene.world[inst.node];
+            let model = view.relative_matrix(&world);
+            let m3 = DMat3::from_mat4(world);
+            let det = m3.determinant();
+            let normal = if det.abs() > 1e-300 && det.is_finite() {
+                m3.inverse().transpose()
+            } else {
+                DMat3::IDENTITY
+            }
+            .as_mat3();
+            let mirrored = det < 0.0;
+            let light_offset = indices.len() as u32;
+            for (i, l) in light_world.iter().enumerate() {
+                let touches = match l.kind {
+                    LightKind::Directional => true,
+                    _ => inst.bounds.touches_sphere(l.position, l.radius as f64),
+                };
+                if touches {
+                    indices.push(i as u32);
+                }
+            }
+            let light_count = indices.len() as u32 - light_offset;
+            let depth = (inst.bounds.center() - view.eye).dot(forward) as f32;
+            for (s, sub) in scene_mesh.submeshes.iter().enumerate() {
+                if sub.index_count == 0 {
+                    continue;
+                }
+                let material = inst.materials.get(s).copied().unwrap_or(0);
+                let draw = draws.len() as u32;
+                draws.push(GpuDraw {
+                    model: model.to_cols_array(),
+                    normal_matrix: [
+                        normal.x_axis.extend(0.0).to_array(),
+                        normal.y_axis.extend(0.0).to_array(),
+                        normal.z_axis.extend(0.0).to_array(),
+                    ],
+                    material,
+                    light_offset,
+                    light_count,
+                    flags: if mirrored {
+                        DRAW_NEGATIVE_DETERMINANT
+                    } else {
+                        0
+                    },
+                });
+                let m = scene.materials.get(material as usize);
+                items.push(DrawItem {
+                    draw,
+                    mesh: inst.mesh as u32,
+                    first_index: sub.first_index,
+                    index_count: sub.index_count,
+                    material,
+                    variant: self.variant(scene, inst.mesh, material),
+                    double_sided: m.is_some_and(|m| m.double_sided),
+                    mirrored,
+                    transparent: m.is_some_and(|m| m.is_transparent()),
+                    depth,
+                });
+                counters.draw_calls += 1;
+                counters.triangles += sub.index_count as u64 / 3;
+            }
+        }
+        // Opaque first, grouped; transparent after, back to front.
+        items.sort_by(|a, b| {
+            a.transparent.cmp(&b.transparent).then_with(|| {
+                if a.transparent {
+                    b.depth.total_cmp(&a.depth)
+                } else {
+                    (a.pipeline_key(), a.material, a.draw).cmp(&(
+                        b.pipeline_key(),
+                        b.material,
+                        b.draw,
+                    ))
+                }
+            })
+        });
+        let opaque_count = items.iter().take_while(|i| !i.transparent).count();
+        let frame = GpuFrame {
+            view_proj: view_proj.to_cols_array(),
+            ambient: scene.ambient.extend(0.0).to_array(),
+            viewport: [
+                width as f32,
+                height as f32,
+                1.0 / width as f32,
+                1.0 / height as f32,
+            ],
+            light_count: lights.len() as u32,
+            draw_count: draws.len() as u32,
+            time,
+            flags: 0,
+        };
+        ctx.queue
+            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
+        let mut grew = self.draws.write(ctx, bytemuck::cast_slice(&draws));
+        grew |= self.lights.write(ctx, bytemuck::cast_slice(&lights));
+        grew |= self
+            .light_indices
+            .write(ctx, bytemuck::cast_slice(&indices));
+        if grew {
+            self.frame_bind_group = Self::make_frame_bind_group(
+                &ctx.device,
+                &self.frame_layout,
+                &self.frame_buffer,
+                &self.draws.buffer,
+                &self.lights.buffer,
+                &self.light_indices.buffer,
+                &self.material_buffer,
+            );
+        }
+        FrameData {
+            view: *view,
+            width,
+            height,
+            view_proj,
+            items,
+            opaque_count,
+            counters,
+            lights,
+            light_variant: self.light_variant,
+        }
+    }
+
+    /// Binds the item's vertex and index buffers (in [`vertex_layouts`] order) and draws it.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, item: &DrawItem) {
+        let Some(Some(mesh)) = self.meshes.get(item.mesh as usize) else {
+            return;
+        };
+        let mut slot = 0;
+        let mut bind = |pass: &mut wgpu::RenderPass<'_>, b: &wgpu::Buffer| {
+            pass.set_vertex_buffer(slot, b.slice(..));
+            slot += 1;
+        };
+        bind(pass, &mesh.positions);
+        bind(pass, &mesh.normals);
+        if item.variant.uses_uvs() {
+            match &mesh.uvs {
+                Some(b) => bind(pass, b),
+                None => return,
+            }
+        }
+        if item.variant.has(SurfaceVariant::NORMAL_MAP) {
+            match &mesh.tangents {
+                Some(b) => bind(pass, b),
+                None => return,
+            }
+        }
+        pass.set_index_buffer(mesh.indices.slice(..), mesh.index_format);
+        let end = item
+            .first_index
+            .saturating_add(item.index_count)
+            .min(mesh.index_count);
+        pass.draw_indexed(item.first_index.min(end)..end, 0, item.draw..item.draw + 1);
+    }
+}
