@@ -37,8 +37,9 @@
 //! - `LINEAR`: the keys as they are. `BSPLINE`, `CARDINAL` and unknown names are read as
 //!   LINEAR, with a warning.
 //! - `BEZIER` and `HERMITE` segments are resampled to linear at [`RESAMPLE_HZ`] between their
-//!   keys (keys kept). Tangents are 2D control points (time, value) per dimension, or 1D values
-//!   at a third of the segment when the tangent accessor has one value per dimension. Hermite
+//!   keys (keys kept; even spacing, at most 1/30 s give or take float rounding of the times).
+//!   Tangents are 2D control points (time, value) per dimension, or 1D values at a third of
+//!   the segment when the tangent accessor has one value per dimension. Hermite
 //!   tangents T become Bézier control points P ± T/3. Control times are clamped to the segment
 //!   and the curve's time is solved for each sample by bisection. A channel never grows past
 //!   [`MAX_SAMPLES`] keys: longer curves are sampled more coarsely.
@@ -700,7 +701,7 @@ pub fn build_curve(
         .map(|&(a, b)| match interp(a) {
             Interpolation::Bezier | Interpolation::Hermite => {
                 let dt = (times[b] - times[a]) as f64;
-                ((dt * RESAMPLE_HZ).ceil().min(MAX_SAMPLES as f64) as usize).max(1)
+                ((dt * RESAMPLE_HZ - 1e-3).ceil().min(MAX_SAMPLES as f64) as usize).max(1)
             }
             Interpolation::Step => 2,
             Interpolation::Linear => 1,

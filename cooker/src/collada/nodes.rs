@@ -5,7 +5,8 @@
 //!
 //! The visual scene named by `<scene><instance_visual_scene url>`; without one, the first
 //! `<visual_scene>` of the document, with a warning; with none at all, an empty scene (also a
-//! warning). A dangling `url` is an error.
+//! warning). A dangling `url` is an error; `url="#"`, which FBX COLLADA writes for a visual
+//! scene with an empty id, picks that scene (or the first), with a warning.
 //!
 //! # Nodes
 //!
@@ -20,9 +21,9 @@
 //!
 //! - `<instance_geometry url>` → an [`Instance`] of the lowered geometry with that id. Its
 //!   `<bind_material><technique_common><instance_material symbol target>` pairs bind symbols
-//!   to materials by the material's id. A target that names nothing is an error (a dangling
-//!   url); one that names something other than a `<material>` is a warning and leaves the symbol
-//!   unbound (the encoder gives unbound symbols the default material). A geometry that lowering
+//!   to materials by the material's id. A target that names nothing or something other than a
+//!   `<material>` is a warning and leaves the symbol unbound: unlike a dangling instance url it
+//!   has a defined outcome (the encoder gives unbound symbols the default material). A geometry that lowering
 //!   did not keep (no triangles) is a warning and no instance.
 //! - `<instance_controller url>` → an instance of the controller's source geometry, following
 //!   `<skin source>` and `<morph source>` through at most [`MAX_CONTROLLER_CHAIN`] controllers.
@@ -111,6 +112,19 @@ fn visual_scene<'a, 'i>(ctx: &Ctx<'a, 'i>) -> Result<Option<Node<'a, 'i>>> {
     let root = ctx.doc.root_element();
     if let Some(inst) = child(root, "scene").and_then(|s| child(s, "instance_visual_scene")) {
         let url = ctx.attr(inst, "url")?;
+        if url.trim_start_matches('#').trim().is_empty() {
+            // FBX COLLADA writes url="#" for a visual scene with id="".
+            let unnamed = children(root, "library_visual_scenes")
+                .flat_map(|l| children(l, "visual_scene"))
+                .find(|v| v.attribute("id").unwrap_or("").is_empty());
+            if let Some(vs) = unnamed.or_else(|| first_visual_scene(ctx)) {
+                ctx.warn(
+                    inst,
+                    format!("url \"{url}\" names no id: using the visual scene without an id, or the first one"),
+                );
+                return Ok(Some(vs));
+            }
+        }
         let vs = ctx.lookup(inst, url)?;
         if tag(&vs) != "visual_scene" {
             return Err(ctx.err(
@@ -120,10 +134,7 @@ fn visual_scene<'a, 'i>(ctx: &Ctx<'a, 'i>) -> Result<Option<Node<'a, 'i>>> {
         }
         return Ok(Some(vs));
     }
-    let first = children(root, "library_visual_scenes")
-        .flat_map(|l| children(l, "visual_scene"))
-        .next();
-    match first {
+    match first_visual_scene(ctx) {
         Some(vs) => {
             ctx.warn(
                 vs,
@@ -139,6 +150,12 @@ fn visual_scene<'a, 'i>(ctx: &Ctx<'a, 'i>) -> Result<Option<Node<'a, 'i>>> {
             Ok(None)
         }
     }
+}
+
+fn first_visual_scene<'a, 'i>(ctx: &Ctx<'a, 'i>) -> Option<Node<'a, 'i>> {
+    children(ctx.doc.root_element(), "library_visual_scenes")
+        .flat_map(|l| children(l, "visual_scene"))
+        .next()
 }
 
 /// A url into another document (`other.dae#id`), which is not supported.
@@ -301,7 +318,15 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
                 ctx.warn(im, format!("material \"{target}\" is in another document (not supported): symbol \"{symbol}\" unbound"));
                 continue;
             }
-            let element = ctx.lookup(im, target)?;
+            // Unlike a dangling instance url, a dangling binding has a defined outcome (the
+            // default material), so it is a warning.
+            let Ok(element) = ctx.lookup(im, target) else {
+                ctx.warn(
+                    im,
+                    format!("target \"{target}\" names nothing: symbol \"{symbol}\" unbound"),
+                );
+                continue;
+            };
             let index = element
                 .attribute("id")
                 .and_then(|id| self.materials.get(id));
@@ -383,6 +408,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         let Some(light) = self.target(inst, "light")? else {
             return Ok(());
         };
+        let light = with_child(ctx, light, "technique_common");
         let kinds = [
             ("ambient", LightKind::Ambient),
             ("directional", LightKind::Directional),
@@ -498,6 +524,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         let Some(camera) = self.target(inst, "camera")? else {
             return Ok(());
         };
+        let camera = with_child(ctx, camera, "optics");
         let Some(tc) = child(camera, "optics").and_then(|o| child(o, "technique_common")) else {
             ctx.warn(camera, "camera has no <optics><technique_common>: skipped");
             return Ok(());
@@ -584,6 +611,20 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         });
         Ok(())
     }
+}
+
+/// `element`, or when it lacks a `name` child, the first element of the same kind and id that
+/// has one: some exporters write an empty `<light id="x"/>` before the real one, and the
+/// document's id index keeps the first.
+fn with_child<'a, 'i>(ctx: &Ctx<'a, 'i>, element: Node<'a, 'i>, name: &str) -> Node<'a, 'i> {
+    if child(element, name).is_some() {
+        return element;
+    }
+    let id = element.attribute("id");
+    ctx.doc
+        .descendants()
+        .find(|n| tag(n) == tag(&element) && n.attribute("id") == id && child(*n, name).is_some())
+        .unwrap_or(element)
 }
 
 fn id_or_name(n: Node) -> String {
@@ -858,12 +899,20 @@ mod tests {
                 },
             ]
         );
-        // A target that is not a material leaves the symbol unbound, with a warning.
+        // A target that is not a material, or names nothing, leaves the symbol unbound, with a
+        // warning.
         let nodes = r##"<node><instance_geometry url="#box"><bind_material><technique_common>
-            <instance_material symbol="s" target="#fx"/></technique_common></bind_material></instance_geometry></node>"##;
+            <instance_material symbol="s" target="#fx"/><instance_material symbol="t" target="#gone"/>
+            <instance_material symbol="u" target="#red"/>
+            </technique_common></bind_material></instance_geometry></node>"##;
         let out = lower_doc("", &format!("{MATERIALS}{}", scene(nodes))).unwrap();
-        assert!(out.scene.instances[0].bindings.is_empty());
-        assert_eq!(out.warnings.len(), 1, "{:?}", out.warnings);
+        assert_eq!(out.scene.instances[0].bindings, [("u".to_string(), 0)]);
+        assert_eq!(out.warnings.len(), 2, "{:?}", out.warnings);
+        assert!(
+            out.warnings[1].contains("target \"#gone\" names nothing"),
+            "{}",
+            out.warnings[1]
+        );
     }
 
     #[test]
@@ -1189,6 +1238,14 @@ mod tests {
             out.warnings[0]
         );
 
+        // FBX COLLADA's url="#" for a visual scene whose id is "".
+        let body = r##"<library_visual_scenes><visual_scene id="one"><node id="x"/></visual_scene>
+            <visual_scene id=""><node id="y"/></visual_scene></library_visual_scenes>
+            <scene><instance_visual_scene url="#"/></scene>"##;
+        let out = lower_doc("", body).unwrap();
+        assert_eq!(out.scene.nodes[0].name, "y");
+        assert_eq!(out.warnings.len(), 1, "{:?}", out.warnings);
+
         let out = lower_doc("", "").unwrap();
         assert!(out.scene.nodes.is_empty());
         assert!(
@@ -1196,6 +1253,18 @@ mod tests {
             "{}",
             out.warnings[0]
         );
+    }
+
+    #[test]
+    fn an_empty_duplicate_light_gives_way_to_the_real_one() {
+        let body = format!(
+            r##"<library_lights><light id="l"/><light id="l"><technique_common><point><color>1 1 1</color>
+            </point></technique_common></light></library_lights>{}"##,
+            scene(r##"<node><instance_light url="#l"/></node>"##)
+        );
+        let out = lower_doc("", &body).unwrap();
+        assert_eq!(out.scene.lights.len(), 1);
+        assert_eq!(out.scene.lights[0].kind, LightKind::Point);
     }
 
     #[test]
