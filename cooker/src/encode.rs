@@ -54,6 +54,10 @@ pub fn transform_aabb(m: &Mat4, b: &Aabb) -> Aabb {
             out.max[i] += e.max(f);
         }
     }
+    // -0.0 + 0.0 is 0.0: one spelling of zero in the pack.
+    for v in out.min.iter_mut().chain(out.max.iter_mut()) {
+        *v += 0.0;
+    }
     out
 }
 

@@ -1,1 +1,201 @@
-fn main() {}
+//! The `cooker` command line: `cooker build` (the [`cooker::build`] driver) and
+//! `cooker inspect` ([`cooker::inspect`]).
+
+use clap::{Parser, Subcommand};
+use cooker::build::{self, Options, SceneReport, Status};
+use cooker::settings::{Settings, TextureQuality};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "cooker",
+    version,
+    about = "Cooks COLLADA scenes into shadelab packs"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Cook .dae files (or folders of them, searched recursively) into packs.
+    Build(BuildArgs),
+    /// Print what a pack holds.
+    Inspect(InspectArgs),
+}
+
+#[derive(clap::Args)]
+struct BuildArgs {
+    /// .dae files or folders.
+    #[arg(required = true, value_name = "PATH")]
+    paths: Vec<PathBuf>,
+    /// Output folder for the packs.
+    #[arg(long, value_name = "DIR", default_value = "cache")]
+    out: PathBuf,
+    /// Cook even the scenes whose pack is up to date.
+    #[arg(long)]
+    force: bool,
+    /// Worker threads (default: one per core).
+    #[arg(long, short = 'j', value_name = "N")]
+    jobs: Option<usize>,
+    /// BC7 encoder effort.
+    #[arg(long, value_name = "QUALITY", default_value = "balanced", value_parser = parse_quality)]
+    texture_quality: TextureQuality,
+    /// Print the per-phase timing table at the end.
+    #[arg(long)]
+    timings: bool,
+    /// Explain each decision in detail (keys, and which inputs changed).
+    #[arg(long)]
+    why: bool,
+    /// Print only failures and the summary.
+    #[arg(long, short = 'q')]
+    quiet: bool,
+    /// List each scene's warnings (otherwise they are counted).
+    #[arg(long, short = 'v')]
+    verbose: bool,
+}
+
+#[derive(clap::Args)]
+struct InspectArgs {
+    /// A .pack file.
+    pack: PathBuf,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_quality(s: &str) -> Result<TextureQuality, String> {
+    s.parse()
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Build(args) => run_build(args),
+        Command::Inspect(args) => run_inspect(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
+    let pack = r
+        .pack
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    let mut out = match r.status {
+        Status::Failed => return None, // printed to stderr by the caller
+        _ if args.quiet => return None,
+        Status::Cooked => {
+            let warnings = match r.warnings.len() {
+                0 => String::new(),
+                1 => ", 1 warning".into(),
+                n => format!(", {n} warnings"),
+            };
+            format!(
+                "cooked  {} → {pack} ({:.2} s{warnings}): {}",
+                r.source.display(),
+                r.seconds,
+                r.reason
+            )
+        }
+        Status::Skipped => format!(
+            "skipped {} → {pack} ({:.2} s): {}",
+            r.source.display(),
+            r.seconds,
+            r.reason
+        ),
+    };
+    if args.why {
+        for d in &r.details {
+            out += &format!("\n    why: {d}");
+        }
+    }
+    if args.verbose {
+        for w in &r.warnings {
+            out += &format!("\n    warning: {w}");
+        }
+    }
+    Some(out)
+}
+
+fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
+    let options = Options {
+        out_dir: args.out.clone(),
+        force: args.force,
+        jobs: args.jobs.unwrap_or(0),
+        settings: Settings {
+            texture_quality: args.texture_quality,
+        },
+    };
+    let scenes = build::find_scenes(&args.paths)?;
+    let bar = ProgressBar::with_draw_target(
+        Some(scenes.len() as u64),
+        if std::io::stderr().is_terminal() && !args.quiet {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:30} {pos}/{len} scenes {elapsed} {wide_msg}")
+    {
+        bar.set_style(style);
+    }
+    let on_scene = |r: &SceneReport| {
+        bar.suspend(|| {
+            if r.status == Status::Failed {
+                eprintln!("error: {}", r.reason);
+            } else if let Some(line) = log_line(r, &args) {
+                println!("{line}");
+            }
+        });
+        bar.set_message(r.source.display().to_string());
+        bar.inc(1);
+    };
+    let report = build::build_scenes(&scenes, &options, &on_scene)?;
+    bar.finish_and_clear();
+    let (cooked, skipped, failed) = (
+        report.count(Status::Cooked),
+        report.count(Status::Skipped),
+        report.count(Status::Failed),
+    );
+    println!(
+        "{} scenes: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)",
+        report.scenes.len(),
+        start.elapsed().as_secs_f64()
+    );
+    if args.timings {
+        print!("{}", report.timings.table());
+    }
+    Ok(if report.success() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
+    let summary = cooker::inspect::inspect(&args.pack)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!(
+            "{}",
+            cooker::inspect::human(&summary, &args.pack.display().to_string())
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

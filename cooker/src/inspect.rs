@@ -1,0 +1,305 @@
+//! `cooker inspect`: what a pack holds, as a human summary or one JSON object.
+//!
+//! The pack is read with [`format::read_aligned`], its archive hash checked
+//! ([`format::verify_hash`], so damaged bulk data is caught too, not only a broken structure)
+//! and validated ([`format::access`]). The JSON object ([`summary`]) has these keys:
+//!
+//! | key | value |
+//! |---|---|
+//! | `format_version`, `cooker_version`, `source_name` | from the header and the pack |
+//! | `source_hash` | the cache key, 64 hex digits |
+//! | `file_bytes` | size of the pack file |
+//! | `meshes` | `[{name, vertices, triangles, submeshes, index_format, streams, aabb: {min, max}}]` |
+//! | `vertices_total`, `triangles_total` | over all meshes (stored, after consolidation) |
+//! | `materials` | count |
+//! | `textures` | `[{name, uri, width, height, format, mips, placeholder, bytes}]` |
+//! | `lights` | `{point, spot, directional, ambient}`: instantiated lights per kind |
+//! | `cameras`, `nodes`, `mesh_instances`, `animation_channels` | counts |
+//! | `world_aabb` | `{min, max}`, metres, Y up (null coordinates when empty) |
+//! | `features` | names of the feature bits ([`format::features::NAMES`]) |
+//! | `bytes` | `{vertex, index, texture}`: bulk data the GPU receives |
+//! | `warnings` | the cooker's warnings |
+
+use serde_json::{json, Value};
+use shadelab_format::{self as format, ArchivedLightKind, ArchivedPack, ArchivedTextureFormat};
+use std::path::{Path, PathBuf};
+
+/// Why a pack cannot be inspected.
+#[derive(Debug, thiserror::Error)]
+pub enum InspectError {
+    // The cause is part of the message (not a `source`), so that error chains print it once.
+    #[error("{}: cannot read: {error}", path.display())]
+    Read {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    #[error("{}: {error}", path.display())]
+    Pack {
+        path: PathBuf,
+        error: format::PackError,
+    },
+}
+
+/// The file name of a texture format in reports.
+pub fn format_name(f: &ArchivedTextureFormat) -> &'static str {
+    match f {
+        ArchivedTextureFormat::Bc7Srgb => "bc7_srgb",
+        ArchivedTextureFormat::Bc5Unorm => "bc5_unorm",
+        ArchivedTextureFormat::Rgba8Srgb => "rgba8_srgb",
+        ArchivedTextureFormat::Rgba8Unorm => "rgba8_unorm",
+    }
+}
+
+fn aabb_json(b: format::Aabb) -> Value {
+    json!({ "min": b.min, "max": b.max })
+}
+
+/// Reads, verifies and summarises a pack file.
+pub fn inspect(path: &Path) -> Result<Value, InspectError> {
+    let bytes = format::read_aligned(path).map_err(|error| InspectError::Read {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let pack_err = |error| InspectError::Pack {
+        path: path.to_path_buf(),
+        error,
+    };
+    format::verify_hash(&bytes).map_err(pack_err)?;
+    let pack = format::access(&bytes).map_err(pack_err)?;
+    let header = format::Header::read(&bytes).map_err(pack_err)?;
+    Ok(summary(pack, header.version, bytes.len() as u64))
+}
+
+/// The JSON summary of a validated pack (keys in the module doc).
+pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Value {
+    let mut vertex_bytes = 0u64;
+    let mut index_bytes = 0u64;
+    let meshes: Vec<Value> = pack
+        .meshes
+        .iter()
+        .map(|m| {
+            let mut streams = vec!["positions", "normals"];
+            vertex_bytes += (m.positions.len.to_native() + m.normals.len.to_native()) as u64;
+            if let Some(t) = m.tangents.as_ref() {
+                streams.push("tangents");
+                vertex_bytes += t.len.to_native() as u64;
+            }
+            if let Some(u) = m.uvs.as_ref() {
+                streams.push("uvs");
+                vertex_bytes += u.len.to_native() as u64;
+            }
+            index_bytes += m.indices.len.to_native() as u64;
+            json!({
+                "name": m.name.as_str(),
+                "vertices": m.vertex_count.to_native(),
+                "triangles": m.index_count.to_native() / 3,
+                "submeshes": m.submeshes.len(),
+                "index_format": if m.index_format == format::ArchivedIndexFormat::U16 { "u16" } else { "u32" },
+                "streams": streams,
+                "aabb": aabb_json(m.aabb.get()),
+            })
+        })
+        .collect();
+    let mut texture_bytes = 0u64;
+    let textures: Vec<Value> = pack
+        .textures
+        .iter()
+        .map(|t| {
+            let bytes: u64 = t.mips.iter().map(|m| m.data.len.to_native() as u64).sum();
+            texture_bytes += bytes;
+            json!({
+                "name": t.name.as_str(),
+                "uri": t.uri.as_str(),
+                "width": t.width.to_native(),
+                "height": t.height.to_native(),
+                "format": format_name(&t.format),
+                "mips": t.mips.len(),
+                "placeholder": t.placeholder,
+                "bytes": bytes,
+            })
+        })
+        .collect();
+    let count = |kind: ArchivedLightKind| pack.lights.iter().filter(|l| l.kind == kind).count();
+    let bits = pack.features.to_native();
+    let features: Vec<&str> = format::features::NAMES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| bits & (1 << i) != 0)
+        .map(|(_, n)| *n)
+        .collect();
+    json!({
+        "format_version": format_version,
+        "cooker_version": pack.cooker_version.as_str(),
+        "source_name": pack.source_name.as_str(),
+        "source_hash": crate::cache::hex(&pack.source_hash),
+        "file_bytes": file_bytes,
+        "vertices_total": pack.meshes.iter().map(|m| m.vertex_count.to_native() as u64).sum::<u64>(),
+        "triangles_total": pack.meshes.iter().map(|m| (m.index_count.to_native() / 3) as u64).sum::<u64>(),
+        "meshes": meshes,
+        "materials": pack.materials.len(),
+        "textures": textures,
+        "lights": {
+            "point": count(ArchivedLightKind::Point),
+            "spot": count(ArchivedLightKind::Spot),
+            "directional": count(ArchivedLightKind::Directional),
+            "ambient": count(ArchivedLightKind::Ambient),
+        },
+        "cameras": pack.cameras.len(),
+        "nodes": pack.nodes.len(),
+        "mesh_instances": pack.mesh_instances.len(),
+        "animation_channels": pack.animations.len(),
+        "world_aabb": aabb_json(pack.world_aabb.get()),
+        "features": features,
+        "bytes": { "vertex": vertex_bytes, "index": index_bytes, "texture": texture_bytes },
+        "warnings": pack.warnings.iter().map(|w| w.as_str()).collect::<Vec<_>>(),
+    })
+}
+
+fn size(b: u64) -> String {
+    match b {
+        b if b >= 10 << 20 => format!("{:.1} MiB", b as f64 / (1u64 << 20) as f64),
+        b if b >= 10 << 10 => format!("{:.1} KiB", b as f64 / 1024.0),
+        b => format!("{b} B"),
+    }
+}
+
+fn vec3(v: &Value) -> String {
+    match v.as_array() {
+        Some(a) => {
+            let parts: Vec<String> = a
+                .iter()
+                .map(|x| x.as_f64().map_or("-".into(), |f| format!("{f:.3}")))
+                .collect();
+            format!("({})", parts.join(", "))
+        }
+        None => "-".into(),
+    }
+}
+
+/// The human summary of [`summary`]'s object.
+pub fn human(s: &Value, name: &str) -> String {
+    let n = |k: &str| s[k].as_u64().unwrap_or(0);
+    let mut out = String::new();
+    let mut line = |k: &str, v: String| out.push_str(&format!("{k:<14}{v}\n"));
+    line(
+        "pack",
+        format!(
+            "{name}: format {}, cooked from {} by cooker {}",
+            n("format_version"),
+            s["source_name"].as_str().unwrap_or(""),
+            s["cooker_version"].as_str().unwrap_or("")
+        ),
+    );
+    line("key", s["source_hash"].as_str().unwrap_or("").to_string());
+    line(
+        "world bounds",
+        format!(
+            "{} .. {} m",
+            vec3(&s["world_aabb"]["min"]),
+            vec3(&s["world_aabb"]["max"])
+        ),
+    );
+    let meshes = s["meshes"].as_array().cloned().unwrap_or_default();
+    line(
+        "meshes",
+        format!(
+            "{} ({} vertices, {} triangles)",
+            meshes.len(),
+            n("vertices_total"),
+            n("triangles_total")
+        ),
+    );
+    for m in &meshes {
+        line(
+            "",
+            format!(
+                "{}: {} vertices, {} triangles, {} submesh{}, {}, {}",
+                m["name"].as_str().unwrap_or(""),
+                m["vertices"],
+                m["triangles"],
+                m["submeshes"],
+                if m["submeshes"].as_u64() == Some(1) {
+                    ""
+                } else {
+                    "es"
+                },
+                m["index_format"].as_str().unwrap_or(""),
+                m["streams"]
+                    .as_array()
+                    .map(|a| a
+                        .iter()
+                        .filter_map(Value::as_str)
+                        .collect::<Vec<_>>()
+                        .join("+"))
+                    .unwrap_or_default()
+            ),
+        );
+    }
+    line("materials", n("materials").to_string());
+    let textures = s["textures"].as_array().cloned().unwrap_or_default();
+    line("textures", textures.len().to_string());
+    for t in &textures {
+        line(
+            "",
+            format!(
+                "{}: {}×{} {}, {} mips{}",
+                t["name"].as_str().unwrap_or(""),
+                t["width"],
+                t["height"],
+                t["format"].as_str().unwrap_or(""),
+                t["mips"],
+                if t["placeholder"].as_bool() == Some(true) {
+                    " (placeholder)"
+                } else {
+                    ""
+                }
+            ),
+        );
+    }
+    let l = &s["lights"];
+    line(
+        "lights",
+        format!(
+            "point {}, spot {}, directional {}, ambient {}",
+            l["point"], l["spot"], l["directional"], l["ambient"]
+        ),
+    );
+    line("cameras", n("cameras").to_string());
+    line("nodes", n("nodes").to_string());
+    line("instances", n("mesh_instances").to_string());
+    line("animation", format!("{} channels", n("animation_channels")));
+    let features = s["features"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_str)
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .unwrap_or_default();
+    line(
+        "features",
+        if features.is_empty() {
+            "none".into()
+        } else {
+            features
+        },
+    );
+    let b = &s["bytes"];
+    line(
+        "data",
+        format!(
+            "vertex {}, index {}, texture {}; file {}",
+            size(b["vertex"].as_u64().unwrap_or(0)),
+            size(b["index"].as_u64().unwrap_or(0)),
+            size(b["texture"].as_u64().unwrap_or(0)),
+            size(n("file_bytes"))
+        ),
+    );
+    let warnings = s["warnings"].as_array().cloned().unwrap_or_default();
+    line("warnings", warnings.len().to_string());
+    for w in &warnings {
+        line("", format!("- {}", w.as_str().unwrap_or("")));
+    }
+    out
+}
