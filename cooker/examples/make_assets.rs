@@ -39,7 +39,8 @@ fn main() {
     }
 }
 
-fn run(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+/// Writes every texture and scene into `out` (also called by `tests/assets.rs`).
+pub fn run(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let tex = out.join("textures");
     std::fs::create_dir_all(&tex)?;
     let textures: [(&str, RgbImage); 5] = [
