@@ -94,7 +94,7 @@ fn fixed(w: &mut impl Write, v: f64) -> io::Result<()> {
     let mut frac = a % 10_000;
     a /= 10_000;
     let mut digits = 4;
-    while digits > 0 && frac % 10 == 0 {
+    while digits > 0 && frac.is_multiple_of(10) {
         frac /= 10;
         digits -= 1;
     }

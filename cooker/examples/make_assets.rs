@@ -180,7 +180,7 @@ fn bricks_diffuse() -> RgbImage {
             return rgb(mortar);
         }
         let base = lerp3(red, dark, unit(brick));
-        let speck = if hash(x / 2 * 977 + y / 2 * 131) % 11 == 0 {
+        let speck = if hash(x / 2 * 977 + y / 2 * 131).is_multiple_of(11) {
             0.85
         } else {
             1.0
