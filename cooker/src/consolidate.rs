@@ -120,7 +120,7 @@ fn check_part(file: &Path, g: &Geometry, part: &Part) -> Result<()> {
         message,
     };
     let n = part.positions.len();
-    if part.indices.len() % 3 != 0 {
+    if !part.indices.len().is_multiple_of(3) {
         return Err(fail(format!(
             "part with material \"{}\" has {} indices, not a whole number of triangles",
             part.material_symbol,
@@ -161,7 +161,9 @@ pub fn degenerate(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> bool {
         e1[0] * e2[1] - e1[1] * e2[0],
     ];
     let len2 = |v: [f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    !(len2(cross) > 1e-14 * len2(e1) * len2(e2))
+    // Written so that a NaN (which never reaches here) would count as degenerate too.
+    let area_ok = len2(cross) > 1e-14 * len2(e1) * len2(e2);
+    !area_ok
 }
 
 /// -0.0 → 0.0, so both weld together (and the pack holds one spelling of zero).

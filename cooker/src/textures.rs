@@ -156,7 +156,7 @@ pub fn placeholder(usage: Usage) -> (u32, TextureFormat, Vec<Mip>) {
             let mut rgba = Vec::with_capacity((side * side * 4) as usize);
             for y in 0..side {
                 for x in 0..side {
-                    let on = ((x / 4) + (y / 4)) % 2 == 0;
+                    let on = ((x / 4) + (y / 4)).is_multiple_of(2);
                     rgba.extend_from_slice(&if on {
                         [255, 0, 255, 255]
                     } else {
@@ -194,7 +194,7 @@ pub fn build(
         Usage::Color => color_mips(rgba, w, h),
         Usage::Normal => normal_mips(rgba, w, h),
     };
-    let block_aligned = w % 4 == 0 && h % 4 == 0;
+    let block_aligned = w.is_multiple_of(4) && h.is_multiple_of(4);
     let format = match (usage, block_aligned) {
         (Usage::Color, true) => TextureFormat::Bc7Srgb,
         (Usage::Normal, true) => TextureFormat::Bc5Unorm,
@@ -305,12 +305,11 @@ fn downsample(
         .for_each(|(row, &(y0, wy, ny))| {
             for (texel, &(x0, wx, nx)) in row.iter_mut().zip(&fx) {
                 let mut acc = [0f32; 4];
-                for j in 0..ny {
-                    for i in 0..nx {
-                        let wgt = wx[i] * wy[j];
+                for (j, wj) in wy.iter().take(ny).enumerate() {
+                    for (i, wi) in wx.iter().take(nx).enumerate() {
                         let t = fetch(x0 + i, y0 + j);
-                        for c in 0..4 {
-                            acc[c] += wgt * t[c];
+                        for (a, v) in acc.iter_mut().zip(t) {
+                            *a += wi * wj * v;
                         }
                     }
                 }
@@ -567,8 +566,8 @@ mod tests {
             ]
         };
         let mut rgba = Vec::new();
-        for i in 0..16 {
-            rgba.extend_from_slice(&tilt(if i % 2 == 0 { 0.6 } else { -0.6 }));
+        for i in 0..16u32 {
+            rgba.extend_from_slice(&tilt(if i.is_multiple_of(2) { 0.6 } else { -0.6 }));
         }
         let levels = normal_mips(&rgba, 4, 4);
         assert_eq!(levels.len(), 3);
@@ -650,7 +649,7 @@ mod tests {
         let mut rgba = Vec::new();
         // Two values per channel, in different patterns: both are endpoints, so exact.
         for i in 0..16u8 {
-            let x = if i % 2 == 0 { 40 } else { 200 };
+            let x = if i.is_multiple_of(2) { 40 } else { 200 };
             let y = if i < 8 { 10 } else { 250 };
             rgba.extend_from_slice(&[x, y, 0, 255]);
         }

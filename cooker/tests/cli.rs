@@ -107,10 +107,10 @@ fn force_recooks_the_same_bytes() {
 fn no_temporary_files_are_left_behind() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    for i in 0..4 {
+    for i in 0..4u32 {
         write(
             &dir.path().join(format!("s{i}.dae")),
-            &cube_dae(i % 2 == 0, false, Look::default()),
+            &cube_dae(i.is_multiple_of(2), false, Look::default()),
         );
     }
     build(&[dir.path()], &out, &[], true);
