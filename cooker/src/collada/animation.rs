@@ -15,6 +15,9 @@
 //! | `node/sid(i)` | element i; on a `<matrix>`, i counts row-major as the file does |
 //! | `node/sid(r)(c)` | the `<matrix>` element at row r, column c |
 //!
+//! Readers disagree on the order of `(r)(c)` (three.js takes the first index as the column);
+//! this one reads row first, as the matrix is written. No file of the corpus uses either form.
+//!
 //! Element indices are the pack's: matrix elements are column-major (`c·4 + r`), and whole
 //! matrix values (float4x4, row-major in the file) are transposed. Values stay in the source
 //! frame and unit: the player converts whole local matrices (`axis · L · axis⁻¹`).
@@ -23,8 +26,10 @@
 //! `<instance_node>` gets two channels). Channels whose target is not a node transform
 //! (material colours, light or camera parameters, morph weights), whose node is not in the
 //! visual scene, or whose member does not fit the op are skipped with one warning per reason
-//! (counting them and naming the first). Broken data (a dangling source, an accessor that reads
-//! past its array, a count that disagrees with the data, NaN or infinity) is an error.
+//! (counting them and naming the first). The sid searches of a document visit at most
+//! [`SID_SEARCH_BUDGET`] elements in all, so that no file can make them quadratic. Broken data
+//! (a dangling source, an accessor that reads past its array, a count that disagrees with the
+//! data, NaN or infinity) is an error.
 //!
 //! # Samplers and resampling
 //!
@@ -76,10 +81,24 @@ pub fn lower(ctx: &Ctx, scene: &mut Scene, targets: &Targets) -> Result<()> {
     Ok(())
 }
 
-/// Skipped channels, counted per reason so that a file with many does not flood the log.
-#[derive(Default)]
+/// Elements the sid searches of one document may visit in all: far more than any real file
+/// needs, few enough that a file of many channels over a huge hierarchy cannot hang the cook.
+pub const SID_SEARCH_BUDGET: usize = 50_000_000;
+
+/// Skipped channels, counted per reason so that a file with many does not flood the log, and
+/// what is left of the sid search budget.
 struct Skipped<'a, 'i> {
     reasons: Vec<(&'static str, usize, Node<'a, 'i>, String)>,
+    search_budget: usize,
+}
+
+impl Default for Skipped<'_, '_> {
+    fn default() -> Self {
+        Skipped {
+            reasons: Vec::new(),
+            search_budget: SID_SEARCH_BUDGET,
+        }
+    }
 }
 
 impl<'a, 'i> Skipped<'a, 'i> {
@@ -147,19 +166,25 @@ fn split_target(target: &str) -> Option<(Vec<&str>, Member<'_>)> {
 }
 
 /// The element a sid path names: the first part is an id, each further part the nearest
-/// descendant with that sid (breadth first, as COLLADA scopes sids).
-fn resolve_path<'a, 'i>(ctx: &Ctx<'a, 'i>, parts: &[&str]) -> Option<Node<'a, 'i>> {
+/// descendant with that sid (breadth first, as COLLADA scopes sids). `budget` is the number of
+/// elements the searches of the whole document may still visit; None when it runs out.
+fn resolve_path<'a, 'i>(
+    ctx: &Ctx<'a, 'i>,
+    parts: &[&str],
+    budget: &mut usize,
+) -> Option<Node<'a, 'i>> {
     let (first, rest) = parts.split_first()?;
     let mut current = *ctx.ids.get(first)?;
     for sid in rest {
-        current = find_sid(current, sid)?;
+        current = find_sid(current, sid, budget)?;
     }
     Some(current)
 }
 
-fn find_sid<'a, 'i>(scope: Node<'a, 'i>, sid: &str) -> Option<Node<'a, 'i>> {
+fn find_sid<'a, 'i>(scope: Node<'a, 'i>, sid: &str, budget: &mut usize) -> Option<Node<'a, 'i>> {
     let mut level: Vec<Node> = scope.children().filter(|c| c.is_element()).collect();
     while !level.is_empty() {
+        *budget = budget.checked_sub(level.len())?;
         if let Some(found) = level.iter().find(|n| n.attribute("sid") == Some(sid)) {
             return Some(*found);
         }
@@ -240,8 +265,13 @@ fn lower_channel<'a, 'i>(
         );
         return Ok(());
     };
-    let Some(element) = resolve_path(ctx, &parts) else {
-        skipped.add("the target names no element", channel, target);
+    let Some(element) = resolve_path(ctx, &parts, &mut skipped.search_budget) else {
+        let reason = if skipped.search_budget == 0 {
+            "resolving the document's sid paths took too long (a hostile file?)"
+        } else {
+            "the target names no element"
+        };
+        skipped.add(reason, channel, target);
         return Ok(());
     };
     let is_transform = matches!(

@@ -7,7 +7,8 @@
 //! that `<instance_material target>` can bind it. Its `<instance_effect url>` names the effect:
 //! a url that names nothing is an error (a truly broken reference); an effect without
 //! profile_COMMON (only GLSL or CG), a material without `<instance_effect>` or a url into
-//! another document give [`Material::fallback`] under the material's id, with a warning.
+//! another document give [`Material::fallback`] under the material's id, with a warning. An
+//! effect that several materials instantiate is lowered once.
 //!
 //! # Effects (SHADING.md's table)
 //!
@@ -101,6 +102,7 @@ pub fn lower(ctx: &Ctx) -> Result<(Vec<Image>, Vec<Material>)> {
         ctx,
         images: Vec::new(),
         image_index: HashMap::new(),
+        effects: HashMap::new(),
     };
     let root = ctx.doc.root_element();
     let mut materials = Vec::new();
@@ -119,6 +121,8 @@ struct Lowering<'c, 'a, 'i> {
     images: Vec<Image>,
     /// `<image>` element → index into `images`.
     image_index: HashMap<NodeId, usize>,
+    /// `<effect>` element → its lowering, for effects that several materials instantiate.
+    effects: HashMap<NodeId, Material>,
 }
 
 /// The `<newparam>`s in scope of an effect's technique, by sid.
@@ -159,6 +163,24 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
                 format!("url \"{url}\" names a <{}>, not an <effect>", tag(&effect)),
             ));
         }
+        let lowered = match self.effects.get(&effect.id()) {
+            Some(known) => known.clone(),
+            None => {
+                let lowered = self.effect(effect)?;
+                self.effects.insert(effect.id(), lowered.clone());
+                lowered
+            }
+        };
+        Ok(Material {
+            id: id.to_string(),
+            ..lowered
+        })
+    }
+
+    /// The material an `<effect>` describes (its id is the caller's to set).
+    fn effect(&mut self, effect: Node<'a, 'i>) -> Result<Material> {
+        let ctx = self.ctx;
+        let fallback = Material::fallback;
         let Some(profile) = child(effect, "profile_COMMON") else {
             ctx.warn(effect, "effect has no <profile_COMMON> (only shader profiles are not supported): default material");
             return Ok(fallback());
@@ -220,7 +242,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
                 )
             });
         Ok(Material {
-            id: id.to_string(),
+            id: String::new(),
             model,
             emission,
             diffuse,
@@ -916,6 +938,24 @@ mod tests {
             warnings.iter().any(|w| w.contains("transparency textures")),
             "{warnings:?}"
         );
+    }
+
+    #[test]
+    fn materials_sharing_an_effect_keep_their_own_ids() {
+        let body = r##"<library_images><image id="img"><init_from>a.png</init_from></image></library_images>
+            <library_effects><effect id="fx"><profile_COMMON><technique sid="t"><lambert>
+            <diffuse><texture texture="img"/></diffuse><transparency><float>0</float></transparency>
+            </lambert></technique></profile_COMMON></effect></library_effects>
+            <library_materials><material id="one"><instance_effect url="#fx"/></material>
+            <material id="two"><instance_effect url="#fx"/></material></library_materials>"##;
+        let (images, materials, warnings) = lower_doc(body).unwrap();
+        assert_eq!(images.len(), 1);
+        let ids: Vec<&str> = materials.iter().map(|m| m.id.as_str()).collect();
+        assert_eq!(ids, ["one", "two"]);
+        assert_eq!(materials[0].diffuse, materials[1].diffuse);
+        assert_eq!(materials[0].diffuse.texture, Some(TextureRef { image: 0 }));
+        // The effect is lowered once: one warning for its "invisible" transparency.
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
     }
 
     #[test]

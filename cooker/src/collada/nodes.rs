@@ -43,6 +43,9 @@
 //!   (`xmag`, `ymag` in metres); `znear`/`zfar` in metres; forward and up are the source −Z and
 //!   +Y in the pack frame.
 //!
+//! Where a `<light>` or `<camera>` id is duplicated and the first element is empty (some
+//! exporters write `<light id="x"/>` before the real one), the first one with data is used.
+//!
 //! Urls into other documents (`other.dae#id`) are not supported: a warning, and the instance
 //! is skipped. Light and camera positions come from node world transforms at run time, so only
 //! node indices are stored here.
@@ -101,6 +104,7 @@ pub fn lower(ctx: &Ctx, scene: &mut Scene) -> Result<Targets> {
         materials,
         targets: Targets::default(),
         path: Vec::new(),
+        with_data: None,
     };
     for n in children(vs, "node") {
         walker.node(n, NONE, 0)?;
@@ -173,9 +177,39 @@ struct Walker<'c, 'a, 'i> {
     targets: Targets,
     /// The `<node>` elements being walked, outermost first (for cycle detection).
     path: Vec<NodeId>,
+    /// (tag, id) → the first `<light>` with a `<technique_common>` and the first `<camera>`
+    /// with `<optics>`, built on first need (see [`Walker::with_data`]).
+    with_data: Option<HashMap<(&'a str, &'a str), Node<'a, 'i>>>,
 }
 
 impl<'a, 'i> Walker<'_, 'a, 'i> {
+    /// `element` (a `<light>` or `<camera>`), or when it lacks its `data` child, the first
+    /// element of the same kind and id that has it: some exporters write an empty
+    /// `<light id="x"/>` before the real one, and the document's id index keeps the first. The
+    /// index of such elements is built once, so many instances cost one scan of the document.
+    fn with_data(&mut self, element: Node<'a, 'i>, data: &str) -> Node<'a, 'i> {
+        if child(element, data).is_some() {
+            return element;
+        }
+        let doc = self.ctx.doc;
+        let index = self.with_data.get_or_insert_with(|| {
+            let mut index = HashMap::new();
+            for n in doc.descendants().filter(|n| n.is_element()) {
+                let wanted = match tag(&n) {
+                    "light" => "technique_common",
+                    "camera" => "optics",
+                    _ => continue,
+                };
+                if let (Some(id), Some(_)) = (n.attribute("id"), child(n, wanted)) {
+                    index.entry((tag(&n), id)).or_insert(n);
+                }
+            }
+            index
+        });
+        let key = (tag(&element), element.attribute("id").unwrap_or(""));
+        index.get(&key).copied().unwrap_or(element)
+    }
+
     fn push_node(
         &mut self,
         at: Node,
@@ -408,7 +442,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         let Some(light) = self.target(inst, "light")? else {
             return Ok(());
         };
-        let light = with_child(ctx, light, "technique_common");
+        let light = self.with_data(light, "technique_common");
         let kinds = [
             ("ambient", LightKind::Ambient),
             ("directional", LightKind::Directional),
@@ -524,7 +558,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         let Some(camera) = self.target(inst, "camera")? else {
             return Ok(());
         };
-        let camera = with_child(ctx, camera, "optics");
+        let camera = self.with_data(camera, "optics");
         let Some(tc) = child(camera, "optics").and_then(|o| child(o, "technique_common")) else {
             ctx.warn(camera, "camera has no <optics><technique_common>: skipped");
             return Ok(());
@@ -611,20 +645,6 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
         });
         Ok(())
     }
-}
-
-/// `element`, or when it lacks a `name` child, the first element of the same kind and id that
-/// has one: some exporters write an empty `<light id="x"/>` before the real one, and the
-/// document's id index keeps the first.
-fn with_child<'a, 'i>(ctx: &Ctx<'a, 'i>, element: Node<'a, 'i>, name: &str) -> Node<'a, 'i> {
-    if child(element, name).is_some() {
-        return element;
-    }
-    let id = element.attribute("id");
-    ctx.doc
-        .descendants()
-        .find(|n| tag(n) == tag(&element) && n.attribute("id") == id && child(*n, name).is_some())
-        .unwrap_or(element)
 }
 
 fn id_or_name(n: Node) -> String {
