@@ -11,6 +11,7 @@
 //! attribute is ever trusted for an allocation: sizes come from the data actually present.
 
 pub mod animation;
+pub mod floats;
 pub mod geometry;
 pub mod material;
 pub mod nodes;

@@ -1,0 +1,432 @@
+//! Number lists of COLLADA text: `<float_array>`, `<int_array>`, `<p>`, `<vcount>`, `<h>`.
+//!
+//! This is the hot path of a large file: a 100 MB scene is mostly these lists. Floats go through
+//! `fast-float2` (correctly rounded, no allocation); indices through a hand-rolled `u32` loop.
+//! Texts longer than [`PARALLEL_BYTES`] are cut at whitespace into chunks of about
+//! [`CHUNK_BYTES`] that are parsed in parallel with rayon and joined in order, so the result
+//! does not depend on the thread count.
+//!
+//! Accepted spellings: XML whitespace (and any other ASCII whitespace) between values; for
+//! floats everything `fast-float2` reads (`1`, `-.5`, `1e-3`, `+2.`, `NaN`, `inf`, `Infinity`,
+//! any case) plus the MSVC spellings some exporters print (`1.#INF`, `-1.#IND`, `1.#QNAN`), and
+//! a decimal comma (`21,920870`, from exporters running under a European locale), which
+//! [`Floats::decimal_commas`] counts so the caller can warn. Whether a NaN is acceptable is the
+//! caller's decision. Anything else is a [`ParseError`] that says which value (counted from 0)
+//! and shows the token.
+
+use rayon::prelude::*;
+use std::fmt;
+
+/// Texts at least this long are parsed in parallel chunks.
+pub const PARALLEL_BYTES: usize = 1 << 20;
+
+/// Target size of one parallel chunk (it ends at the next whitespace).
+pub const CHUNK_BYTES: usize = 256 << 10;
+
+/// A token that is not a number of the expected kind.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseError {
+    /// Which value of the list (0-based).
+    pub index: usize,
+    /// The offending token (truncated to 32 bytes).
+    pub token: String,
+    /// What was expected.
+    pub expected: &'static str,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "value {} (\"{}\") is not {}",
+            self.index, self.token, self.expected
+        )
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// A parsed float list.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Floats {
+    pub values: Vec<f32>,
+    /// How many values were written with a decimal comma.
+    pub decimal_commas: usize,
+}
+
+/// Whitespace-separated `f32`s.
+pub fn parse_f32s(text: &str) -> Result<Floats, ParseError> {
+    parse_list(text.as_bytes(), f32s_into).map(|(values, decimal_commas)| Floats {
+        values,
+        decimal_commas,
+    })
+}
+
+/// Whitespace-separated non-negative integers that fit in `u32` (indices, vertex counts).
+pub fn parse_u32s(text: &str) -> Result<Vec<u32>, ParseError> {
+    parse_list(text.as_bytes(), u32s_into).map(|(v, _)| v)
+}
+
+/// Whitespace-separated signed integers that fit in `i32` (`<int_array>`).
+pub fn parse_i32s(text: &str) -> Result<Vec<i32>, ParseError> {
+    parse_list(text.as_bytes(), i32s_into).map(|(v, _)| v)
+}
+
+/// Where a chunk failed: the offending token's byte range within the chunk and what was
+/// expected.
+type Failure = (usize, usize, &'static str);
+
+/// A chunk parser: appends the values of `bytes` to `out` and returns how many were read
+/// leniently (decimal commas).
+type ChunkParser<T> = fn(&[u8], &mut Vec<T>) -> Result<usize, Failure>;
+
+fn parse_list<T: Send>(bytes: &[u8], parse: ChunkParser<T>) -> Result<(Vec<T>, usize), ParseError> {
+    if bytes.len() < PARALLEL_BYTES {
+        let mut out = Vec::new();
+        return match parse(bytes, &mut out) {
+            Ok(lenient) => Ok((out, lenient)),
+            Err((start, end, expected)) => Err(error(bytes, start, end, expected, out.len())),
+        };
+    }
+    let chunks = split_at_whitespace(bytes, CHUNK_BYTES);
+    let parsed: Vec<(Vec<T>, Result<usize, Failure>)> = chunks
+        .par_iter()
+        .map(|&(start, end)| {
+            let chunk = bytes.get(start..end).unwrap_or_default();
+            let mut out = Vec::new();
+            let result = parse(chunk, &mut out).map_err(|(s, e, x)| (start + s, start + e, x));
+            (out, result)
+        })
+        .collect();
+    let (mut total, mut lenient) = (0, 0);
+    for (values, result) in &parsed {
+        match *result {
+            Ok(n) => lenient += n,
+            Err((start, end, expected)) => {
+                return Err(error(bytes, start, end, expected, total + values.len()))
+            }
+        }
+        total += values.len();
+    }
+    let mut out = Vec::with_capacity(total);
+    for (values, _) in parsed {
+        out.extend(values);
+    }
+    Ok((out, lenient))
+}
+
+fn error(
+    bytes: &[u8],
+    start: usize,
+    end: usize,
+    expected: &'static str,
+    index: usize,
+) -> ParseError {
+    let token = bytes.get(start..end.min(start + 32)).unwrap_or_default();
+    ParseError {
+        index,
+        token: String::from_utf8_lossy(token).into_owned(),
+        expected,
+    }
+}
+
+/// Cuts `bytes` into ranges of about `target` bytes, each ending at a whitespace byte or at the
+/// end, so that no token straddles two ranges.
+pub fn split_at_whitespace(bytes: &[u8], target: usize) -> Vec<(usize, usize)> {
+    let target = target.max(1);
+    let mut out = Vec::with_capacity(bytes.len() / target + 1);
+    let mut start = 0;
+    while start < bytes.len() {
+        let mut end = (start + target).min(bytes.len());
+        while end < bytes.len() && !is_space(bytes[end]) {
+            end += 1;
+        }
+        out.push((start, end));
+        start = end;
+    }
+    out
+}
+
+#[inline(always)]
+fn is_space(b: u8) -> bool {
+    b.is_ascii_whitespace()
+}
+
+/// End of the token starting at `start`.
+#[inline]
+fn token_end(bytes: &[u8], start: usize) -> usize {
+    let mut end = start;
+    while end < bytes.len() && !is_space(bytes[end]) {
+        end += 1;
+    }
+    end
+}
+
+fn f32s_into(bytes: &[u8], out: &mut Vec<f32>) -> Result<usize, Failure> {
+    const EXPECTED: &str = "a number";
+    out.reserve(bytes.len() / 8);
+    let mut i = 0;
+    let n = bytes.len();
+    let mut commas = 0;
+    loop {
+        while i < n && is_space(bytes[i]) {
+            i += 1;
+        }
+        if i >= n {
+            return Ok(commas);
+        }
+        let rest = &bytes[i..];
+        match fast_float2::parse_partial::<f32, _>(rest) {
+            Ok((value, len)) if rest.get(len).is_none_or(|&b| is_space(b)) => {
+                out.push(value);
+                i += len;
+            }
+            _ => {
+                let end = token_end(bytes, i);
+                let token = &bytes[i..end];
+                if let Some(value) = msvc_special(token) {
+                    out.push(value);
+                } else if let Some(value) = decimal_comma(token) {
+                    out.push(value);
+                    commas += 1;
+                } else {
+                    return Err((i, end, EXPECTED));
+                }
+                i = end;
+            }
+        }
+    }
+}
+
+/// The MSVC runtime's spellings: `1.#INF`, `-1.#INF00`, `-1.#IND`, `1.#QNAN`, `1.#SNAN`.
+fn msvc_special(token: &[u8]) -> Option<f32> {
+    let hash = token.iter().position(|&b| b == b'#')?;
+    let (mantissa, special) = token.split_at(hash);
+    if !mantissa.iter().any(u8::is_ascii_digit)
+        || !mantissa
+            .iter()
+            .all(|&b| b.is_ascii_digit() || b == b'.' || b == b'-' || b == b'+')
+    {
+        return None;
+    }
+    let special = special.get(1..)?.to_ascii_uppercase();
+    let word: Vec<u8> = special
+        .iter()
+        .copied()
+        .take_while(u8::is_ascii_alphabetic)
+        .collect();
+    if !special[word.len()..].iter().all(u8::is_ascii_digit) {
+        return None;
+    }
+    let negative = mantissa.first() == Some(&b'-');
+    match word.as_slice() {
+        b"INF" if negative => Some(f32::NEG_INFINITY),
+        b"INF" => Some(f32::INFINITY),
+        b"IND" | b"QNAN" | b"SNAN" | b"NAN" => Some(f32::NAN),
+        _ => None,
+    }
+}
+
+/// `21,920870` read as `21.920870`: exactly one comma, and a float once it is a point.
+fn decimal_comma(token: &[u8]) -> Option<f32> {
+    let mut buf = [0u8; 64];
+    let text = buf.get_mut(..token.len())?;
+    if token.iter().filter(|&&b| b == b',').count() != 1 {
+        return None;
+    }
+    for (d, &s) in text.iter_mut().zip(token) {
+        *d = if s == b',' { b'.' } else { s };
+    }
+    // Only digits, signs, the point and an exponent: not `nan,` or `inf,`.
+    if !text
+        .iter()
+        .all(|&b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E'))
+    {
+        return None;
+    }
+    fast_float2::parse::<f32, _>(&*text).ok()
+}
+
+fn u32s_into(bytes: &[u8], out: &mut Vec<u32>) -> Result<usize, Failure> {
+    const EXPECTED: &str = "an index (a whole number from 0 to 4294967295)";
+    out.reserve(bytes.len() / 4);
+    let n = bytes.len();
+    let mut i = 0;
+    while i < n {
+        let b = bytes[i];
+        let digit = b.wrapping_sub(b'0');
+        if digit < 10 {
+            let start = i;
+            let mut value = u64::from(digit);
+            i += 1;
+            while i < n {
+                let d = bytes[i].wrapping_sub(b'0');
+                if d >= 10 {
+                    break;
+                }
+                value = value * 10 + u64::from(d);
+                if value > u64::from(u32::MAX) {
+                    return Err((start, token_end(bytes, start), EXPECTED));
+                }
+                i += 1;
+            }
+            if i < n && !is_space(bytes[i]) {
+                return Err((start, token_end(bytes, start), EXPECTED));
+            }
+            out.push(value as u32);
+        } else if is_space(b) {
+            i += 1;
+        } else {
+            return Err((i, token_end(bytes, i), EXPECTED));
+        }
+    }
+    Ok(0)
+}
+
+fn i32s_into(bytes: &[u8], out: &mut Vec<i32>) -> Result<usize, Failure> {
+    const EXPECTED: &str = "a whole number that fits in 32 bits";
+    let n = bytes.len();
+    let mut i = 0;
+    loop {
+        while i < n && is_space(bytes[i]) {
+            i += 1;
+        }
+        if i >= n {
+            return Ok(0);
+        }
+        let start = i;
+        let negative = bytes[i] == b'-';
+        if negative || bytes[i] == b'+' {
+            i += 1;
+        }
+        let digits = i;
+        let mut value: i64 = 0;
+        while i < n && bytes[i].is_ascii_digit() {
+            value = value * 10 + i64::from(bytes[i] - b'0');
+            if value > i64::from(u32::MAX) {
+                return Err((start, token_end(bytes, start), EXPECTED));
+            }
+            i += 1;
+        }
+        if i == digits || (i < n && !is_space(bytes[i])) {
+            return Err((start, token_end(bytes, start), EXPECTED));
+        }
+        let value = if negative { -value } else { value };
+        match i32::try_from(value) {
+            Ok(v) => out.push(v),
+            Err(_) => return Err((start, i, EXPECTED)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn floats(text: &str) -> Vec<f32> {
+        let f = parse_f32s(text).unwrap();
+        assert_eq!(f.decimal_commas, 0);
+        f.values
+    }
+
+    #[test]
+    fn floats_in_every_spelling() {
+        let v = floats("  1 -2.5\n\t3e2 +.25 1. -0 ");
+        assert_eq!(v, vec![1.0, -2.5, 300.0, 0.25, 1.0, -0.0]);
+        assert!(v[5].is_sign_negative());
+        let v = floats("NaN nan INF -inf Infinity 1.#INF -1.#INF00 -1.#IND 1.#QNAN");
+        assert_eq!(v.len(), 9);
+        assert!(v[0].is_nan() && v[1].is_nan());
+        assert_eq!(
+            &v[2..7],
+            &[
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::INFINITY,
+                f32::INFINITY,
+                f32::NEG_INFINITY
+            ]
+        );
+        assert!(v[7].is_nan() && v[8].is_nan());
+        assert_eq!(floats(""), Vec::<f32>::new());
+        assert_eq!(floats(" \n "), Vec::<f32>::new());
+    }
+
+    #[test]
+    fn decimal_commas_are_read_and_counted() {
+        let f = parse_f32s("0,000000 21,920870 -1,5e2 3").unwrap();
+        assert_eq!(f.values, vec![0.0, 21.92087, -150.0, 3.0]);
+        assert_eq!(f.decimal_commas, 3);
+    }
+
+    #[test]
+    fn float_errors_name_the_value() {
+        let e = parse_f32s("1 2 3,5,6 4").unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (2, "3,5,6"));
+        assert_eq!(parse_f32s("1 nan,5").unwrap_err().index, 1);
+        let e = parse_f32s("1 abc").unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (1, "abc"));
+        let e = parse_f32s("1.#XYZ").unwrap_err();
+        assert_eq!(e.index, 0);
+        let e = parse_f32s("#INF").unwrap_err();
+        assert_eq!(e.token, "#INF");
+    }
+
+    #[test]
+    fn indices() {
+        assert_eq!(
+            parse_u32s("0 1\n22\t333 4294967295").unwrap(),
+            vec![0, 1, 22, 333, u32::MAX]
+        );
+        let e = parse_u32s("1 4294967296").unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (1, "4294967296"));
+        let e = parse_u32s("1 -2").unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (1, "-2"));
+        let e = parse_u32s("1 2x 3").unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (1, "2x"));
+        let e = parse_u32s("99999999999999999999999999").unwrap_err();
+        assert_eq!(e.index, 0);
+        assert_eq!(
+            parse_i32s("-5 +3 0 2147483647 -2147483648").unwrap(),
+            vec![-5, 3, 0, i32::MAX, i32::MIN]
+        );
+        assert_eq!(parse_i32s("2147483648").unwrap_err().index, 0);
+        assert_eq!(parse_i32s("1 - 2").unwrap_err().index, 1);
+    }
+
+    #[test]
+    fn chunks_end_at_whitespace_and_cover_everything() {
+        let text = b"12 345 6 7890 1";
+        for target in 1..text.len() + 2 {
+            let chunks = split_at_whitespace(text, target);
+            assert_eq!(chunks.first().map(|c| c.0), Some(0));
+            assert_eq!(chunks.last().map(|c| c.1), Some(text.len()));
+            for w in chunks.windows(2) {
+                assert_eq!(w[0].1, w[1].0);
+                assert!(is_space(text[w[0].1]));
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_parse_matches_serial() {
+        // Over PARALLEL_BYTES, so the chunked path runs.
+        let n = 300_000usize;
+        let text: String = (0..n).map(|i| format!("{}.{} ", i % 1000, i % 7)).collect();
+        assert!(text.len() > PARALLEL_BYTES);
+        let v = floats(&text);
+        assert_eq!(v.len(), n);
+        for (i, x) in v.iter().enumerate() {
+            let expected: f32 = format!("{}.{}", i % 1000, i % 7).parse().unwrap();
+            assert_eq!(*x, expected);
+        }
+        let text: String = (0..n).map(|i| format!("{i}\n")).collect();
+        let v = parse_u32s(&text).unwrap();
+        assert_eq!(v, (0..n as u32).collect::<Vec<_>>());
+        // An error deep in a later chunk reports its global index.
+        let mut bad: String = (0..n).map(|i| format!("{i} ")).collect();
+        bad.push_str("oops 1 2");
+        let e = parse_u32s(&bad).unwrap_err();
+        assert_eq!((e.index, e.token.as_str()), (n, "oops"));
+    }
+}
