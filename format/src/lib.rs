@@ -133,7 +133,7 @@ pub fn to_bytes(pack: &Pack) -> Result<Vec<u8>, PackError> {
 fn archive_slice(bytes: &[u8]) -> Result<&[u8], PackError> {
     Header::read(bytes)?;
     let archive = &bytes[HEADER_LEN..];
-    if (archive.as_ptr() as usize) % 16 != 0 {
+    if !(archive.as_ptr() as usize).is_multiple_of(16) {
         return Err(PackError::Misaligned);
     }
     Ok(archive)
@@ -255,9 +255,9 @@ impl Aabb {
     }
 
     pub fn extend(&mut self, p: [f32; 3]) {
-        for i in 0..3 {
-            self.min[i] = self.min[i].min(p[i]);
-            self.max[i] = self.max[i].max(p[i]);
+        for (i, v) in p.into_iter().enumerate() {
+            self.min[i] = self.min[i].min(v);
+            self.max[i] = self.max[i].max(v);
         }
     }
 
@@ -663,7 +663,7 @@ mod tests {
         ));
         let mut old = good.clone();
         old[8] = 99;
-        let err = access(&aligned(&old)).unwrap_err();
+        let err = access(&aligned(&old)).err().expect("version 99 refused");
         assert!(err.to_string().contains("version 99"), "{err}");
         assert!(matches!(
             access(&aligned(&good[..good.len() - 1])),
