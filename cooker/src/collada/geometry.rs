@@ -50,6 +50,7 @@ use std::borrow::Cow;
 use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// Lowers every `<geometry>` of every `<library_geometries>`, in document order.
@@ -58,21 +59,62 @@ pub fn lower(ctx: &Ctx) -> Result<Vec<Geometry>> {
     let nodes: Vec<Node> = children(root, "library_geometries")
         .flat_map(|lib| children(lib, "geometry"))
         .collect();
-    let lowered: Vec<Result<(Geometry, Warnings)>> =
-        nodes.par_iter().map(|&g| lower_geometry(ctx, g)).collect();
+    let lowered = par_map_in_order(&nodes, |&g| lower_geometry(ctx, g))?;
     let mut out = Vec::with_capacity(lowered.len());
-    for result in lowered {
-        let (geometry, warnings) = result?;
+    let mut shown = 0usize;
+    let mut hidden = 0usize;
+    for (geometry, warnings) in lowered {
         for (node, message) in warnings {
-            ctx.warn(node, message);
+            if shown < MAX_WARNINGS {
+                ctx.warn(node, message);
+                shown += 1;
+            } else {
+                hidden += 1;
+            }
         }
         out.push(geometry);
+    }
+    if hidden > 0 {
+        ctx.warn(
+            ctx.doc.root_element(),
+            format!("{hidden} more geometry warnings not shown"),
+        );
     }
     Ok(out)
 }
 
+/// Geometry warnings reported one by one; the rest are counted. (Each names its line, which
+/// costs a scan of the text up to it.)
+pub const MAX_WARNINGS: usize = 32;
+
 /// Warnings collected during parallel work, reported in document order afterwards.
 type Warnings<'a, 'i> = Vec<(Node<'a, 'i>, String)>;
+
+/// Maps `f` over `items` in parallel; returns the results in order, or the first error in
+/// document order. Items after one already known to fail are skipped, so a file with
+/// thousands of broken elements builds one error, not thousands.
+fn par_map_in_order<T: Sync, R: Send>(
+    items: &[T],
+    f: impl Fn(&T) -> Result<R> + Sync,
+) -> Result<Vec<R>> {
+    let first_failure = AtomicUsize::new(usize::MAX);
+    let results: Vec<Option<Result<R>>> = items
+        .par_iter()
+        .enumerate()
+        .map(|(i, item)| {
+            if i > first_failure.load(Ordering::Relaxed) {
+                return None;
+            }
+            let result = f(item);
+            if result.is_err() {
+                first_failure.fetch_min(i, Ordering::Relaxed);
+            }
+            Some(result)
+        })
+        .collect();
+    // Only items after the first failure are skipped, so that failure comes first.
+    results.into_iter().flatten().collect()
+}
 
 fn lower_geometry<'a, 'i>(
     ctx: &Ctx<'a, 'i>,
@@ -133,13 +175,11 @@ fn lower_mesh<'a, 'i>(
     warnings.append(&mut sources.warnings);
     let sources = sources.list;
     // Parallel: index lists, triangulation, vertices.
-    let built: Vec<Result<(Part, Warnings)>> = prims
-        .par_iter()
-        .map(|&(prim, layout)| build_part(ctx, prim, layout, &sources))
-        .collect();
+    let built = par_map_in_order(&prims, |&(prim, layout)| {
+        build_part(ctx, prim, layout, &sources)
+    })?;
     let mut parts = Vec::new();
-    for result in built {
-        let (part, mut w) = result?;
+    for (part, mut w) in built {
         warnings.append(&mut w);
         if !part.indices.is_empty() {
             parts.push(part);
@@ -403,13 +443,17 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                 .unwrap_or(0);
             // Elements whose every component lies inside the array.
             let len = source.values.len();
-            let available = match len.checked_sub(offset + last + 1) {
+            let available = match offset
+                .checked_add(last + 1)
+                .and_then(|end| len.checked_sub(end))
+            {
                 Some(rest) => rest / stride + 1,
                 None => 0,
             };
             source.count = match count_attr {
                 Some(count) if count > available => {
-                    let needed = (count as u128 - 1) * stride as u128 + (offset + last + 1) as u128;
+                    let needed =
+                        (count as u128 - 1) * stride as u128 + offset as u128 + last as u128 + 1;
                     return Err(ctx.err(
                         accessor,
                         format!(
@@ -926,7 +970,8 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         }
         if self.holes_dropped > 0 {
             let msg = format!(
-                "{} polygon holes outside their polygon were dropped",
+                "{} polygon holes could not be bridged (outside their polygon, or without area) \
+                 and were dropped",
                 self.holes_dropped
             );
             self.warn(msg);
@@ -1151,6 +1196,15 @@ mod tests {
             "<geometry id=\"g\">\n<mesh>\n{}<vertices id=\"v\">\n<input semantic=\"POSITION\" source=\"#pos\"/>\n</vertices>\n{rest}</mesh>\n</geometry>",
             source("pos", &["X", "Y", "Z"], pos)
         )
+    }
+
+    /// As [`geometry`], with every id suffixed by `k` (so that many can share a document).
+    fn numbered(k: usize, pos: &[f32], rest: &str) -> String {
+        geometry(pos, rest)
+            .replace("id=\"g\"", &format!("id=\"g{k}\""))
+            .replace("id=\"v\"", &format!("id=\"v{k}\""))
+            .replace("\"#v\"", &format!("\"#v{k}\""))
+            .replace("pos", &format!("pos{k}"))
     }
 
     fn lower_str(xml: &str) -> Result<(Vec<Geometry>, Vec<String>)> {
@@ -1653,9 +1707,7 @@ mod tests {
                 )
             })
             .collect();
-        let geometries: String = (0..10)
-            .map(|k| geometry(&QUAD, &prims).replace("id=\"g\"", &format!("id=\"g{k}\"")))
-            .collect();
+        let geometries: String = (0..10).map(|k| numbered(k, &QUAD, &prims)).collect();
         let (g, _) = lower_str(&doc("", &geometries)).unwrap();
         assert_eq!(g.len(), 10);
         for (k, g) in g.iter().enumerate() {
@@ -1849,6 +1901,58 @@ mod tests {
             "library_geometries/geometry[@id=g]/mesh/polylist/p"
         );
         assert!(message.contains("value 4 (\"two\")"), "{message}");
+    }
+
+    #[test]
+    fn hostile_attributes_are_errors_not_panics() {
+        let tri = "<triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2</p></triangles>\n";
+        for (from, to) in [
+            ("stride=\"3\"", "stride=\"0\""),
+            (
+                "stride=\"3\"",
+                "stride=\"3\" offset=\"18446744073709551615\"",
+            ),
+            (
+                "count=\"4\" stride",
+                "count=\"18446744073709551615\" stride",
+            ),
+            ("offset=\"0\"", "offset=\"18446744073709551615\""),
+            ("offset=\"0\"", "offset=\"-1\""),
+            ("<p>0 1 2</p>", "<p>0 1 99999999999</p>"),
+            ("count=\"1\"", "count=\"4294967296\""),
+        ] {
+            let xml = doc("", &geometry(&QUAD, tri)).replacen(from, to, 1);
+            assert!(xml.contains(to));
+            assert!(
+                matches!(lower_str(&xml), Err(CookError::Element { .. })),
+                "{to}"
+            );
+        }
+    }
+
+    #[test]
+    fn many_broken_geometries_give_the_first_error() {
+        let bad = "<triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 9</p></triangles>\n";
+        let geometries: String = (0..200).map(|k| numbered(k, &QUAD, bad)).collect();
+        let (_, element, _) = element_error(&doc("", &geometries));
+        assert_eq!(
+            element,
+            "library_geometries/geometry[@id=g0]/mesh/triangles"
+        );
+    }
+
+    #[test]
+    fn warnings_are_capped() {
+        let lines = "<lines count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1</p></lines>\n";
+        let geometries: String = (0..100).map(|k| numbered(k, &QUAD, lines)).collect();
+        let (g, warnings) = lower_str(&doc("", &geometries)).unwrap();
+        assert_eq!(g.len(), 100);
+        assert_eq!(warnings.len(), MAX_WARNINGS + 1);
+        assert!(warnings[0].contains("geometry[@id=g0]"));
+        assert!(warnings[MAX_WARNINGS].ends_with(&format!(
+            "{} more geometry warnings not shown",
+            100 - MAX_WARNINGS
+        )));
     }
 
     /// Lowers the geometry of every file in ../shared/corpus (run with `--ignored`): each must
