@@ -107,11 +107,11 @@ pub enum GpuError {
     #[error("no GPU adapter found (backends tried: {backends}). On Linux without a GPU install Mesa's lavapipe: apt-get install -y mesa-vulkan-drivers")]
     NoAdapter { backends: String },
     #[error("the adapter refused a device: {0}")]
-    Device(#[from] wgpu::RequestDeviceError),
+    Device(String),
     #[error("GPU error: {0}")]
     Validation(String),
     #[error("cannot create a surface for the window: {0}")]
-    Surface(#[from] wgpu::CreateSurfaceError),
+    Surface(String),
 }
 
 /// Instance, adapter, device, queue and what they can do.
@@ -218,15 +218,15 @@ impl GpuContext {
             ..wgpu::Limits::default()
         }
         .using_resolution(limits.clone());
-        let (device, queue) =
-            pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-                label: Some("shadelab device"),
-                required_features: features,
-                required_limits: required_limits.clone(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            }))?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("shadelab device"),
+            required_features: features,
+            required_limits: required_limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GpuError::Device(e.to_string()))?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {

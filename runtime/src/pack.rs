@@ -34,15 +34,15 @@ use wgpu::util::DeviceExt;
 /// Why a pack could not be opened. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum PackOpenError {
-    #[error("{path}: cannot read the pack: {source}")]
+    #[error("{path}: cannot read the pack: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Format {
         path: PathBuf,
-        source: format::PackError,
+        cause: format::PackError,
     },
     #[error("{path}: pack is inconsistent: {what}")]
     Inconsistent { path: PathBuf, what: String },
@@ -77,9 +77,9 @@ impl fmt::Debug for PackFile {
 impl PackFile {
     /// Maps `path`, checks the header, validates the archive and its references.
     pub fn open(path: &Path) -> Result<PackFile, PackOpenError> {
-        let io = |source| PackOpenError::Io {
+        let io = |cause| PackOpenError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         };
         let t0 = Instant::now();
         let file = std::fs::File::open(path).map_err(io)?;
@@ -88,7 +88,7 @@ impl PackFile {
             // Mapping an empty file fails on some systems; say what is wrong instead.
             return Err(PackOpenError::Format {
                 path: path.to_path_buf(),
-                source: format::PackError::TooShort { len: len as usize },
+                cause: format::PackError::TooShort { len: len as usize },
             });
         }
         // SAFETY: the map is read-only and lives as long as `PackFile`. Mutating a mapped file
@@ -97,9 +97,9 @@ impl PackFile {
         // pages we mapped untouched (the old inode stays alive while mapped).
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
         let t1 = Instant::now();
-        let fmt_err = |source| PackOpenError::Format {
+        let fmt_err = |cause| PackOpenError::Format {
             path: path.to_path_buf(),
-            source,
+            cause,
         };
         format::Header::read(&map).map_err(fmt_err)?;
         let pack = format::access(&map).map_err(fmt_err)?;

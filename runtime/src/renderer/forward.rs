@@ -242,4 +242,8 @@ impl Renderer for Forward {
     fn target_bytes(&self) -> u64 {
         self.targets.bytes()
     }
+
+    fn hdr_color(&self) -> Option<&wgpu::Texture> {
+        Some(&self.targets.color.texture)
+    }
 }

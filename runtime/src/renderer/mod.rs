@@ -14,7 +14,8 @@
 //!
 //! Adding a technique: a module here with a type implementing [`Renderer`], its WGSL under
 //! `shaders/` registered with [`crate::shaders::ShaderLibrary::register`], and its arm in
-//! [`Technique::build`] and [`Technique::shader_keys`].
+//! [`Technique::build`], [`Technique::shader_keys`], [`Technique::variant_keys`] and
+//! [`Technique::shader_files`] (and [`Technique::is_implemented`]).
 
 pub mod forward;
 pub mod gpu_scene;
@@ -88,6 +89,14 @@ impl Technique {
     pub fn shader_keys(self) -> Vec<ShaderKey> {
         match self {
             Technique::Forward => forward::Forward::shader_keys(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The programs this technique compiles for draws of one surface variant.
+    pub fn variant_keys(self, variant: crate::shaders::SurfaceVariant) -> Vec<ShaderKey> {
+        match self {
+            Technique::Forward => vec![forward::Forward::shader_key(variant)],
             _ => Vec::new(),
         }
     }
@@ -181,6 +190,12 @@ pub trait Renderer {
 
     /// Bytes of the render targets this renderer holds (not counting the output).
     fn target_bytes(&self) -> u64;
+
+    /// The `Rgba16Float` target holding the lit image before the resolve pass, for checks
+    /// (finite values) and debug views.
+    fn hdr_color(&self) -> Option<&wgpu::Texture> {
+        None
+    }
 }
 
 #[cfg(test)]

@@ -31,7 +31,7 @@ pub struct RenderTarget {
 }
 
 impl RenderTarget {
-    /// A 2D target of `width` × `height` (at least 1 × 1) that can also be sampled.
+    /// A 2D target of `width` × `height` (at least 1 × 1) that can also be sampled and copied.
     pub fn new(
         device: &wgpu::Device,
         label: &str,
@@ -51,7 +51,9 @@ impl RenderTarget {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());

@@ -1,0 +1,460 @@
+//! The window: winit 0.30 (`ApplicationHandler`), one surface, the fly camera and the keys of
+//! the original engine.
+//!
+//! | key | action |
+//! |---|---|
+//! | W / A / S / D | move along the view / strafe |
+//! | mouse, with Shift held | look around (rotation is locked otherwise) |
+//! | wheel | movement speed |
+//! | F5 / Shift+F5 | next / previous technique (unimplemented ones are skipped) |
+//! | F7 | next scene camera |
+//! | E / Q | next / previous scene (when several packs are open) |
+//! | F4 | reload shaders from `shaders/` (kept as they were if the new ones do not validate) |
+//! | Esc | quit |
+//!
+//! The title shows the scene, the technique, frame time, GPU pass times and the counters.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use winit::application::ApplicationHandler;
+use winit::event::{DeviceEvent, DeviceId, ElementState, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
+use winit::window::{Window, WindowId};
+
+use crate::camera::{FlyCamera, FlyInput};
+use crate::gpu::{self, GpuContext};
+use crate::pack::PackFile;
+use crate::renderer::{FrameInputs, GpuScene, PassTiming, Renderer, Technique};
+use crate::scene::Scene;
+use crate::shaders::ShaderLibrary;
+
+/// True when a display server is reachable through the environment.
+pub fn has_display() -> bool {
+    let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    set("DISPLAY") || set("WAYLAND_DISPLAY") || cfg!(any(windows, target_os = "macos"))
+}
+
+/// The message for a machine without a display.
+pub const NO_DISPLAY: &str = "no display: neither $DISPLAY nor $WAYLAND_DISPLAY is set, so the player cannot open a window.\n\
+Render headless instead, for example:\n    player render PACK --renderer forward --size 1280x720 --out frame.png\n\
+(cook a scene first with `cooker build assets/ --out cache/`; `player render` prints the adapter, counters and GPU pass timings).";
+
+/// Why the window could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("{0}")]
+    NoDisplay(&'static str),
+    #[error("window system: {0}")]
+    EventLoop(#[from] winit::error::EventLoopError),
+    #[error("{0}")]
+    Startup(String),
+}
+
+/// Opens a window on the packs and runs until it is closed.
+pub fn run(packs: Vec<PathBuf>, technique: Technique) -> Result<(), AppError> {
+    if !has_display() {
+        return Err(AppError::NoDisplay(NO_DISPLAY));
+    }
+    if packs.is_empty() {
+        return Err(AppError::Startup("no packs to open".into()));
+    }
+    let event_loop = EventLoop::new()?;
+    event_loop.set_control_flow(ControlFlow::Poll);
+    let mut app = App {
+        packs,
+        technique,
+        state: None,
+        error: None,
+    };
+    event_loop.run_app(&mut app)?;
+    match app.error {
+        Some(e) => Err(AppError::Startup(e)),
+        None => Ok(()),
+    }
+}
+
+/// An open pack: the map, the scene read from it and its GPU uploads.
+struct Loaded {
+    gpu: GpuScene,
+    scene: Scene,
+    file: PackFile,
+}
+
+struct State {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    ctx: GpuContext,
+    shaders: ShaderLibrary,
+    loaded: Loaded,
+    scene_index: usize,
+    renderer: Box<dyn Renderer>,
+    fly: FlyCamera,
+    input: FlyInput,
+    modifiers: ModifiersState,
+    camera_index: Option<usize>,
+    start: Instant,
+    last: Instant,
+    frame_ms: f64,
+    passes: Vec<PassTiming>,
+    last_title: Instant,
+}
+
+struct App {
+    packs: Vec<PathBuf>,
+    technique: Technique,
+    state: Option<State>,
+    error: Option<String>,
+}
+
+fn load(ctx: &GpuContext, path: &std::path::Path) -> Result<Loaded, String> {
+    let file = PackFile::open(path).map_err(|e| e.to_string())?;
+    let scene = Scene::from_pack(file.pack());
+    let gpu = GpuScene::new(ctx, file.pack(), &scene);
+    eprintln!(
+        "opened {} in {:.1} ms (map {:.1} ms, validate {:.1} ms)",
+        path.display(),
+        (file.timings.map + file.timings.validate).as_secs_f64() * 1e3,
+        file.timings.map.as_secs_f64() * 1e3,
+        file.timings.validate.as_secs_f64() * 1e3
+    );
+    Ok(Loaded { gpu, scene, file })
+}
+
+fn fly_for(scene: &Scene, aspect: f32, camera: Option<usize>) -> FlyCamera {
+    let view = scene.view_or_default(camera.unwrap_or(0), aspect);
+    let speed = (scene.instance_bounds().diagonal() / 10.0).max(0.5);
+    FlyCamera::from_view(&view, speed)
+}
+
+impl State {
+    fn new(
+        event_loop: &ActiveEventLoop,
+        packs: &[PathBuf],
+        technique: Technique,
+    ) -> Result<State, String> {
+        let window = Arc::new(
+            event_loop
+                .create_window(
+                    Window::default_attributes()
+                        .with_title("shadelab player")
+                        .with_inner_size(winit::dpi::LogicalSize::new(1280.0, 720.0)),
+                )
+                .map_err(|e| format!("cannot create a window: {e}"))?,
+        );
+        let mut last_err = String::from("no backend");
+        let mut made = None;
+        for backends in gpu::backend_candidates() {
+            let instance = gpu::new_instance(backends);
+            let surface = match instance.create_surface(window.clone()) {
+                Ok(s) => s,
+                Err(e) => {
+                    last_err = e.to_string();
+                    continue;
+                }
+            };
+            match GpuContext::with_instance(instance, backends, Some(&surface)) {
+                Ok(ctx) => {
+                    made = Some((ctx, surface));
+                    break;
+                }
+                Err(e) => last_err = e.to_string(),
+            }
+        }
+        let (ctx, surface) = made.ok_or(last_err)?;
+        println!("adapter: {}\n{}", ctx.describe(), ctx.caps.report());
+        let size = window.inner_size();
+        let config = surface
+            .get_default_config(&ctx.adapter, size.width.max(1), size.height.max(1))
+            .ok_or("the adapter cannot present to this window")?;
+        surface.configure(&ctx.device, &config);
+        let path = packs.first().ok_or("no packs")?;
+        let loaded = load(&ctx, path)?;
+        let mut shaders = ShaderLibrary::new();
+        if let Some(d) = shaders.dir() {
+            println!("shaders: {} (F4 reloads)", d.display());
+        }
+        let technique = if technique.is_implemented() {
+            technique
+        } else {
+            Technique::Forward
+        };
+        let renderer = technique
+            .build(&ctx, &loaded.gpu, &mut shaders, config.width, config.height)
+            .map_err(|e| e.to_string())?;
+        let aspect = config.width as f32 / config.height.max(1) as f32;
+        let fly = fly_for(&loaded.scene, aspect, None);
+        let now = Instant::now();
+        Ok(State {
+            window,
+            surface,
+            config,
+            ctx,
+            shaders,
+            loaded,
+            scene_index: 0,
+            renderer,
+            fly,
+            input: FlyInput::default(),
+            modifiers: ModifiersState::empty(),
+            camera_index: None,
+            start: now,
+            last: now,
+            frame_ms: 0.0,
+            passes: Vec::new(),
+            last_title: now,
+        })
+    }
+
+    fn aspect(&self) -> f32 {
+        self.config.width as f32 / self.config.height.max(1) as f32
+    }
+
+    fn resize(&mut self, width: u32, height: u32) {
+        if width == 0 || height == 0 {
+            return;
+        }
+        self.config.width = width;
+        self.config.height = height;
+        self.surface.configure(&self.ctx.device, &self.config);
+        self.renderer.resize(&self.ctx, width, height);
+    }
+
+    fn switch_technique(&mut self, step: i32) {
+        let next = self.renderer.technique().cycle(step);
+        if next == self.renderer.technique() {
+            println!("only {next} is implemented");
+            return;
+        }
+        match next.build(
+            &self.ctx,
+            &self.loaded.gpu,
+            &mut self.shaders,
+            self.config.width,
+            self.config.height,
+        ) {
+            Ok(r) => {
+                self.renderer = r;
+                println!("technique: {next}");
+            }
+            Err(e) => eprintln!("cannot switch to {next}: {e}"),
+        }
+    }
+
+    fn switch_scene(&mut self, packs: &[PathBuf], step: i32) {
+        if packs.len() < 2 {
+            return;
+        }
+        let i = (self.scene_index as i32 + step).rem_euclid(packs.len() as i32) as usize;
+        match load(&self.ctx, &packs[i]) {
+            Ok(l) => {
+                let t = self.renderer.technique();
+                match t.build(
+                    &self.ctx,
+                    &l.gpu,
+                    &mut self.shaders,
+                    self.config.width,
+                    self.config.height,
+                ) {
+                    Ok(r) => {
+                        self.renderer = r;
+                        self.loaded = l;
+                        self.scene_index = i;
+                        self.camera_index = None;
+                        self.fly = fly_for(&self.loaded.scene, self.aspect(), None);
+                    }
+                    Err(e) => eprintln!("{e}"),
+                }
+            }
+            Err(e) => eprintln!("{e}"),
+        }
+    }
+
+    fn next_camera(&mut self) {
+        let n = self.loaded.scene.cameras.len();
+        if n == 0 {
+            println!("{} has no cameras", self.loaded.file.path().display());
+            return;
+        }
+        let i = self.camera_index.map(|i| (i + 1) % n).unwrap_or(0);
+        self.camera_index = Some(i);
+        let speed = self.fly.speed;
+        self.fly = fly_for(&self.loaded.scene, self.aspect(), Some(i));
+        self.fly.speed = speed;
+        println!("camera {i}: {}", self.loaded.scene.cameras[i].name);
+    }
+
+    fn reload_shaders(&mut self) {
+        // Check what this scene uses, from disk, before dropping the working modules.
+        let mut keys = vec![crate::renderer::targets::ResolvePass::shader_key(
+            self.config.format,
+        )];
+        let t = self.renderer.technique();
+        let scene = &self.loaded.scene;
+        let mut variants = std::collections::BTreeSet::new();
+        for inst in &scene.instances {
+            for &m in &inst.materials {
+                variants.insert(self.loaded.gpu.variant(scene, inst.mesh, m));
+            }
+        }
+        for v in variants {
+            keys.extend(t.variant_keys(v));
+        }
+        match self.shaders.check(&keys) {
+            Ok(()) => {
+                let g = self.shaders.reload();
+                println!("shaders reloaded (generation {g})");
+            }
+            Err(e) => eprintln!("shaders not reloaded, the new ones do not validate:\n{e}"),
+        }
+    }
+
+    fn frame(&mut self) {
+        let now = Instant::now();
+        let dt = (now - self.last).as_secs_f64();
+        self.last = now;
+        self.fly.update(&self.input, dt);
+        self.input.mouse_dx = 0.0;
+        self.input.mouse_dy = 0.0;
+        self.input.wheel = 0.0;
+        let time = (now - self.start).as_secs_f64();
+        if self.loaded.scene.is_animated() {
+            self.loaded.scene.update(time);
+        }
+        let surface_texture = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.ctx.device, &self.config);
+                return;
+            }
+            _ => return,
+        };
+        let view = surface_texture
+            .texture
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let (w, h) = (self.config.width, self.config.height);
+        let frame = self.loaded.gpu.prepare(
+            &self.ctx,
+            &self.loaded.scene,
+            &self.fly.view(),
+            w,
+            h,
+            time as f32,
+        );
+        let result = self.renderer.render(
+            &self.ctx,
+            &mut self.shaders,
+            &FrameInputs {
+                scene: &self.loaded.gpu,
+                frame: &frame,
+                output: &view,
+                output_format: self.config.format,
+                wait_for_timings: false,
+            },
+        );
+        match result {
+            Ok(p) => {
+                if !p.is_empty() {
+                    self.passes = p;
+                }
+            }
+            Err(e) => eprintln!("frame failed: {e}"),
+        }
+        self.window.pre_present_notify();
+        self.ctx.queue.present(surface_texture);
+        self.frame_ms = 0.9 * self.frame_ms + 0.1 * dt * 1e3;
+        if (now - self.last_title).as_secs_f64() > 0.5 {
+            self.last_title = now;
+            let gpu: Vec<String> = self
+                .passes
+                .iter()
+                .map(|p| format!("{} {:.2}", p.name, p.gpu_ms))
+                .collect();
+            self.window.set_title(&format!(
+                "{} — {} — {:.1} ms/frame — GPU ms: {} — {}",
+                self.loaded.scene.name,
+                self.renderer.name(),
+                self.frame_ms,
+                gpu.join(", "),
+                frame.counters.line()
+            ));
+        }
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.state.is_some() {
+            return;
+        }
+        match State::new(event_loop, &self.packs, self.technique) {
+            Ok(s) => self.state = Some(s),
+            Err(e) => {
+                self.error = Some(e);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => state.resize(size.width, size.height),
+            WindowEvent::ModifiersChanged(m) => {
+                state.modifiers = m.state();
+                state.input.rotate = state.modifiers.shift_key();
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                state.input.wheel += match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => (p.y / 40.0) as f32,
+                };
+            }
+            WindowEvent::KeyboardInput { event, .. } => {
+                let pressed = event.state == ElementState::Pressed;
+                let PhysicalKey::Code(code) = event.physical_key else {
+                    return;
+                };
+                match code {
+                    KeyCode::KeyW => state.input.forward = pressed,
+                    KeyCode::KeyS => state.input.back = pressed,
+                    KeyCode::KeyA => state.input.left = pressed,
+                    KeyCode::KeyD => state.input.right = pressed,
+                    _ if !pressed || event.repeat => {}
+                    KeyCode::Escape => event_loop.exit(),
+                    KeyCode::F5 => {
+                        let step = if state.modifiers.shift_key() { -1 } else { 1 };
+                        state.switch_technique(step);
+                    }
+                    KeyCode::F7 => state.next_camera(),
+                    KeyCode::F4 => state.reload_shaders(),
+                    KeyCode::KeyE => state.switch_scene(&self.packs, 1),
+                    KeyCode::KeyQ => state.switch_scene(&self.packs, -1),
+                    _ => {}
+                }
+            }
+            WindowEvent::RedrawRequested => state.frame(),
+            _ => {}
+        }
+    }
+
+    fn device_event(&mut self, _event_loop: &ActiveEventLoop, _id: DeviceId, event: DeviceEvent) {
+        if let (Some(state), DeviceEvent::MouseMotion { delta }) = (self.state.as_mut(), event) {
+            state.input.mouse_dx += delta.0;
+            state.input.mouse_dy += delta.1;
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(state) = &self.state {
+            state.window.request_redraw();
+        }
+    }
+}

@@ -1,0 +1,946 @@
+//! A float64 reference renderer for flat analytic scenes, the ground truth of the image tests.
+//!
+//! A [`FlatScene`] is a floor rectangle (plane y = const, normal +Y, one material), lights
+//! (point, spot, directional, ambient) and one perspective camera. [`FlatScene::render`]
+//! evaluates SHADING.md at the centre of every pixel in f64: a ray from the eye through the
+//! pixel centre (the same camera maths as [`crate::camera::View`]), its intersection with the
+//! floor, then the equation with the same guards as `shaders/lighting.inc.wgsl`. Pixels whose
+//! ray misses the floor are black (the renderers clear to black).
+//!
+//! The same scene is written as a pack ([`FlatScene::to_pack`], for runtime tests that must
+//! not wait for the cooker) and as a COLLADA document ([`FlatScene::to_dae`], for end-to-end
+//! tests through the cooker). Every technique's image test compares against
+//! [`FlatScene::render`] with [`compare`].
+//!
+//! Coordinates that go into the pack or the document are rounded to f32 first
+//! ([`FlatScene::rounded`]) so the reference shades exactly the scene the GPU receives.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use shadelab_format::{
+    self as format, Aabb, Blob, IndexFormat, Light, LightKind, Material, Mesh, MeshInstance, Node,
+    Pack, Projection, ShadingModel, Slot, Submesh, TransformOp, IDENTITY, NONE,
+};
+
+use crate::camera::look_rotation;
+
+/// A light of a flat scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefLight {
+    pub kind: LightKind,
+    /// World position (point, spot).
+    pub position: DVec3,
+    /// Direction the light shines in (spot, directional).
+    pub direction: DVec3,
+    pub color: [f64; 3],
+    pub kc: f64,
+    pub kl: f64,
+    pub kq: f64,
+    /// Full cone angle, degrees (spot).
+    pub falloff_angle: f64,
+    pub falloff_exponent: f64,
+    /// Radius of the light's volume; `None`: from SHADING.md's rule ([`shading_radius`]).
+    pub radius: Option<f64>,
+}
+
+impl RefLight {
+    pub fn point(position: DVec3, color: [f64; 3], kc: f64, kl: f64, kq: f64) -> RefLight {
+        RefLight {
+            kind: LightKind::Point,
+            position,
+            direction: DVec3::NEG_Y,
+            color,
+            kc,
+            kl,
+            kq,
+            falloff_angle: 180.0,
+            falloff_exponent: 0.0,
+            radius: None,
+        }
+    }
+
+    pub fn ambient(color: [f64; 3]) -> RefLight {
+        RefLight {
+            kind: LightKind::Ambient,
+            ..RefLight::point(DVec3::ZERO, color, 1.0, 0.0, 0.0)
+        }
+    }
+}
+
+/// The floor's material (phong terms; a lambert floor has zero specular).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefMaterial {
+    pub diffuse: [f64; 3],
+    pub specular: [f64; 3],
+    pub shininess: f64,
+    pub emission: [f64; 3],
+}
+
+/// A floor, its material, lights and a camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlatScene {
+    /// Height of the floor plane.
+    pub floor_y: f64,
+    /// x and z extent of the floor: (min x, min z), (max x, max z).
+    pub floor_min: [f64; 2],
+    pub floor_max: [f64; 2],
+    /// Quads per side of the floor mesh (keeps triangles small for the rasteriser).
+    pub floor_cells: u32,
+    pub material: RefMaterial,
+    pub lights: Vec<RefLight>,
+    pub eye: DVec3,
+    pub target: DVec3,
+    pub yfov_deg: f64,
+    pub znear: f64,
+}
+
+/// SHADING.md's radius: the positive root of `kq·r² + kl·r + kc = 256·max(col)`; with
+/// kl = kq = 0 (no finite radius), `diagonal`.
+pub fn shading_radius(color: [f64; 3], kc: f64, kl: f64, kq: f64, diagonal: f64) -> f64 {
+    let m = color.iter().cloned().fold(0.0, f64::max);
+    let c = kc - 256.0 * m;
+    if kq > 0.0 {
+        (-kl + (kl * kl - 4.0 * kq * c).max(0.0).sqrt()) / (2.0 * kq)
+    } else if kl > 0.0 {
+        -c / kl
+    } else {
+        diagonal
+    }
+}
+
+fn f32r(v: f64) -> f64 {
+    v as f32 as f64
+}
+
+fn f32v(v: DVec3) -> DVec3 {
+    v.as_vec3().as_dvec3()
+}
+
+fn safe_normalize(v: DVec3, fallback: DVec3) -> DVec3 {
+    let l2 = v.length_squared();
+    if l2 > 1e-20 {
+        v / l2.sqrt()
+    } else {
+        fallback
+    }
+}
+
+fn safe_pow(x: f64, e: f64) -> f64 {
+    if e <= 0.0 {
+        1.0
+    } else if x <= 0.0 {
+        0.0
+    } else {
+        x.powf(e)
+    }
+}
+
+fn window(d: f64, r: f64) -> f64 {
+    if r <= 0.0 {
+        return 1.0;
+    }
+    let q = d / r;
+    let w = (1.0 - q.powi(4)).clamp(0.0, 1.0);
+    w * w
+}
+
+fn attenuation(d: f64, kc: f64, kl: f64, kq: f64, r: f64) -> f64 {
+    let dp = d.max(0.01);
+    window(d, r) / (kc + kl * dp + kq * dp * dp).max(1e-6)
+}
+
+fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn spot_factor(x: f64, cos_outer: f64, cos_inner: f64, exponent: f64) -> f64 {
+    let s = if cos_inner - cos_outer > 1e-6 {
+        smoothstep(cos_outer, cos_inner, x)
+    } else if x >= cos_outer {
+        1.0
+    } else {
+        0.0
+    };
+    s * safe_pow(x, exponent)
+}
+
+/// An 8-bit RGBA image.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major RGBA8, top row first.
+    pub rgba: Vec<u8>,
+}
+
+impl Image {
+    /// Writes a PNG.
+    pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
+        image::save_buffer(
+            path,
+            &self.rgba,
+            self.width,
+            self.height,
+            image::ColorType::Rgba8,
+        )
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        let i = (y as usize * self.width as usize + x as usize) * 4;
+        match self.rgba.get(i..i + 4) {
+            Some(p) => [p[0], p[1], p[2], p[3]],
+            None => [0; 4],
+        }
+    }
+}
+
+/// Linear [0, 1] → 8-bit sRGB (exact formula, rounded to nearest).
+pub fn srgb8(linear: f64) -> u8 {
+    let c = if linear.is_finite() {
+        linear.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = if c <= 0.0031308 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
+impl FlatScene {
+    /// The analytic scene of the image tests: a 60 × 60 m phong floor, a dim ambient light,
+    /// four point lights with COLLADA attenuation (linear + quadratic, quadratic twice, and
+    /// constant only, whose radius is the scene's diagonal), one camera looking down at the floor so that it
+    /// fills the view. Every coordinate is exact in f32 even 100 km from the origin.
+    pub fn analytic() -> FlatScene {
+        FlatScene {
+            floor_y: 0.0,
+            floor_min: [-30.0, -36.0],
+            floor_max: [30.0, 24.0],
+            floor_cells: 12,
+            material: RefMaterial {
+                diffuse: [0.6, 0.55, 0.5],
+                specular: [0.35, 0.35, 0.35],
+                shininess: 24.0,
+                emission: [0.0; 3],
+            },
+            lights: vec![
+                RefLight::ambient([0.01, 0.012, 0.015]),
+                RefLight::point(DVec3::new(-2.0, 1.5, -5.0), [2.5, 2.0, 1.5], 1.0, 0.25, 0.5),
+                RefLight::point(DVec3::new(3.0, 0.75, -9.0), [0.8, 1.2, 2.0], 0.5, 0.0, 0.25),
+                // Radius 16 m: its window shows in the dark far field.
+                RefLight::point(
+                    DVec3::new(-6.0, 0.5, -14.0),
+                    [1.0, 0.9, 0.8],
+                    0.25,
+                    0.0,
+                    1.0,
+                ),
+                // Constant attenuation only: no finite radius, so r is the scene's diagonal.
+                RefLight::point(
+                    DVec3::new(0.0, 4.0, -20.0),
+                    [0.012, 0.012, 0.01],
+                    1.0,
+                    0.0,
+                    0.0,
+                ),
+            ],
+            eye: DVec3::new(0.0, 3.0, 2.0),
+            target: DVec3::new(0.0, 0.0, -4.0),
+            yfov_deg: 40.0,
+            znear: 0.05,
+        }
+    }
+
+    /// The same scene with everything moved by `offset`.
+    pub fn moved(&self, offset: DVec3) -> FlatScene {
+        let mut s = self.clone();
+        s.floor_y += offset.y;
+        s.floor_min = [s.floor_min[0] + offset.x, s.floor_min[1] + offset.z];
+        s.floor_max = [s.floor_max[0] + offset.x, s.floor_max[1] + offset.z];
+        for l in &mut s.lights {
+            l.position += offset;
+        }
+        s.eye += offset;
+        s.target += offset;
+        s
+    }
+
+    /// The scene with every coordinate and parameter rounded to f32 (what a pack holds).
+    pub fn rounded(&self) -> FlatScene {
+        let mut s = self.clone();
+        s.floor_y = f32r(s.floor_y);
+        s.floor_min = s.floor_min.map(f32r);
+        s.floor_max = s.floor_max.map(f32r);
+        for l in &mut s.lights {
+            l.position = f32v(l.position);
+            l.direction = f32v(l.direction);
+            l.color = l.color.map(f32r);
+            l.kc = f32r(l.kc);
+            l.kl = f32r(l.kl);
+            l.kq = f32r(l.kq);
+            l.radius = l.radius.map(f32r);
+        }
+        s.eye = f32v(s.eye);
+        s.target = f32v(s.target);
+        s.material.diffuse = s.material.diffuse.map(f32r);
+        s.material.specular = s.material.specular.map(f32r);
+        s.material.emission = s.material.emission.map(f32r);
+        s.material.shininess = f32r(s.material.shininess);
+        s
+    }
+
+    /// Diagonal of the floor's box (the scene's bounds).
+    pub fn diagonal(&self) -> f64 {
+        let dx = self.floor_max[0] - self.floor_min[0];
+        let dz = self.floor_max[1] - self.floor_min[1];
+        (dx * dx + dz * dz).sqrt()
+    }
+
+    /// A light's radius: its own, else SHADING.md's rule.
+    pub fn radius(&self, l: &RefLight) -> f64 {
+        l.radius
+            .unwrap_or_else(|| shading_radius(l.color, l.kc, l.kl, l.kq, self.diagonal()))
+    }
+
+    /// Linear colour at every pixel centre, row-major, top row first.
+    pub fn render_linear(&self, width: u32, height: u32) -> Vec<[f64; 3]> {
+        let s = self.rounded();
+        let aspect = width as f64 / height as f64;
+        let to_view = look_rotation(s.target - s.eye, DVec3::Y);
+        let to_world = to_view.transpose();
+        let t = (0.5 * s.yfov_deg.to_radians()).tan();
+        let ambient = s
+            .lights
+            .iter()
+            .filter(|l| l.kind == LightKind::Ambient)
+            .fold([0.0; 3], |a, l| {
+                [a[0] + l.color[0], a[1] + l.color[1], a[2] + l.color[2]]
+            });
+        let mut out = Vec::with_capacity(width as usize * height as usize);
+        for j in 0..height {
+            for i in 0..width {
+                let x = (2.0 * (i as f64 + 0.5) / width as f64 - 1.0) * t * aspect;
+                let y = (1.0 - 2.0 * (j as f64 + 0.5) / height as f64) * t;
+                let dir = to_world * DVec3::new(x, y, -1.0);
+                out.push(s.shade_ray(s.eye, dir, ambient));
+            }
+        }
+        out
+    }
+
+    fn shade_ray(&self, eye: DVec3, dir: DVec3, ambient: [f64; 3]) -> [f64; 3] {
+        if dir.y.abs() < 1e-300 {
+            return [0.0; 3];
+        }
+        let t = (self.floor_y - eye.y) / dir.y;
+        if t <= 0.0 || !t.is_finite() {
+            return [0.0; 3];
+        }
+        let p = eye + dir * t;
+        if p.x < self.floor_min[0]
+            || p.x > self.floor_max[0]
+            || p.z < self.floor_min[1]
+            || p.z > self.floor_max[1]
+        {
+            return [0.0; 3];
+        }
+        // Eye-relative, as on the GPU (it changes nothing in f64).
+        let prel = p - eye;
+        let v = safe_normalize(-prel, DVec3::Z);
+        let n = safe_normalize(DVec3::Y, v);
+        let m = &self.material;
+        let mut diffuse = [0.0; 3];
+        let mut specular = [0.0; 3];
+        for l in &self.lights {
+            let (ldir, scale) = match l.kind {
+                LightKind::Ambient => continue,
+                LightKind::Directional => (safe_normalize(-l.direction, n), 1.0),
+                LightKind::Point | LightKind::Spot => {
+                    let to_light = (l.position - eye) - prel;
+                    let d = to_light.length();
+                    let ld = safe_normalize(to_light, n);
+                    let mut s = attenuation(d, l.kc, l.kl, l.kq, self.radius(l));
+                    if l.kind == LightKind::Spot {
+                        let half = (0.5 * l.falloff_angle.clamp(0.0, 360.0)).to_radians();
+                        let dir = safe_normalize(l.direction, DVec3::NEG_Z);
+                        s *= spot_factor(
+                            (-ld).dot(dir),
+                            half.cos(),
+                            (0.9 * half).cos(),
+                            l.falloff_exponent,
+                        );
+                    }
+                    (ld, s)
+                }
+            };
+            let ndl = n.dot(ldir);
+            let spec = if ndl > 0.0 {
+                let h = safe_normalize(ldir + v, n);
+                safe_pow(n.dot(h).max(0.0), m.shininess)
+            } else {
+                0.0
+            };
+            for k in 0..3 {
+                let c = l.color[k] * scale;
+                diffuse[k] += c * ndl.max(0.0);
+                specular[k] += c * spec;
+            }
+        }
+        let mut c = [0.0; 3];
+        for k in 0..3 {
+            c[k] = m.emission[k]
+                + ambient[k] * m.diffuse[k]
+                + m.diffuse[k] * diffuse[k]
+                + m.specular[k] * specular[k];
+        }
+        c
+    }
+
+    /// The expected 8-bit sRGB image (alpha 255).
+    pub fn render(&self, width: u32, height: u32) -> Image {
+        let mut rgba = Vec::with_capacity(width as usize * height as usize * 4);
+        for c in self.render_linear(width, height) {
+            rgba.extend_from_slice(&[srgb8(c[0]), srgb8(c[1]), srgb8(c[2]), 255]);
+        }
+        Image {
+            width,
+            height,
+            rgba,
+        }
+    }
+
+    fn floor_mesh(&self) -> (Vec<f32>, Vec<f32>, Vec<u32>, Aabb) {
+        let s = self.rounded();
+        let n = self.floor_cells.max(1);
+        let (x0, z0) = (s.floor_min[0], s.floor_min[1]);
+        let (x1, z1) = (s.floor_max[0], s.floor_max[1]);
+        // Mesh space is centred on the floor's middle; the node translates it.
+        let (cx, cz) = (0.5 * (x0 + x1), 0.5 * (z0 + z1));
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        for r in 0..=n {
+            for c in 0..=n {
+                let x = x0 + (x1 - x0) * c as f64 / n as f64 - cx;
+                let z = z0 + (z1 - z0) * r as f64 / n as f64 - cz;
+                positions.extend_from_slice(&[x as f32, 0.0, z as f32]);
+                normals.extend_from_slice(&[0.0, 1.0, 0.0]);
+            }
+        }
+        let mut indices = Vec::new();
+        let at = |r: u32, c: u32| r * (n + 1) + c;
+        for r in 0..n {
+            for c in 0..n {
+                // (x0,z0) (x0,z1) (x1,z1) and (x0,z0) (x1,z1) (x1,z0): counter-clockwise
+                // seen from +Y.
+                let (a, b, cc, d) = (at(r, c), at(r + 1, c), at(r + 1, c + 1), at(r, c + 1));
+                indices.extend_from_slice(&[a, b, cc, a, cc, d]);
+            }
+        }
+        let hx = (0.5 * (x1 - x0)) as f32;
+        let hz = (0.5 * (z1 - z0)) as f32;
+        (
+            positions,
+            normals,
+            indices,
+            Aabb {
+                min: [-hx, 0.0, -hz],
+                max: [hx, 0.0, hz],
+            },
+        )
+    }
+
+    fn floor_translation(&self) -> [f64; 3] {
+        let s = self.rounded();
+        [
+            0.5 * (s.floor_min[0] + s.floor_max[0]),
+            s.floor_y,
+            0.5 * (s.floor_min[1] + s.floor_max[1]),
+        ]
+    }
+
+    /// The scene as a pack, built by hand (what the cooker makes of [`to_dae`](Self::to_dae)).
+    pub fn to_pack(&self) -> Pack {
+        let s = self.rounded();
+        let (positions, normals, indices, aabb) = self.floor_mesh();
+        let t = self.floor_translation();
+        let world = Aabb {
+            min: [
+                s.floor_min[0] as f32,
+                s.floor_y as f32,
+                s.floor_min[1] as f32,
+            ],
+            max: [
+                s.floor_max[0] as f32,
+                s.floor_y as f32,
+                s.floor_max[1] as f32,
+            ],
+        };
+        let mut nodes = vec![Node {
+            name: "Floor".into(),
+            parent: NONE,
+            ops: vec![TransformOp::Translate([
+                t[0] as f32,
+                t[1] as f32,
+                t[2] as f32,
+            ])],
+        }];
+        let mut lights = Vec::new();
+        let mut features = format::features::SPECULAR;
+        for (i, l) in s.lights.iter().enumerate() {
+            let node = nodes.len() as u32;
+            let p = l.position.as_vec3();
+            let target = (l.position + l.direction).as_vec3();
+            let up = if l.direction.normalize_or_zero().y.abs() > 0.9 {
+                [0.0, 0.0, -1.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            nodes.push(Node {
+                name: format!("Light{i}"),
+                parent: NONE,
+                ops: vec![TransformOp::Lookat([
+                    p.x, p.y, p.z, target.x, target.y, target.z, up[0], up[1], up[2],
+                ])],
+            });
+            features |= match l.kind {
+                LightKind::Ambient => format::features::AMBIENT_LIGHT,
+                LightKind::Directional => format::features::DIRECTIONAL_LIGHT,
+                LightKind::Point => format::features::POINT_LIGHT,
+                LightKind::Spot => format::features::SPOT_LIGHT,
+            };
+            lights.push(Light {
+                name: format!("light{i}"),
+                node,
+                kind: l.kind,
+                color: l.color.map(|c| c as f32),
+                constant_attenuation: l.kc as f32,
+                linear_attenuation: l.kl as f32,
+                quadratic_attenuation: l.kq as f32,
+                falloff_angle: l.falloff_angle as f32,
+                falloff_exponent: l.falloff_exponent as f32,
+                radius: s.radius(l) as f32,
+                direction: [0.0, 0.0, -1.0],
+            });
+        }
+        let cam_node = nodes.len() as u32;
+        let (e, g) = (s.eye.as_vec3(), s.target.as_vec3());
+        nodes.push(Node {
+            name: "Camera".into(),
+            parent: NONE,
+            ops: vec![TransformOp::Lookat([
+                e.x, e.y, e.z, g.x, g.y, g.z, 0.0, 1.0, 0.0,
+            ])],
+        });
+        let m = &s.material;
+        let slot = |c: [f64; 3]| Slot {
+            color: [c[0] as f32, c[1] as f32, c[2] as f32, 1.0],
+            texture: NONE,
+        };
+        Pack {
+            source_name: "analytic.dae".into(),
+            source_hash: [0; 32],
+            cooker_version: "hand-built".into(),
+            axis: IDENTITY,
+            meshes: vec![Mesh {
+                name: "floor".into(),
+                vertex_count: (positions.len() / 3) as u32,
+                positions: Blob::from_f32s(&positions),
+                normals: Blob::from_f32s(&normals),
+                tangents: None,
+                uvs: None,
+                index_format: IndexFormat::U32,
+                index_count: indices.len() as u32,
+                indices: Blob::from_bytes(bytemuck::cast_slice(&indices)),
+                submeshes: vec![Submesh {
+                    first_index: 0,
+                    index_count: indices.len() as u32,
+                    material_symbol: "floor".into(),
+                    aabb,
+                }],
+                aabb,
+            }],
+            materials: vec![Material {
+                name: "floor".into(),
+                model: ShadingModel::Phong,
+                emission: slot(m.emission),
+                diffuse: slot(m.diffuse),
+                specular: slot(m.specular),
+                shininess: m.shininess as f32,
+                normal_map: NONE,
+                opacity: 1.0,
+                double_sided: false,
+            }],
+            textures: vec![],
+            nodes,
+            mesh_instances: vec![MeshInstance {
+                node: 0,
+                mesh: 0,
+                materials: vec![0],
+                world_aabb: world,
+            }],
+            lights,
+            cameras: vec![format::Camera {
+                name: "camera".into(),
+                node: cam_node,
+                projection: Projection::Perspective {
+                    yfov: Some(s.yfov_deg as f32),
+                    xfov: None,
+                    aspect: None,
+                },
+                znear: s.znear as f32,
+                zfar: 1000.0,
+                forward: [0.0, 0.0, -1.0],
+                up: [0.0, 1.0, 0.0],
+            }],
+            animations: vec![],
+            world_aabb: world,
+            features,
+            warnings: vec![],
+        }
+    }
+
+    /// The scene as a COLLADA 1.4.1 document (Y up, metres): one `<triangles>` floor, a phong
+    /// effect, the lights and the camera placed with `<lookat>`.
+    pub fn to_dae(&self) -> String {
+        let s = self.rounded();
+        let (positions, normals, indices, _) = self.floor_mesh();
+        let t = self.floor_translation();
+        let f = |v: f64| format!("{}", v as f32);
+        let list = |v: &[f32]| {
+            v.iter()
+                .map(|x| format!("{x}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let c3 = |c: [f64; 3]| format!("{} {} {}", f(c[0]), f(c[1]), f(c[2]));
+        let vcount = positions.len() / 3;
+        let mut d = String::new();
+        let _ = write!(
+            d,
+            r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
+  <library_effects>
+    <effect id="floor-fx"><profile_COMMON><technique sid="common"><phong>
+      <emission><color>{e} 1</color></emission>
+      <diffuse><color>{dc} 1</color></diffuse>
+      <specular><color>{sc} 1</color></specular>
+      <shininess><float>{sh}</float></shininess>
+    </phong></technique></profile_COMMON></effect>
+  </library_effects>
+  <library_materials><material id="floor-mat"><instance_effect url="#floor-fx"/></material></library_materials>
+  <library_geometries>
+    <geometry id="floor"><mesh>
+      <source id="floor-pos"><float_array id="floor-pos-a" count="{pc}">{pos}</float_array>
+        <technique_common><accessor source="#floor-pos-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
+      <source id="floor-nrm"><float_array id="floor-nrm-a" count="{pc}">{nrm}</float_array>
+        <technique_common><accessor source="#floor-nrm-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
+      <vertices id="floor-vtx"><input semantic="POSITION" source="#floor-pos"/></vertices>
+      <triangles material="floor" count="{tc}">
+        <input semantic="VERTEX" source="#floor-vtx" offset="0"/>
+        <input semantic="NORMAL" source="#floor-nrm" offset="0"/>
+        <p>{idx}</p>
+      </triangles>
+    </mesh></geometry>
+  </library_geometries>
+"##,
+            e = c3(s.material.emission),
+            dc = c3(s.material.diffuse),
+            sc = c3(s.material.specular),
+            sh = f(s.material.shininess),
+            pc = positions.len(),
+            pos = list(&positions),
+            nrm = list(&normals),
+            tc = indices.len() / 3,
+            idx = indices
+                .iter()
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        d.push_str("  <library_lights>\n");
+        for (i, l) in s.lights.iter().enumerate() {
+            let body = match l.kind {
+                LightKind::Ambient => format!("<ambient><color>{}</color></ambient>", c3(l.color)),
+                LightKind::Directional => {
+                    format!("<directional><color>{}</color></directional>", c3(l.color))
+                }
+                LightKind::Point => format!(
+                    "<point><color>{}</color><constant_attenuation>{}</constant_attenuation><linear_attenuation>{}</linear_attenuation><quadratic_attenuation>{}</quadratic_attenuation></point>",
+                    c3(l.color), f(l.kc), f(l.kl), f(l.kq)
+                ),
+                LightKind::Spot => format!(
+                    "<spot><color>{}</color><constant_attenuation>{}</constant_attenuation><linear_attenuation>{}</linear_attenuation><quadratic_attenuation>{}</quadratic_attenuation><falloff_angle>{}</falloff_angle><falloff_exponent>{}</falloff_exponent></spot>",
+                    c3(l.color), f(l.kc), f(l.kl), f(l.kq), f(l.falloff_angle), f(l.falloff_exponent)
+                ),
+            };
+            let _ = writeln!(
+                d,
+                "    <light id=\"light{i}\"><technique_common>{body}</technique_common></light>"
+            );
+        }
+        d.push_str("  </library_lights>\n");
+        let _ = write!(
+            d,
+            r##"  <library_cameras>
+    <camera id="camera"><optics><technique_common><perspective><yfov>{}</yfov><znear>{}</znear><zfar>1000</zfar></perspective></technique_common></optics></camera>
+  </library_cameras>
+  <library_visual_scenes>
+    <visual_scene id="scene">
+      <node id="Floor"><translate>{} {} {}</translate>
+        <instance_geometry url="#floor"><bind_material><technique_common><instance_material symbol="floor" target="#floor-mat"/></technique_common></bind_material></instance_geometry>
+      </node>
+"##,
+            f(s.yfov_deg),
+            f(s.znear),
+            f(t[0]),
+            f(t[1]),
+            f(t[2]),
+        );
+        for (i, l) in s.lights.iter().enumerate() {
+            let target = l.position + l.direction;
+            let up = if l.direction.normalize_or_zero().y.abs() > 0.9 {
+                "0 0 -1"
+            } else {
+                "0 1 0"
+            };
+            let _ = writeln!(
+                d,
+                "      <node id=\"Light{i}\"><lookat>{} {} {} {} {} {} {up}</lookat><instance_light url=\"#light{i}\"/></node>",
+                f(l.position.x), f(l.position.y), f(l.position.z),
+                f(target.x), f(target.y), f(target.z)
+            );
+        }
+        let _ = write!(
+            d,
+            r##"      <node id="Camera"><lookat>{} {} {} {} {} {} 0 1 0</lookat><instance_camera url="#camera"/></node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>
+"##,
+            f(s.eye.x),
+            f(s.eye.y),
+            f(s.eye.z),
+            f(s.target.x),
+            f(s.target.y),
+            f(s.target.z)
+        );
+        d
+    }
+}
+
+/// How far an image is from the expected one, in steps of 8 bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Comparison {
+    /// Mean of |actual − expected| over every R, G and B sample.
+    pub mean: f64,
+    /// 99th percentile over pixels of the largest channel difference.
+    pub p99: u8,
+    pub max: u8,
+    /// Pixels whose largest channel difference exceeds 2 steps.
+    pub over_2: usize,
+}
+
+impl std::fmt::Display for Comparison {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "mean {:.3} steps, p99 {} steps, max {} steps, {} pixels over 2 steps",
+            self.mean, self.p99, self.max, self.over_2
+        )
+    }
+}
+
+/// Compares two images of the same size (different sizes compare as maximally different).
+pub fn compare(actual: &Image, expected: &Image) -> Comparison {
+    if (actual.width, actual.height) != (expected.width, expected.height)
+        || actual.rgba.len() != expected.rgba.len()
+    {
+        return Comparison {
+            mean: 255.0,
+            p99: 255,
+            max: 255,
+            over_2: usize::MAX,
+        };
+    }
+    let mut sum = 0u64;
+    let mut per_pixel = Vec::with_capacity(actual.rgba.len() / 4);
+    for (a, e) in actual
+        .rgba
+        .chunks_exact(4)
+        .zip(expected.rgba.chunks_exact(4))
+    {
+        let mut m = 0u8;
+        for k in 0..3 {
+            let d = a[k].abs_diff(e[k]);
+            sum += d as u64;
+            m = m.max(d);
+        }
+        per_pixel.push(m);
+    }
+    let n = per_pixel.len().max(1);
+    let over_2 = per_pixel.iter().filter(|d| **d > 2).count();
+    per_pixel.sort_unstable();
+    let idx = ((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1;
+    Comparison {
+        mean: sum as f64 / (3 * n) as f64,
+        p99: per_pixel.get(idx).copied().unwrap_or(0),
+        max: per_pixel.last().copied().unwrap_or(0),
+        over_2,
+    }
+}
+
+/// |a − e| × 16 per channel, for looking at.
+pub fn difference(actual: &Image, expected: &Image) -> Image {
+    let rgba = actual
+        .rgba
+        .chunks_exact(4)
+        .zip(expected.rgba.chunks_exact(4))
+        .flat_map(|(a, e)| {
+            let d = |k: usize| (a[k].abs_diff(e[k]) as u32 * 16).min(255) as u8;
+            [d(0), d(1), d(2), 255]
+        })
+        .collect();
+    Image {
+        width: actual.width,
+        height: actual.height,
+        rgba,
+    }
+}
+
+/// `target/test-output/` of the workspace the running test was built in (the directory
+/// holding cargo's `CACHEDIR.TAG`, else `CARGO_TARGET_DIR`, else `./target`).
+pub fn test_output_dir() -> PathBuf {
+    let target = std::env::current_exe()
+        .ok()
+        .and_then(|exe| {
+            exe.ancestors()
+                .find(|a| a.join("CACHEDIR.TAG").is_file())
+                .map(Path::to_path_buf)
+        })
+        .or_else(|| std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("target"));
+    target.join("test-output")
+}
+
+/// Writes `<name>.actual.png`, `<name>.expected.png` and `<name>.difference.png` under
+/// [`test_output_dir`] and returns a sentence saying where they are.
+pub fn write_failure_images(name: &str, actual: &Image, expected: &Image) -> String {
+    let dir = test_output_dir();
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        return format!("(could not create {}: {e})", dir.display());
+    }
+    let mut written = Vec::new();
+    for (suffix, img) in [
+        ("actual", actual.clone()),
+        ("expected", expected.clone()),
+        ("difference", difference(actual, expected)),
+    ] {
+        let p = dir.join(format!("{name}.{suffix}.png"));
+        match img.save_png(&p) {
+            Ok(()) => written.push(p.display().to_string()),
+            Err(e) => written.push(format!("({}: {e})", p.display())),
+        }
+    }
+    format!("images written: {}", written.join(", "))
+}
+
+/// Asserts `actual` is within `mean_max` mean and `p99_max` 99th-percentile steps of
+/// `expected`; on failure writes the three images and says where in the panic message.
+pub fn assert_close(name: &str, actual: &Image, expected: &Image, mean_max: f64, p99_max: u8) {
+    let c = compare(actual, expected);
+    if c.mean > mean_max || c.p99 > p99_max {
+        let where_ = write_failure_images(name, actual, expected);
+        panic!("{name}: {c} (allowed: mean {mean_max}, p99 {p99_max}); {where_}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radius_rule() {
+        // kq r² + kl r + kc = 256 max(col): 1·r² + 0 + 1 = 256 → r = √255
+        let r = shading_radius([1.0, 0.5, 0.2], 1.0, 0.0, 1.0, 99.0);
+        assert!((r - 255f64.sqrt()).abs() < 1e-12);
+        let r = shading_radius([1.0; 3], 1.0, 0.5, 0.0, 99.0);
+        assert!((r - 510.0).abs() < 1e-12);
+        assert_eq!(shading_radius([1.0; 3], 1.0, 0.0, 0.0, 99.0), 99.0);
+        // The generated-light rule read backwards gives r back.
+        let r0 = 7.5;
+        let kq = (256.0 * 0.8 - 1.0) / (r0 * r0);
+        assert!((shading_radius([0.8, 0.1, 0.1], 1.0, 0.0, kq, 1.0) - r0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn srgb_encoding() {
+        assert_eq!(srgb8(0.0), 0);
+        assert_eq!(srgb8(1.0), 255);
+        assert_eq!(srgb8(0.5), 188);
+        assert_eq!(srgb8(f64::NAN), 0);
+    }
+
+    #[test]
+    fn guards_are_finite() {
+        assert_eq!(safe_pow(0.0, 0.0), 1.0);
+        assert!(attenuation(0.0, 0.0, 0.0, 0.0, 1.0).is_finite());
+        assert_eq!(window(2.0, 1.0), 0.0);
+        assert_eq!(window(5.0, 0.0), 1.0);
+        assert_eq!(spot_factor(0.5, 0.7, 0.7, 0.0), 0.0);
+        let mut s = FlatScene::analytic();
+        s.lights = vec![RefLight::point(
+            DVec3::new(0.0, 0.0, -4.0),
+            [1.0; 3],
+            1.0,
+            0.0,
+            1.0,
+        )];
+        // A light exactly on the floor, right where the camera looks.
+        for c in s.render_linear(32, 18) {
+            assert!(c.iter().all(|v| v.is_finite()), "{c:?}");
+        }
+    }
+
+    #[test]
+    fn the_analytic_floor_fills_the_view() {
+        let s = FlatScene::analytic();
+        let img = s.render_linear(64, 36);
+        // Every pixel sees the floor: at least its ambient term.
+        let floor_min = 0.01 * 0.6 * 0.99;
+        assert!(
+            img.iter().all(|c| c[0] >= floor_min),
+            "a pixel misses the floor"
+        );
+    }
+
+    #[test]
+    fn moving_the_scene_changes_nothing_in_f64() {
+        let s = FlatScene::analytic();
+        let far = s.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
+        let (a, b) = (s.render(64, 36), far.render(64, 36));
+        assert!(compare(&a, &b).max <= 1);
+    }
+
+    #[test]
+    fn compare_counts_steps() {
+        let a = Image {
+            width: 2,
+            height: 1,
+            rgba: vec![10, 10, 10, 255, 200, 0, 0, 255],
+        };
+        let mut b = a.clone();
+        b.rgba[0] = 13;
+        let c = compare(&a, &b);
+        assert_eq!(c.max, 3);
+        assert_eq!(c.over_2, 1);
+        assert!((c.mean - 0.5).abs() < 1e-12);
+    }
+}

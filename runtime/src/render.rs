@@ -1,0 +1,462 @@
+//! Headless rendering: `player render` and `player PACK --measure-load`, as library functions
+//! so tests call them directly.
+//!
+//! [`render_pack`] opens a pack, uploads it, renders one frame with a technique into an
+//! offscreen `Rgba8Unorm` image (the resolve pass encodes sRGB), reads it back and reports the
+//! adapter, the counters, the GPU pass timings and the load timings.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::camera::View;
+use crate::cull::Counters;
+use crate::gpu::{GpuContext, GpuError};
+use crate::pack::{PackFile, PackOpenError};
+use crate::reference::Image;
+use crate::renderer::{FrameInputs, GpuScene, PassTiming, RenderError, Technique};
+use crate::scene::Scene;
+use crate::shaders::ShaderLibrary;
+
+/// The output format of headless frames.
+pub const OUTPUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// Errors of the player's commands. Each names what failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PlayerError {
+    #[error(transparent)]
+    Pack(#[from] PackOpenError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error("{path}: the scene has {count} cameras; camera {index} does not exist (cameras count from 0)")]
+    NoSuchCamera {
+        path: PathBuf,
+        index: usize,
+        count: usize,
+    },
+    #[error("invalid size {0:?}: expected WIDTHxHEIGHT, e.g. 320x180, each 1..=16384")]
+    BadSize(String),
+    #[error("{path}: cannot write the image: {cause}")]
+    WriteImage {
+        path: PathBuf,
+        cause: image::ImageError,
+    },
+    #[error("reading the frame back from the GPU failed: {0}")]
+    Readback(String),
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), PlayerError> {
+    let bad = || PlayerError::BadSize(s.to_string());
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u32 = w.trim().parse().map_err(|_| bad())?;
+    let h: u32 = h.trim().parse().map_err(|_| bad())?;
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+/// What to render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    pub technique: Technique,
+    /// Scene camera index; `None`: camera 0, or a view framing the scene when it has none.
+    pub camera: Option<usize>,
+    pub width: u32,
+    pub height: u32,
+    /// Animation time, seconds.
+    pub time: f64,
+    /// Also read the HDR target back and count non-finite values (tests).
+    pub check_finite: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            technique: Technique::Forward,
+            camera: None,
+            width: 320,
+            height: 180,
+            time: 0.0,
+            check_finite: false,
+        }
+    }
+}
+
+/// Time spent getting a pack to the screen, by step.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LoadTimings {
+    /// open + mmap
+    pub map: Duration,
+    /// header, bytecheck validation, reference checks
+    pub validate: Duration,
+    /// scene setup and GPU upload of meshes, textures, materials (until the GPU finished)
+    pub upload: Duration,
+    /// first frame: pipelines compiled on first use, rendered and read back
+    pub first_frame: Duration,
+}
+
+/// The result of one headless frame.
+#[derive(Debug, Clone)]
+pub struct RenderReport {
+    pub adapter: String,
+    pub capabilities: String,
+    pub technique: Technique,
+    pub counters: Counters,
+    pub passes: Vec<PassTiming>,
+    pub target_bytes: u64,
+    pub uploaded_bytes: u64,
+    pub load: LoadTimings,
+    pub image: Image,
+    pub warnings: Vec<String>,
+    /// NaN or infinite HDR channels, when `RenderOptions::check_finite` asked.
+    pub nonfinite: Option<usize>,
+}
+
+impl RenderReport {
+    /// The report as `player render` prints it.
+    pub fn text(&self) -> String {
+        let mut s = format!("adapter: {}\n{}", self.adapter, self.capabilities);
+        s += &format!("renderer: {}\n", self.technique);
+        s += &format!("counters: {}\n", self.counters.line());
+        s += &format!(
+            "render targets: {:.2} MiB; uploaded from the pack: {:.2} MiB\n",
+            self.target_bytes as f64 / (1 << 20) as f64,
+            self.uploaded_bytes as f64 / (1 << 20) as f64
+        );
+        if self.passes.is_empty() {
+            s += "GPU pass timings: unavailable (no TIMESTAMP_QUERY)\n";
+        } else {
+            s += "GPU pass timings:\n";
+            for p in &self.passes {
+                s += &format!("  {:<20} {:>9.3} ms", p.name, p.gpu_ms);
+                if let Some(st) = p.stats {
+                    s += &format!(
+                        "  ({} vertex, {} primitives, {} fragment invocations)",
+                        st.vertex_invocations, st.clipper_primitives_out, st.fragment_invocations
+                    );
+                }
+                s.push('\n');
+            }
+        }
+        s
+    }
+}
+
+/// Copies a whole single-mip 2D texture to memory (blocking), rows tightly packed.
+pub fn read_texture(ctx: &GpuContext, texture: &wgpu::Texture) -> Result<Vec<u8>, PlayerError> {
+    let (width, height) = (texture.width(), texture.height());
+    let bpp = texture
+        .format()
+        .block_copy_size(Some(wgpu::TextureAspect::All))
+        .ok_or_else(|| {
+            PlayerError::Readback(format!("{:?} cannot be read back", texture.format()))
+        })?;
+    let row = width * bpp;
+    let padded_row = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let readback = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("texture readback"),
+        size: padded_row as u64 * height as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("texture readback"),
+        });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &readback,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded_row),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    ctx.queue.submit([encoder.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    readback.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    ctx.wait();
+    match rx.recv() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => return Err(PlayerError::Readback(e.to_string())),
+        Err(e) => return Err(PlayerError::Readback(e.to_string())),
+    }
+    let mut out = Vec::with_capacity((row * height) as usize);
+    {
+        let data = readback
+            .get_mapped_range(..)
+            .map_err(|e| PlayerError::Readback(e.to_string()))?;
+        for r in data.chunks(padded_row as usize).take(height as usize) {
+            out.extend_from_slice(&r[..row as usize]);
+        }
+    }
+    readback.unmap();
+    ctx.check_errors()?;
+    Ok(out)
+}
+
+/// Number of NaN or infinite channels in an `Rgba16Float` texture.
+pub fn count_nonfinite_f16(
+    ctx: &GpuContext,
+    texture: &wgpu::Texture,
+) -> Result<usize, PlayerError> {
+    let bytes = read_texture(ctx, texture)?;
+    Ok(bytes
+        .chunks_exact(2)
+        .filter(|h| u16::from_le_bytes([h[0], h[1]]) & 0x7C00 == 0x7C00)
+        .count())
+}
+
+/// An offscreen output texture.
+pub struct Offscreen {
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+}
+
+impl Offscreen {
+    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Offscreen {
+        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("headless output"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OUTPUT_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Offscreen { texture, view }
+    }
+
+    /// Copies the output to memory (blocking).
+    pub fn read(&self, ctx: &GpuContext) -> Result<Image, PlayerError> {
+        Ok(Image {
+            width: self.texture.width(),
+            height: self.texture.height(),
+            rgba: read_texture(ctx, &self.texture)?,
+        })
+    }
+}
+
+/// The view of `options.camera` for `scene`, or an error naming the file when the index does
+/// not exist.
+pub fn select_view(
+    path: &Path,
+    scene: &Scene,
+    camera: Option<usize>,
+    aspect: f32,
+) -> Result<View, PlayerError> {
+    match camera {
+        None => Ok(scene.view_or_default(0, aspect)),
+        Some(i) => scene
+            .camera_view(i, aspect)
+            .ok_or(PlayerError::NoSuchCamera {
+                path: path.to_path_buf(),
+                index: i,
+                count: scene.cameras.len(),
+            }),
+    }
+}
+
+/// Opens `path` and renders one frame with a context of its own.
+pub fn render_pack(path: &Path, options: &RenderOptions) -> Result<RenderReport, PlayerError> {
+    let ctx = GpuContext::headless()?;
+    render_pack_with(&ctx, path, options)
+}
+
+/// Opens `path` and renders one frame on `ctx`.
+pub fn render_pack_with(
+    ctx: &GpuContext,
+    path: &Path,
+    options: &RenderOptions,
+) -> Result<RenderReport, PlayerError> {
+    let pack = PackFile::open(path)?;
+    render_opened(ctx, &pack, options)
+}
+
+/// Renders one frame of an opened pack on `ctx`.
+pub fn render_opened(
+    ctx: &GpuContext,
+    pack: &PackFile,
+    options: &RenderOptions,
+) -> Result<RenderReport, PlayerError> {
+    let (w, h) = (options.width.max(1), options.height.max(1));
+    let t0 = Instant::now();
+    let mut scene = Scene::from_pack(pack.pack());
+    scene.update(options.time);
+    let mut gpu_scene = GpuScene::new(ctx, pack.pack(), &scene);
+    ctx.wait();
+    ctx.check_errors()?;
+    let upload = t0.elapsed();
+    let t1 = Instant::now();
+    let view = select_view(pack.path(), &scene, options.camera, w as f32 / h as f32)?;
+    let mut shaders = ShaderLibrary::new();
+    let mut renderer = options
+        .technique
+        .build(ctx, &gpu_scene, &mut shaders, w, h)?;
+    let frame = gpu_scene.prepare(ctx, &scene, &view, w, h, options.time as f32);
+    let out = Offscreen::new(ctx, w, h);
+    let passes = renderer.render(
+        ctx,
+        &mut shaders,
+        &FrameInputs {
+            scene: &gpu_scene,
+            frame: &frame,
+            output: &out.view,
+            output_format: OUTPUT_FORMAT,
+            wait_for_timings: true,
+        },
+    )?;
+    let image = out.read(ctx)?;
+    let first_frame = t1.elapsed();
+    let nonfinite = match (options.check_finite, renderer.hdr_color()) {
+        (true, Some(t)) => Some(count_nonfinite_f16(ctx, t)?),
+        _ => None,
+    };
+    Ok(RenderReport {
+        adapter: ctx.describe(),
+        capabilities: ctx.caps.report(),
+        technique: options.technique,
+        counters: frame.counters,
+        passes,
+        target_bytes: renderer.target_bytes(),
+        uploaded_bytes: gpu_scene.uploaded_bytes,
+        load: LoadTimings {
+            map: pack.timings.map,
+            validate: pack.timings.validate,
+            upload,
+            first_frame,
+        },
+        image,
+        warnings: gpu_scene.warnings.clone(),
+        nonfinite,
+    })
+}
+
+/// `player render`: renders and writes the PNG; returns the report.
+pub fn render_to_file(
+    pack: &Path,
+    options: &RenderOptions,
+    out: &Path,
+) -> Result<RenderReport, PlayerError> {
+    let report = render_pack(pack, options)?;
+    report
+        .image
+        .save_png(out)
+        .map_err(|cause| PlayerError::WriteImage {
+            path: out.to_path_buf(),
+            cause,
+        })?;
+    Ok(report)
+}
+
+/// `player PACK --measure-load`: the load timings of one pack, as text.
+pub fn measure_load(path: &Path, options: &RenderOptions) -> Result<String, PlayerError> {
+    let ctx = GpuContext::headless()?;
+    let report = render_pack_with(&ctx, path, options)?;
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let l = report.load;
+    Ok(format!(
+        "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}, pipelines compiled on first use)\n",
+        report.adapter,
+        path.display(),
+        bytes as f64 / (1 << 20) as f64,
+        ms(l.map + l.validate),
+        ms(l.map),
+        ms(l.validate),
+        ms(l.upload),
+        report.uploaded_bytes as f64 / (1 << 20) as f64,
+        ms(l.first_frame),
+        options.width,
+        options.height,
+        report.technique,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::{assert_close, FlatScene, RefLight};
+    use glam::DVec3;
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("320x180").unwrap(), (320, 180));
+        assert!(parse_size("0x10").is_err());
+        assert!(parse_size("big").is_err());
+        assert!(parse_size("10x").is_err());
+    }
+
+    fn render_flat(ctx: &GpuContext, scene: &FlatScene, name: &str, technique: Technique) -> Image {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(format!("{name}.pack"));
+        std::fs::write(&path, shadelab_format::to_bytes(&scene.to_pack()).unwrap()).unwrap();
+        let options = RenderOptions {
+            technique,
+            check_finite: true,
+            ..RenderOptions::default()
+        };
+        let report = render_pack_with(ctx, &path, &options).unwrap();
+        assert_eq!(
+            report.nonfinite,
+            Some(0),
+            "{name} {technique}: non-finite HDR values"
+        );
+        assert_eq!(report.counters.instances_visible, 1);
+        assert_eq!(report.counters.draw_calls, 1);
+        report.image
+    }
+
+    /// The hand-built analytic pack against the float64 reference, for every implemented
+    /// technique; the same at 100 km, and with a light 1 mm above the floor. (The same scene
+    /// through the cooker: tests/render_analytic.rs.)
+    #[test]
+    fn analytic_scene_matches_the_reference() {
+        let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+        let base = FlatScene::analytic();
+        let far = base.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
+        let mut touching = base.clone();
+        touching.lights.push(RefLight::point(
+            DVec3::new(1.0, 0.001, -3.0),
+            [1.0, 1.0, 1.0],
+            1.0,
+            0.0,
+            4.0,
+        ));
+        for (name, scene) in [
+            ("analytic", &base),
+            ("analytic_100km", &far),
+            ("analytic_1mm", &touching),
+        ] {
+            let expected = scene.render(320, 180);
+            for t in Technique::implemented() {
+                let actual = render_flat(&ctx, scene, name, t);
+                assert_close(&format!("runtime_{name}_{t}"), &actual, &expected, 1.0, 2);
+            }
+        }
+    }
+}
