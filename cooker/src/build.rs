@@ -248,17 +248,30 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         r.seconds = start.elapsed().as_secs_f64();
         r
     };
-    // 1. hash
+    // 1. hash: from a memory map, so an up-to-date scene is never read into memory; a scene
+    // to cook is then read, and its bytes checked against the key.
     let hashed = timings.time("hash", || -> Result<_> {
-        let bytes = std::fs::read(path).map_err(|e| CookError::io(path, e))?;
+        let key =
+            cache::key_of_file(path, &options.settings).map_err(|e| CookError::io(path, e))?;
+        let pack = cache::pack_path(&options.out_dir, path, &key);
+        let previous = match cache::pack_state(&pack) {
+            cache::PackState::Valid if !options.force => None, // skipped: no need to read it
+            _ => cache::previous(&options.out_dir, path),
+        };
+        let decision = cache::decide(&pack, &key, previous.as_ref(), options.force);
+        if !decision.cook {
+            return Ok((key, pack, decision, Vec::new()));
+        }
+        let bytes = cache::read_file(path).map_err(|e| CookError::io(path, e))?;
+        if key.inputs.first().and_then(|i| i.hash) == Some(*blake3::hash(&bytes).as_bytes()) {
+            return Ok((key, pack, decision, bytes));
+        }
+        // The file changed since it was hashed: the pack is named after what it holds.
         let key = cache::key(path, &bytes, &options.settings);
         let pack = cache::pack_path(&options.out_dir, path, &key);
-        let previous = cache::previous(&options.out_dir, path);
-        let decision = cache::decide(&pack, &key, previous.as_ref(), options.force);
-        Ok((bytes, key, pack, decision))
+        Ok((key, pack, decision, bytes))
     });
     let (
-        bytes,
         key,
         pack,
         Decision {
@@ -266,6 +279,7 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
             reason,
             details,
         },
+        bytes,
     ) = match hashed {
         Ok(h) => h,
         Err(e) => {
@@ -281,8 +295,7 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         return finish(report);
     }
     // 2–5. parse, lower, consolidate, textures, encode
-    let cooked = cook_bytes(path, &bytes, key.hash, &options.settings, timings);
-    drop(bytes);
+    let cooked = cook_bytes(path, bytes, key.hash, &options.settings, timings);
     let (packed, warnings) = match cooked {
         Ok(c) => c,
         Err(e) => {
@@ -316,15 +329,25 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
     finish(report)
 }
 
-/// Stages 2–4: parse and lower, consolidate, textures.
+/// Stages 2–4: parse and lower, consolidate, textures. The document's bytes are freed as soon
+/// as the scene is lowered, so they do not add to the peak memory of the later stages.
 fn front(
     path: &Path,
-    bytes: &[u8],
+    bytes: Vec<u8>,
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(crate::scene::Scene, Vec<format::Mesh>, textures::Cooked)> {
-    let scene = collada::load_bytes(path, bytes, timings)?;
+    let mut scene = collada::load_bytes(path, &bytes, timings)?;
+    drop(bytes);
     let meshes = timings.time("consolidate", || consolidate::consolidate(&scene))?;
+    // The lowered vertex arrays are in the meshes now; only the parts' symbols are still read
+    // (by the material binding of the later stages).
+    for part in scene.geometries.iter_mut().flat_map(|g| g.parts.iter_mut()) {
+        part.positions = Vec::new();
+        part.normals = None;
+        part.uvs = None;
+        part.indices = Vec::new();
+    }
     let cooked = timings.time("textures", || {
         textures::cook(
             &scene,
@@ -338,7 +361,7 @@ fn front(
 /// Stages 2–5 on a `.dae` already read: the serialised pack and its warnings.
 pub fn cook_bytes(
     path: &Path,
-    bytes: &[u8],
+    bytes: Vec<u8>,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
@@ -358,7 +381,7 @@ pub fn cook_bytes(
 /// Stages 2–5 up to the [`format::Pack`] value, unserialised (for tests and tools).
 pub fn cook_pack(
     path: &Path,
-    bytes: &[u8],
+    bytes: Vec<u8>,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
@@ -373,7 +396,7 @@ pub fn cook_pack(
 pub fn cook_file(path: &Path, settings: &Settings) -> Result<format::Pack> {
     let bytes = std::fs::read(path).map_err(|e| CookError::io(path, e))?;
     let key = cache::key(path, &bytes, settings);
-    cook_pack(path, &bytes, key.hash, settings, &Timings::new())
+    cook_pack(path, bytes, key.hash, settings, &Timings::new())
 }
 
 #[cfg(test)]

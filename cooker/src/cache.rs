@@ -4,9 +4,12 @@
 //!
 //! [`key`] is a blake3 hash over, in this order and each length-prefixed: a domain string,
 //! [`FORMAT_VERSION`](shadelab_format::FORMAT_VERSION), the cooker's `CARGO_PKG_VERSION`, the
-//! settings ([`Settings::to_bytes`]), the `.dae` file name and bytes, then for every file the
-//! document references ([`crate::collada::referenced_files`]), sorted by its path relative to
-//! the `.dae`'s folder, that path and the blake3 hash of its bytes, or a "missing" marker.
+//! settings ([`Settings::to_bytes`]), the `.dae` file name and the blake3 hash of its bytes,
+//! then for every file the document references ([`crate::collada::referenced_files`]), sorted
+//! by its path relative to the `.dae`'s folder, that path and the blake3 hash of its bytes, or
+//! a "missing" marker. (Hashing each file's digest rather than its bytes lets the document be
+//! hashed once, in parallel with the scan for references, and gives the manifest its
+//! per-input hashes for free.)
 //! Anything the pack depends on is in the key; nothing else is (not the folder the project
 //! lives in, not the time, not the thread count).
 //!
@@ -93,18 +96,25 @@ fn hash_file(path: &Path) -> Option<[u8; 32]> {
 pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
     use rayon::prelude::*;
     let dir = dae.parent().unwrap_or(Path::new(""));
-    let referenced: Vec<PathBuf> = match collada::text::decode(dae, bytes) {
-        Ok(text) => collada::referenced_files(dae, &text),
-        // Not text: the cook fails anyway, and the key covers the bytes.
-        Err(_) => Vec::new(),
-    };
-    let mut refs: Vec<Input> = referenced
-        .par_iter()
-        .map(|p| Input {
-            name: name_relative_to(dir, p),
-            hash: hash_file(p),
-        })
-        .collect();
+    // The two costs of a no-op build, side by side: hashing the document, and finding and
+    // hashing the files it references.
+    let (dae_hash, mut refs) = rayon::join(
+        || *blake3::hash(bytes).as_bytes(),
+        || {
+            let referenced: Vec<PathBuf> = match collada::text::decode(dae, bytes) {
+                Ok(text) => collada::referenced_files(dae, &text),
+                // Not text: the cook fails anyway, and the key covers the bytes.
+                Err(_) => Vec::new(),
+            };
+            referenced
+                .par_iter()
+                .map(|p| Input {
+                    name: name_relative_to(dir, p),
+                    hash: hash_file(p),
+                })
+                .collect::<Vec<Input>>()
+        },
+    );
     refs.sort_by(|a, b| a.name.cmp(&b.name));
     refs.dedup_by(|a, b| a.name == b.name);
 
@@ -123,7 +133,7 @@ pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
     field(&mut h, env!("CARGO_PKG_VERSION").as_bytes());
     field(&mut h, &settings);
     field(&mut h, dae_name.as_bytes());
-    field(&mut h, bytes);
+    field(&mut h, &dae_hash);
     h.update(&(refs.len() as u64).to_le_bytes());
     for r in &refs {
         field(&mut h, r.name.as_bytes());
@@ -140,7 +150,7 @@ pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
     }
     let mut inputs = vec![Input {
         name: dae_name,
-        hash: Some(*blake3::hash(bytes).as_bytes()),
+        hash: Some(dae_hash),
     }];
     inputs.extend(refs);
     Key {
@@ -148,6 +158,63 @@ pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
         inputs,
         settings,
     }
+}
+
+/// Files at least this big are read by several threads at once ([`read_file`]).
+const PARALLEL_READ: usize = 8 << 20;
+
+/// Reads a whole file, big ones in parallel 4 MiB pieces: most of a no-op build of a large
+/// scene is moving its bytes from the page cache into memory, which one core does at a fraction
+/// of the memory bandwidth. The result is the same as [`std::fs::read`]'s.
+pub fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    #[cfg(unix)]
+    {
+        use rayon::prelude::*;
+        use std::os::unix::fs::FileExt;
+        let file = std::fs::File::open(path)?;
+        let len = file.metadata()?.len();
+        if let Ok(len) = usize::try_from(len) {
+            if len >= PARALLEL_READ {
+                let mut bytes = vec![0u8; len];
+                bytes
+                    .par_chunks_mut(4 << 20)
+                    .enumerate()
+                    .try_for_each(|(i, chunk)| file.read_exact_at(chunk, (i as u64) << 22))?;
+                // The file may have grown since its length was taken: read the rest too.
+                let mut rest = Vec::new();
+                let mut tail = &file;
+                std::io::Seek::seek(&mut tail, std::io::SeekFrom::Start(len as u64))?;
+                tail.read_to_end(&mut rest)?;
+                bytes.extend_from_slice(&rest);
+                return Ok(bytes);
+            }
+        }
+    }
+    std::fs::read(path)
+}
+
+/// Files smaller than this are hashed from a plain read, bigger ones from a memory map.
+const MAP_AT: u64 = 1 << 20;
+
+/// The cache key of a `.dae` on disk, without copying its bytes: a no-op build of a large
+/// scene costs one pass of blake3 over the page cache, not a read into fresh memory.
+///
+/// The map is read-only and lives only while the key is computed. A file truncated by another
+/// process during those milliseconds would make the reads past its new end fault (SIGBUS), as
+/// with any memory-mapped reader (ripgrep maps files the same way); writers that replace files
+/// by renaming, as editors and exporters do, are safe. The cook itself never reads through a
+/// map: [`crate::build`] reads the bytes it cooks and checks them against this key's hash.
+pub fn key_of_file(dae: &Path, settings: &Settings) -> std::io::Result<Key> {
+    let file = std::fs::File::open(dae)?;
+    if file.metadata()?.len() < MAP_AT {
+        drop(file);
+        return Ok(key(dae, &std::fs::read(dae)?, settings));
+    }
+    // SAFETY: the map is only read, by this function, while `file` is open; mapping a regular
+    // file read-only is sound as long as no one truncates it meanwhile (see above: the accepted
+    // risk of every mapped reader, limited here to the hashing of one file).
+    let map = unsafe { memmap2::Mmap::map(&file)? };
+    Ok(key(dae, &map, settings))
 }
 
 /// The file stem of a `.dae` (`scene` for `scene.DAE`).
@@ -549,6 +616,27 @@ mod tests {
             key(&pa, &ba, &Settings::default()).hash,
             key(&pb, &bb, &Settings::default()).hash
         );
+    }
+
+    #[test]
+    fn mapped_and_parallel_reads_agree_with_plain_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("t.png"), b"texels").unwrap();
+        let path = dir.path().join("big.dae");
+        // Over both thresholds, and not a whole number of 4 MiB pieces.
+        let mut text = String::from("<COLLADA><image><init_from>t.png</init_from></image><!--");
+        while text.len() < PARALLEL_READ + 12345 {
+            text.push_str("0123456789abcdef");
+        }
+        text.push_str("--></COLLADA>");
+        std::fs::write(&path, &text).unwrap();
+        let read = read_file(&path).unwrap();
+        assert_eq!(read, text.as_bytes());
+        let s = Settings::default();
+        let mapped = key_of_file(&path, &s).unwrap();
+        assert_eq!(mapped, key(&path, text.as_bytes(), &s));
+        assert_eq!(mapped.inputs.len(), 2);
+        assert!(mapped.inputs[1].hash.is_some());
     }
 
     #[test]

@@ -603,53 +603,64 @@ pub fn optimise(w: &mut Welded) {
     }
 }
 
-/// Step 6: the pack's mesh.
+/// Step 6: the pack's mesh. Each stream is dropped as soon as its blob is made, so the copy
+/// costs one stream of memory at a time, not the whole mesh.
 pub fn pack(name: &str, w: Welded) -> format::Mesh {
+    let Welded {
+        positions,
+        normals,
+        uvs,
+        tangents,
+        indices,
+        submeshes,
+    } = w;
     let aabb_of = |indices: &[u32]| {
         let mut b = Aabb::EMPTY;
         for &i in indices {
-            b.extend(w.positions[i as usize]);
+            b.extend(positions[i as usize]);
         }
         b
     };
     let mut aabb = Aabb::EMPTY;
-    for &p in &w.positions {
+    for &p in &positions {
         aabb.extend(p);
     }
-    let submeshes = w
-        .submeshes
+    let submeshes = submeshes
         .iter()
         .map(|(symbol, first, count)| format::Submesh {
             first_index: *first as u32,
             index_count: *count as u32,
             material_symbol: symbol.clone(),
-            aabb: aabb_of(&w.indices[*first..first + count]),
+            aabb: aabb_of(&indices[*first..first + count]),
         })
         .collect();
-    let vertex_count = w.vertex_count();
+    let vertex_count = positions.len();
+    let index_count = indices.len();
+    let blob3 = |v: Vec<[f32; 3]>| Blob::from_f32s(v.as_flattened());
+    let positions = blob3(positions);
+    let normals = blob3(normals);
+    let tangents = tangents.map(|t| Blob::from_f32s(t.as_flattened()));
+    let uvs = uvs.map(|u| Blob::from_f32s(u.as_flattened()));
     let (index_format, indices) = if vertex_count <= 65535 {
-        (IndexFormat::U16, u16_blob(&w.indices))
+        (IndexFormat::U16, u16_blob(&indices))
     } else {
         (
             IndexFormat::U32,
             Blob {
-                len: (w.indices.len() * 4) as u32,
-                words: w.indices.clone(),
+                len: (index_count * 4) as u32,
+                words: indices,
             },
         )
     };
     format::Mesh {
         name: name.to_string(),
         vertex_count: vertex_count as u32,
-        positions: Blob::from_f32s(w.positions.as_flattened()),
-        normals: Blob::from_f32s(w.normals.as_flattened()),
-        tangents: w
-            .tangents
-            .as_ref()
-            .map(|t| Blob::from_f32s(t.as_flattened())),
-        uvs: w.uvs.as_ref().map(|u| Blob::from_f32s(u.as_flattened())),
+        positions,
+        normals,
+        tangents,
+        uvs,
         index_format,
-        index_count: w.indices.len() as u32,
+        index_count: index_count as u32,
         indices,
         submeshes,
         aabb,
