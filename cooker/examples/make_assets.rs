@@ -1485,7 +1485,7 @@ fn light_sweep() -> String {
             let _ = writeln!(out, r#"        <node id="{id}" name="{id}" type="NODE">"#);
             let _ = writeln!(
                 out,
-                r#"          <translate sid="location">{} 0.5 {}</translate>"#,
+                r#"          <translate sid="location">{} 0.35 {}</translate>"#,
                 f(x),
                 f(z)
             );
