@@ -24,7 +24,9 @@
 //!    with `<h>` holes), `<tristrips>` and `<trifans>` (one `<p>` per strip or fan; strips
 //!    alternate winding). `<lines>` and `<linestrips>` are skipped with a warning. Each `<p>` is
 //!    checked before use: its length must be a multiple of the stride, and every index must lie
-//!    inside its source. Polygons go through [`triangulate`].
+//!    inside its source. Quads are split along the diagonal whose triangles face the same way;
+//!    larger polygons go through [`triangulate`], whose work is limited per primitive in
+//!    proportion to its corners ([`WORK_PER_CORNER`]).
 //! 4. **Vertices**: a corner's vertex is the tuple of its source indices; a map from tuple to
 //!    vertex (a table when one offset serves all inputs, else a hash map on the tuple packed
 //!    into a `u64`, or a `u128` when it does not fit) makes each distinct tuple one vertex of
@@ -40,7 +42,7 @@
 //! `material` symbol.
 
 use super::floats;
-use super::triangulate::Triangulator;
+use super::triangulate::{Triangulator, WORK_BUDGET};
 use super::{child, children, tag, Ctx};
 use crate::error::Result;
 use crate::scene::{Geometry, Part};
@@ -82,6 +84,11 @@ pub fn lower(ctx: &Ctx) -> Result<Vec<Geometry>> {
     }
     Ok(out)
 }
+
+/// Triangulation work a primitive earns per polygon corner, on top of one polygon's
+/// [`WORK_BUDGET`]: ear clipping a sane polygon spends a few dozen per corner, so only hostile
+/// polygons run out and are fanned, and a file of them still lowers in time linear in its size.
+pub const WORK_PER_CORNER: u64 = 64;
 
 /// Geometry warnings reported one by one; the rest are counted. (Each names its line, which
 /// costs a scan of the text up to it.)
@@ -711,7 +718,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 indices: Vec::new(),
             },
             flip: ctx.axis.determinant() < 0.0,
-            triangulator: Triangulator::default(),
+            triangulator: Triangulator::shared(WORK_BUDGET),
             points: Vec::new(),
             tris: Vec::new(),
             fell_back: 0,
@@ -854,6 +861,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             let [x, y, z] = source.get::<3>(self.position_index(p, k) as usize);
             [f64::from(x), f64::from(y), f64::from(z)]
         }));
+        self.triangulator.allow(WORK_PER_CORNER * total as u64);
         let outcome = self.triangulator.run(&points, rings, &mut tris);
         self.fell_back += usize::from(outcome.fell_back);
         self.holes_dropped += outcome.holes_dropped;

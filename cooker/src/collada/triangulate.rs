@@ -15,8 +15,10 @@
 //!    that no ray connects (it lies outside the outer ring) is dropped and counted.
 //! 4. **Ear clipping** with bookkeeping: an ear's status only changes when a neighbour is
 //!    clipped, so after the first scan only the two neighbours of each clipped ear are tested
-//!    again, and a test only looks at the non-convex vertices. That is O(n·r) for n corners
-//!    and r reflex ones, O(n²) at worst. Collinear corners are removed without a triangle.
+//!    again, and a test only looks at the non-convex corners whose z-order code lies between
+//!    those of its triangle's bounding box (earcut's index). That is O(n·r) for n corners and r
+//!    reflex ones, O(n²), at worst, and close to O(n log n) for the usual small ears.
+//!    Collinear corners are removed without a triangle.
 //! 5. **Fallback**: when no ear is left although more than three corners are (self-intersecting
 //!    or otherwise broken input), or when the work budget for one polygon is spent, the rest is
 //!    fanned and [`Outcome::fell_back`] says so. The loop always ends.
@@ -27,8 +29,9 @@
 
 use std::collections::VecDeque;
 
-/// Point-in-triangle tests one polygon may spend before the rest is fanned.
-pub const WORK_BUDGET: u64 = 1 << 27;
+/// Work (ear candidates, grid cells and corners visited) one polygon may spend before the
+/// rest is fanned: a fraction of a second.
+pub const WORK_BUDGET: u64 = 1 << 24;
 
 /// What happened beyond the plain case.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -48,13 +51,21 @@ pub fn triangulate(points: &[[f64; 3]], rings: &[usize]) -> (Vec<[u32; 3]>, Outc
 }
 
 /// A reusable triangulator: its scratch buffers survive between polygons, so triangulating a
-/// million quads allocates nothing per quad.
+/// million polygons allocates nothing per polygon.
 #[derive(Default)]
 pub struct Triangulator {
+    /// Work its polygons may still spend together, when limited ([`Triangulator::shared`]).
+    shared: Option<u64>,
     xy: Vec<[f64; 2]>,
     nodes: Vec<Node>,
     queue: VecDeque<u32>,
-    reflex: Vec<u32>,
+    /// The non-convex corners as (z-order code, node), sorted; entries of corners removed or
+    /// turned convex since are skipped, and dropped when they are many.
+    zorder: Vec<(u32, u32)>,
+    stale: usize,
+    z_min: [f64; 2],
+    /// Code units per unit of length.
+    z_scale: [f64; 2],
     holes: Vec<(u32, f64, f64)>,
 }
 
@@ -66,7 +77,7 @@ struct Node {
     prev: u32,
     next: u32,
     removed: bool,
-    /// Listed in `Triangulator::reflex`.
+    /// Listed in `Triangulator::zorder` (and not known to be convex).
     listed: bool,
 }
 
@@ -97,6 +108,23 @@ fn newell(ring: &[[f64; 3]]) -> [f64; 3] {
 }
 
 impl Triangulator {
+    /// A triangulator whose polygons share `budget` units of work (each also keeps to
+    /// [`WORK_BUDGET`]); [`Triangulator::allow`] adds more. Giving each polygon an allowance
+    /// in proportion to its corners keeps a file of many hostile polygons linear in its size.
+    pub fn shared(budget: u64) -> Triangulator {
+        Triangulator {
+            shared: Some(budget),
+            ..Triangulator::default()
+        }
+    }
+
+    /// Adds to the shared budget (no effect on an unlimited triangulator).
+    pub fn allow(&mut self, work: u64) {
+        if let Some(b) = &mut self.shared {
+            *b = b.saturating_add(work);
+        }
+    }
+
     /// As [`triangulate`], appending to `out` and reusing this triangulator's buffers.
     pub fn run(
         &mut self,
@@ -148,7 +176,9 @@ impl Triangulator {
             .xy
             .iter()
             .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
-        let eps = extent * extent * 1e-12;
+        // Twice the area below which a corner counts as straight: rounding noise, not geometry
+        // (a million-corner circle still has corners above it).
+        let eps = extent * extent * 1e-15;
 
         // 2. Convex fast path.
         if rings.len() <= 1 && is_convex(&self.xy[..outer_len], eps) {
@@ -343,12 +373,67 @@ impl Triangulator {
         self.nodes[id as usize].removed = true;
     }
 
-    /// Lists `id` as non-convex if it is and is not listed yet.
-    fn note_reflex(&mut self, id: u32, eps: f64) {
+    /// The z-order (Morton) code of a point: 16 bits per axis over the ring's bounds, so that
+    /// points in a box have codes between those of the box's corners.
+    #[inline]
+    fn z_of(&self, p: [f64; 2]) -> u32 {
+        let q = |v: f64, lo: f64, scale: f64| ((v - lo) * scale).clamp(0.0, 65535.0) as u32;
+        let spread = |mut v: u32| {
+            v = (v | (v << 8)) & 0x00ff_00ff;
+            v = (v | (v << 4)) & 0x0f0f_0f0f;
+            v = (v | (v << 2)) & 0x3333_3333;
+            (v | (v << 1)) & 0x5555_5555
+        };
+        spread(q(p[0], self.z_min[0], self.z_scale[0]))
+            | (spread(q(p[1], self.z_min[1], self.z_scale[1])) << 1)
+    }
+
+    /// Lists `id` as non-convex if it is and is not listed yet (rare after the first build:
+    /// only a removed spike can make a neighbour reflex).
+    fn note_reflex(&mut self, id: u32, eps: f64, work: &mut u64) {
         if !self.nodes[id as usize].listed && self.corner_cross(id) <= eps {
             self.nodes[id as usize].listed = true;
-            self.reflex.push(id);
+            let z = self.z_of(self.xy_of(id));
+            let at = self.zorder.partition_point(|&(q, _)| q < z);
+            *work += (self.zorder.len() / 64) as u64;
+            self.zorder.insert(at, (z, id));
         }
+    }
+
+    /// Builds the z-ordered list of the non-convex corners of the ring of `remaining` corners
+    /// at `start`.
+    fn build_index(&mut self, start: u32, remaining: usize, eps: f64) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        let mut p = start;
+        for _ in 0..remaining {
+            let q = self.xy_of(p);
+            lo = [lo[0].min(q[0]), lo[1].min(q[1])];
+            hi = [hi[0].max(q[0]), hi[1].max(q[1])];
+            p = self.nodes[p as usize].next;
+        }
+        let scale = |extent: f64| if extent > 0.0 { 65535.0 / extent } else { 0.0 };
+        self.z_min = lo;
+        self.z_scale = [scale(hi[0] - lo[0]), scale(hi[1] - lo[1])];
+        self.zorder.clear();
+        self.stale = 0;
+        let mut p = start;
+        for _ in 0..remaining {
+            let listed = self.corner_cross(p) <= eps;
+            self.nodes[p as usize].listed = listed;
+            if listed {
+                self.zorder.push((self.z_of(self.xy_of(p)), p));
+            }
+            p = self.nodes[p as usize].next;
+        }
+        self.zorder.sort_unstable();
+    }
+
+    /// Drops the entries of corners that are gone or convex (keeping the order).
+    fn compact_index(&mut self) {
+        let nodes = &self.nodes;
+        self.zorder
+            .retain(|&(_, id)| !nodes[id as usize].removed && nodes[id as usize].listed);
+        self.stale = 0;
     }
 
     /// Is the convex corner `e` an ear: no non-convex corner inside its triangle?
@@ -359,18 +444,25 @@ impl Triangulator {
         let max_x = a[0].max(b[0]).max(c[0]);
         let min_y = a[1].min(b[1]).min(c[1]);
         let max_y = a[1].max(b[1]).max(c[1]);
-        let mut i = 0;
-        while i < self.reflex.len() {
-            let r = self.reflex[i];
-            let node = self.nodes[r as usize];
-            // Drop corners that are gone or have become convex (they never block again).
-            if node.removed || self.corner_cross(r) > eps {
-                self.nodes[r as usize].listed = false;
-                self.reflex.swap_remove(i);
-                continue;
+        let (z0, z1) = (self.z_of([min_x, min_y]), self.z_of([max_x, max_y]));
+        let mut i = self.zorder.partition_point(|&(z, _)| z < z0);
+        while let Some(&(z, r)) = self.zorder.get(i) {
+            if z > z1 {
+                break;
             }
             i += 1;
             *work += 1;
+            let node = self.nodes[r as usize];
+            if node.removed || !node.listed {
+                continue;
+            }
+            // A corner that has turned convex never blocks an ear; it is listed again if it
+            // turns reflex.
+            if self.corner_cross(r) > eps {
+                self.nodes[r as usize].listed = false;
+                self.stale += 1;
+                continue;
+            }
             if r == n.prev || r == n.next {
                 continue;
             }
@@ -399,24 +491,45 @@ impl Triangulator {
                 break;
             }
         }
-        self.reflex.clear();
+        self.build_index(start, remaining, eps);
         self.queue.clear();
         let mut p = start;
         for _ in 0..remaining {
-            self.nodes[p as usize].listed = false;
-            self.note_reflex(p, eps);
             self.queue.push_back(p);
             p = self.nodes[p as usize].next;
         }
+        let budget = WORK_BUDGET.min(self.shared.unwrap_or(u64::MAX));
         let mut work = 0u64;
+        let fell_back = self.clip_loop(start, remaining, eps, budget, &mut work, out);
+        if let Some(b) = &mut self.shared {
+            *b = b.saturating_sub(work);
+        }
+        fell_back
+    }
+
+    /// The loop of [`Triangulator::clip_ears`], spending at most about `budget`.
+    fn clip_loop(
+        &mut self,
+        start: u32,
+        mut remaining: usize,
+        eps: f64,
+        budget: u64,
+        work: &mut u64,
+        out: &mut Vec<[u32; 3]>,
+    ) -> bool {
         let mut clipped_since_scan = true;
         let mut current = start;
         while remaining > 3 {
-            if work > WORK_BUDGET {
+            // Drop stale entries once they are half the index.
+            if self.stale > 64 && self.stale * 2 > self.zorder.len() {
+                *work += self.zorder.len() as u64;
+                self.compact_index();
+            }
+            if *work > budget {
                 self.fan_rest(current, eps, out);
                 return true;
             }
-            work += 1;
+            *work += 1;
             let Some(e) = self.queue.pop_front() else {
                 if !clipped_since_scan {
                     self.fan_rest(current, eps, out);
@@ -438,7 +551,7 @@ impl Triangulator {
             let cr = self.corner_cross(e);
             if cr.abs() <= eps {
                 // Collinear (or a zero-width spike): remove without a triangle.
-            } else if cr < 0.0 || !self.is_ear(e, eps, &mut work) {
+            } else if cr < 0.0 || !self.is_ear(e, eps, work) {
                 continue;
             } else {
                 out.push([
@@ -452,7 +565,7 @@ impl Triangulator {
             clipped_since_scan = true;
             current = n.next;
             for q in [n.prev, n.next] {
-                self.note_reflex(q, eps);
+                self.note_reflex(q, eps, work);
                 self.queue.push_back(q);
             }
         }
@@ -787,6 +900,65 @@ mod tests {
             .collect();
         let (tris, _) = triangulate(&scribble, &[200]);
         assert!(tris.len() <= 198);
+    }
+
+    #[test]
+    fn large_serrated_circle_is_clipped_not_fanned() {
+        // 20 000 corners, every other one reflex, all in a thin ring: the z-order index keeps
+        // each ear test local.
+        let n = 20_000;
+        let ring: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                let r = if i % 2 == 0 { 1.001 } else { 1.0 };
+                [r * a.cos(), r * a.sin(), 0.0]
+            })
+            .collect();
+        let mut t = Triangulator::shared(WORK_BUDGET);
+        let mut tris = Vec::new();
+        let outcome = t.run(&ring, &[n], &mut tris);
+        assert!(!outcome.fell_back);
+        assert_eq!(tris.len(), n - 2);
+        let (a, ccw) = area(&ring, &tris);
+        assert!((a - polygon_area(&ring)).abs() < 1e-9 && ccw);
+        // It spent well under its allowance of 64 per corner.
+        assert!(t.shared.unwrap() > WORK_BUDGET - 64 * n as u64 / 2);
+    }
+
+    #[test]
+    fn spent_budget_means_fanning() {
+        let l = flat(&[[0., 0.], [2., 0.], [2., 1.], [1., 1.], [1., 2.], [0., 2.]]);
+        let mut t = Triangulator::shared(0);
+        let mut tris = Vec::new();
+        assert!(t.run(&l, &[6], &mut tris).fell_back);
+        assert_eq!(tris.len(), 4);
+        // Convex polygons need no budget.
+        tris.clear();
+        assert!(
+            !t.run(
+                &flat(&[[0., 0.], [1., 0.], [1., 1.], [0., 1.], [-0.5, 0.5]]),
+                &[5],
+                &mut tris
+            )
+            .fell_back
+        );
+        assert_eq!(tris.len(), 3);
+        // A hostile polygon (random points) with a small budget ends quickly, fanned.
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let random: Vec<[f64; 3]> = (0..5000).map(|_| [rnd(), rnd(), 0.0]).collect();
+        let mut t = Triangulator::shared(100_000);
+        tris.clear();
+        assert!(t.run(&random, &[5000], &mut tris).fell_back);
+        assert!(tris.len() <= 4998);
+        for tri in &tris {
+            assert!(tri.iter().all(|&i| i < 5000));
+        }
     }
 
     #[test]
