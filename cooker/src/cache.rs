@@ -74,8 +74,31 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn name_relative_to(dir: &Path, file: &Path) -> String {
-    let rel = file.strip_prefix(dir).unwrap_or(file);
+/// `p` with `.` and `a/..` removed lexically (no file system access, so it works for missing
+/// files too).
+pub fn lexical(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// `file`'s path relative to `dir`, `/`-separated, when it lies below `dir` (compared
+/// lexically, however either is spelled); otherwise its full path. This is how the key, the
+/// manifest and the warnings name files, so they do not depend on where the project lives.
+pub fn name_relative_to(dir: &Path, file: &Path) -> String {
+    let (dir, file) = (lexical(dir), lexical(file));
+    let rel = file.strip_prefix(&dir).unwrap_or(&file);
     rel.components()
         .map(|c| c.as_os_str().to_string_lossy())
         .collect::<Vec<_>>()

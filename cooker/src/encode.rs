@@ -135,9 +135,24 @@ pub fn encode(
     textures: Cooked,
     source_hash: [u8; 32],
 ) -> format::Pack {
-    let mut warnings = scene.warnings.clone();
-    warnings.extend(textures.warnings.iter().cloned());
-    let file = scene.source.display();
+    // Warnings start with the file as the command line spelled it; the pack says only its
+    // name, so that its bytes do not depend on the spelling or the project's location.
+    let name = scene
+        .source
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let full = scene.source.display().to_string();
+    let mut warnings: Vec<String> = scene
+        .warnings
+        .iter()
+        .chain(&textures.warnings)
+        .map(|w| match w.strip_prefix(&full) {
+            Some(rest) if !full.is_empty() => format!("{name}{rest}"),
+            _ => w.clone(),
+        })
+        .collect();
+    let file = &name;
 
     // 1. Materials.
     let used = used_materials(scene);
@@ -269,11 +284,7 @@ pub fn encode(
     }
 
     let mut pack = format::Pack {
-        source_name: scene
-            .source
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
+        source_name: name.clone(),
         source_hash,
         cooker_version: env!("CARGO_PKG_VERSION").to_string(),
         axis: scene.axis,

@@ -32,6 +32,7 @@ use crate::settings::TextureQuality;
 use rayon::prelude::*;
 use shadelab_format::{self as format, Blob, Mip, TextureFormat};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// How a texture is sampled, which decides its colour space and format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -74,9 +75,10 @@ pub fn requests(scene: &Scene, materials: &[usize]) -> Vec<(usize, Usage)> {
 /// Cooks the textures the given materials use, in parallel.
 pub fn cook(scene: &Scene, materials: &[usize], quality: TextureQuality) -> Cooked {
     let requests = requests(scene, materials);
+    let dir = scene.source.parent().unwrap_or(Path::new(""));
     let results: Vec<(format::Texture, Option<String>)> = requests
         .par_iter()
-        .map(|&(image, usage)| cook_texture(&scene.images[image], usage, quality))
+        .map(|&(image, usage)| cook_texture(&scene.images[image], usage, quality, dir))
         .collect();
     let mut out = Cooked::default();
     for (i, ((texture, warning), request)) in results.into_iter().zip(&requests).enumerate() {
@@ -92,11 +94,14 @@ pub fn cook(scene: &Scene, materials: &[usize], quality: TextureQuality) -> Cook
     out
 }
 
-/// Cooks one image for one usage; on failure, a placeholder and the warning why.
+/// Cooks one image for one usage; on failure, a placeholder and the warning why (naming the
+/// file relative to `dir`, the `.dae`'s folder, so the pack does not depend on where the
+/// project lives).
 pub fn cook_texture(
     image: &Image,
     usage: Usage,
     quality: TextureQuality,
+    dir: &Path,
 ) -> (format::Texture, Option<String>) {
     let texture = |width, height, format, mips, placeholder| format::Texture {
         name: image.id.clone(),
@@ -107,7 +112,7 @@ pub fn cook_texture(
         mips,
         placeholder,
     };
-    match decode(image) {
+    match decode(image, dir) {
         Ok(rgba) => {
             let (w, h) = rgba.dimensions();
             let (format, mips) = build(rgba.as_raw(), w, h, usage, quality);
@@ -125,12 +130,16 @@ pub fn cook_texture(
 }
 
 /// Reads and decodes an image file to RGBA8 (format from the content, else the extension).
-pub fn decode(image: &Image) -> Result<image::RgbaImage, String> {
-    let path = image
+/// Errors name the file relative to `dir` where it lies below it.
+pub fn decode(image: &Image, dir: &Path) -> Result<image::RgbaImage, String> {
+    let full = image
         .path
         .as_ref()
         .ok_or_else(|| "the URI does not name a local file".to_string())?;
-    let reader = image::ImageReader::open(path).map_err(|e| match e.kind() {
+    let path = crate::cache::name_relative_to(dir, full);
+    let path = Path::new(&path);
+    let full = full.as_path();
+    let reader = image::ImageReader::open(full).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => format!("file not found: {}", path.display()),
         _ => format!("cannot read {}: {e}", path.display()),
     })?;
@@ -737,7 +746,7 @@ mod tests {
             uri: "gone.png".into(),
             path: Some(PathBuf::from("/nonexistent/gone.png")),
         };
-        let (t, w) = cook_texture(&missing, Usage::Color, TextureQuality::Fast);
+        let (t, w) = cook_texture(&missing, Usage::Color, TextureQuality::Fast, Path::new(""));
         assert!(t.placeholder);
         assert_eq!(
             (t.width, t.height, t.format),
@@ -746,7 +755,7 @@ mod tests {
         assert_eq!(t.mips.len(), 5);
         let w = w.unwrap();
         assert!(w.contains("gone") && w.contains("not found"), "{w}");
-        let (n, _) = cook_texture(&missing, Usage::Normal, TextureQuality::Fast);
+        let (n, _) = cook_texture(&missing, Usage::Normal, TextureQuality::Fast, Path::new(""));
         assert_eq!(n.format, TextureFormat::Rgba8Unorm);
         assert_eq!(n.mips[0].data.to_bytes()[..4], [128, 128, 255, 255]);
     }
@@ -761,9 +770,10 @@ mod tests {
             uri: "bad.png".into(),
             path: Some(path),
         };
-        let (t, w) = cook_texture(&img, Usage::Color, TextureQuality::Fast);
+        let (t, w) = cook_texture(&img, Usage::Color, TextureQuality::Fast, dir.path());
         assert!(t.placeholder);
-        assert!(w.unwrap().contains("decode"));
+        let w = w.unwrap();
+        assert!(w.contains("cannot decode bad.png:"), "{w}");
     }
 
     #[test]

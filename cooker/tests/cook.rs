@@ -170,3 +170,31 @@ fn same_input_same_bytes_whatever_the_thread_count() {
     assert_eq!(one, bytes(1));
     assert_eq!(one, bytes(3));
 }
+
+#[test]
+fn bytes_do_not_depend_on_how_the_path_is_spelled() {
+    // Warnings name files; the pack names them relative to the scene, so the same inputs give
+    // the same bytes wherever the project lives and however the command line spells the path.
+    let dir = tempfile::tempdir().unwrap();
+    let look = Look {
+        diffuse: Some("missing.png"),
+        normal_map: None,
+    };
+    let path = write(
+        &dir.path().join("sub/scene.dae"),
+        &cube_dae(true, true, look),
+    );
+    let spelled = dir.path().join("sub/../sub/./scene.dae");
+    let a = cook_file(&path, &Settings::default()).unwrap();
+    let b = cook_file(&spelled, &Settings::default()).unwrap();
+    assert!(!a.warnings.is_empty());
+    assert!(
+        a.warnings
+            .iter()
+            .all(|w| !w.contains(&dir.path().display().to_string())),
+        "{:?}",
+        a.warnings
+    );
+    let same = shadelab_format::to_bytes(&a).unwrap() == shadelab_format::to_bytes(&b).unwrap();
+    assert!(same, "{:?}\n{:?}", a.warnings, b.warnings);
+}
