@@ -25,7 +25,7 @@
 //!    alternate winding). `<lines>` and `<linestrips>` are skipped with a warning. Each `<p>` is
 //!    checked before use: its length must be a multiple of the stride, and every index must lie
 //!    inside its source. Quads are split along the diagonal whose triangles face the same way;
-//!    larger polygons go through [`triangulate`], whose work is limited per primitive in
+//!    larger polygons go through [`super::triangulate`], whose work is limited per primitive in
 //!    proportion to its corners ([`WORK_PER_CORNER`]).
 //! 4. **Vertices**: a corner's vertex is the tuple of its source indices; a map from tuple to
 //!    vertex (a table when one offset serves all inputs, else a hash map on the tuple packed
