@@ -350,7 +350,7 @@ impl Welded {
 }
 
 /// Merges the parts of a geometry into one welded vertex set (step 3). The parts' indices must
-/// be in range ([`check_part`]).
+/// be in range, as [`consolidate_geometry`] checks first.
 pub fn weld(g: &Geometry, needs: Needs) -> Welded {
     let upper: usize = g.parts.iter().map(|p| p.positions.len()).sum();
     let mut out = Welded {

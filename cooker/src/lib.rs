@@ -16,6 +16,9 @@
 //!
 //! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
 //! is deterministic: the same inputs give the same bytes.
+//!
+//! [`build`] drives the list for `cooker build` (and for anything else that cooks: tests, the
+//! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`.
 
 pub mod build;
 pub mod cache;
