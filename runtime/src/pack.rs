@@ -534,10 +534,20 @@ pub fn upload_texture(
                 bytes_per_row: Some(bytes_per_row),
                 rows_per_image: Some(rows),
             },
-            wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
+            // Compressed mips smaller than a block are copied at their physical (block-rounded)
+            // size, as WebGPU requires.
+            if compressed {
+                wgpu::Extent3d {
+                    width: w.next_multiple_of(4),
+                    height: h.next_multiple_of(4),
+                    depth_or_array_layers: 1,
+                }
+            } else {
+                wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                }
             },
         );
     }

@@ -26,6 +26,20 @@ use shadelab_format::{
 
 use crate::camera::look_rotation;
 
+/// Metres per texture repeat of the floor's UVs.
+pub const UV_METRES: f64 = 4.0;
+/// File name [`FlatScene::to_dae`] refers to for the normal map ([`FlatScene::normal_map_image`]).
+pub const NORMAL_MAP_FILE: &str = "flat_normal.png";
+/// Side of the normal map image in texels.
+const NORMAL_MAP_SIZE: u32 = 4;
+
+/// A normal-map texel decoded as the shaders do: x, y from R, G; z reconstructed.
+pub fn decode_normal_texel(rgb: [u8; 3]) -> DVec3 {
+    let x = rgb[0] as f64 / 255.0 * 2.0 - 1.0;
+    let y = rgb[1] as f64 / 255.0 * 2.0 - 1.0;
+    DVec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
+}
+
 /// A light of a flat scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefLight {
@@ -89,6 +103,10 @@ pub struct FlatScene {
     /// Quads per side of the floor mesh (keeps triangles small for the rasteriser).
     pub floor_cells: u32,
     pub material: RefMaterial,
+    /// A constant tangent-space normal map on the floor (its RGB texel), or none. The floor's
+    /// UVs run u = x / [`UV_METRES`], v = −z / [`UV_METRES`], so +u is +x and +v (the image's
+    /// up, green) is −z.
+    pub normal_map: Option<[u8; 3]>,
     pub lights: Vec<RefLight>,
     pub eye: DVec3,
     pub target: DVec3,
@@ -223,6 +241,7 @@ impl FlatScene {
             floor_min: [-30.0, -36.0],
             floor_max: [30.0, 24.0],
             floor_cells: 12,
+            normal_map: None,
             material: RefMaterial {
                 diffuse: [0.6, 0.55, 0.5],
                 specular: [0.35, 0.35, 0.35],
@@ -255,6 +274,26 @@ impl FlatScene {
             yfov_deg: 40.0,
             znear: 0.05,
         }
+    }
+
+    /// The analytic scene with a constant normal map on the floor, tilting its normal towards
+    /// +u (+x) and +v (−z): checks tangents, the +Y-green convention and BC5 reconstruction.
+    pub fn analytic_normal_mapped() -> FlatScene {
+        FlatScene {
+            normal_map: Some([172, 153, 244]),
+            ..FlatScene::analytic()
+        }
+    }
+
+    /// The constant normal map as an RGBA image (what the document's image file holds).
+    pub fn normal_map_image(&self) -> Option<Image> {
+        let t = self.normal_map?;
+        let n = (NORMAL_MAP_SIZE * NORMAL_MAP_SIZE) as usize;
+        Some(Image {
+            width: NORMAL_MAP_SIZE,
+            height: NORMAL_MAP_SIZE,
+            rgba: [t[0], t[1], t[2], 255].repeat(n),
+        })
     }
 
     /// The same scene with everything moved by `offset`.
@@ -353,7 +392,12 @@ impl FlatScene {
         // Eye-relative, as on the GPU (it changes nothing in f64).
         let prel = p - eye;
         let v = safe_normalize(-prel, DVec3::Z);
-        let n = safe_normalize(DVec3::Y, v);
+        let mut n = safe_normalize(DVec3::Y, v);
+        if let Some(texel) = self.normal_map {
+            // Tangent frame of the floor: T = +x (+u), B = −z (+v, green), N = +y.
+            let t = decode_normal_texel(texel);
+            n = safe_normalize(t.x * DVec3::X + t.y * DVec3::NEG_Z + t.z * n, n);
+        }
         let m = &self.material;
         let mut diffuse = [0.0; 3];
         let mut specular = [0.0; 3];
@@ -415,7 +459,10 @@ impl FlatScene {
         }
     }
 
-    fn floor_mesh(&self) -> (Vec<f32>, Vec<f32>, Vec<u32>, Aabb) {
+    /// Floor grid: positions (mesh space, centred), normals, UVs as in the document (v up),
+    /// indices, mesh bounds.
+    #[allow(clippy::type_complexity)]
+    fn floor_mesh(&self) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Aabb) {
         let s = self.rounded();
         let n = self.floor_cells.max(1);
         let (x0, z0) = (s.floor_min[0], s.floor_min[1]);
@@ -424,12 +471,14 @@ impl FlatScene {
         let (cx, cz) = (0.5 * (x0 + x1), 0.5 * (z0 + z1));
         let mut positions = Vec::new();
         let mut normals = Vec::new();
+        let mut uvs = Vec::new();
         for r in 0..=n {
             for c in 0..=n {
                 let x = x0 + (x1 - x0) * c as f64 / n as f64 - cx;
                 let z = z0 + (z1 - z0) * r as f64 / n as f64 - cz;
                 positions.extend_from_slice(&[x as f32, 0.0, z as f32]);
                 normals.extend_from_slice(&[0.0, 1.0, 0.0]);
+                uvs.extend_from_slice(&[(x / UV_METRES) as f32, (-z / UV_METRES) as f32]);
             }
         }
         let mut indices = Vec::new();
@@ -447,6 +496,7 @@ impl FlatScene {
         (
             positions,
             normals,
+            uvs,
             indices,
             Aabb {
                 min: [-hx, 0.0, -hz],
@@ -467,8 +517,49 @@ impl FlatScene {
     /// The scene as a pack, built by hand (what the cooker makes of [`to_dae`](Self::to_dae)).
     pub fn to_pack(&self) -> Pack {
         let s = self.rounded();
-        let (positions, normals, indices, aabb) = self.floor_mesh();
+        let (positions, normals, uvs, indices, aabb) = self.floor_mesh();
         let t = self.floor_translation();
+        let vertex_count = positions.len() / 3;
+        // The pack's UVs have v flipped (v' = 1 − v, the cooker's convention), and MikkTSpace
+        // tangents of this grid are +u = +x with bitangent +v' = +z = −(N × T): sign −1.
+        let (pack_uvs, tangents, textures) = match self.normal_map_image() {
+            Some(img) => {
+                let flipped: Vec<f32> = uvs
+                    .chunks_exact(2)
+                    .flat_map(|uv| [uv[0], 1.0 - uv[1]])
+                    .collect();
+                let tangents: Vec<f32> = [1.0, 0.0, 0.0, -1.0].repeat(vertex_count);
+                let mut mips = Vec::new();
+                let mut size = img.width;
+                loop {
+                    let texel = [img.rgba[0], img.rgba[1], img.rgba[2], 255];
+                    mips.push(format::Mip {
+                        width: size,
+                        height: size,
+                        data: Blob::from_bytes(&texel.repeat((size * size) as usize)),
+                    });
+                    if size == 1 {
+                        break;
+                    }
+                    size /= 2;
+                }
+                let texture = format::Texture {
+                    name: "flat_normal".into(),
+                    uri: NORMAL_MAP_FILE.into(),
+                    width: img.width,
+                    height: img.height,
+                    format: format::TextureFormat::Rgba8Unorm,
+                    mips,
+                    placeholder: false,
+                };
+                (
+                    Some(Blob::from_f32s(&flipped)),
+                    Some(Blob::from_f32s(&tangents)),
+                    vec![texture],
+                )
+            }
+            None => (None, None, vec![]),
+        };
         let world = Aabb {
             min: [
                 s.floor_min[0] as f32,
@@ -492,6 +583,9 @@ impl FlatScene {
         }];
         let mut lights = Vec::new();
         let mut features = format::features::SPECULAR;
+        if self.normal_map.is_some() {
+            features |= format::features::NORMAL_MAP;
+        }
         for (i, l) in s.lights.iter().enumerate() {
             let node = nodes.len() as u32;
             let p = l.position.as_vec3();
@@ -549,11 +643,11 @@ impl FlatScene {
             axis: IDENTITY,
             meshes: vec![Mesh {
                 name: "floor".into(),
-                vertex_count: (positions.len() / 3) as u32,
+                vertex_count: vertex_count as u32,
                 positions: Blob::from_f32s(&positions),
                 normals: Blob::from_f32s(&normals),
-                tangents: None,
-                uvs: None,
+                tangents,
+                uvs: pack_uvs,
                 index_format: IndexFormat::U32,
                 index_count: indices.len() as u32,
                 indices: Blob::from_bytes(bytemuck::cast_slice(&indices)),
@@ -572,11 +666,11 @@ impl FlatScene {
                 diffuse: slot(m.diffuse),
                 specular: slot(m.specular),
                 shininess: m.shininess as f32,
-                normal_map: NONE,
+                normal_map: if textures.is_empty() { NONE } else { 0 },
                 opacity: 1.0,
                 double_sided: false,
             }],
-            textures: vec![],
+            textures,
             nodes,
             mesh_instances: vec![MeshInstance {
                 node: 0,
@@ -609,9 +703,10 @@ impl FlatScene {
     /// effect, the lights and the camera placed with `<lookat>`.
     pub fn to_dae(&self) -> String {
         let s = self.rounded();
-        let (positions, normals, indices, _) = self.floor_mesh();
+        let (positions, normals, uvs, indices, _) = self.floor_mesh();
         let t = self.floor_translation();
         let f = |v: f64| format!("{}", v as f32);
+        let mapped = self.normal_map.is_some();
         let list = |v: &[f32]| {
             v.iter()
                 .map(|x| format!("{x}"))
@@ -626,13 +721,13 @@ impl FlatScene {
             r##"<?xml version="1.0" encoding="utf-8"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
   <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
-  <library_effects>
-    <effect id="floor-fx"><profile_COMMON><technique sid="common"><phong>
+{images}  <library_effects>
+    <effect id="floor-fx"><profile_COMMON>{params}<technique sid="common"><phong>
       <emission><color>{e} 1</color></emission>
       <diffuse><color>{dc} 1</color></diffuse>
       <specular><color>{sc} 1</color></specular>
       <shininess><float>{sh}</float></shininess>
-    </phong></technique></profile_COMMON></effect>
+    </phong>{bump}</technique></profile_COMMON></effect>
   </library_effects>
   <library_materials><material id="floor-mat"><instance_effect url="#floor-fx"/></material></library_materials>
   <library_geometries>
@@ -641,15 +736,40 @@ impl FlatScene {
         <technique_common><accessor source="#floor-pos-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
       <source id="floor-nrm"><float_array id="floor-nrm-a" count="{pc}">{nrm}</float_array>
         <technique_common><accessor source="#floor-nrm-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
-      <vertices id="floor-vtx"><input semantic="POSITION" source="#floor-pos"/></vertices>
+{uv_source}      <vertices id="floor-vtx"><input semantic="POSITION" source="#floor-pos"/></vertices>
       <triangles material="floor" count="{tc}">
         <input semantic="VERTEX" source="#floor-vtx" offset="0"/>
         <input semantic="NORMAL" source="#floor-nrm" offset="0"/>
-        <p>{idx}</p>
+{uv_input}        <p>{idx}</p>
       </triangles>
     </mesh></geometry>
   </library_geometries>
 "##,
+            images = if mapped {
+                format!("  <library_images><image id=\"flat_normal\"><init_from>{NORMAL_MAP_FILE}</init_from></image></library_images>\n")
+            } else {
+                String::new()
+            },
+            params = if mapped {
+                "<newparam sid=\"normal-surface\"><surface type=\"2D\"><init_from>flat_normal</init_from></surface></newparam><newparam sid=\"normal-sampler\"><sampler2D><source>normal-surface</source></sampler2D></newparam>"
+            } else {
+                ""
+            },
+            bump = if mapped {
+                "<extra><technique profile=\"FCOLLADA\"><bump bumptype=\"NORMALMAP\"><texture texture=\"normal-sampler\" texcoord=\"UV0\"/></bump></technique></extra>"
+            } else {
+                ""
+            },
+            uv_source = if mapped {
+                format!("      <source id=\"floor-uv\"><float_array id=\"floor-uv-a\" count=\"{}\">{}</float_array>\n        <technique_common><accessor source=\"#floor-uv-a\" count=\"{vcount}\" stride=\"2\"><param name=\"S\" type=\"float\"/><param name=\"T\" type=\"float\"/></accessor></technique_common></source>\n", uvs.len(), list(&uvs))
+            } else {
+                String::new()
+            },
+            uv_input = if mapped {
+                "        <input semantic=\"TEXCOORD\" source=\"#floor-uv\" offset=\"0\" set=\"0\"/>\n"
+            } else {
+                ""
+            },
             e = c3(s.material.emission),
             dc = c3(s.material.diffuse),
             sc = c3(s.material.specular),
@@ -694,7 +814,7 @@ impl FlatScene {
   <library_visual_scenes>
     <visual_scene id="scene">
       <node id="Floor"><translate>{} {} {}</translate>
-        <instance_geometry url="#floor"><bind_material><technique_common><instance_material symbol="floor" target="#floor-mat"/></technique_common></bind_material></instance_geometry>
+        <instance_geometry url="#floor"><bind_material><technique_common><instance_material symbol="floor" target="#floor-mat">{bind}</instance_material></technique_common></bind_material></instance_geometry>
       </node>
 "##,
             f(s.yfov_deg),
@@ -702,6 +822,11 @@ impl FlatScene {
             f(t[0]),
             f(t[1]),
             f(t[2]),
+            bind = if mapped {
+                "<bind_vertex_input semantic=\"UV0\" input_semantic=\"TEXCOORD\" input_set=\"0\"/>"
+            } else {
+                ""
+            },
         );
         for (i, l) in s.lights.iter().enumerate() {
             let target = l.position + l.direction;

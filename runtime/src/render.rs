@@ -439,6 +439,7 @@ mod tests {
         let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
         let base = FlatScene::analytic();
         let far = base.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
+        let mapped = FlatScene::analytic_normal_mapped();
         let mut touching = base.clone();
         touching.lights.push(RefLight::point(
             DVec3::new(1.0, 0.001, -3.0),
@@ -451,6 +452,7 @@ mod tests {
             ("analytic", &base),
             ("analytic_100km", &far),
             ("analytic_1mm", &touching),
+            ("analytic_normal_mapped", &mapped),
         ] {
             let expected = scene.render(320, 180);
             for t in Technique::implemented() {

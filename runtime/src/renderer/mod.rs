@@ -17,8 +17,13 @@
 //! [`Technique::build`], [`Technique::shader_keys`], [`Technique::variant_keys`] and
 //! [`Technique::shader_files`] (and [`Technique::is_implemented`]).
 
+pub mod deferred_lighting;
+pub mod deferred_shading;
 pub mod forward;
+pub mod gbuffer;
 pub mod gpu_scene;
+pub mod inferred_lighting;
+pub mod light_volumes;
 pub mod targets;
 pub mod timing;
 
@@ -27,6 +32,7 @@ use std::str::FromStr;
 
 use crate::gpu::GpuContext;
 use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary};
+pub use gbuffer::GBufferSettings;
 pub use gpu_scene::{DrawItem, FrameData, GpuScene, PipelineKey};
 pub use timing::{PassTiming, PipelineStats};
 
@@ -60,7 +66,13 @@ impl Technique {
 
     /// True when [`build`](Self::build) can make this technique in this build.
     pub fn is_implemented(self) -> bool {
-        matches!(self, Technique::Forward)
+        matches!(
+            self,
+            Technique::Forward
+                | Technique::DeferredShading
+                | Technique::DeferredLighting
+                | Technique::InferredLighting
+        )
     }
 
     /// The implemented techniques, in [`ALL`](Self::ALL) order.
@@ -77,11 +89,40 @@ impl Technique {
         width: u32,
         height: u32,
     ) -> Result<Box<dyn Renderer>, RenderError> {
+        self.build_with(
+            ctx,
+            scene,
+            shaders,
+            width,
+            height,
+            &GBufferSettings::default(),
+        )
+    }
+
+    /// [`build`](Self::build) with the deferred techniques' precision settings (forward
+    /// shading ignores them).
+    pub fn build_with(
+        self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        shaders: &mut ShaderLibrary,
+        width: u32,
+        height: u32,
+        settings: &GBufferSettings,
+    ) -> Result<Box<dyn Renderer>, RenderError> {
         match self {
             Technique::Forward => Ok(Box::new(forward::Forward::new(
                 ctx, scene, shaders, width, height,
             ))),
-            other => Err(RenderError::NotImplemented(other)),
+            Technique::DeferredShading => Ok(Box::new(deferred_shading::DeferredShading::new(
+                ctx, scene, shaders, width, height, settings,
+            ))),
+            Technique::DeferredLighting => Ok(Box::new(deferred_lighting::DeferredLighting::new(
+                ctx, scene, shaders, width, height, settings,
+            ))),
+            Technique::InferredLighting => Ok(Box::new(inferred_lighting::InferredLighting::new(
+                ctx, scene, shaders, width, height, settings,
+            ))),
         }
     }
 
@@ -89,7 +130,9 @@ impl Technique {
     pub fn shader_keys(self) -> Vec<ShaderKey> {
         match self {
             Technique::Forward => forward::Forward::shader_keys(),
-            _ => Vec::new(),
+            Technique::DeferredShading => deferred_shading::DeferredShading::shader_keys(),
+            Technique::DeferredLighting => deferred_lighting::DeferredLighting::shader_keys(),
+            Technique::InferredLighting => inferred_lighting::InferredLighting::shader_keys(),
         }
     }
 
@@ -97,7 +140,13 @@ impl Technique {
     pub fn variant_keys(self, variant: crate::shaders::SurfaceVariant) -> Vec<ShaderKey> {
         match self {
             Technique::Forward => vec![forward::Forward::shader_key(variant)],
-            _ => Vec::new(),
+            Technique::DeferredShading => deferred_shading::DeferredShading::variant_keys(variant),
+            Technique::DeferredLighting => {
+                deferred_lighting::DeferredLighting::variant_keys(variant)
+            }
+            Technique::InferredLighting => {
+                inferred_lighting::InferredLighting::variant_keys(variant)
+            }
         }
     }
 
@@ -105,7 +154,9 @@ impl Technique {
     pub fn shader_files(self) -> &'static [(&'static str, &'static str)] {
         match self {
             Technique::Forward => forward::SHADERS,
-            _ => &[],
+            Technique::DeferredShading => deferred_shading::SHADERS,
+            Technique::DeferredLighting => deferred_lighting::SHADERS,
+            Technique::InferredLighting => inferred_lighting::SHADERS,
         }
     }
 
@@ -252,7 +303,9 @@ mod tests {
             }
             validated += 1;
         }
-        // forward: 256 variants; resolve: 2.
-        assert_eq!(validated, 256 + 2);
+        // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
+        // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
+        // variants + 1 light pass) + 8 material variants each.
+        assert_eq!(validated, 256 + 2 + 51 + 17 + 17);
     }
 }

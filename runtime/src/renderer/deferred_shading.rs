@@ -1,0 +1,353 @@
+//! Deferred shading: the scene's materials are stored per pixel, then every light draws its
+//! volume and adds its term from the G-buffer.
+//!
+//! # Passes
+//!
+//! 1. **gbuffer** — the opaque draws, materials evaluated as forward shading does
+//!    (`scene_surface`), into four colour targets and depth. The HDR target receives
+//!    `e + c_amb·m_d` here (emission and ambient need no light volume, and this saves an
+//!    emission target).
+//! 2. **lights** — every light of the frame draws its volume ([`super::light_volumes`]: an
+//!    icosphere for point lights, a cone for spot lights, a full-screen triangle for
+//!    directional lights) with the G-buffer depth as a read-only depth attachment; each
+//!    covered pixel rebuilds its eye-relative position from depth with the inverse
+//!    view-projection, evaluates `light_terms` of the shared lighting include and adds
+//!    `m_d·D + m_s·S` to the HDR target (additive blending).
+//! 3. **transparent** — transparent draws, back to front, with forward shading's pipelines
+//!    (alpha blending, depth test without writes), when there are any.
+//! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
+//!
+//! # Render targets (output size)
+//!
+//! | target | format | bytes per pixel |
+//! |---|---|---|
+//! | colour (HDR) | `Rgba16Float` | 8 |
+//! | albedo m_d | `Rgba16Float` | 8 |
+//! | specular m_s, exponent s | `Rgba16Float` | 8 |
+//! | normal | by [`NormalEncoding`]: `R32Uint` octahedral 2×16 (default), `Rgba8Unorm` or `Rgba16Float` | 4, 4 or 8 |
+//! | depth | `Depth32Float`, reversed Z | 4 |
+//!
+//! 32 bytes per pixel by default (28 of colour attachments in the G-buffer pass as wgpu counts
+//! them, within its default limit of 32; 32 with `Rgba8` or `Rgba16Float` normals).
+//!
+//! # Costs and limits
+//!
+//! The geometry is drawn once, whatever the number of lights; each light costs the pixels its
+//! volume covers (after the depth test), so many small lights are cheap and a few large ones
+//! cost full-screen passes. The G-buffer pass writes 28 bytes per pixel and every light reads
+//! 24 of them back per covered pixel: bandwidth is the price. One material model (Blinn–Phong,
+//! SHADING.md) for everything. Transparent objects are forward-shaded after the opaque image.
+//! Matches forward shading within the f16 rounding of the stored material terms and the
+//! octahedral normal (the image tests hold it to the forward bounds: mean ≤ 1, p99 ≤ 2 steps
+//! of 8 bits against the float64 reference).
+
+use crate::gpu::GpuContext;
+use crate::renderer::forward::Forward;
+use crate::renderer::gbuffer::{
+    self, entry, DeferredUniform, GBufferSettings, GpuDeferredFrame, NormalEncoding, SurfacePass,
+};
+use crate::renderer::gpu_scene::GpuScene;
+use crate::renderer::light_volumes::{self, LightVolumes};
+use crate::renderer::targets::{self, RenderTarget, ResolvePass};
+use crate::renderer::timing::GpuProfiler;
+use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique};
+use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
+
+/// This technique's WGSL (the includes and `forward.wgsl` for transparent objects included).
+pub const SHADERS: &[(&str, &str)] = gbuffer::SHADERS;
+
+/// The G-buffer at the output's size.
+struct Targets {
+    hdr: RenderTarget,
+    albedo: RenderTarget,
+    specular: RenderTarget,
+    normal: RenderTarget,
+    depth: RenderTarget,
+}
+
+impl Targets {
+    fn new(device: &wgpu::Device, normals: NormalEncoding, width: u32, height: u32) -> Targets {
+        let t = |label: &str, format| {
+            RenderTarget::new(
+                device,
+                &format!("deferred shading {label}"),
+                width,
+                height,
+                format,
+            )
+        };
+        Targets {
+            hdr: t("hdr colour", targets::HDR_FORMAT),
+            albedo: t("albedo", gbuffer::ALBEDO_FORMAT),
+            specular: t("specular", gbuffer::SPECULAR_FORMAT),
+            normal: t("normal", normals.format()),
+            depth: t("depth", targets::DEPTH_FORMAT),
+        }
+    }
+
+    fn bytes(&self) -> u64 {
+        [
+            &self.hdr,
+            &self.albedo,
+            &self.specular,
+            &self.normal,
+            &self.depth,
+        ]
+        .iter()
+        .map(|t| t.bytes())
+        .sum()
+    }
+}
+
+pub struct DeferredShading {
+    settings: GBufferSettings,
+    targets: Targets,
+    gbuffer: SurfacePass,
+    transparent: SurfacePass,
+    light_layout: wgpu::BindGroupLayout,
+    lights: LightVolumes,
+    uniform: DeferredUniform,
+    resolve: ResolvePass,
+    profiler: GpuProfiler,
+}
+
+fn gbuffer_defines(normals: NormalEncoding) -> Vec<&'static str> {
+    vec!["GBUFFER_FULL", normals.define()]
+}
+
+impl DeferredShading {
+    pub fn new(
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        shaders: &mut ShaderLibrary,
+        width: u32,
+        height: u32,
+        settings: &GBufferSettings,
+    ) -> DeferredShading {
+        for (name, src) in SHADERS {
+            shaders.register(name, src);
+        }
+        let (settings, warnings) = settings.resolved(&ctx.caps);
+        for w in warnings {
+            eprintln!("warning: deferred shading: {w}");
+        }
+        let normals = settings.normal_encoding;
+        let gbuffer = SurfacePass::new(
+            ctx,
+            scene,
+            "deferred shading gbuffer",
+            "gbuffer.wgsl",
+            gbuffer_defines(normals),
+            gbuffer::MATERIAL_BITS,
+            None,
+            vec![
+                gbuffer::target(targets::HDR_FORMAT),
+                gbuffer::target(gbuffer::ALBEDO_FORMAT),
+                gbuffer::target(gbuffer::SPECULAR_FORMAT),
+                gbuffer::target(normals.format()),
+            ],
+            gbuffer::depth_state(true, targets::DEPTH_COMPARE),
+        );
+        let light_layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("deferred shading light bind group layout"),
+                entries: &[
+                    entry::uniform(0),
+                    entry::storage(1),
+                    entry::depth(2),
+                    entry::texture(3, normals.sample_type()),
+                    entry::float(4),
+                    entry::float(5),
+                ],
+            });
+        let lights = LightVolumes::new(
+            ctx,
+            scene,
+            "deferred shading",
+            &light_layout,
+            light_volumes::shader_key(true, normals),
+            &[targets::HDR_FORMAT],
+        );
+        DeferredShading {
+            settings,
+            targets: Targets::new(&ctx.device, normals, width, height),
+            gbuffer,
+            transparent: SurfacePass::transparent(ctx, scene, "deferred shading transparent"),
+            light_layout,
+            lights,
+            uniform: DeferredUniform::new(&ctx.device, "deferred shading"),
+            resolve: ResolvePass::new(&ctx.device),
+            profiler: GpuProfiler::new(ctx, "deferred shading"),
+        }
+    }
+
+    /// Every program of the technique, for every normal encoding.
+    pub fn shader_keys() -> Vec<ShaderKey> {
+        let mut keys = Vec::new();
+        for n in NormalEncoding::ALL {
+            keys.extend(gbuffer::keys_over(
+                "gbuffer.wgsl",
+                gbuffer::MATERIAL_BITS,
+                &gbuffer_defines(n),
+            ));
+            keys.push(light_volumes::shader_key(true, n));
+        }
+        keys
+    }
+
+    /// The programs draws of `variant` use (for every normal encoding), and the light pass.
+    pub fn variant_keys(variant: SurfaceVariant) -> Vec<ShaderKey> {
+        let mut keys = Vec::new();
+        for n in NormalEncoding::ALL {
+            if variant.has(SurfaceVariant::ALPHA_BLEND) {
+                keys.push(Forward::shader_key(variant));
+            } else {
+                keys.push(SurfacePass::shader_key_of(
+                    "gbuffer.wgsl",
+                    &gbuffer_defines(n),
+                    SurfaceVariant(variant.0 & gbuffer::MATERIAL_BITS),
+                ));
+            }
+            keys.push(light_volumes::shader_key(true, n));
+        }
+        keys.dedup();
+        keys
+    }
+
+    /// The settings in use (after falling back for missing features).
+    pub fn settings(&self) -> &GBufferSettings {
+        &self.settings
+    }
+
+    /// The light draws of the last frame.
+    pub fn light_plan(&self) -> &light_volumes::LightPlan {
+        self.lights.plan()
+    }
+}
+
+impl Renderer for DeferredShading {
+    fn technique(&self) -> Technique {
+        Technique::DeferredShading
+    }
+
+    fn resize(&mut self, ctx: &GpuContext, width: u32, height: u32) {
+        if (self.targets.hdr.width, self.targets.hdr.height) != (width.max(1), height.max(1)) {
+            self.targets = Targets::new(&ctx.device, self.settings.normal_encoding, width, height);
+        }
+    }
+
+    fn render(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut ShaderLibrary,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<Vec<PassTiming>, RenderError> {
+        let frame = inputs.frame;
+        let scene = inputs.scene;
+        self.resize(ctx, frame.width, frame.height);
+        self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
+        self.transparent
+            .prepare(ctx, shaders, frame.transparent())?;
+        self.lights.prepare(ctx, shaders, frame)?;
+        let t = &self.targets;
+        self.uniform.write(
+            ctx,
+            &GpuDeferredFrame::new(frame, (t.hdr.width, t.hdr.height), [0.0; 4]),
+        );
+        let light_group = gbuffer::bind_group(
+            &ctx.device,
+            "deferred shading light bind group",
+            &self.light_layout,
+            &[
+                self.uniform.buffer.as_entire_binding(),
+                self.lights.list().as_entire_binding(),
+                wgpu::BindingResource::TextureView(&t.depth.view),
+                wgpu::BindingResource::TextureView(&t.normal.view),
+                wgpu::BindingResource::TextureView(&t.albedo.view),
+                wgpu::BindingResource::TextureView(&t.specular.view),
+            ],
+        );
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("deferred shading frame"),
+            });
+        self.profiler.begin_frame();
+        let black = Some(wgpu::Color::BLACK);
+        let zero = Some(wgpu::Color::TRANSPARENT);
+        {
+            let slot = self.profiler.pass("gbuffer");
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("deferred shading gbuffer pass"),
+                color_attachments: &[
+                    gbuffer::color_attachment(&t.hdr.view, black),
+                    gbuffer::color_attachment(&t.albedo.view, zero),
+                    gbuffer::color_attachment(&t.specular.view, zero),
+                    gbuffer::color_attachment(&t.normal.view, zero),
+                ],
+                depth_stencil_attachment: gbuffer::depth_clear(&t.depth.view),
+                timestamp_writes: self.profiler.timestamp_writes(slot),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.profiler.begin_stats(&mut pass, slot);
+            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+            self.gbuffer.draw(&mut pass, scene, frame.opaque());
+            self.profiler.end_stats(&mut pass, slot);
+        }
+        {
+            let slot = self.profiler.pass("lights");
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("deferred shading light pass"),
+                color_attachments: &[gbuffer::color_attachment(&t.hdr.view, None)],
+                depth_stencil_attachment: gbuffer::depth_read_only(&t.depth.view),
+                timestamp_writes: self.profiler.timestamp_writes(slot),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.profiler.begin_stats(&mut pass, slot);
+            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+            pass.set_bind_group(1, &scene.empty_material_bind_group, &[]);
+            pass.set_bind_group(2, &light_group, &[]);
+            self.lights.record(&mut pass);
+            self.profiler.end_stats(&mut pass, slot);
+        }
+        if !frame.transparent().is_empty() {
+            let slot = self.profiler.pass("transparent");
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("deferred shading transparent pass"),
+                color_attachments: &[gbuffer::color_attachment(&t.hdr.view, None)],
+                depth_stencil_attachment: gbuffer::depth_read_only(&t.depth.view),
+                timestamp_writes: self.profiler.timestamp_writes(slot),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.profiler.begin_stats(&mut pass, slot);
+            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+            self.transparent.draw(&mut pass, scene, frame.transparent());
+            self.profiler.end_stats(&mut pass, slot);
+        }
+        self.resolve.record(
+            ctx,
+            shaders,
+            &mut encoder,
+            &mut self.profiler,
+            &t.hdr.view,
+            inputs.output,
+            inputs.output_format,
+        )?;
+        self.profiler.end_frame(&mut encoder);
+        ctx.queue.submit([encoder.finish()]);
+        self.profiler.after_submit();
+        Ok(self.profiler.collect(ctx, inputs.wait_for_timings))
+    }
+
+    fn target_bytes(&self) -> u64 {
+        self.targets.bytes()
+    }
+
+    fn hdr_color(&self) -> Option<&wgpu::Texture> {
+        Some(&self.targets.hdr.texture)
+    }
+}

@@ -1,0 +1,137 @@
+//! Issue 3's analytic image tests, end to end: the scene is written as COLLADA, cooked by the
+//! cooker library, rendered by the player's headless path (what `player render` runs) with
+//! every implemented technique, and compared with the float64 evaluation of SHADING.md
+//! (`runtime::reference`): mean absolute error at most 1 step of 8 bits, 99th percentile at
+//! most 2 steps. On failure, `<name>.actual.png`, `.expected.png` and `.difference.png` are
+//! written under target/test-output/.
+//!
+//! GPU tests: they run on lavapipe (320 × 180, a few frames in all).
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use runtime::reference::{assert_close, shading_radius, FlatScene, RefLight};
+use runtime::render::{render_to_file, RenderOptions};
+use runtime::{PackFile, Technique};
+use shadelab_format as format;
+
+const W: u32 = 320;
+const H: u32 = 180;
+
+/// Writes the scene as `<name>.dae`, cooks it with the cooker library, writes the pack.
+fn cook(dir: &Path, name: &str, scene: &FlatScene) -> PathBuf {
+    let dae = dir.join(format!("{name}.dae"));
+    std::fs::write(&dae, scene.to_dae()).unwrap();
+    if let Some(img) = scene.normal_map_image() {
+        img.save_png(&dir.join(runtime::reference::NORMAL_MAP_FILE))
+            .unwrap();
+    }
+    let pack = cooker::build::cook_file(&dae, &cooker::settings::Settings::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+    let path = dir.join(format!("{name}.pack"));
+    std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
+    path
+}
+
+/// Renders every implemented technique and compares each with the reference.
+fn check(name: &str, scene: &FlatScene) {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = cook(dir.path(), name, scene);
+    {
+        // The cooked pack holds what the document says, with SHADING.md's radii.
+        let pf = PackFile::open(&pack).unwrap();
+        let p = pf.pack();
+        assert_eq!(p.meshes.len(), 1);
+        assert_eq!(p.meshes[0].tangents.is_some(), scene.normal_map.is_some());
+        assert_eq!(p.textures.len(), usize::from(scene.normal_map.is_some()));
+        assert_eq!(p.mesh_instances.len(), 1);
+        assert_eq!(p.cameras.len(), 1);
+        assert_eq!(p.lights.len(), scene.lights.len());
+        let floor_cells = scene.floor_cells as usize;
+        assert_eq!(
+            p.meshes[0].vertex_count.to_native() as usize,
+            (floor_cells + 1) * (floor_cells + 1)
+        );
+        let rounded = scene.rounded();
+        for (cooked, l) in p.lights.iter().zip(&rounded.lights) {
+            if l.kind == format::LightKind::Ambient {
+                continue;
+            }
+            let expected = shading_radius(l.color, l.kc, l.kl, l.kq, rounded.diagonal());
+            let r = cooked.radius.to_native() as f64;
+            assert!(
+                (r - expected).abs() <= 1e-4 * expected.max(1.0),
+                "{name}: light {:?} radius {r}, SHADING.md gives {expected}",
+                cooked.name.as_str()
+            );
+        }
+    }
+    let expected = scene.render(W, H);
+    for technique in Technique::implemented() {
+        let out = dir.path().join(format!("{name}-{technique}.png"));
+        let options = RenderOptions {
+            technique,
+            camera: Some(0),
+            width: W,
+            height: H,
+            time: 0.0,
+            check_finite: true,
+        };
+        let report = render_to_file(&pack, &options, &out)
+            .unwrap_or_else(|e| panic!("{name} {technique}: {e}"));
+        assert!(out.is_file());
+        assert_eq!(
+            report.nonfinite,
+            Some(0),
+            "{name} {technique}: NaN or infinity in the HDR target"
+        );
+        assert_eq!(report.counters.instances_visible, 1);
+        assert_eq!(report.counters.draw_calls, 1);
+        assert_eq!(
+            report.counters.triangles,
+            (2 * scene.floor_cells * scene.floor_cells) as u64
+        );
+        assert_close(
+            &format!("{name}_{technique}"),
+            &report.image,
+            &expected,
+            1.0,
+            2,
+        );
+    }
+}
+
+#[test]
+fn analytic_scene_matches_the_float64_reference() {
+    check("analytic", &FlatScene::analytic());
+}
+
+#[test]
+fn the_same_scene_100_km_from_the_origin_matches_too() {
+    let far = FlatScene::analytic().moved(DVec3::new(100_000.0, 0.0, -100_000.0));
+    check("analytic_100km", &far);
+}
+
+#[test]
+fn a_light_1_mm_above_the_floor_stays_finite_and_within_bounds() {
+    let mut s = FlatScene::analytic();
+    s.lights.push(RefLight::point(
+        DVec3::new(1.0, 0.001, -3.0),
+        [1.0, 1.0, 1.0],
+        1.0,
+        0.0,
+        4.0,
+    ));
+    check("analytic_1mm", &s);
+}
+
+/// A constant normal map tilting the floor's normal: the cooker's UVs (v flipped) and
+/// MikkTSpace tangents, BC5 (or RGBA8) decoding and the +Y-green convention, against the
+/// reference's tangent frame (T = +u, B = +v).
+#[test]
+fn a_normal_mapped_floor_matches_the_float64_reference() {
+    check(
+        "analytic_normal_mapped",
+        &FlatScene::analytic_normal_mapped(),
+    );
+}
