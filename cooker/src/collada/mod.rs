@@ -35,7 +35,8 @@ pub fn tag<'a>(n: &Node<'a, '_>) -> &'a str {
 
 /// Children elements with a given local name.
 pub fn children<'a, 'i>(n: Node<'a, 'i>, name: &'a str) -> impl Iterator<Item = Node<'a, 'i>> {
-    n.children().filter(move |c| c.is_element() && c.tag_name().name() == name)
+    n.children()
+        .filter(move |c| c.is_element() && c.tag_name().name() == name)
 }
 
 /// First child element with a given local name.
@@ -58,6 +59,9 @@ pub struct Ctx<'a, 'i> {
     /// `rotation` times `unit`, as a matrix: source frame → pack frame.
     pub axis: Mat4,
     pub warnings: Mutex<Vec<String>>,
+    /// Byte offsets of line starts, built on the first error or warning (roxmltree's own
+    /// `text_pos_at` rescans the text from the start on every call).
+    line_starts: std::sync::OnceLock<Vec<usize>>,
 }
 
 impl<'a, 'i> Ctx<'a, 'i> {
@@ -72,9 +76,13 @@ impl<'a, 'i> Ctx<'a, 'i> {
             rotation: Mat3::IDENTITY,
             axis: Mat4::IDENTITY,
             warnings: Mutex::new(Vec::new()),
+            line_starts: std::sync::OnceLock::new(),
         };
         if tag(&root) != "COLLADA" {
-            return Err(ctx.err(root, format!("root element is <{}>, not <COLLADA>", tag(&root))));
+            return Err(ctx.err(
+                root,
+                format!("root element is <{}>, not <COLLADA>", tag(&root)),
+            ));
         }
         let mut dups = 0usize;
         for n in doc.descendants().filter(|n| n.is_element()) {
@@ -91,7 +99,10 @@ impl<'a, 'i> Ctx<'a, 'i> {
             }
         }
         if dups > 0 {
-            ctx.warn(root, format!("{dups} duplicate ids; the first element with each id is used"));
+            ctx.warn(
+                root,
+                format!("{dups} duplicate ids; the first element with each id is used"),
+            );
         }
         if let Some(asset) = child(root, "asset") {
             if let Some(unit) = child(asset, "unit") {
@@ -100,10 +111,16 @@ impl<'a, 'i> Ctx<'a, 'i> {
                         Ok(v) if v.is_finite() && v > 0.0 => ctx.unit = v,
                         _ => match m.trim().replace(',', ".").parse::<f32>() {
                             Ok(v) if v.is_finite() && v > 0.0 => {
-                                ctx.warn(unit, format!("unit meter \"{m}\" uses a decimal comma; read as {v}"));
+                                ctx.warn(
+                                    unit,
+                                    format!("unit meter \"{m}\" uses a decimal comma; read as {v}"),
+                                );
                                 ctx.unit = v;
                             }
-                            _ => ctx.warn(unit, format!("unit meter \"{m}\" is not a positive number; using 1")),
+                            _ => ctx.warn(
+                                unit,
+                                format!("unit meter \"{m}\" is not a positive number; using 1"),
+                            ),
                         },
                     }
                 }
@@ -128,7 +145,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
 
     /// Line (1-based) of an element.
     pub fn line(&self, n: Node) -> u32 {
-        self.doc.text_pos_at(n.range().start).row
+        let starts = self.line_starts.get_or_init(|| {
+            let text = self.doc.input_text().as_bytes();
+            std::iter::once(0).chain(memchr_lines(text)).collect()
+        });
+        // Number of line starts at or before the offset = 1-based line.
+        starts.partition_point(|&s| s <= n.range().start) as u32
     }
 
     /// Path of an element from the document root, e.g.
@@ -163,7 +185,13 @@ impl<'a, 'i> Ctx<'a, 'i> {
 
     /// A warning at an element (collected into the scene's warnings).
     pub fn warn(&self, n: Node, message: impl Into<String>) {
-        let w = format!("{}:{}: {}: {}", self.file.display(), self.line(n), self.path(n), message.into());
+        let w = format!(
+            "{}:{}: {}: {}",
+            self.file.display(),
+            self.line(n),
+            self.path(n),
+            message.into()
+        );
         self.warnings.lock().unwrap().push(w);
     }
 
@@ -174,10 +202,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
         if id.is_empty() || id.contains(".dae#") {
             return Err(self.err(from, format!("url \"{url}\" is not a local reference (external references are not supported)")));
         }
-        self.ids
-            .get(id)
-            .copied()
-            .ok_or_else(|| self.err(from, format!("dangling url \"{url}\": no element has id \"{id}\"")))
+        self.ids.get(id).copied().ok_or_else(|| {
+            self.err(
+                from,
+                format!("dangling url \"{url}\": no element has id \"{id}\""),
+            )
+        })
     }
 
     /// A required attribute.
@@ -202,6 +232,13 @@ impl<'a, 'i> Ctx<'a, 'i> {
     }
 }
 
+fn memchr_lines(text: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    text.iter()
+        .enumerate()
+        .filter(|(_, &b)| b == b'\n')
+        .map(|(i, _)| i + 1)
+}
+
 /// Reads, parses and lowers one `.dae` file. Phases `parse` and `lower` are timed.
 pub fn load(path: &Path, timings: &Timings) -> Result<Scene> {
     let bytes = std::fs::read(path).map_err(|e| CookError::io(path, e))?;
@@ -216,13 +253,15 @@ pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene>
         nodes_limit: u32::MAX,
         ..Default::default()
     };
-    let doc = timings.time("parse", || roxmltree::Document::parse_with_options(&text, opts)).map_err(|e| {
-        CookError::Xml {
+    let doc = timings
+        .time("parse", || {
+            roxmltree::Document::parse_with_options(&text, opts)
+        })
+        .map_err(|e| CookError::Xml {
             file: path.to_path_buf(),
             line: e.pos().row,
             message: e.to_string(),
-        }
-    })?;
+        })?;
     timings.time("lower", || lower(path, &doc))
 }
 
@@ -251,9 +290,13 @@ pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
     let mut rest = text;
     while let Some(start) = rest.find("<init_from") {
         rest = &rest[start..];
-        let Some(open_end) = rest.find('>') else { break };
+        let Some(open_end) = rest.find('>') else {
+            break;
+        };
         let body = &rest[open_end + 1..];
-        let Some(close) = body.find("</init_from>") else { break };
+        let Some(close) = body.find("</init_from>") else {
+            break;
+        };
         let mut inner = body[..close].trim();
         // COLLADA 1.5: <init_from><ref>uri</ref></init_from>
         if let Some(r) = inner.strip_prefix("<ref>") {
@@ -277,4 +320,28 @@ fn roxmltree_unescape(s: &str) -> String {
         .replace("&gt;", ">")
         .replace("&quot;", "\"")
         .replace("&apos;", "'")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_match_roxmltree_positions() {
+        let text = "<?xml version=\"1.0\"?>\n<COLLADA>\n  <asset/>\n\n  <library_geometries>\n    <geometry id=\"g\"/>\n  </library_geometries>\n</COLLADA>\n";
+        let doc = roxmltree::Document::parse(text).unwrap();
+        let ctx = Ctx::new(Path::new("t.dae"), &doc).unwrap();
+        for n in doc.descendants().filter(|n| n.is_element()) {
+            assert_eq!(
+                ctx.line(n),
+                doc.text_pos_at(n.range().start).row,
+                "{}",
+                tag(&n)
+            );
+        }
+        let g = ctx.ids["g"];
+        assert_eq!(ctx.line(g), 6);
+        let e = ctx.err(g, "boom").to_string();
+        assert_eq!(e, "t.dae:6: library_geometries/geometry[@id=g]: boom");
+    }
 }
