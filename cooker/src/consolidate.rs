@@ -559,7 +559,9 @@ pub fn tangents(w: Welded) -> Welded {
     out
 }
 
-/// Step 5: meshopt vertex cache and overdraw per submesh, then vertex fetch order.
+/// Step 5: meshopt vertex cache and overdraw (threshold 1.05) per submesh, then vertex fetch
+/// order: vertices renumbered in order of first use, which is what meshopt's
+/// `optimizeVertexFetchRemap` computes, applied here to each of the separate streams.
 pub fn optimise(w: &mut Welded) {
     let n = w.vertex_count();
     if n == 0 {
