@@ -114,7 +114,7 @@ impl View {
         };
         match self.lens {
             Lens::Perspective { yfov } => {
-                let yfov = if yfov.is_finite() && yfov > 1e-4 && yfov < 3.14 {
+                let yfov = if yfov.is_finite() && yfov > 1e-4 && yfov < 3.1 {
                     yfov
                 } else {
                     DEFAULT_YFOV_DEG.to_radians()

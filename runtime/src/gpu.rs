@@ -12,6 +12,8 @@
 //! | `PIPELINE_STATISTICS_QUERY` | vertex/fragment invocation counts | not reported |
 //! | `TEXTURE_COMPRESSION_BC` | BC7/BC5 textures of the pack | each BC texture is replaced by a placeholder, with a warning |
 //! | `POLYGON_MODE_LINE` | wireframe view | wireframe unavailable |
+//! | `FLOAT32_BLENDABLE` | `rgba32f` light buffers (deferred/inferred lighting) | `rgba16f`, with a warning |
+//! | `RG11B10UFLOAT_RENDERABLE` | `rg11b10f` light buffers | `rgba16f`, with a warning |
 //!
 //! Validation errors of wgpu are not panics here: they are collected ([`GpuContext::take_errors`])
 //! and turned into errors by the caller.
@@ -26,7 +28,7 @@ struct Wanted {
     fallback: &'static str,
 }
 
-const WANTED: [Wanted; 6] = [
+const WANTED: [Wanted; 8] = [
     Wanted {
         feature: wgpu::Features::TIMESTAMP_QUERY,
         name: "TIMESTAMP_QUERY",
@@ -56,6 +58,16 @@ const WANTED: [Wanted; 6] = [
         feature: wgpu::Features::POLYGON_MODE_LINE,
         name: "POLYGON_MODE_LINE",
         fallback: "no wireframe view",
+    },
+    Wanted {
+        feature: wgpu::Features::FLOAT32_BLENDABLE,
+        name: "FLOAT32_BLENDABLE",
+        fallback: "light-buffer format rgba32f falls back to rgba16f",
+    },
+    Wanted {
+        feature: wgpu::Features::RG11B10UFLOAT_RENDERABLE,
+        name: "RG11B10UFLOAT_RENDERABLE",
+        fallback: "light-buffer format rg11b10f falls back to rgba16f",
     },
 ];
 

@@ -499,11 +499,12 @@ impl Scene {
                 }
             }
         }
-        for i in 0..self.nodes.len() {
-            let local = locals[i];
-            self.world[i] = match self.nodes[i].parent {
-                Some(p) if p < i => self.world[p] * local,
-                _ => local,
+        // Parents come before children (checked), so one pass in order composes them all.
+        for (i, (node, local)) in self.nodes.iter().zip(locals).enumerate() {
+            let parent = node.parent.filter(|p| *p < i).map(|p| self.world[p]);
+            self.world[i] = match parent {
+                Some(pw) => pw * local,
+                None => local,
             };
         }
         for inst in &mut self.instances {

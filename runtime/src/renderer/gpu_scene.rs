@@ -188,7 +188,7 @@ impl Growable {
             grew = true;
         }
         if !bytes.is_empty() {
-            let padded = bytes.len() as u64 % wgpu::COPY_BUFFER_ALIGNMENT != 0;
+            let padded = !(bytes.len() as u64).is_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
             if padded {
                 let mut v = bytes.to_vec();
                 v.resize(need as usize, 0);
