@@ -302,7 +302,10 @@ pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
         if let Some(r) = inner.strip_prefix("<ref>") {
             inner = r.split("</ref>").next().unwrap_or("").trim();
         }
-        if !inner.is_empty() && !inner.starts_with('<') {
+        // A 1.4 `<surface>`'s `<init_from>` names an image id, not a file: ids have no
+        // extension or path separator, file URIs practically always do.
+        let looks_like_file = inner.contains(['.', '/', '\\', ':']);
+        if !inner.is_empty() && !inner.starts_with('<') && looks_like_file {
             if let Some(p) = uri::resolve(dae, &roxmltree_unescape(inner)) {
                 out.push(p);
             }
@@ -343,5 +346,18 @@ mod tests {
         assert_eq!(ctx.line(g), 6);
         let e = ctx.err(g, "boom").to_string();
         assert_eq!(e, "t.dae:6: library_geometries/geometry[@id=g]: boom");
+    }
+
+    #[test]
+    fn referenced_files_are_images_not_surface_ids() {
+        let text = r#"<library_images><image id="i"><init_from>tex/a%20b.png</init_from></image></library_images>
+            <newparam sid="s"><surface type="2D"><init_from>i</init_from></surface></newparam>
+            <image id="j"><init_from><ref>./c.jpg</ref></init_from></image>"#;
+        let files = referenced_files(Path::new("/scenes/x.dae"), text);
+        let names: Vec<_> = files
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["c.jpg", "a b.png"], "{files:?}"); // sorted by path
     }
 }
