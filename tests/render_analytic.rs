@@ -1,6 +1,7 @@
 //! Issue 3's analytic image tests, end to end: the scene is written as COLLADA, cooked by the
 //! cooker library, rendered by the player's headless path (what `player render` runs) with
-//! every implemented technique, and compared with the float64 evaluation of SHADING.md
+//! every implemented exact technique (`Technique::is_exact`; inferred lighting's own bounds
+//! are tested in tests/render_techniques.rs), and compared with the float64 evaluation of SHADING.md
 //! (`runtime::reference`): mean absolute error at most 1 step of 8 bits, 99th percentile at
 //! most 2 steps. On failure, `<name>.actual.png`, `.expected.png` and `.difference.png` are
 //! written under target/test-output/.
@@ -54,7 +55,11 @@ fn check(name: &str, scene: &FlatScene) {
         );
         let rounded = scene.rounded();
         for (cooked, l) in p.lights.iter().zip(&rounded.lights) {
-            if l.kind == format::LightKind::Ambient {
+            // Radii matter for point and spot lights only.
+            if matches!(
+                l.kind,
+                format::LightKind::Ambient | format::LightKind::Directional
+            ) {
                 continue;
             }
             let expected = shading_radius(l.color, l.kc, l.kl, l.kq, rounded.diagonal());
@@ -67,7 +72,7 @@ fn check(name: &str, scene: &FlatScene) {
         }
     }
     let expected = scene.render(W, H);
-    for technique in Technique::implemented() {
+    for technique in Technique::implemented().filter(|t| t.is_exact()) {
         let out = dir.path().join(format!("{name}-{technique}.png"));
         let options = RenderOptions {
             technique,
@@ -110,6 +115,14 @@ fn analytic_scene_matches_the_float64_reference() {
 fn the_same_scene_100_km_from_the_origin_matches_too() {
     let far = FlatScene::analytic().moved(DVec3::new(100_000.0, 0.0, -100_000.0));
     check("analytic_100km", &far);
+}
+
+#[test]
+fn spot_and_directional_lights_match_the_float64_reference() {
+    check(
+        "analytic_spot_directional",
+        &FlatScene::analytic_spot_directional(),
+    );
 }
 
 #[test]

@@ -285,6 +285,59 @@ impl FlatScene {
         }
     }
 
+    /// The analytic floor lit by the other kinds: a spot light (35° cone, falloff exponent 2)
+    /// aimed down and forward, a dim directional light, and the ambient light.
+    pub fn analytic_spot_directional() -> FlatScene {
+        let mut s = FlatScene::analytic();
+        s.lights = vec![
+            RefLight::ambient([0.01, 0.012, 0.015]),
+            RefLight {
+                kind: LightKind::Spot,
+                position: DVec3::new(1.0, 3.0, -4.0),
+                direction: DVec3::new(-0.25, -1.0, -0.5),
+                falloff_angle: 35.0,
+                falloff_exponent: 2.0,
+                ..RefLight::point(DVec3::ZERO, [3.0, 2.6, 2.0], 1.0, 0.1, 0.05)
+            },
+            RefLight {
+                kind: LightKind::Directional,
+                direction: DVec3::new(0.5, -1.0, -0.25),
+                ..RefLight::point(DVec3::ZERO, [0.05, 0.06, 0.08], 1.0, 0.0, 0.0)
+            },
+        ];
+        s
+    }
+
+    /// The analytic floor lit by `n × n` small point lights on a grid 0.3 m above it (radius
+    /// 1.5 m each, kc = 1, kl = 0, kq from the radius as SHADING.md gives for generated
+    /// lights), more than any fixed-size light array would hold for n ≥ 32.
+    pub fn analytic_many_lights(n: u32) -> FlatScene {
+        let mut s = FlatScene::analytic();
+        s.lights = vec![RefLight::ambient([0.01, 0.012, 0.015])];
+        let r = 1.5;
+        let n = n.max(1);
+        for i in 0..n {
+            for j in 0..n {
+                // Over x ∈ [−12, 12], z ∈ [−24, 0] (what the camera sees), colours cycling.
+                let x = -12.0 + 24.0 * (i as f64 + 0.5) / n as f64;
+                let z = -24.0 * (j as f64 + 0.5) / n as f64;
+                let k = (i * 7 + j * 3) % 3;
+                let color = match k {
+                    0 => [0.9, 0.5, 0.3],
+                    1 => [0.3, 0.8, 0.5],
+                    _ => [0.4, 0.5, 1.0],
+                };
+                let m: f64 = color.iter().cloned().fold(0.0, f64::max);
+                let kq = (256.0 * m - 1.0) / (r * r);
+                s.lights.push(RefLight {
+                    radius: Some(r),
+                    ..RefLight::point(DVec3::new(x, 0.3, z), color, 1.0, 0.0, kq)
+                });
+            }
+        }
+        s
+    }
+
     /// The constant normal map as an RGBA image (what the document's image file holds).
     pub fn normal_map_image(&self) -> Option<Image> {
         let t = self.normal_map?;

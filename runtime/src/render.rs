@@ -432,14 +432,17 @@ mod tests {
     }
 
     /// The hand-built analytic pack against the float64 reference, for every implemented
-    /// technique; the same at 100 km, and with a light 1 mm above the floor. (The same scene
-    /// through the cooker: tests/render_analytic.rs.)
+    /// exact technique ([`Technique::is_exact`]); the same at 100 km, with a light 1 mm above
+    /// the floor, with a normal map, with spot and directional lights, and with 1 024 lights
+    /// on one object. (The same scenes through the cooker: tests/render_analytic.rs.)
     #[test]
     fn analytic_scene_matches_the_reference() {
         let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
         let base = FlatScene::analytic();
         let far = base.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
         let mapped = FlatScene::analytic_normal_mapped();
+        let kinds = FlatScene::analytic_spot_directional();
+        let many = FlatScene::analytic_many_lights(32);
         let mut touching = base.clone();
         touching.lights.push(RefLight::point(
             DVec3::new(1.0, 0.001, -3.0),
@@ -453,9 +456,11 @@ mod tests {
             ("analytic_100km", &far),
             ("analytic_1mm", &touching),
             ("analytic_normal_mapped", &mapped),
+            ("analytic_spot_directional", &kinds),
+            ("analytic_1024_lights", &many),
         ] {
             let expected = scene.render(320, 180);
-            for t in Technique::implemented() {
+            for t in Technique::implemented().filter(|t| t.is_exact()) {
                 let actual = render_flat(&ctx, scene, name, t);
                 assert_close(&format!("runtime_{name}_{t}"), &actual, &expected, 1.0, 2);
             }

@@ -75,6 +75,14 @@ impl Technique {
         )
     }
 
+    /// True for techniques that evaluate SHADING.md's sum at every output pixel (forward,
+    /// deferred shading, deferred lighting), which the image tests hold to the reference's
+    /// strict bounds (mean ≤ 1, p99 ≤ 2 steps). Inferred lighting evaluates lighting at a
+    /// fraction of the resolution and is held to the bounds its module doc states.
+    pub fn is_exact(self) -> bool {
+        !matches!(self, Technique::InferredLighting)
+    }
+
     /// The implemented techniques, in [`ALL`](Self::ALL) order.
     pub fn implemented() -> impl Iterator<Item = Technique> {
         Self::ALL.into_iter().filter(|t| t.is_implemented())
