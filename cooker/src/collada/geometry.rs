@@ -11,8 +11,11 @@
 //! 1. **Inputs**: each primitive's `<input semantic source offset set>`s; the index stride is the
 //!    largest offset plus one. `VERTEX` points at `<vertices>`, whose inputs (`POSITION`, and
 //!    `NORMAL`/`TEXCOORD` when an exporter puts them there) share the `VERTEX` offset. A
-//!    primitive's own `NORMAL`/`TEXCOORD` win over those of `<vertices>`; of several `TEXCOORD`
-//!    sets the lowest `set` is used. Other semantics only count towards the stride.
+//!    primitive's own `NORMAL`/`TEXCOORD` win over those of `<vertices>`. Of several `TEXCOORD`
+//!    sets, the one that the instances' `<bind_vertex_input>` select for the primitive's
+//!    `material` symbol is used ([`super::nodes::uv_sets`]), else the lowest `set` (a selected
+//!    set that the primitive lacks is a warning when it has more than one). Other semantics
+//!    only count towards the stride.
 //! 2. **Sources**, read once per mesh and only when a kept input names them:
 //!    `<source><float_array|int_array>` through `<technique_common><accessor count stride offset
 //!    source>`. A `<param>` with a name is an output component, one without is skipped; an
@@ -42,6 +45,7 @@
 //! `material` symbol.
 
 use super::floats;
+use super::nodes::UvSets;
 use super::triangulate::{Triangulator, WORK_BUDGET};
 use super::{child, children, tag, Ctx};
 use crate::error::Result;
@@ -55,13 +59,17 @@ use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-/// Lowers every `<geometry>` of every `<library_geometries>`, in document order.
-pub fn lower(ctx: &Ctx) -> Result<Vec<Geometry>> {
+/// Lowers every `<geometry>` of every `<library_geometries>`, in document order, each part
+/// with the `TEXCOORD` set that `uv_sets` selects for its geometry and material symbol.
+pub fn lower(ctx: &Ctx, uv_sets: &UvSets) -> Result<Vec<Geometry>> {
     let root = ctx.doc.root_element();
     let nodes: Vec<Node> = children(root, "library_geometries")
         .flat_map(|lib| children(lib, "geometry"))
         .collect();
-    let lowered = par_map_in_order(&nodes, |&g| lower_geometry(ctx, g))?;
+    let lowered = par_map_in_order(&nodes, |&g| {
+        let sets = uv_sets.get(g.attribute("id").unwrap_or_default());
+        lower_geometry(ctx, g, sets)
+    })?;
     let mut out = Vec::with_capacity(lowered.len());
     let mut shown = 0usize;
     let mut hidden = 0usize;
@@ -123,9 +131,13 @@ fn par_map_in_order<T: Sync, R: Send>(
     results.into_iter().flatten().collect()
 }
 
+/// Material symbol → selected `TEXCOORD` set, for one geometry.
+type SymbolSets = std::collections::HashMap<String, u64>;
+
 fn lower_geometry<'a, 'i>(
     ctx: &Ctx<'a, 'i>,
     g: Node<'a, 'i>,
+    uv_sets: Option<&SymbolSets>,
 ) -> Result<(Geometry, Warnings<'a, 'i>)> {
     let mut geometry = Geometry {
         id: g.attribute("id").unwrap_or_default().to_string(),
@@ -137,7 +149,7 @@ fn lower_geometry<'a, 'i>(
         .find(|c| c.is_element() && !matches!(tag(c), "asset" | "extra"));
     match body {
         Some(mesh) if tag(&mesh) == "mesh" => {
-            geometry.parts = lower_mesh(ctx, mesh, &mut warnings)?;
+            geometry.parts = lower_mesh(ctx, mesh, uv_sets, &mut warnings)?;
         }
         Some(other) => warnings.push((
             other,
@@ -157,6 +169,7 @@ const PRIMITIVES: [&str; 5] = ["triangles", "polylist", "polygons", "tristrips",
 fn lower_mesh<'a, 'i>(
     ctx: &Ctx<'a, 'i>,
     mesh: Node<'a, 'i>,
+    uv_sets: Option<&SymbolSets>,
     warnings: &mut Warnings<'a, 'i>,
 ) -> Result<Vec<Part>> {
     // Sequential: inputs and sources (each array parsed once, itself in parallel when large).
@@ -166,7 +179,9 @@ fn lower_mesh<'a, 'i>(
         match tag(&prim) {
             "source" | "vertices" | "extra" => {}
             t if PRIMITIVES.contains(&t) => {
-                let layout = sources.layout(prim)?;
+                let symbol = prim.attribute("material").unwrap_or_default();
+                let set = uv_sets.and_then(|s| s.get(symbol)).copied();
+                let layout = sources.layout(prim, set)?;
                 prims.push((prim, layout));
             }
             "lines" | "linestrips" => warnings.push((
@@ -280,13 +295,17 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
         }
     }
 
-    /// Reads a primitive's inputs into a [`Layout`], loading the sources it needs.
-    fn layout(&mut self, prim: Node<'a, 'i>) -> Result<Layout> {
+    /// Reads a primitive's inputs into a [`Layout`], loading the sources it needs. `selected`
+    /// is the `TEXCOORD` set that `<bind_vertex_input>` chose for the primitive's symbol.
+    fn layout(&mut self, prim: Node<'a, 'i>, selected: Option<u64>) -> Result<Layout> {
         let ctx = self.ctx;
         let mut stride = 0usize;
         let mut vertex = None;
         let mut normal = None;
+        // The lowest set, and the selected one.
         let mut uv: Option<(u64, Node, &str, usize)> = None;
+        let mut chosen: Option<(u64, Node, &str, usize)> = None;
+        let mut uv_inputs = 0usize;
         for input in children(prim, "input") {
             let semantic = ctx.attr(input, "semantic")?;
             let url = ctx.attr(input, "source")?;
@@ -302,8 +321,12 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                         })?,
                         None => 0,
                     };
+                    uv_inputs += 1;
                     if uv.is_none_or(|(best, ..)| set < best) {
                         uv = Some((set, input, url, offset));
+                    }
+                    if chosen.is_none() && selected == Some(set) {
+                        chosen = Some((set, input, url, offset));
                     }
                 }
                 _ => {}
@@ -358,7 +381,18 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
             }),
             None => v_normal.map(at_vertex),
         };
-        let uv = match uv {
+        if let (Some(want), None, Some((lowest, ..))) = (selected, chosen, uv) {
+            if uv_inputs > 1 {
+                self.warnings.push((
+                    prim,
+                    format!(
+                        "bind_vertex_input selects TEXCOORD set {want}, which the primitive does \
+                         not have; using its lowest set, {lowest}"
+                    ),
+                ));
+            }
+        }
+        let uv = match chosen.or(uv) {
             Some((_, input, url, offset)) => Some(Channel {
                 offset,
                 source: self.source(input, url)?,
@@ -1218,7 +1252,7 @@ mod tests {
     fn lower_str(xml: &str) -> Result<(Vec<Geometry>, Vec<String>)> {
         let doc = roxmltree::Document::parse(xml).expect("test XML parses");
         let ctx = Ctx::new(Path::new("test.dae"), &doc)?;
-        let g = lower(&ctx)?;
+        let g = lower(&ctx, &UvSets::new())?;
         Ok((g, ctx.warnings.into_inner().unwrap()))
     }
 
@@ -1512,6 +1546,44 @@ mod tests {
     }
 
     #[test]
+    fn the_selected_uv_set_is_used() {
+        // TEXCOORD set 1 at offset 1, set 0 at offset 2; uv_sets selects set 1 for symbol "m"
+        // of geometry "g" and nothing for symbol "n".
+        let prim = |symbol: &str| {
+            format!(
+                "<triangles material=\"{symbol}\" count=\"1\">\n\
+                 <input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/>\n\
+                 <input semantic=\"TEXCOORD\" source=\"#uv1\" offset=\"1\" set=\"1\"/>\n\
+                 <input semantic=\"TEXCOORD\" source=\"#uv0\" offset=\"2\" set=\"0\"/>\n\
+                 <p>0 0 0  1 1 0  2 1 1</p>\n</triangles>\n"
+            )
+        };
+        let xml = doc(
+            "",
+            &geometry(
+                &QUAD,
+                &format!(
+                    "{}{}{}{}",
+                    source("uv1", &["S", "T"], &[0.5, 0.25, 0.75, 1.0]),
+                    source("uv0", &["S", "T"], &[0.0, 0.0, 1.0, 1.0]),
+                    prim("m"),
+                    prim("n")
+                ),
+            ),
+        );
+        let doc = roxmltree::Document::parse(&xml).unwrap();
+        let ctx = Ctx::new(Path::new("test.dae"), &doc).unwrap();
+        let sets: UvSets = [("g".to_string(), [("m".to_string(), 1)].into())].into();
+        let g = lower(&ctx, &sets).unwrap();
+        let [m, n] = &g[0].parts[..] else {
+            panic!("two parts expected: {:?}", g[0].parts)
+        };
+        assert_eq!(m.uvs, Some(vec![[0.5, 0.75], [0.75, 0.0], [0.75, 0.0]]));
+        assert_eq!(n.uvs, Some(vec![[0.0, 1.0], [0.0, 1.0], [1.0, 0.0]]));
+        assert!(ctx.warnings.lock().unwrap().is_empty());
+    }
+
+    #[test]
     fn vertices_carry_normals_and_uvs() {
         let xml = doc(
             "",
@@ -1651,7 +1723,7 @@ mod tests {
         let mut ctx = Ctx::new(Path::new("test.dae"), &doc).unwrap();
         ctx.rotation = Mat3::from_diagonal(glam::Vec3::new(1.0, 1.0, -1.0));
         ctx.axis = glam::Mat4::from_mat3(ctx.rotation);
-        let g = lower(&ctx).unwrap();
+        let g = lower(&ctx, &UvSets::new()).unwrap();
         assert_eq!(g[0].parts[0].indices, vec![0, 2, 1]);
     }
 
@@ -2007,7 +2079,7 @@ mod tests {
                 })?;
                 let ctx = Ctx::new(f, &doc)?;
                 let start = std::time::Instant::now();
-                let g = lower(&ctx)?;
+                let g = lower(&ctx, &UvSets::new())?;
                 let tris: usize = g
                     .iter()
                     .flat_map(|g| &g.parts)

@@ -185,21 +185,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
             ctx.warn(effect, "effect has no <profile_COMMON> (only shader profiles are not supported): default material");
             return Ok(fallback());
         };
-        let models = [
-            ("constant", ShadingModel::Constant),
-            ("lambert", ShadingModel::Lambert),
-            ("phong", ShadingModel::Phong),
-            ("blinn", ShadingModel::Blinn),
-        ];
-        let found = children(profile, "technique").find_map(|t| {
-            t.children().filter(|c| c.is_element()).find_map(|c| {
-                models
-                    .iter()
-                    .find(|(name, _)| *name == tag(&c))
-                    .map(|(_, model)| (c, *model))
-            })
-        });
-        let Some((shading, model)) = found else {
+        let Some((shading, model)) = shading_of(profile) else {
             ctx.warn(profile, "profile_COMMON has no constant, lambert, phong or blinn technique: default material");
             return Ok(fallback());
         };
@@ -441,33 +427,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
 
     /// The normal map of an effect's `<bump>` extras (see the module doc).
     fn normal_map(&mut self, effect: Node<'a, 'i>, params: &Params<'a, 'i>) -> Option<TextureRef> {
-        for bump in effect.descendants().filter(|d| tag(d) == "bump") {
-            let mut in_extra = false;
-            let mut profile_ok = true;
-            for a in bump
-                .ancestors()
-                .skip(1)
-                .take_while(|a| a.id() != effect.id())
-            {
-                match tag(&a) {
-                    "extra" => {
-                        in_extra = true;
-                        break;
-                    }
-                    "technique" => {
-                        if let Some(p) = a.attribute("profile") {
-                            profile_ok = BUMP_PROFILES.contains(&p);
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            if !in_extra || !profile_ok {
-                continue;
-            }
-            let Some(texture) = child(bump, "texture") else {
-                continue;
-            };
+        for (bump, texture) in bump_textures(effect) {
             if bump
                 .attribute("bumptype")
                 .is_some_and(|t| t.eq_ignore_ascii_case("HEIGHTFIELD"))
@@ -555,6 +515,99 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
         self.image_index.insert(img.id(), index);
         Some(TextureRef { image: index })
     }
+}
+
+/// The profile_COMMON shading element (`<constant>`, `<lambert>`, `<phong>`, `<blinn>`) of the
+/// first technique that has one.
+fn shading_of<'a, 'i>(profile: Node<'a, 'i>) -> Option<(Node<'a, 'i>, ShadingModel)> {
+    let models = [
+        ("constant", ShadingModel::Constant),
+        ("lambert", ShadingModel::Lambert),
+        ("phong", ShadingModel::Phong),
+        ("blinn", ShadingModel::Blinn),
+    ];
+    children(profile, "technique").find_map(|t| {
+        t.children().filter(|c| c.is_element()).find_map(|c| {
+            models
+                .iter()
+                .find(|(name, _)| *name == tag(&c))
+                .map(|(_, model)| (c, *model))
+        })
+    })
+}
+
+/// The `<bump>` elements of an effect that can be its normal map (inside an `<extra>`, in a
+/// technique of one of the [`BUMP_PROFILES`] or of none), each with its `<texture>`.
+fn bump_textures<'a, 'i>(
+    effect: Node<'a, 'i>,
+) -> impl Iterator<Item = (Node<'a, 'i>, Node<'a, 'i>)> {
+    effect
+        .descendants()
+        .filter(|d| tag(d) == "bump")
+        .filter(move |bump| {
+            let mut in_extra = false;
+            let mut profile_ok = true;
+            for a in bump
+                .ancestors()
+                .skip(1)
+                .take_while(|a| a.id() != effect.id())
+            {
+                match tag(&a) {
+                    "extra" => {
+                        in_extra = true;
+                        break;
+                    }
+                    "technique" => {
+                        if let Some(p) = a.attribute("profile") {
+                            profile_ok = BUMP_PROFILES.contains(&p);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            in_extra && profile_ok
+        })
+        .filter_map(|bump| child(bump, "texture").map(|t| (bump, t)))
+}
+
+/// The `texcoord` semantics of the textures a `<material>` uses, as the pack uses them, in the
+/// order their claim on the mesh's one UV set goes: diffuse, specular, emission, normal map
+/// (only the slots its shading model reads), each once. Empty when the material names no
+/// effect, the effect has no profile_COMMON technique, or no texture has a `texcoord`. Quiet:
+/// [`lower`] reports what is wrong with the material.
+pub fn texcoords<'a>(ctx: &Ctx<'a, '_>, material: Node<'a, '_>) -> Vec<&'a str> {
+    let mut out = Vec::new();
+    let effect = child(material, "instance_effect")
+        .and_then(|i| i.attribute("url"))
+        .and_then(|url| ctx.ids.get(url.strip_prefix('#').unwrap_or(url)).copied())
+        .filter(|e| tag(e) == "effect");
+    let Some(effect) = effect else {
+        return out;
+    };
+    let Some((shading, model)) = child(effect, "profile_COMMON").and_then(shading_of) else {
+        return out;
+    };
+    let slots: &[&str] = match model {
+        ShadingModel::Constant => &["emission"],
+        ShadingModel::Lambert => &["diffuse", "emission"],
+        ShadingModel::Phong | ShadingModel::Blinn => &["diffuse", "specular", "emission"],
+    };
+    let textures = slots
+        .iter()
+        .filter_map(|name| {
+            child(shading, name)
+                .and_then(|s| s.children().find(|c| c.is_element()))
+                .filter(|e| tag(e) == "texture")
+        })
+        .chain(bump_textures(effect).map(|(_, t)| t));
+    for texture in textures {
+        if let Some(semantic) = texture.attribute("texcoord").map(str::trim) {
+            if !semantic.is_empty() && !out.contains(&semantic) {
+                out.push(semantic);
+            }
+        }
+    }
+    out
 }
 
 /// The `opaque` attribute of `<transparent>`.

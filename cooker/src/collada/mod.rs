@@ -273,7 +273,8 @@ fn lower(path: &Path, doc: &roxmltree::Document) -> Result<Scene> {
         unit: ctx.unit,
         ..Scene::default()
     };
-    scene.geometries = geometry::lower(&ctx)?;
+    let uv_sets = nodes::uv_sets(&ctx);
+    scene.geometries = geometry::lower(&ctx, &uv_sets)?;
     let (images, materials) = material::lower(&ctx)?;
     scene.images = images;
     scene.materials = materials;
