@@ -11,7 +11,7 @@
 //! | `TIMESTAMP_QUERY_INSIDE_ENCODERS`, `_PASSES` | finer timings | pass-boundary timings only |
 //! | `PIPELINE_STATISTICS_QUERY` | vertex/fragment invocation counts | not reported |
 //! | `TEXTURE_COMPRESSION_BC` | BC7/BC5 textures of the pack | each BC texture is replaced by a placeholder, with a warning |
-//! | `POLYGON_MODE_LINE` | wireframe view | wireframe unavailable |
+//! | `POLYGON_MODE_LINE` | a wireframe debug view (requested; the view is not built yet) | none |
 //! | `FLOAT32_BLENDABLE` | `rgba32f` light buffers (deferred/inferred lighting) | `rgba16f`, with a warning |
 //! | `RG11B10UFLOAT_RENDERABLE` | `rg11b10f` light buffers | `rgba16f`, with a warning |
 //!
@@ -57,7 +57,7 @@ const WANTED: [Wanted; 8] = [
     Wanted {
         feature: wgpu::Features::POLYGON_MODE_LINE,
         name: "POLYGON_MODE_LINE",
-        fallback: "no wireframe view",
+        fallback: "no wireframe debug view",
     },
     Wanted {
         feature: wgpu::Features::FLOAT32_BLENDABLE,

@@ -423,6 +423,36 @@ impl GpuScene {
             ],
         });
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::new).collect();
+        // Streams a material needs and its mesh lacks: drawn without that texture (say so).
+        let mut seen = std::collections::BTreeSet::new();
+        for inst in &scene.instances {
+            for &m in &inst.materials {
+                let (Some(mat), Some(mesh)) =
+                    (scene.materials.get(m as usize), scene.meshes.get(inst.mesh))
+                else {
+                    continue;
+                };
+                let textured = mat.diffuse.texture.is_some()
+                    || mat.specular.texture.is_some()
+                    || mat.emission.texture.is_some()
+                    || mat.normal_map.is_some();
+                let missing = if textured && !mesh.has_uvs {
+                    "UVs"
+                } else if mat.normal_map.is_some() && !mesh.has_tangents {
+                    "tangents"
+                } else {
+                    continue;
+                };
+                if seen.insert((inst.mesh, m)) {
+                    let msg = format!(
+                        "mesh {:?} has no {missing} for the textures of material {:?}: drawn without them",
+                        mesh.name, mat.name
+                    );
+                    eprintln!("warning: {msg}");
+                    warnings.push(msg);
+                }
+            }
+        }
         let tex = |t: Option<u32>, fallback: &GpuTexture| -> wgpu::TextureView {
             t.and_then(|i| textures.get(i as usize))
                 .map(|t| t.view.clone())
@@ -820,5 +850,84 @@ impl GpuScene {
             .saturating_add(item.index_count)
             .min(mesh.index_count);
         pass.draw_indexed(item.first_index.min(end)..end, 0, item.draw..item.draw + 1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing;
+    use glam::DVec3;
+    use shadelab_format::{self as format, Node, TransformOp, NONE};
+
+    /// Three instances of the test triangle (x, y ∈ [0, 1], z = 0) in front of, behind and
+    /// across the view of a camera at z = 5 looking down −Z; two transparent ones at
+    /// different depths; a light near the first and one far behind the camera.
+    fn pack() -> format::Pack {
+        let mut p = testing::triangle_pack();
+        let node = |name: &str, t: [f32; 3], s: [f32; 3]| Node {
+            name: name.into(),
+            parent: NONE,
+            ops: vec![TransformOp::Translate(t), TransformOp::Scale(s)],
+        };
+        p.nodes = vec![
+            node("front", [0.0, 0.0, 0.0], [1.0; 3]),
+            node("behind", [0.0, 0.0, 10.0], [1.0; 3]),
+            // Spans the view from far left to far right, no corner inside.
+            node("across", [-500.0, -0.5, -5.0], [1000.0, 1.0, 1.0]),
+            node("glass near", [0.0, 0.0, 2.0], [1.0; 3]),
+            node("glass far", [0.0, 0.0, -2.0], [1.0; 3]),
+            node("lamp near", [0.5, 0.5, 1.0], [1.0; 3]),
+            node("lamp behind", [0.0, 0.0, 50.0], [1.0; 3]),
+        ];
+        let mut glass = testing::grey_material();
+        glass.opacity = 0.5;
+        p.materials.push(glass);
+        let inst = |node: u32, material: u32| format::MeshInstance {
+            node,
+            mesh: 0,
+            materials: vec![material],
+            world_aabb: p.mesh_instances[0].world_aabb,
+        };
+        p.mesh_instances = vec![inst(0, 0), inst(1, 0), inst(2, 0), inst(3, 1), inst(4, 1)];
+        let mut near = p.lights[0].clone();
+        near.node = 5;
+        near.radius = 1.0;
+        let mut behind = near.clone();
+        behind.node = 6;
+        p.lights = vec![near, behind];
+        p
+    }
+
+    #[test]
+    fn culls_counts_builds_light_lists_and_sorts_transparent_back_to_front() {
+        let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+        let bytes = format::to_bytes(&pack()).unwrap();
+        let mut aligned = rkyv::util::AlignedVec::<16>::new();
+        aligned.extend_from_slice(&bytes);
+        let archived = format::access(&aligned).unwrap();
+        let scene = Scene::from_pack(archived);
+        let mut gpu = GpuScene::new(&ctx, archived, &scene);
+        let view = View::looking(DVec3::new(0.5, 0.5, 5.0), DVec3::NEG_Z, DVec3::Y, 60.0, 0.1);
+        let f = gpu.prepare(&ctx, &scene, &view, 320, 180, 0.0);
+        let c = f.counters;
+        assert_eq!(c.instances_total, 5);
+        assert_eq!(c.instances_visible, 4, "{c:?}"); // all but "behind"
+        assert_eq!(c.draw_calls, 4);
+        assert_eq!(c.triangles, 4);
+        assert_eq!(c.vertices, 12);
+        assert_eq!(c.lights_total, 2);
+        assert_eq!(c.lights_in_view, 1);
+        assert_eq!(f.lights.len(), 1);
+        // Opaque first, then the transparent ones far to near.
+        assert_eq!(f.opaque_count, 2);
+        let t = f.transparent();
+        assert_eq!(t.len(), 2);
+        assert!(t[0].depth > t[1].depth, "{t:?}");
+        assert!(t.iter().all(|i| i.variant.has(SurfaceVariant::ALPHA_BLEND)));
+        // Eye-relative lights: the near lamp sits 4 m in front of the eye.
+        let p = glam::Vec3::from(f.lights[0].position);
+        assert!((p - glam::Vec3::new(0.0, 0.0, -4.0)).length() < 1e-6, "{p}");
+        assert!(ctx.take_errors().is_empty());
     }
 }
