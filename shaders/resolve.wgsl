@@ -27,8 +27,8 @@ fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
 @fragment
 fn fs_main(in: Out) -> @location(0) vec4<f32> {
     let c = textureLoad(hdr, vec2<i32>(in.clip.xy), 0).rgb;
-    // Nothing upstream may produce NaN (SHADING.md); max(…, 0) first is a cheap extra guard
-    // (on the backends tested, max(NaN, 0) is 0, where clamp's result would be undefined).
+    // Nothing upstream may produce NaN (SHADING.md: the tests check the HDR target); the
+    // max(…, 0) first keeps negative values of a bad input out of the sRGB curve.
     let linear = clamp(max(c, vec3<f32>(0.0)), vec3<f32>(0.0), vec3<f32>(1.0));
 #ifdef ENCODE_SRGB
     return vec4<f32>(srgb_encode(linear), 1.0);
