@@ -250,8 +250,12 @@ pub fn check_references(pack: &ArchivedPack) -> Result<(), String> {
         if w == 0 || h == 0 {
             return Err(format!("texture {i} ({name:?}) is {w}×{h}"));
         }
-        if t.mips.len() > 32 {
-            return Err(format!("texture {i} ({name:?}) has {} mips", t.mips.len()));
+        let max_mips = 32 - w.max(h).leading_zeros() as usize; // ⌊log2(max(w, h))⌋ + 1
+        if t.mips.len() > max_mips {
+            return Err(format!(
+                "texture {i} ({name:?}) of {w}×{h} has {} mips, at most {max_mips} possible",
+                t.mips.len()
+            ));
         }
         for (level, mip) in t.mips.iter().enumerate() {
             let (ew, eh) = ((w >> level).max(1), (h >> level).max(1));
@@ -493,7 +497,7 @@ pub fn upload_texture(
         });
     }
     let format = wgpu_format(&tex.format);
-    // `check_references` guaranteed 1..=32 mips of the right extents.
+    // `check_references` guaranteed 1..=⌊log2(max side)⌋+1 mips of the right extents.
     let mip_level_count = tex.mips.len() as u32;
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(&format!("pack texture {index} {name}")),
@@ -658,6 +662,27 @@ mod tests {
         let p = write(dir.path(), "range.pack", &format::to_bytes(&pack).unwrap());
         let err = PackFile::open(&p).unwrap_err().to_string();
         assert!(err.contains("past the 3 indices"), "{err}");
+
+        let mut pack = testing::triangle_pack();
+        pack.textures.push(shadelab_format::Texture {
+            name: "tiny".into(),
+            uri: "tiny.png".into(),
+            width: 1,
+            height: 1,
+            format: shadelab_format::TextureFormat::Rgba8Unorm,
+            mips: vec![
+                shadelab_format::Mip {
+                    width: 1,
+                    height: 1,
+                    data: shadelab_format::Blob::from_bytes(&[0; 4]),
+                };
+                2
+            ],
+            placeholder: false,
+        });
+        let p = write(dir.path(), "mips.pack", &format::to_bytes(&pack).unwrap());
+        let err = PackFile::open(&p).unwrap_err().to_string();
+        assert!(err.contains("has 2 mips, at most 1 possible"), "{err}");
 
         let mut pack = testing::triangle_pack();
         pack.meshes[0].vertex_count = 4;
