@@ -1,0 +1,274 @@
+//! The `player` executable: `player render` writes an image and prints the adapter, counters
+//! and pass timings; a damaged pack is an error naming it; without a display the window says
+//! so and points to `player render`; on an X server (Xvfb, as in `.ci/run`) the window opens,
+//! renders, takes F5 / F7 / F4 and quits on Esc.
+//!
+//! The window test needs `Xvfb` and `xdotool`. Outside CI it is skipped (with a message) when
+//! they are missing; under CI (`CI` set) their absence is a failure.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use runtime::reference::FlatScene;
+
+const PLAYER: &str = env!("CARGO_BIN_EXE_player");
+
+fn analytic_pack(dir: &Path) -> PathBuf {
+    let p = dir.join("analytic.pack");
+    std::fs::write(
+        &p,
+        shadelab_format::to_bytes(&FlatScene::analytic().to_pack()).unwrap(),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn render_writes_the_image_and_prints_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("frame.png");
+    let o = Command::new(PLAYER)
+        .args(["render"])
+        .arg(&pack)
+        .args([
+            "--renderer",
+            "forward",
+            "--camera",
+            "0",
+            "--size",
+            "160x90",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for needle in [
+        "adapter:",
+        "counters: instances 1/1 visible",
+        "GPU pass timings",
+        "wrote",
+    ] {
+        assert!(stdout.contains(needle), "missing {needle:?} in:\n{stdout}");
+    }
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (160, 90));
+}
+
+#[test]
+fn damaged_packs_and_bad_arguments_are_errors_that_say_what() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let mut bytes = std::fs::read(&pack).unwrap();
+    bytes.truncate(bytes.len() - 100);
+    let bad = dir.path().join("cut.pack");
+    std::fs::write(&bad, &bytes).unwrap();
+    let out = dir.path().join("x.png");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = Command::new(PLAYER).args(args).output().unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let (ok, err) = run(&[
+        "render".as_ref(),
+        bad.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(
+        !ok && err.contains("cut.pack") && err.contains("truncated"),
+        "{err}"
+    );
+    let (ok, err) = run(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        "--camera".as_ref(),
+        "5".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(!ok && err.contains("camera 5 does not exist"), "{err}");
+    let (ok, err) = run(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        "--renderer".as_ref(),
+        "forward-plus".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(!ok && err.contains("forward-plus"), "{err}");
+}
+
+#[test]
+fn without_a_display_the_window_points_to_player_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg(&pack)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("no display") && err.contains("player render"),
+        "{err}"
+    );
+}
+
+#[test]
+fn measure_load_reports_the_three_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg(&pack)
+        .args(["--measure-load", "--size", "64x36"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for needle in ["open + validate", "upload", "first frame"] {
+        assert!(out.contains(needle), "missing {needle:?} in:\n{out}");
+    }
+}
+
+/// Kills a child process when dropped (also when the test panics).
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn have(cmd: &str) -> bool {
+    Command::new("sh")
+        .arg("-c")
+        .arg(format!("command -v {cmd} >/dev/null"))
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn xdotool(display: &str, args: &[&str]) -> Option<String> {
+    let o = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", display)
+        .stderr(Stdio::null())
+        .output()
+        .ok()?;
+    o.status
+        .success()
+        .then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
+}
+
+fn wait_for<T>(limit: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    None
+}
+
+#[test]
+fn window_opens_renders_switches_and_quits_on_escape() {
+    if !have("Xvfb") || !have("xdotool") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI: Xvfb and xdotool are required (.ci/run installs xvfb and xdotool)"
+        );
+        eprintln!("skipped: Xvfb or xdotool not installed");
+        return;
+    }
+    // A display number nobody uses.
+    let Some(n) = (90..140).find(|n| {
+        !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+            && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+    }) else {
+        panic!("no free X display number in 90..140");
+    };
+    let display = format!(":{n}");
+    let _xvfb = Killed(
+        Command::new("Xvfb")
+            .args([
+                display.as_str(),
+                "-screen",
+                "0",
+                "640x480x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
+    assert!(
+        wait_for(Duration::from_secs(20), || socket.exists().then_some(())).is_some(),
+        "Xvfb did not start on {display}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let log = dir.path().join("player.log");
+    let log_file = std::fs::File::create(&log).unwrap();
+    let player = Command::new(PLAYER)
+        .arg(&pack)
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(log_file.try_clone().unwrap())
+        .stderr(log_file)
+        .spawn()
+        .unwrap();
+    let mut player = Killed(player);
+    // The title shows frame times once frames have been rendered and presented.
+    let window = wait_for(Duration::from_secs(90), || {
+        let id = xdotool(&display, &["search", "--name", "analytic"])?;
+        let id = id.lines().next()?.to_string();
+        let title = xdotool(&display, &["getwindowname", &id])?;
+        title.contains("ms/frame").then_some(id)
+    })
+    .unwrap_or_else(|| {
+        panic!(
+            "no rendered window; player output:\n{}",
+            std::fs::read_to_string(&log).unwrap_or_default()
+        )
+    });
+    let key = |k: &str| {
+        let _ = xdotool(&display, &["windowfocus", &window]);
+        let _ = xdotool(&display, &["key", k]);
+        std::thread::sleep(Duration::from_millis(700));
+    };
+    key("F7");
+    key("F5");
+    key("F4");
+    key("Escape");
+    let status = wait_for(Duration::from_secs(30), || {
+        player.0.try_wait().ok().flatten()
+    });
+    let out = std::fs::read_to_string(&log).unwrap_or_default();
+    let status = status.unwrap_or_else(|| panic!("the player did not quit on Escape:\n{out}"));
+    assert!(status.success(), "{status}\n{out}");
+    assert!(out.contains("adapter:"), "{out}");
+    assert!(
+        out.contains("camera 0: camera"),
+        "F7 did not select camera 0:\n{out}"
+    );
+    assert!(
+        out.contains("shaders reloaded"),
+        "F4 did not reload:\n{out}"
+    );
+}
