@@ -4,6 +4,7 @@
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
 //! player PACK --measure-load [--size WxH]    open + validate, upload, first frame, separately
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
+//!               [--inferred-scale S] [--gbuffer-normals ENC] [--light-buffers FORMAT]
 //! ```
 
 use std::path::PathBuf;
@@ -12,7 +13,8 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use runtime::render::{self, RenderOptions};
-use runtime::renderer::Technique;
+use runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use runtime::renderer::{GBufferSettings, Technique};
 
 #[derive(Parser)]
 #[command(
@@ -60,6 +62,15 @@ enum Cmd {
         time: f64,
         #[arg(long)]
         out: PathBuf,
+        /// Inferred lighting's G-buffer and light-buffer resolution per axis (0.1–1).
+        #[arg(long, default_value_t = GBufferSettings::DEFAULT_INFERRED_SCALE)]
+        inferred_scale: f32,
+        /// G-buffer normals of the deferred techniques: octahedral16, rgba8 or rgba16f.
+        #[arg(long, default_value = "octahedral16")]
+        gbuffer_normals: NormalEncoding,
+        /// Light buffers of deferred and inferred lighting: rgba16f, rgba32f or rg11b10f.
+        #[arg(long, default_value = "rgba16f")]
+        light_buffers: LightFormat,
     },
 }
 
@@ -83,6 +94,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             size,
             time,
             out,
+            inferred_scale,
+            gbuffer_normals,
+            light_buffers,
         }) => {
             let (width, height) = render::parse_size(&size)?;
             let options = RenderOptions {
@@ -93,8 +107,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 time,
                 check_finite: false,
             };
-            let report = render::render_to_file(&pack, &options, &out)?;
+            let settings = GBufferSettings {
+                normal_encoding: gbuffer_normals,
+                light_format: light_buffers,
+                inferred_scale,
+            };
+            let report = render::render_to_file_with(&pack, &options, &settings, &out)?;
             print!("{}", report.text());
+            if renderer != Technique::Forward {
+                println!("deferred settings: {}", settings.line());
+            }
             println!("wrote {}", out.display());
             Ok(())
         }

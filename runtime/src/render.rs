@@ -13,7 +13,7 @@ use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError};
 use crate::pack::{PackFile, PackOpenError};
 use crate::reference::Image;
-use crate::renderer::{FrameInputs, GpuScene, PassTiming, RenderError, Technique};
+use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Technique};
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
 
@@ -303,6 +303,16 @@ pub fn render_opened(
     pack: &PackFile,
     options: &RenderOptions,
 ) -> Result<RenderReport, PlayerError> {
+    render_opened_with(ctx, pack, options, &GBufferSettings::default())
+}
+
+/// [`render_opened`] with the deferred techniques' precision settings.
+pub fn render_opened_with(
+    ctx: &GpuContext,
+    pack: &PackFile,
+    options: &RenderOptions,
+    settings: &GBufferSettings,
+) -> Result<RenderReport, PlayerError> {
     let (w, h) = (options.width.max(1), options.height.max(1));
     let t0 = Instant::now();
     let mut scene = Scene::from_pack(pack.pack());
@@ -314,9 +324,8 @@ pub fn render_opened(
     let t1 = Instant::now();
     let view = select_view(pack.path(), &scene, options.camera, w as f32 / h as f32)?;
     let mut shaders = ShaderLibrary::new();
-    let mut renderer = options
-        .technique
-        .build(ctx, &gpu_scene, &mut shaders, w, h)?;
+    let technique = options.technique;
+    let mut renderer = technique.build_with(ctx, &gpu_scene, &mut shaders, w, h, settings)?;
     let frame = gpu_scene.prepare(ctx, &scene, &view, w, h, options.time as f32);
     let out = Offscreen::new(ctx, w, h);
     let passes = renderer.render(
@@ -363,6 +372,25 @@ pub fn render_to_file(
     out: &Path,
 ) -> Result<RenderReport, PlayerError> {
     let report = render_pack(pack, options)?;
+    report
+        .image
+        .save_png(out)
+        .map_err(|cause| PlayerError::WriteImage {
+            path: out.to_path_buf(),
+            cause,
+        })?;
+    Ok(report)
+}
+
+/// `player render` with the deferred techniques' precision settings (`--inferred-scale`…).
+pub fn render_to_file_with(
+    pack: &Path,
+    options: &RenderOptions,
+    settings: &GBufferSettings,
+    out: &Path,
+) -> Result<RenderReport, PlayerError> {
+    let ctx = GpuContext::headless()?;
+    let report = render_opened_with(&ctx, &PackFile::open(pack)?, options, settings)?;
     report
         .image
         .save_png(out)

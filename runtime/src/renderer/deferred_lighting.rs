@@ -58,8 +58,8 @@ use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
 /// This technique's WGSL (the includes and `forward.wgsl` for transparent objects included).
 pub const SHADERS: &[(&str, &str)] = gbuffer::SHADERS;
 
-/// Thin G-buffer, light buffers and HDR colour, all at one size (the output's for deferred
-/// lighting, the scaled size for inferred lighting's first three).
+/// Thin G-buffer (normal, exponent, depth) and the two light buffers, all at one size (the
+/// output's for deferred lighting, the scaled size for inferred lighting).
 pub(crate) struct LightTargets {
     pub normal: RenderTarget,
     pub exponent: RenderTarget,

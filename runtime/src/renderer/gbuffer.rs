@@ -547,8 +547,7 @@ pub struct SurfacePass {
     mask: u32,
     layout: wgpu::PipelineLayout,
     targets: Vec<Option<wgpu::ColorTargetState>>,
-    /// `None`: the target's blend comes from the variant (alpha blending for transparent
-    /// draws, none otherwise).
+    /// The targets' blend comes from the variant (alpha blending for transparent draws).
     variant_blend: bool,
     depth: wgpu::DepthStencilState,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
@@ -791,6 +790,35 @@ mod tests {
         s.inferred_scale = 0.0;
         assert_eq!(s.scaled_size(320, 180), (32, 18));
         assert_eq!(s.scaled_size(1, 1), (1, 1));
+    }
+
+    #[test]
+    fn missing_features_fall_back_to_rgba16f_with_a_warning() {
+        let caps = |features| Capabilities {
+            features,
+            missing: wgpu::Features::empty(),
+            timestamp_period_ns: 1.0,
+            limits: wgpu::Limits::default(),
+        };
+        for l in [LightFormat::Rgba32Float, LightFormat::Rg11b10Float] {
+            let s = GBufferSettings {
+                light_format: l,
+                inferred_scale: 9.0,
+                ..GBufferSettings::default()
+            };
+            let (r, w) = s.resolved(&caps(wgpu::Features::empty()));
+            assert_eq!(r.light_format, LightFormat::Rgba16Float);
+            assert_eq!(r.inferred_scale, 1.0);
+            assert_eq!(w.len(), 1);
+            assert!(
+                w[0].contains(l.name()) && w[0].contains("rgba16f"),
+                "{}",
+                w[0]
+            );
+            let (feature, _) = l.required_feature().unwrap();
+            let (r, w) = s.resolved(&caps(feature));
+            assert_eq!((r.light_format, w.len()), (l, 0));
+        }
     }
 
     #[test]

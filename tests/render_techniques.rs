@@ -1,0 +1,502 @@
+//! Issue 4: every technique of `Technique::ALL` computes SHADING.md's picture.
+//!
+//! - The analytic floor (runtime::reference) with point, spot, directional and ambient light,
+//!   at the origin, 100 km away and with a light 1 mm above the floor, against the float64
+//!   reference: forward, deferred shading and deferred lighting within mean ≤ 1 and p99 ≤ 2
+//!   steps of 8 bits; inferred lighting within the bounds its module doc states.
+//! - 1 024 small point lights (more than any fixed-size array would hold) against forward
+//!   shading, forward against the reference; no pixel of deferred shading, deferred lighting or
+//!   full-scale inferred lighting more than 2 steps off (a light left out would show).
+//! - The bundled textured, normal-mapped showroom against forward shading: PSNR and SSIM
+//!   (8 × 8 windows on luma), with thresholds per technique.
+//! - Every precision setting renders, within its own bounds; resizing keeps a renderer exact.
+//!
+//! On failure the actual, expected and difference images are written under
+//! target/test-output/. GPU tests: lavapipe, 320 × 180.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use glam::DVec3;
+use runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
+use runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
+use runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
+use runtime::scene::Scene;
+use runtime::shaders::ShaderLibrary;
+use runtime::{GpuContext, PackFile};
+use shadelab_format::{self as format, LightKind};
+
+const W: u32 = 320;
+const H: u32 = 180;
+
+/// Bounds against the float64 reference (mean steps, p99 steps) per technique on the analytic
+/// floors. Inferred lighting's are measured (its module doc: mean ≤ 0.12, p99 ≤ 2 there).
+fn reference_bounds(t: Technique) -> (f64, u8) {
+    match t {
+        Technique::Forward | Technique::DeferredShading | Technique::DeferredLighting => (1.0, 2),
+        Technique::InferredLighting => (0.5, 3),
+    }
+}
+
+/// Inferred lighting against forward shading on 1 024 lights, whose pools at the far end of
+/// the floor are a few scaled texels wide (measured: mean 0.59, p99 9).
+const MANY_LIGHTS_INFERRED: (f64, u8) = (1.0, 10);
+
+/// One GPU context for the whole file (tests run in parallel threads; wgpu serialises).
+fn ctx() -> &'static GpuContext {
+    static CTX: OnceLock<GpuContext> = OnceLock::new();
+    CTX.get_or_init(|| GpuContext::headless().expect("a GPU adapter (lavapipe in CI)"))
+}
+
+struct Rendered {
+    image: Image,
+    nonfinite: usize,
+    target_bytes: u64,
+    passes: Vec<&'static str>,
+}
+
+/// Renders one frame of `pack` from `camera` with a technique and settings, at each size of
+/// `sizes` in turn with the same renderer (so the last size exercises `resize`); returns the
+/// last frame.
+fn render_sizes(
+    pack: &PackFile,
+    technique: Technique,
+    settings: &GBufferSettings,
+    camera: usize,
+    time: f64,
+    sizes: &[(u32, u32)],
+) -> Rendered {
+    let ctx = ctx();
+    let mut scene = Scene::from_pack(pack.pack());
+    scene.update(time);
+    let mut gpu = GpuScene::new(ctx, pack.pack(), &scene);
+    let mut shaders = ShaderLibrary::new();
+    let (w0, h0) = sizes[0];
+    let mut renderer = technique
+        .build_with(ctx, &gpu, &mut shaders, w0, h0, settings)
+        .unwrap_or_else(|e| panic!("{technique}: {e}"));
+    let mut last = None;
+    for &(w, h) in sizes {
+        let view = select_view(pack.path(), &scene, Some(camera), w as f32 / h as f32).unwrap();
+        let frame = gpu.prepare(ctx, &scene, &view, w, h, time as f32);
+        let out = Offscreen::new(ctx, w, h);
+        let timings = renderer
+            .render(
+                ctx,
+                &mut shaders,
+                &FrameInputs {
+                    scene: &gpu,
+                    frame: &frame,
+                    output: &out.view,
+                    output_format: OUTPUT_FORMAT,
+                    wait_for_timings: true,
+                },
+            )
+            .unwrap_or_else(|e| panic!("{technique}: {e}"));
+        let image = out.read(ctx).unwrap_or_else(|e| panic!("{technique}: {e}"));
+        let hdr = renderer
+            .hdr_color()
+            .expect("every technique exposes its HDR target");
+        last = Some(Rendered {
+            image,
+            nonfinite: count_nonfinite_f16(ctx, hdr).unwrap(),
+            target_bytes: renderer.target_bytes(),
+            passes: timings.iter().map(|p| p.name).collect(),
+        });
+    }
+    last.expect("at least one size")
+}
+
+fn render(
+    pack: &PackFile,
+    technique: Technique,
+    settings: &GBufferSettings,
+    camera: usize,
+    time: f64,
+) -> Rendered {
+    render_sizes(pack, technique, settings, camera, time, &[(W, H)])
+}
+
+/// Writes a pack to `dir` and opens it.
+fn open(dir: &Path, name: &str, pack: &format::Pack) -> PackFile {
+    let path = dir.join(format!("{name}.pack"));
+    std::fs::write(&path, format::to_bytes(pack).unwrap()).unwrap();
+    PackFile::open(&path).unwrap()
+}
+
+/// Panics (writing the three images) when `actual` is not within the bounds of `expected`.
+fn assert_within(name: &str, actual: &Image, expected: &Image, bounds: (f64, u8)) {
+    let c = compare(actual, expected);
+    println!("{name}: {c}");
+    if c.mean > bounds.0 || c.p99 > bounds.1 {
+        let where_ = write_failure_images(name, actual, expected);
+        panic!(
+            "{name}: {c} (allowed: mean {}, p99 {}); {where_}",
+            bounds.0, bounds.1
+        );
+    }
+}
+
+/// The analytic floor with every light kind: the issue 3 scene plus a narrow spot (drawn as
+/// a cone), a wide spot (drawn as a sphere) and a dim directional light (full screen).
+fn mixed_lights() -> FlatScene {
+    let mut s = FlatScene::analytic();
+    let spot = |position: DVec3, direction: DVec3, color, angle, exponent| RefLight {
+        kind: LightKind::Spot,
+        direction,
+        falloff_angle: angle,
+        falloff_exponent: exponent,
+        ..RefLight::point(position, color, 1.0, 0.0, 0.4)
+    };
+    s.lights.push(spot(
+        DVec3::new(2.0, 2.5, -6.0),
+        DVec3::new(0.3, -1.0, -0.2),
+        [1.6, 1.3, 0.9],
+        50.0,
+        2.0,
+    ));
+    s.lights.push(spot(
+        DVec3::new(-3.0, 1.0, -2.0),
+        DVec3::new(0.2, -1.0, 0.1),
+        [0.5, 0.9, 0.6],
+        140.0,
+        0.0,
+    ));
+    s.lights.push(RefLight {
+        kind: LightKind::Directional,
+        direction: DVec3::new(-0.4, -1.0, -0.3),
+        ..RefLight::point(DVec3::ZERO, [0.04, 0.04, 0.05], 1.0, 0.0, 0.0)
+    });
+    s
+}
+
+/// Every technique on `scene` against the float64 reference, with the technique's bounds.
+fn check_against_reference(dir: &Path, name: &str, scene: &FlatScene) {
+    let pack = open(dir, name, &scene.to_pack());
+    let expected = scene.render(W, H);
+    for t in Technique::ALL {
+        let r = render(&pack, t, &GBufferSettings::default(), 0, 0.0);
+        assert_eq!(
+            r.nonfinite, 0,
+            "{name} {t}: NaN or infinity in the HDR target"
+        );
+        assert_within(
+            &format!("techniques_{name}_{t}"),
+            &r.image,
+            &expected,
+            reference_bounds(t),
+        );
+    }
+}
+
+#[test]
+fn every_technique_matches_the_reference_on_the_analytic_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    let offset = DVec3::new(100_000.0, 0.0, -100_000.0);
+    let mut touching = mixed_lights();
+    touching.lights.push(RefLight::point(
+        DVec3::new(1.0, 0.001, -3.0),
+        [1.0, 1.0, 1.0],
+        1.0,
+        0.0,
+        4.0,
+    ));
+    for (name, scene) in [
+        ("analytic", FlatScene::analytic()),
+        ("spot_directional", FlatScene::analytic_spot_directional()),
+        ("mixed", mixed_lights()),
+        ("mixed_100km", mixed_lights().moved(offset)),
+        ("mixed_1mm", touching),
+    ] {
+        check_against_reference(dir.path(), name, &scene);
+    }
+}
+
+#[test]
+fn every_technique_matches_the_reference_with_a_normal_map() {
+    let dir = tempfile::tempdir().unwrap();
+    check_against_reference(
+        dir.path(),
+        "normal_mapped",
+        &FlatScene::analytic_normal_mapped(),
+    );
+}
+
+#[test]
+fn a_thousand_small_lights_match_forward_shading() {
+    let scene = FlatScene::analytic_many_lights(32);
+    assert_eq!(scene.lights.len(), 1 + 1024);
+    let dir = tempfile::tempdir().unwrap();
+    let pack = open(dir.path(), "many_lights", &scene.to_pack());
+    assert_eq!(pack.pack().lights.len(), 1025);
+    let d = GBufferSettings::default();
+    let forward = render(&pack, Technique::Forward, &d, 0, 0.0);
+    // Forward shading has every light: it matches the float64 reference.
+    assert_within(
+        "techniques_many_lights_forward_vs_reference",
+        &forward.image,
+        &scene.render(W, H),
+        reference_bounds(Technique::Forward),
+    );
+    // Inferred lighting at full scale runs the same light pass at every pixel; a light left
+    // out would show as a pool many steps off.
+    let full = GBufferSettings {
+        inferred_scale: 1.0,
+        ..d
+    };
+    for (name, t, settings, bounds, max) in [
+        (
+            "deferred-shading",
+            Technique::DeferredShading,
+            d,
+            (1.0, 2),
+            2,
+        ),
+        (
+            "deferred-lighting",
+            Technique::DeferredLighting,
+            d,
+            (1.0, 2),
+            2,
+        ),
+        (
+            "inferred-lighting_scale_1",
+            Technique::InferredLighting,
+            full,
+            (1.0, 2),
+            2,
+        ),
+        (
+            "inferred-lighting",
+            Technique::InferredLighting,
+            d,
+            MANY_LIGHTS_INFERRED,
+            255,
+        ),
+    ] {
+        let r = render(&pack, t, &settings, 0, 0.0);
+        assert_eq!(r.nonfinite, 0, "{name}");
+        let label = format!("techniques_many_lights_{name}_vs_forward");
+        assert_within(&label, &r.image, &forward.image, bounds);
+        let c = compare(&r.image, &forward.image);
+        if c.max > max {
+            let where_ = write_failure_images(&label, &r.image, &forward.image);
+            panic!("{label}: {c}: a pixel is more than {max} steps off; {where_}");
+        }
+    }
+}
+
+/// Mean SSIM of the luma (Rec. 601 weights on the 8-bit values) over 8 × 8 windows with a
+/// stride of 4, with the usual constants (k1 = 0.01, k2 = 0.03, L = 255).
+fn ssim(a: &Image, b: &Image) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let luma = |img: &Image| -> Vec<f64> {
+        img.rgba
+            .chunks_exact(4)
+            .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+            .collect()
+    };
+    let (la, lb) = (luma(a), luma(b));
+    let (w, h) = (a.width as usize, a.height as usize);
+    let (c1, c2) = ((0.01f64 * 255.0).powi(2), (0.03f64 * 255.0).powi(2));
+    let (mut sum, mut count) = (0.0, 0usize);
+    for y0 in (0..h.saturating_sub(7)).step_by(4) {
+        for x0 in (0..w.saturating_sub(7)).step_by(4) {
+            let (mut ma, mut mb) = (0.0, 0.0);
+            for y in y0..y0 + 8 {
+                for x in x0..x0 + 8 {
+                    ma += la[y * w + x];
+                    mb += lb[y * w + x];
+                }
+            }
+            ma /= 64.0;
+            mb /= 64.0;
+            let (mut va, mut vb, mut cov) = (0.0, 0.0, 0.0);
+            for y in y0..y0 + 8 {
+                for x in x0..x0 + 8 {
+                    let (da, db) = (la[y * w + x] - ma, lb[y * w + x] - mb);
+                    va += da * da;
+                    vb += db * db;
+                    cov += da * db;
+                }
+            }
+            va /= 63.0;
+            vb /= 63.0;
+            cov /= 63.0;
+            sum += ((2.0 * ma * mb + c1) * (2.0 * cov + c2))
+                / ((ma * ma + mb * mb + c1) * (va + vb + c2));
+            count += 1;
+        }
+    }
+    sum / count.max(1) as f64
+}
+
+/// PSNR of the RGB channels in dB (infinite for identical images).
+fn psnr(a: &Image, b: &Image) -> f64 {
+    let (mut se, mut n) = (0.0, 0usize);
+    for (p, q) in a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)) {
+        for k in 0..3 {
+            let d = p[k] as f64 - q[k] as f64;
+            se += d * d;
+            n += 1;
+        }
+    }
+    let mse = se / n.max(1) as f64;
+    if mse == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0 * 255.0 / mse).log10()
+    }
+}
+
+/// Least PSNR (dB) and SSIM against forward shading on the normal-mapped showroom.
+fn showroom_bounds(t: Technique) -> (f64, f64) {
+    match t {
+        Technique::Forward => (f64::INFINITY, 1.0),
+        // Measured: 64–65 dB, SSIM 1.0000 (f16 G-buffer rounding only).
+        Technique::DeferredShading | Technique::DeferredLighting => (55.0, 0.999),
+        // Measured: 41.0–41.3 dB, SSIM 0.990–0.993 (normal-mapped detail at 0.7 scale).
+        Technique::InferredLighting => (38.0, 0.985),
+    }
+}
+
+fn showroom() -> &'static (tempfile::TempDir, PathBuf) {
+    static PACK: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    PACK.get_or_init(|| {
+        let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
+        let pack = cooker::build::cook_file(&dae, &cooker::settings::Settings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("showroom.pack");
+        std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
+        (dir, path)
+    })
+}
+
+#[test]
+fn the_showroom_matches_forward_shading() {
+    let pack = PackFile::open(&showroom().1).unwrap();
+    let p = pack.pack();
+    assert!(
+        p.textures.len() >= 5,
+        "the showroom has textures and normal maps"
+    );
+    assert!(p
+        .lights
+        .iter()
+        .any(|l| matches!(l.kind, format::ArchivedLightKind::Spot)));
+    assert!(
+        p.materials.iter().any(|m| m.opacity.to_native() < 1.0),
+        "and a transparent pane"
+    );
+    for camera in 0..2 {
+        let forward = render(
+            &pack,
+            Technique::Forward,
+            &GBufferSettings::default(),
+            camera,
+            0.75,
+        );
+        for t in Technique::ALL {
+            let r = render(&pack, t, &GBufferSettings::default(), camera, 0.75);
+            assert_eq!(r.nonfinite, 0, "{t}");
+            assert!(
+                r.passes.is_empty() || r.passes.contains(&"resolve"),
+                "{t}: {:?}",
+                r.passes
+            );
+            let (p, s) = (
+                psnr(&r.image, &forward.image),
+                ssim(&r.image, &forward.image),
+            );
+            let (min_p, min_s) = showroom_bounds(t);
+            println!(
+                "showroom camera {camera} {t}: PSNR {p:.2} dB, SSIM {s:.4}, {} bytes of targets",
+                r.target_bytes
+            );
+            if p < min_p || s < min_s {
+                let name = format!("techniques_showroom_cam{camera}_{t}");
+                let where_ = write_failure_images(&name, &r.image, &forward.image);
+                panic!("{name}: PSNR {p:.2} dB (≥ {min_p}), SSIM {s:.4} (≥ {min_s}); {where_}");
+            }
+        }
+    }
+}
+
+#[test]
+fn every_precision_setting_renders_within_its_bounds() {
+    let scene = mixed_lights();
+    let dir = tempfile::tempdir().unwrap();
+    let pack = open(dir.path(), "settings", &scene.to_pack());
+    let expected = scene.render(W, H);
+    for t in [
+        Technique::DeferredShading,
+        Technique::DeferredLighting,
+        Technique::InferredLighting,
+    ] {
+        for normal_encoding in NormalEncoding::ALL {
+            for light_format in LightFormat::ALL {
+                if t == Technique::DeferredShading && light_format != LightFormat::Rgba16Float {
+                    continue; // deferred shading has no light buffers
+                }
+                let settings = GBufferSettings {
+                    normal_encoding,
+                    light_format,
+                    ..GBufferSettings::default()
+                };
+                let r = render(&pack, t, &settings, 0, 0.0);
+                assert_eq!(r.nonfinite, 0);
+                let mut bounds = reference_bounds(t);
+                if normal_encoding == NormalEncoding::Rgba8 {
+                    bounds = (bounds.0 + 0.5, bounds.1 + 3);
+                }
+                if light_format == LightFormat::Rg11b10Float {
+                    bounds = (bounds.0 + 1.0, bounds.1 + 4);
+                }
+                assert_within(
+                    &format!("techniques_settings_{t}_{normal_encoding}_{light_format}"),
+                    &r.image,
+                    &expected,
+                    bounds,
+                );
+            }
+        }
+    }
+    // Inferred lighting at full scale is deferred lighting, up to rounding.
+    let full = GBufferSettings {
+        inferred_scale: 1.0,
+        ..GBufferSettings::default()
+    };
+    let a = render(&pack, Technique::InferredLighting, &full, 0, 0.0);
+    let b = render(&pack, Technique::DeferredLighting, &full, 0, 0.0);
+    assert_within("techniques_inferred_scale_1", &a.image, &b.image, (0.05, 1));
+    assert!(a.target_bytes > b.target_bytes);
+    let half = GBufferSettings {
+        inferred_scale: 0.5,
+        ..GBufferSettings::default()
+    };
+    let c = render(&pack, Technique::InferredLighting, &half, 0, 0.0);
+    assert!(c.target_bytes < a.target_bytes);
+    assert_within(
+        "techniques_inferred_scale_0.5",
+        &c.image,
+        &expected,
+        (1.5, 4),
+    );
+}
+
+#[test]
+fn resizing_gives_the_image_of_a_fresh_renderer() {
+    let scene = mixed_lights();
+    let dir = tempfile::tempdir().unwrap();
+    let pack = open(dir.path(), "resize", &scene.to_pack());
+    let d = GBufferSettings::default();
+    for t in Technique::ALL {
+        let fresh = render_sizes(&pack, t, &d, 0, 0.0, &[(W, H)]);
+        let resized = render_sizes(&pack, t, &d, 0, 0.0, &[(160, 90), (W, H)]);
+        assert_eq!(fresh.target_bytes, resized.target_bytes, "{t}");
+        let c = compare(&resized.image, &fresh.image);
+        assert_eq!(c.max, 0, "{t}: {c}");
+    }
+}
