@@ -9,11 +9,12 @@
 //! default: about 100 MB), then spawns the real `cooker` binary:
 //!
 //! 1. **cold**: `cooker build FILE --out DIR --timings` into an empty DIR, best of
-//!    `BENCH_COLD_REPS` (default 2); the phase table of the best run is printed;
-//! 2. **no-op**: the same command again with the pack in place, median of `BENCH_NOOP_REPS`
-//!    (default 5);
-//! 3. **peer**: `assimp info FILE` (Debian's assimp-utils), best of `BENCH_ASSIMP_REPS`
-//!    (default 1); skipped with a note when assimp is not installed.
+//!    `BENCH_COLD_REPS` (default 3); the phase table of the best run is printed;
+//! 2. **peer**: `assimp info FILE` (Debian's assimp-utils), best of `BENCH_ASSIMP_REPS`
+//!    (default 3), each run right after a cold cook so that both see the same load on a shared
+//!    machine; skipped with a note when assimp is not installed;
+//! 3. **no-op**: the cook command again with the pack in place, median of `BENCH_NOOP_REPS`
+//!    (default 5).
 //!
 //! Peak memory is the maximum resident set size of each child, from `wait4(2)`. The input file
 //! is in the OS page cache for every run (it was just written or read), for the cooker and for
@@ -41,6 +42,8 @@ const CHILD_TIMEOUT: Duration = Duration::from_secs(900);
 #[derive(Debug, Clone, Copy)]
 struct Run {
     wall: Duration,
+    /// User + system CPU time of the child (less sensitive to other load than `wall`).
+    cpu: Duration,
     /// Peak resident set size in bytes.
     max_rss: u64,
     ok: bool,
@@ -85,8 +88,13 @@ fn run(cmd: &mut Command, log: &Path) -> std::io::Result<Run> {
         if r == pid {
             let wall = start.elapsed();
             let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+            let tv = |t: libc::timeval| {
+                Duration::from_secs(t.tv_sec.max(0) as u64)
+                    + Duration::from_micros(t.tv_usec.max(0) as u64)
+            };
             return Ok(Run {
                 wall,
+                cpu: tv(usage.ru_utime) + tv(usage.ru_stime),
                 max_rss: usage.ru_maxrss.max(0) as u64 * 1024,
                 ok,
             });
@@ -98,7 +106,7 @@ fn run(cmd: &mut Command, log: &Path) -> std::io::Result<Run> {
             // SAFETY: plain syscall on our own child's pid, which is not reaped yet.
             unsafe { libc::kill(pid, libc::SIGKILL) };
         }
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(1));
     }
 }
 
@@ -160,9 +168,9 @@ fn main() {
 
 fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let n = env_usize("GRID_N", 1000);
-    let cold_reps = env_usize("BENCH_COLD_REPS", 2);
+    let cold_reps = env_usize("BENCH_COLD_REPS", 3);
     let noop_reps = env_usize("BENCH_NOOP_REPS", 5);
-    let assimp_reps = env_usize("BENCH_ASSIMP_REPS", 1);
+    let assimp_reps = env_usize("BENCH_ASSIMP_REPS", 3);
     let data = target_dir().join("bench-data");
     std::fs::create_dir_all(&data)?;
     let dae = data.join(format!("grid-{n}.dae"));
@@ -191,27 +199,57 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
         c
     };
 
-    // 1. Cold cooks, each into an empty output folder.
+    // 1. Cold cooks (each into an empty output folder), alternating with the peer's runs so
+    //    that both see the same load on a shared machine.
+    let have_assimp = Command::new("assimp")
+        .arg("version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok();
     let mut cold = Vec::new();
+    let mut assimp = Vec::new();
     let mut best_log = String::new();
-    for i in 0..cold_reps {
-        let _ = std::fs::remove_dir_all(&out);
-        let log = data.join(format!("cold-{i}.log"));
-        let r = run(&mut build(), &log)?;
-        let text = std::fs::read_to_string(&log).unwrap_or_default();
-        eprintln!(
-            "cold cook {}: {} ({}), peak {:.0} MB",
-            i + 1,
-            secs(r.wall),
-            if r.ok { "ok" } else { "FAILED" },
-            mb(r.max_rss)
-        );
-        if !r.ok {
-            eprintln!("{text}");
-        } else if best(&cold).is_none_or(|b| r.wall < b.wall) {
-            best_log = text;
+    for i in 0..cold_reps.max(assimp_reps) {
+        if i < cold_reps {
+            let _ = std::fs::remove_dir_all(&out);
+            let log = data.join(format!("cold-{i}.log"));
+            let r = run(&mut build(), &log)?;
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            eprintln!(
+                "cold cook {}: {} wall, {} CPU ({}), peak {:.0} MB",
+                i + 1,
+                secs(r.wall),
+                secs(r.cpu),
+                if r.ok { "ok" } else { "FAILED" },
+                mb(r.max_rss)
+            );
+            if !r.ok {
+                eprintln!("{text}");
+            } else if best(&cold).is_none_or(|b| r.wall < b.wall) {
+                best_log = text;
+            }
+            cold.push(r);
         }
-        cold.push(r);
+        if have_assimp && i < assimp_reps {
+            let mut c = Command::new("assimp");
+            c.arg("info").arg(&dae);
+            let r = run(&mut c, &data.join(format!("assimp-{i}.log")))?;
+            eprintln!(
+                "assimp info {}: {} wall, {} CPU ({}), peak {:.0} MB",
+                i + 1,
+                secs(r.wall),
+                secs(r.cpu),
+                if r.ok { "ok" } else { "FAILED" },
+                mb(r.max_rss)
+            );
+            assimp.push(r);
+        }
+    }
+    // The last cold cook left its pack in place (even when a later assimp run followed).
+    if cold.last().is_some_and(|r| !r.ok) {
+        let _ = std::fs::remove_dir_all(&out);
+        run(&mut build(), &data.join("cold-last.log"))?;
     }
     let packs = packs_in(&out);
     let Some(cold_best) = best(&cold) else {
@@ -244,29 +282,6 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let untouched =
         packs_in(&out).len() == 1 && std::fs::metadata(&packs[0])?.modified()? == before;
 
-    // 3. The peer.
-    let mut assimp = Vec::new();
-    let have_assimp = Command::new("assimp")
-        .arg("version")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok();
-    if have_assimp {
-        for i in 0..assimp_reps {
-            let mut c = Command::new("assimp");
-            c.arg("info").arg(&dae);
-            let r = run(&mut c, &data.join(format!("assimp-{i}.log")))?;
-            eprintln!(
-                "assimp info {}: {} ({}), peak {:.0} MB",
-                i + 1,
-                secs(r.wall),
-                if r.ok { "ok" } else { "FAILED" },
-                mb(r.max_rss)
-            );
-            assimp.push(r);
-        }
-    }
     let assimp_best = best(&assimp);
 
     // The report.
@@ -285,25 +300,32 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let _ = writeln!(md, "|---|---|---|---|");
     let _ = writeln!(
         md,
-        "| cold cook (best of {}) | {} = {:.1} MB/s | | |",
+        "| cold cook (best of {}) | {} = {:.1} MB/s ({} CPU) | | |",
         cold_reps,
         secs(cold_best.wall),
-        mb(size) / cold_s
+        mb(size) / cold_s,
+        secs(cold_best.cpu)
     );
     match assimp_best {
         Some(a) => {
             let ratio = a.wall.as_secs_f64() / cold_s;
             let _ = writeln!(
                 md,
-                "| `assimp info` (best of {}) | {} = {:.1} MB/s | | |",
+                "| `assimp info` (best of {}) | {} = {:.1} MB/s ({} CPU) | | |",
                 assimp_reps,
                 secs(a.wall),
-                mb(size) / a.wall.as_secs_f64()
+                mb(size) / a.wall.as_secs_f64(),
+                secs(a.cpu)
             );
             let _ = writeln!(
                 md,
-                "| assimp / cooker | {ratio:.2}× | ≥ 4× | {} |",
+                "| assimp / cooker, wall time | {ratio:.2}× | ≥ 4× | {} |",
                 yes(ratio >= 4.0)
+            );
+            let _ = writeln!(
+                md,
+                "| assimp / cooker, CPU time (for reference) | {:.2}× | | |",
+                a.cpu.as_secs_f64() / cold_best.cpu.as_secs_f64().max(1e-9)
             );
         }
         None => {
