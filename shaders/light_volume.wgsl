@@ -101,6 +101,17 @@ fn fs_light(in: VolumeOut) -> LightOut {
     let v = safe_normalize(-p, vec3<f32>(0.0, 0.0, 1.0));
     let n = load_normal(c);
     let light = lights[in.light];
+    // Pixels the volume's mesh reaches but the light does not (beyond the radius, outside the
+    // cone): light_terms would add exactly 0, so they stop here.
+    if (light.kind == LIGHT_POINT || light.kind == LIGHT_SPOT) {
+        let to_light = light.position - p;
+        if (light.radius > 0.0 && length(to_light) >= light.radius) {
+            discard;
+        }
+        if (light.kind == LIGHT_SPOT && dot(-safe_normalize(to_light, n), light.direction) < light.spot.x) {
+            discard;
+        }
+    }
     var out: LightOut;
 #ifdef LIGHT_FULL
     let spec = textureLoad(gbuffer_specular, c, 0);

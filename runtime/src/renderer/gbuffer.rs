@@ -758,6 +758,10 @@ mod tests {
             assert!(attachment_cost(&[l.format(), l.format()]) <= limit, "{l}");
         }
         let d = GBufferSettings::default();
+        // The doc tables' counts: inferred lighting's and deferred lighting's G-buffer passes.
+        let n = d.normal_encoding.format();
+        assert_eq!(attachment_cost(&[n, EXPONENT_FORMAT, ID_FORMAT]), 16);
+        assert_eq!(attachment_cost(&[n, EXPONENT_FORMAT]), 6);
         assert_eq!(
             attachment_cost(&[
                 targets::HDR_FORMAT,

@@ -40,7 +40,7 @@
 //! | depth | output | `Depth32Float` | 4 |
 //!
 //! 34 bytes per scaled texel + 12 per output pixel by default: at 0.7, 28.7 bytes per output
-//! pixel. Colour attachments per pass (wgpu's count, limit 32): G-buffer 14, lights 16,
+//! pixel. Colour attachments per pass (wgpu's count, limit 32): G-buffer 16, lights 16,
 //! material 8.
 //!
 //! # Costs and limits
@@ -53,14 +53,21 @@
 //! than a texel spread over it; at silhouettes a pixel takes the light of the nearest texel of
 //! its own object.
 //!
-//! # Measured error (lavapipe, 320 × 180, default settings)
+//! # Measured error (lavapipe, 320 × 180, default settings; `tests/render_techniques.rs`)
 //!
-//! Against the float64 reference on the analytic floor of the image tests (point, spot and
-//! directional lights, no normal maps), and on 1 024 small point lights:
-//! mean 0.0–0.2 steps of 8 bits, p99 1–2 steps (`tests/render_techniques.rs` holds it to
-//! mean ≤ 1, p99 ≤ 2 there). Against forward shading on the bundled normal-mapped showroom:
-//! PSNR ≥ 32 dB and SSIM ≥ 0.96 (held to 30 dB and 0.95): most of the difference is the
-//! smeared normal-mapped specular of the tiles and the bricks.
+//! | scene | against | measured | held to |
+//! |---|---|---|---|
+//! | analytic floors: point, spot, directional, 100 km, 1 mm light, constant normal map | float64 reference | mean 0.08–0.12 steps, p99 1–2 steps | mean ≤ 0.5, p99 ≤ 3 |
+//! | 1 024 point lights (r = 1.5 m) on the floor | forward | mean 0.59, p99 9, max 21 | mean ≤ 1, p99 ≤ 10 |
+//! | the same at scale 1 | forward | mean 0.04, max 1 (identical to deferred lighting) | max ≤ 2 |
+//! | showroom (textures, normal maps), both cameras | forward | PSNR 41.0–41.3 dB, SSIM 0.990–0.993 | ≥ 38 dB, ≥ 0.985 |
+//! | analytic floor at scale 0.5 | float64 reference | mean 0.16, p99 3 | mean ≤ 1.5, p99 ≤ 4 |
+//!
+//! The largest single errors (11–85 steps on a few hundred pixels) are at the sharp rim of
+//! spot cones and at the far edge of the floor; on the 1 024 lights they are the far pools,
+//! a few scaled texels wide, which the scaled buffers undersample. On the showroom the
+//! difference is mostly the normal-mapped grout of the tiles and bricks, lit at the scaled
+//! resolution.
 
 use crate::gpu::GpuContext;
 use crate::renderer::deferred_lighting::{self, LightTargets};

@@ -30,9 +30,11 @@
 //! - reaching the near plane and, with a finite far plane, beyond the far plane (the back
 //!   faces could be clipped) → full-screen triangle.
 //!
-//! Every pixel a draw reaches reconstructs its position and evaluates the light, whose
-//! distance window is 0 outside the sphere, so the mesh's slack adds work, never light;
-//! pixels with no surface (depth at the far plane) are discarded. Lights of one kind of draw
+//! Every pixel a draw reaches reconstructs its position; pixels with no surface (depth at the
+//! far plane), beyond the light's radius or outside its cone are discarded before the light
+//! is evaluated (where `light_terms` would add exactly 0), so each pixel is shaded only by the
+//! lights whose volume holds its surface, and the meshes' slack costs rasterisation, never
+//! light. Lights of one kind of draw
 //! are instanced: one draw call per (volume, side) holds all its lights, read through a list of
 //! light indices.
 //!
