@@ -19,8 +19,10 @@
 //!    and only vertices of the remaining triangles are kept.
 //! 4. **tangents** ([`tangents`]): MikkTSpace (the `mikktspace` crate) per corner, for meshes
 //!    with a normal map only; corners whose tangents differ split their vertex.
-//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh,
-//!    then vertex-fetch order over the whole mesh (vertices in order of first use).
+//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh
+//!    (the vertex cache step only where vertex valences keep it linear, see
+//!    [`MAX_VERTEX_CACHE_COST_PER_INDEX`]), then vertex-fetch order over the whole mesh
+//!    (vertices in order of first use).
 //! 6. **pack** ([`pack`]): separate streams as blobs, u16 indices when
 //!    `vertex_count <= 65535`, mesh-space bounds per mesh and per submesh.
 //!
@@ -559,6 +561,27 @@ pub fn tangents(w: Welded) -> Welded {
     out
 }
 
+/// Work meshopt's vertex-cache optimisation may spend per index, in units of
+/// [`vertex_cache_cost`]. Each triangle it emits rescores the live triangles of the vertices in
+/// its cache, so its time grows with the sum of squared vertex valences: linear for real meshes
+/// (valence about 6), quadratic for a fan of a million triangles or a million copies of one
+/// triangle, which would take hours. Such submeshes keep their order.
+pub const MAX_VERTEX_CACHE_COST_PER_INDEX: u64 = 256;
+
+/// The sum of squared vertex valences of a triangle list (`valence` is scratch, one slot per
+/// vertex, left zeroed).
+pub fn vertex_cache_cost(indices: &[u32], valence: &mut [u64]) -> u64 {
+    for &i in indices {
+        valence[i as usize] += 1;
+    }
+    let mut cost = 0u64;
+    for &i in indices {
+        let v = std::mem::take(&mut valence[i as usize]);
+        cost = cost.saturating_add(v * v);
+    }
+    cost
+}
+
 /// Step 5: meshopt vertex cache and overdraw (threshold 1.05) per submesh, then vertex fetch
 /// order: vertices renumbered in order of first use, which is what meshopt's
 /// `optimizeVertexFetchRemap` computes, applied here to each of the separate streams.
@@ -568,9 +591,13 @@ pub fn optimise(w: &mut Welded) {
         return;
     }
     let position_bytes = meshopt::typed_to_bytes(&w.positions);
+    let mut valence = vec![0u64; n];
     for &(_, first, count) in &w.submeshes {
         let range = &mut w.indices[first..first + count];
-        meshopt::optimize_vertex_cache_in_place(range, n);
+        if vertex_cache_cost(range, &mut valence) <= MAX_VERTEX_CACHE_COST_PER_INDEX * count as u64
+        {
+            meshopt::optimize_vertex_cache_in_place(range, n);
+        }
         if let Ok(adapter) = meshopt::VertexDataAdapter::new(position_bytes, 12, 0) {
             meshopt::optimize_overdraw_in_place(range, &adapter, 1.05);
         }
