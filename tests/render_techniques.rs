@@ -21,6 +21,7 @@ use glam::DVec3;
 use runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
 use runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
 use runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
 use runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
 use runtime::scene::Scene;
 use runtime::shaders::ShaderLibrary;
@@ -138,37 +139,86 @@ fn assert_within(name: &str, actual: &Image, expected: &Image, bounds: (f64, u8)
     }
 }
 
-/// The analytic floor with every light kind: the issue 3 scene plus a narrow spot (drawn as
-/// a cone), a wide spot (drawn as a sphere) and a dim directional light (full screen).
+/// A light of radius `r` by SHADING.md's rule for generated lights (kc = 1, kl = 0).
+fn generated(position: DVec3, color: [f64; 3], r: f64) -> RefLight {
+    let max = color.iter().cloned().fold(0.0, f64::max);
+    RefLight {
+        radius: Some(r),
+        ..RefLight::point(position, color, 1.0, 0.0, (256.0 * max - 1.0) / (r * r))
+    }
+}
+
+/// The analytic floor with every light kind and every way of drawing a light volume
+/// ([`VolumeDraw`]): the issue 3 scene (the camera inside most volumes: back faces), a narrow
+/// spot around the camera (cone, back faces) and a small one far off (cone, front faces), a
+/// wide spot (sphere), a small point light far off (sphere, front faces), a light whose
+/// volume holds the camera and crosses the near plane, a dim one 1.5 km wide, and a dim
+/// directional light (full screen).
 fn mixed_lights() -> FlatScene {
     let mut s = FlatScene::analytic();
-    let spot = |position: DVec3, direction: DVec3, color, angle, exponent| RefLight {
+    let spot = |l: RefLight, direction: DVec3, angle, exponent| RefLight {
         kind: LightKind::Spot,
         direction,
         falloff_angle: angle,
         falloff_exponent: exponent,
-        ..RefLight::point(position, color, 1.0, 0.0, 0.4)
+        ..l
     };
-    s.lights.push(spot(
-        DVec3::new(2.0, 2.5, -6.0),
-        DVec3::new(0.3, -1.0, -0.2),
-        [1.6, 1.3, 0.9],
-        50.0,
-        2.0,
-    ));
-    s.lights.push(spot(
-        DVec3::new(-3.0, 1.0, -2.0),
-        DVec3::new(0.2, -1.0, 0.1),
-        [0.5, 0.9, 0.6],
-        140.0,
-        0.0,
-    ));
-    s.lights.push(RefLight {
-        kind: LightKind::Directional,
-        direction: DVec3::new(-0.4, -1.0, -0.3),
-        ..RefLight::point(DVec3::ZERO, [0.04, 0.04, 0.05], 1.0, 0.0, 0.0)
-    });
+    let down = DVec3::new(0.3, -1.0, -0.2);
+    s.lights.extend([
+        spot(
+            RefLight::point(DVec3::new(2.0, 2.5, -6.0), [1.6, 1.3, 0.9], 1.0, 0.0, 0.4),
+            down,
+            50.0,
+            2.0,
+        ),
+        spot(
+            generated(DVec3::new(-2.0, 0.5, -10.0), [2.0, 0.8, 0.4], 3.0),
+            down,
+            40.0,
+            1.0,
+        ),
+        spot(
+            RefLight::point(DVec3::new(-3.0, 1.0, -2.0), [0.5, 0.9, 0.6], 1.0, 0.0, 0.4),
+            DVec3::new(0.2, -1.0, 0.1),
+            140.0,
+            0.0,
+        ),
+        generated(DVec3::new(3.0, 0.2, -8.0), [0.4, 1.2, 1.6], 1.5),
+        generated(DVec3::new(0.0, 1.5, 0.5), [0.4, 0.3, 0.2], 3.0),
+        generated(DVec3::new(5.0, 20.0, -40.0), [0.05, 0.05, 0.05], 1500.0),
+        RefLight {
+            kind: LightKind::Directional,
+            direction: DVec3::new(-0.4, -1.0, -0.3),
+            ..RefLight::point(DVec3::ZERO, [0.04, 0.04, 0.05], 1.0, 0.0, 0.0)
+        },
+    ]);
     s
+}
+
+#[test]
+fn the_mixed_scene_draws_every_kind_of_light_volume() {
+    let scene = mixed_lights();
+    let dir = tempfile::tempdir().unwrap();
+    let pack = open(dir.path(), "volumes", &scene.to_pack());
+    let ctx = ctx();
+    let s = Scene::from_pack(pack.pack());
+    let mut gpu = GpuScene::new(ctx, pack.pack(), &s);
+    let view = select_view(pack.path(), &s, Some(0), W as f32 / H as f32).unwrap();
+    let frame = gpu.prepare(ctx, &s, &view, W, H, 0.0);
+    assert_eq!(
+        frame.lights.len(),
+        scene.lights.len() - 1,
+        "every light but the ambient"
+    );
+    let plan = LightPlan::new(&frame.lights, &frame.view);
+    assert_eq!(plan.count(), frame.lights.len());
+    let counts: Vec<u32> = VolumeDraw::ALL.iter().map(|d| plan.count_of(*d)).collect();
+    // Sphere front: the small point light; sphere back: the four issue 3 lights, the wide
+    // spot, the light around the camera and the 1.5 km one (scene cameras have an infinite
+    // far plane, so no bounded light needs the full-screen fallback here; see the unit tests
+    // of light_volumes::classify); cone front and back: the two narrow spots; full screen:
+    // the directional light.
+    assert_eq!(counts, [1, 7, 1, 1, 1], "{:?}", VolumeDraw::ALL);
 }
 
 /// Every technique on `scene` against the float64 reference, with the technique's bounds.
