@@ -34,7 +34,7 @@
 //! | exponent s | scaled | `R16Float` | 2 |
 //! | id: draw, vertex normal | scaled | `Rg32Uint` | 8 |
 //! | depth | scaled | `Depth32Float`, reversed Z | 4 |
-//! | diffuse light D | scaled | by [`LightFormat`]: `Rgba16Float` (default), `Rgba32Float`, `Rg11b10Float` | 8, 16 or 4 |
+//! | diffuse light D | scaled | by [`LightFormat`](gbuffer::LightFormat): `Rgba16Float` (default), `Rgba32Float`, `Rg11b10Float` | 8, 16 or 4 |
 //! | specular light S | scaled | the same | 8, 16 or 4 |
 //! | colour (HDR) | output | `Rgba16Float` | 8 |
 //! | depth | output | `Depth32Float` | 4 |

@@ -5,7 +5,7 @@
 //! # Volumes
 //!
 //! - **Point lights**: an icosphere (80 faces) scaled so that its faces circumscribe the sphere
-//!   of the light's radius r (vertex distance [`SPHERE_BOUND`] · r).
+//!   of the light's radius r (vertex distance [`sphere_bound`] · r).
 //! - **Spot lights** with a half angle below 60°: a 16-sided cone from the light along its
 //!   direction, height r, base radius r·tan(θ/2) scaled to circumscribe the circle. It
 //!   contains the part of the sphere inside the cone (a point at distance d ≤ r at angle
