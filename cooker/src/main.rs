@@ -159,7 +159,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             if r.status == Status::Failed {
                 eprintln!("error: {}", r.reason);
             } else if let Some(line) = log_line(r, &args) {
-                println!("{line}");
+                out(&format!("{line}\n"));
             }
         });
         bar.set_message(r.source.display().to_string());
@@ -172,13 +172,13 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         report.count(Status::Skipped),
         report.count(Status::Failed),
     );
-    println!(
-        "{} scenes: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)",
+    out(&format!(
+        "{} scenes: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)\n",
         report.scenes.len(),
         start.elapsed().as_secs_f64()
-    );
+    ));
     if args.timings {
-        print!("{}", report.timings.table());
+        out(&report.timings.table());
     }
     Ok(if report.success() {
         ExitCode::SUCCESS
@@ -190,12 +190,29 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
 fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
     let summary = cooker::inspect::inspect(&args.pack)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        out(&format!("{}\n", serde_json::to_string_pretty(&summary)?));
     } else {
-        print!(
-            "{}",
-            cooker::inspect::human(&summary, &args.pack.display().to_string())
-        );
+        out(&cooker::inspect::human(
+            &summary,
+            &args.pack.display().to_string(),
+        ));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes to stdout; a closed pipe (`cooker inspect --json | head`) ends the program quietly
+/// instead of panicking the way `println!` does.
+fn out(text: &str) {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    if let Err(e) = stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
+    }
 }
