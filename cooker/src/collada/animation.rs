@@ -47,7 +47,9 @@
 //!   the segment when the tangent accessor has one value per dimension. Hermite
 //!   tangents T become Bézier control points P ± T/3. Control times are clamped to the segment
 //!   and the curve's time is solved for each sample by bisection. A channel never grows past
-//!   [`MAX_SAMPLES`] keys: longer curves are sampled more coarsely.
+//!   [`MAX_SAMPLES`] keys: longer curves are sampled more coarsely, and the channels of a
+//!   document share a budget ([`ANIMATION_VALUES_BUDGET`]) that bounds both resampling and the
+//!   copies made for nodes instantiated more than once; channels past it are skipped.
 //! - A `STEP` segment among others becomes a hold: an extra key [`HOLD_EPSILON`] seconds (or a
 //!   quarter of the segment, if shorter) before the next key, with the previous value.
 
@@ -62,13 +64,21 @@ use shadelab_format::{AnimationChannel, TransformOp, NONE};
 pub const RESAMPLE_HZ: f64 = 30.0;
 /// Most keys one resampled channel may hold.
 pub const MAX_SAMPLES: usize = 1 << 20;
+/// Numbers (key times and values) that the channels of one document may hold in all, on top
+/// of one per byte of the document (more than its own keys can need): resampling and the
+/// copies that `<instance_node>` makes are bounded by it, so a small file cannot ask for
+/// gigabytes of curves or hours of resampling. Channels past it are skipped with a warning.
+pub const ANIMATION_VALUES_BUDGET: usize = 1 << 22;
 /// How far before the next key a hold key goes, in seconds.
 pub const HOLD_EPSILON: f64 = 1e-4;
 
 /// Lowers every channel of the document into `scene.animations`.
 pub fn lower(ctx: &Ctx, scene: &mut Scene, targets: &Targets) -> Result<()> {
     let root = ctx.doc.root_element();
-    let mut skipped = Skipped::default();
+    let mut skipped = Skipped {
+        values_left: ANIMATION_VALUES_BUDGET.saturating_add(ctx.doc.input_text().len()),
+        ..Skipped::default()
+    };
     let channels = children(root, "library_animations")
         .flat_map(|l| l.descendants())
         .filter(|n| {
@@ -90,6 +100,8 @@ pub const SID_SEARCH_BUDGET: usize = 50_000_000;
 struct Skipped<'a, 'i> {
     reasons: Vec<(&'static str, usize, Node<'a, 'i>, String)>,
     search_budget: usize,
+    /// What is left of the document's [`ANIMATION_VALUES_BUDGET`].
+    values_left: usize,
 }
 
 impl Default for Skipped<'_, '_> {
@@ -97,6 +109,7 @@ impl Default for Skipped<'_, '_> {
         Skipped {
             reasons: Vec::new(),
             search_budget: SID_SEARCH_BUDGET,
+            values_left: ANIMATION_VALUES_BUDGET,
         }
     }
 }
@@ -321,11 +334,15 @@ fn lower_channel<'a, 'i>(
             ),
         ));
     }
-    let curve = read_sampler(ctx, sampler)?;
+    let room = skipped.values_left / (want + 1);
+    let curve = read_sampler(ctx, sampler, room.min(MAX_SAMPLES))?;
     let Some(curve) = curve else {
         return Ok(());
     };
+    let keys = curve.times.len();
+    let built = keys.saturating_mul(curve.dims + 1);
     if curve.dims != want {
+        skipped.values_left = skipped.values_left.saturating_sub(built);
         skipped.add(
             "the output has a different number of values per key than the target",
             channel,
@@ -333,6 +350,25 @@ fn lower_channel<'a, 'i>(
         );
         return Ok(());
     }
+    // What the channels of every node the target became will hold.
+    let stored = match &elements {
+        None => drives.len().saturating_mul(built),
+        Some(e) => drives
+            .len()
+            .saturating_mul(e.len())
+            .saturating_mul(keys.saturating_mul(2)),
+    };
+    if stored > skipped.values_left {
+        skipped.values_left = skipped.values_left.saturating_sub(built);
+        skipped.add(
+            "the document's channels would exceed its animation budget (ANIMATION_VALUES_BUDGET \
+             numbers, plus one per byte of the file)",
+            channel,
+            target,
+        );
+        return Ok(());
+    }
+    skipped.values_left -= stored;
     let mut values = curve.values;
     if is_matrix && elements.is_none() {
         for key in values.chunks_exact_mut(16) {
@@ -542,7 +578,8 @@ pub struct Tangents<'t> {
 }
 
 /// Reads a sampler; None (with a warning) when it has no keys.
-fn read_sampler(ctx: &Ctx, sampler: Node) -> Result<Option<Curve>> {
+/// Reads a `<sampler>`; curved segments are resampled to at most `max_samples` keys.
+fn read_sampler(ctx: &Ctx, sampler: Node, max_samples: usize) -> Result<Option<Curve>> {
     let mut input = None;
     let mut output = None;
     let mut interpolation = None;
@@ -664,7 +701,14 @@ fn read_sampler(ctx: &Ctx, sampler: Node) -> Result<Option<Curve>> {
         values: v,
         two_d: *two_d,
     });
-    let (curve, dropped) = build_curve(&times.values, &values.values, dims, &interps, tin, tout);
+    let (curve, dropped) = build_curve_within(
+        &times.values,
+        &values.values,
+        dims,
+        &interps,
+        (tin, tout),
+        max_samples,
+    );
     if dropped > 0 {
         ctx.warn(
             input,
@@ -684,6 +728,19 @@ pub fn build_curve(
     interps: &[Interpolation],
     tin: Option<Tangents>,
     tout: Option<Tangents>,
+) -> (Curve, usize) {
+    build_curve_within(times, values, dims, interps, (tin, tout), MAX_SAMPLES)
+}
+
+/// As [`build_curve`], resampling curved segments to at most `max_samples` keys in all (the
+/// keys themselves are always kept).
+pub fn build_curve_within(
+    times: &[f32],
+    values: &[f32],
+    dims: usize,
+    interps: &[Interpolation],
+    (tin, tout): (Option<Tangents>, Option<Tangents>),
+    max_samples: usize,
 ) -> (Curve, usize) {
     // Inconsistent lengths (not from `read_sampler`, which checks them) keep what fits.
     let dims = dims.max(1);
@@ -731,15 +788,15 @@ pub fn build_curve(
         .map(|&(a, b)| match interp(a) {
             Interpolation::Bezier | Interpolation::Hermite => {
                 let dt = (times[b] - times[a]) as f64;
-                ((dt * RESAMPLE_HZ - 1e-3).ceil().min(MAX_SAMPLES as f64) as usize).max(1)
+                ((dt * RESAMPLE_HZ - 1e-3).ceil().min(max_samples as f64) as usize).max(1)
             }
             Interpolation::Step => 2,
             Interpolation::Linear => 1,
         })
         .collect();
     let total: usize = wanted.iter().sum::<usize>() + 1;
-    let scale = if total > MAX_SAMPLES {
-        MAX_SAMPLES as f64 / total as f64
+    let scale = if total > max_samples {
+        max_samples as f64 / total as f64
     } else {
         1.0
     };

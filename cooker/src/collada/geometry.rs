@@ -1005,7 +1005,8 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         }
         if self.fell_back > 0 {
             let msg = format!(
-                "{} self-intersecting polygons could not be ear-clipped and were fanned",
+                "{} polygons could not be ear-clipped (self-intersecting, or past the work \
+                 budget for their size) and were fanned",
                 self.fell_back
             );
             self.warn(msg);

@@ -1,8 +1,9 @@
 //! The COLLADA front end: stages 1–3 of the cooker (read → parse → lower).
 //!
 //! 1. **read** ([`text`]): bytes to text (UTF-8 with or without BOM, UTF-16 LE/BE).
-//! 2. **parse**: roxmltree builds a DOM that borrows the text (float arrays stay unparsed
-//!    slices until they are needed).
+//! 2. **parse**: [`dtd`] refuses documents whose DOCTYPE entities would expand out of all
+//!    proportion to their size, then roxmltree builds a DOM that borrows the text (float
+//!    arrays stay unparsed slices until they are needed).
 //! 3. **lower**: the DOM becomes a [`Scene`]: `<asset>` ([`Ctx::new`]), geometry ([`geometry`]),
 //!    materials and images ([`material`]), the visual scene with lights and cameras
 //!    ([`nodes`]), animations ([`animation`]).
@@ -11,6 +12,7 @@
 //! attribute is ever trusted for an allocation: sizes come from the data actually present.
 
 pub mod animation;
+pub mod dtd;
 pub mod floats;
 pub mod geometry;
 pub mod material;
@@ -87,14 +89,12 @@ impl<'a, 'i> Ctx<'a, 'i> {
         let mut dups = 0usize;
         for n in doc.descendants().filter(|n| n.is_element()) {
             if let Some(id) = n.attribute("id") {
-                if ctx.ids.insert(id, n).is_some() {
-                    dups += 1;
-                    // keep the first
-                    let first = doc
-                        .descendants()
-                        .find(|m| m.is_element() && m.attribute("id") == Some(id))
-                        .unwrap();
-                    ctx.ids.insert(id, first);
+                // Keep the first (descendants are in document order).
+                match ctx.ids.entry(id) {
+                    std::collections::hash_map::Entry::Occupied(_) => dups += 1,
+                    std::collections::hash_map::Entry::Vacant(e) => {
+                        e.insert(n);
+                    }
                 }
             }
         }
@@ -248,6 +248,19 @@ pub fn load(path: &Path, timings: &Timings) -> Result<Scene> {
 /// As [`load`], from bytes already read (`path` names the file in errors and resolves URIs).
 pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene> {
     let text = text::decode(path, bytes)?;
+    if let Some((at, added)) = dtd::expansion(&text) {
+        if added > dtd::MAX_EXPANSION.saturating_add(text.len() as u64) {
+            return Err(CookError::Xml {
+                file: path.to_path_buf(),
+                line: text[..at].matches('\n').count() as u32 + 1,
+                message: format!(
+                    "the DOCTYPE's entities would expand to {added} bytes, far more than the \
+                     {}-byte document (an entity expansion bomb); not parsed",
+                    text.len()
+                ),
+            });
+        }
+    }
     let opts = roxmltree::ParsingOptions {
         allow_dtd: true,
         nodes_limit: u32::MAX,
