@@ -245,6 +245,18 @@ fn output_dir() -> PathBuf {
         .join("test-output/hostile")
 }
 
+/// `doc` with its positions and indices moved into DTD entities (and a comment with a
+/// non-ASCII character in the internal subset, which once tripped the entity guard).
+fn entities(doc: &str) -> String {
+    doc.replacen(
+        "<COLLADA",
+        "<!DOCTYPE COLLADA [<!-- Ünïcode --><!ENTITY v \"0 0 0 1 0 0 0 1 0\"><!ENTITY i '0 1 2'>]>\n<COLLADA",
+        1,
+    )
+    .replace(">0 0 0 1 0 0 0 1 0<", ">&v;<")
+    .replace("<p>0 1 2</p>", "<p>&i;</p>")
+}
+
 fn utf16le(text: &str) -> Vec<u8> {
     let mut out = vec![0xff, 0xfe];
     for u in text.encode_utf16() {
@@ -275,6 +287,11 @@ fn seeds() -> Vec<(String, PathBuf, Vec<u8>)> {
             "triangle-utf16".to_string(),
             PathBuf::from("hostile-input/triangle-utf16.dae"),
             utf16le(TRIANGLE),
+        ),
+        (
+            "entities".to_string(),
+            PathBuf::from("hostile-input/entities.dae"),
+            entities(TRIANGLE).into_bytes(),
         ),
     ];
     let corpus = corpus_dir();
@@ -768,7 +785,7 @@ fn collada_mutation_smoke() {
     for (k, (name, path, bytes)) in seeds().into_iter().enumerate() {
         // The seed itself must cook (or be refused cleanly, for a corpus file).
         let seed_outcome = cook(&path, bytes.clone());
-        if name == "scene" || name == "shared" || name.starts_with("triangle") {
+        if ["scene", "shared", "triangle", "triangle-utf16", "entities"].contains(&name.as_str()) {
             match &seed_outcome {
                 Outcome::Pack(p) => {
                     if let Err(e) = check_cooked(p) {

@@ -45,9 +45,10 @@ pub fn expansion(text: &str) -> Option<(usize, u64)> {
                 body = i + 1;
                 break;
             }
-            if text[i..].starts_with("<!--") {
-                i = text[i..].find("-->").map_or(b.len(), |e| i + e + 3);
-            } else if text[i..].starts_with("<!ENTITY") {
+            // (Byte-wise: `i` may lie inside a multi-byte character of the subset.)
+            if b[i..].starts_with(b"<!--") {
+                i = find(b, i, b"-->").map_or(b.len(), |e| e + 3);
+            } else if b[i..].starts_with(b"<!ENTITY") {
                 i = declaration(text, i + "<!ENTITY".len(), &mut entities);
             } else if b[i] == b'<' {
                 // another declaration or a processing instruction: to its '>', quotes skipped
@@ -94,6 +95,14 @@ fn doctype(text: &str) -> Option<usize> {
     None
 }
 
+/// The first index at or after `from` where `pattern` starts.
+fn find(b: &[u8], from: usize, pattern: &[u8]) -> Option<usize> {
+    b.get(from..)?
+        .windows(pattern.len())
+        .position(|w| w == pattern)
+        .map(|p| from + p)
+}
+
 /// The index after the closing quote of the string opening at `i`.
 fn skip_quoted(b: &[u8], i: usize, quote: u8) -> usize {
     b[i + 1..]
@@ -125,7 +134,9 @@ fn declaration<'t>(text: &'t str, mut i: usize, entities: &mut HashMap<&'t str, 
     i = skip_ws(i);
     if let Some(&q @ (b'"' | b'\'')) = b.get(i) {
         let end = skip_quoted(b, i, q);
-        if !parameter && !name.is_empty() && end <= b.len() && end > i + 1 {
+        // (An unterminated string runs to the end: no value.)
+        let closed = end <= b.len() && end > i + 1 && b[end - 1] == q;
+        if !parameter && !name.is_empty() && closed {
             let value = &text[i + 1..end - 1];
             // The first declaration of a name is binding (XML 1.0, 4.2).
             entities.entry(name).or_insert(value);
@@ -219,6 +230,19 @@ mod tests {
         }
         let doc = format!("<!DOCTYPE C [{decls}]><C>&e39;</C>");
         assert!(expansion(&doc).is_some());
+    }
+
+    #[test]
+    fn multi_byte_characters_and_unterminated_strings() {
+        // Found by the `collada` fuzz target: a non-ASCII character in the internal subset.
+        let doc = "<!DOCTYPE C [ Í <!-- é --> <!ENTITY a \"é\"> ]><C>&a;&a;</C>";
+        assert_eq!(expansion(doc).map(|e| e.1), Some(4));
+        assert_eq!(
+            expansion("<!DOCTYPE C [<!ENTITY a \"é").map(|e| e.1),
+            Some(0)
+        );
+        assert_eq!(expansion("<!DOCTYPE C [<!ENTITY a 'x"), Some((0, 0)));
+        assert!(expansion("<!DOCTYPE C [é").is_some());
     }
 
     #[test]
