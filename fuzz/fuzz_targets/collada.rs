@@ -15,7 +15,13 @@ const NAME: &str = "fuzz-input/scene.dae";
 
 fuzz_target!(|data: &[u8]| {
     let path = Path::new(NAME);
-    match cook_bytes(path, data.to_vec(), [0; 32], &Settings::default(), &Timings::new()) {
+    match cook_bytes(
+        path,
+        data.to_vec(),
+        [0; 32],
+        &Settings::default(),
+        &Timings::new(),
+    ) {
         Ok((pack, _warnings)) => {
             // The pack the cooker wrote must open (access needs 16-byte alignment).
             let mut buf = vec![0u8; pack.len() + 16];
