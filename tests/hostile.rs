@@ -524,17 +524,56 @@ fn walk(pack: &ArchivedPack) -> Walk {
             }
         }
     }
+    let count_non_finite = |values: &[f32]| values.iter().filter(|v| !v.is_finite()).count() as u64;
     for (i, l) in pack.lights.iter().enumerate() {
         let n = l.node.to_native();
         if n != NONE && u64::from(n) >= n_nodes {
             w.problems.push(format!("light {i}: node {n}"));
         }
+        let mut values: Vec<f32> = l.color.iter().map(|v| v.to_native()).collect();
+        values.extend(l.direction.iter().map(|v| v.to_native()));
+        values.extend([
+            l.constant_attenuation.to_native(),
+            l.linear_attenuation.to_native(),
+            l.quadratic_attenuation.to_native(),
+            l.falloff_angle.to_native(),
+            l.falloff_exponent.to_native(),
+            l.radius.to_native(),
+        ]);
+        w.non_finite += count_non_finite(&values);
     }
     for (i, c) in pack.cameras.iter().enumerate() {
         let n = c.node.to_native();
         if n != NONE && u64::from(n) >= n_nodes {
             w.problems.push(format!("camera {i}: node {n}"));
         }
+        let mut values: Vec<f32> = c
+            .forward
+            .iter()
+            .chain(c.up.iter())
+            .map(|v| v.to_native())
+            .collect();
+        values.extend([c.znear.to_native(), c.zfar.to_native()]);
+        w.non_finite += count_non_finite(&values);
+    }
+    for n in pack.nodes.iter() {
+        for op in n.ops.iter() {
+            let values: Vec<f32> = match op {
+                format::ArchivedTransformOp::Translate(v)
+                | format::ArchivedTransformOp::Scale(v) => {
+                    v.iter().map(|x| x.to_native()).collect()
+                }
+                format::ArchivedTransformOp::Rotate(v) => v.iter().map(|x| x.to_native()).collect(),
+                format::ArchivedTransformOp::Matrix(v) => v.iter().map(|x| x.to_native()).collect(),
+                format::ArchivedTransformOp::Lookat(v) => v.iter().map(|x| x.to_native()).collect(),
+                format::ArchivedTransformOp::Skew(v) => v.iter().map(|x| x.to_native()).collect(),
+            };
+            w.non_finite += count_non_finite(&values);
+        }
+    }
+    let world = pack.world_aabb.get();
+    if !world.is_empty() {
+        w.non_finite += count_non_finite(&[world.min, world.max].concat());
     }
     for (i, a) in pack.animations.iter().enumerate() {
         match pack.nodes.get(a.node.to_native() as usize) {
@@ -548,6 +587,13 @@ fn walk(pack: &ArchivedPack) -> Walk {
         if stride == 0 || a.times.len() as u64 * stride != a.values.len() as u64 {
             w.problems.push(format!("animation {i}: keys and values"));
         }
+        let values: Vec<f32> = a
+            .times
+            .iter()
+            .chain(a.values.iter())
+            .map(|v| v.to_native())
+            .collect();
+        w.non_finite += count_non_finite(&values);
     }
     w
 }
@@ -1493,4 +1539,51 @@ fn an_animated_node_instanced_a_hundred_thousand_times() {
         "{:?}",
         pack.warnings
     );
+}
+
+#[test]
+fn extreme_coordinates_stay_finite() {
+    let light = r##"<library_lights><light id="l"><technique_common><point><color>1 1 1</color><quadratic_attenuation>0.5</quadratic_attenuation></point></technique_common></light></library_lights>
+<library_cameras><camera id="c"><optics><technique_common><perspective><yfov>40</yfov><znear>1e37</znear><zfar>3e38</zfar></perspective></technique_common></optics></camera>
+<camera id="o"><optics><technique_common><orthographic><xmag>3e38</xmag><znear>1</znear><zfar>1e38</zfar></orthographic></technique_common></optics></camera></library_cameras>"##;
+    let with = |asset: &str, positions: &str, node: &str| {
+        TRIANGLE
+            .replace(
+                "<COLLADA version=\"1.4.1\">",
+                &format!("<COLLADA version=\"1.4.1\"><asset>{asset}</asset>{light}"),
+            )
+            .replace(">0 0 0 1 0 0 0 1 0<", &format!(">{positions}<"))
+            .replace(
+                "<node><instance_geometry url=\"#t\"/></node>",
+                &format!("<node>{node}<instance_geometry url=\"#t\"/><instance_light url=\"#l\"/><instance_camera url=\"#c\"/><instance_camera url=\"#o\"/></node>"),
+            )
+    };
+    // Finite in the file, infinite once converted to metres: nothing is left to draw, and the
+    // cameras' planes and the light's attenuation stay finite (a quadratic attenuation per
+    // square metre once overflowed here, and one in a file of 1e-30 m was 0/0).
+    let pack = cooked(
+        "huge",
+        with("<unit meter=\"100\"/>", "0 0 0 3e38 0 0 0 3e38 0", ""),
+    );
+    assert_eq!(mesh_counts(&pack), [(0, 0)]);
+    // Below f32's range once converted.
+    let pack = cooked(
+        "tiny",
+        with("<unit meter=\"1e-30\"/>", "0 0 0 1e-20 0 0 0 1e-20 0", ""),
+    );
+    assert_eq!(mesh_counts(&pack), [(0, 0)]);
+    // As wide as f32 allows, the light's fallback radius (the diagonal) overflowing, a
+    // transform that scales by 1e30: every value in the pack stays finite (checked by
+    // `cooked`).
+    let pack = cooked("wide", with("", "-3e38 0 0 3e38 0 0 0 3e38 0", ""));
+    assert_eq!(mesh_counts(&pack), [(3, 1)]);
+    let pack = cooked(
+        "scaled",
+        with(
+            "",
+            TRI,
+            "<scale>1e30 1e30 1e30</scale><translate>3e38 3e38 0</translate>",
+        ),
+    );
+    assert_eq!(mesh_counts(&pack), [(3, 1)]);
 }

@@ -674,8 +674,10 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
                 ctx.warn(params, "all attenuation coefficients are 0 (infinite light): using constant_attenuation 1");
                 kc = 1.0;
             }
-            kl /= ctx.unit;
-            kq /= ctx.unit * ctx.unit;
+            // Per metre, in f64: in f32, `unit²` underflows to 0 below 1e-19 m (0/0 = NaN).
+            let unit = f64::from(ctx.unit);
+            kl = finite_f32(f64::from(kl) / unit);
+            kq = finite_f32(f64::from(kq) / (unit * unit));
         }
         let (mut falloff_angle, mut falloff_exponent) = (180.0, 0.0);
         if kind == LightKind::Spot {
@@ -766,8 +768,8 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
             }
             Projection::Perspective { yfov, xfov, aspect }
         } else {
-            let xmag = optional("xmag", &|v: f32| v != 0.0)?.map(|v| v.abs() * ctx.unit);
-            let mut ymag = optional("ymag", &|v: f32| v != 0.0)?.map(|v| v.abs() * ctx.unit);
+            let xmag = optional("xmag", &|v: f32| v != 0.0)?.map(|v| metres(ctx, v.abs()));
+            let mut ymag = optional("ymag", &|v: f32| v != 0.0)?.map(|v| metres(ctx, v.abs()));
             if xmag.is_none() && ymag.is_none() {
                 ctx.warn(
                     params,
@@ -778,7 +780,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
             Projection::Orthographic { xmag, ymag, aspect }
         };
         let mut znear = match optional("znear", &|_| true)? {
-            Some(v) => v * ctx.unit,
+            Some(v) => metres(ctx, v),
             None => {
                 ctx.warn(params, "camera without znear: 0.1 m");
                 0.1
@@ -791,9 +793,13 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
             );
             znear = 0.01;
         }
-        let mut zfar = optional("zfar", &|_| true)?.map_or(f32::NAN, |v| v * ctx.unit);
+        let mut zfar = optional("zfar", &|_| true)?.map_or(f32::NAN, |v| metres(ctx, v));
         if zfar.is_nan() || zfar <= znear {
-            let fixed = if znear > 0.0 { znear * 1e5 } else { 1e4 };
+            let fixed = if znear > 0.0 {
+                finite_f32(f64::from(znear) * 1e5)
+            } else {
+                1e4
+            };
             ctx.warn(
                 params,
                 format!("zfar is missing or not beyond znear: {fixed} m"),
@@ -818,6 +824,21 @@ fn id_or_name(n: Node) -> String {
         .or_else(|| n.attribute("name"))
         .unwrap_or("")
         .to_string()
+}
+
+/// `v` as an f32, clamped to the finite range (a unit conversion of a finite value must stay
+/// finite).
+fn finite_f32(v: f64) -> f32 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(-f64::from(f32::MAX), f64::from(f32::MAX)) as f32
+    }
+}
+
+/// `v` times the unit (metres), clamped to the finite range.
+fn metres(ctx: &Ctx, v: f32) -> f32 {
+    finite_f32(f64::from(v) * f64::from(ctx.unit))
 }
 
 fn unit_vector(v: [f32; 3]) -> [f32; 3] {
