@@ -6,7 +6,13 @@ use std::time::{Duration, Instant};
 
 /// The phases of a cook, in pipeline order (the order the table prints them in).
 pub const PHASES: [&str; 7] = [
-    "hash", "parse", "lower", "consolidate", "textures", "encode", "write",
+    "hash",
+    "parse",
+    "lower",
+    "consolidate",
+    "textures",
+    "encode",
+    "write",
 ];
 
 /// Accumulated wall time and call count per named phase. Shared between rayon workers, so

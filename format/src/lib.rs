@@ -58,7 +58,9 @@ pub enum PackError {
     Version { found: u32 },
     #[error("truncated pack: header announces {expected} archive bytes, file holds {found}")]
     Truncated { expected: u64, found: u64 },
-    #[error("pack archive is not 16-byte aligned in memory (read it with `read_aligned` or map it)")]
+    #[error(
+        "pack archive is not 16-byte aligned in memory (read it with `read_aligned` or map it)"
+    )]
     Misaligned,
     #[error("pack archive hash does not match its header: the file is damaged")]
     HashMismatch,

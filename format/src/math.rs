@@ -35,7 +35,12 @@ pub fn op_matrix(op: &TransformOp) -> Mat4 {
             };
             let u = s.cross(f);
             // Camera-to-parent: columns are right, up, back (-forward), eye.
-            Mat4::from_cols(s.extend(0.0), u.extend(0.0), (-f).extend(0.0), eye.extend(1.0))
+            Mat4::from_cols(
+                s.extend(0.0),
+                u.extend(0.0),
+                (-f).extend(0.0),
+                eye.extend(1.0),
+            )
         }
         TransformOp::Skew(v) => {
             // RenderMan skew: shear along the translation axis proportional to the distance
@@ -109,7 +114,9 @@ mod tests {
 
     #[test]
     fn lookat_looks_down_minus_z() {
-        let m = op_matrix(&TransformOp::Lookat([0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]));
+        let m = op_matrix(&TransformOp::Lookat([
+            0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+        ]));
         let fwd = m.transform_vector3(-Vec3::Z);
         assert!((fwd - -Vec3::Z).length() < 1e-6);
         assert!((m.transform_point3(Vec3::ZERO) - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-6);
