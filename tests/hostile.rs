@@ -1587,3 +1587,49 @@ fn extreme_coordinates_stay_finite() {
     );
     assert_eq!(mesh_counts(&pack), [(3, 1)]);
 }
+
+#[test]
+#[cfg(unix)]
+fn an_image_that_is_a_fifo_or_a_device_is_a_placeholder_not_a_hang() {
+    // Opening a FIFO blocks until someone writes to it: the cache key (which hashes referenced
+    // files) and the texture stage once both did, forever.
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo.png");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("mkfifo is not available: skipped");
+        return;
+    }
+    let doc = SCENE
+        .replace("tex/brick%20wall.png", "fifo.png")
+        .replace("file:///nonexistent/normal.tga", "/dev/zero");
+    let dae = dir.path().join("fifo.dae");
+    std::fs::write(&dae, doc).unwrap();
+    let (tx, rx) = mpsc::channel();
+    let path = dae.clone();
+    std::thread::spawn(move || {
+        let _ = tx
+            .send(cooker::build::cook_file(&path, &Settings::default()).map_err(|e| e.to_string()));
+    });
+    let pack = match rx.recv_timeout(WATCHDOG) {
+        Ok(Ok(pack)) => pack,
+        Ok(Err(e)) => panic!("refused: {e}"),
+        Err(_) => panic!("no result within {WATCHDOG:?} (blocked on the FIFO?)"),
+    };
+    assert_eq!(pack.textures.len(), 2);
+    assert!(pack.textures.iter().all(|t| t.placeholder));
+    assert!(
+        pack.warnings
+            .iter()
+            .any(|w| w.contains("fifo.png is not a regular file")),
+        "{:?}",
+        pack.warnings
+    );
+    assert!(
+        pack.warnings
+            .iter()
+            .any(|w| w.contains("/dev/zero is not a regular file")),
+        "{:?}",
+        pack.warnings
+    );
+}

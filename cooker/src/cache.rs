@@ -106,10 +106,11 @@ pub fn name_relative_to(dir: &Path, file: &Path) -> String {
 }
 
 fn hash_file(path: &Path) -> Option<[u8; 32]> {
-    let file = std::fs::File::open(path).ok()?;
-    if !file.metadata().ok()?.is_file() {
+    // Checked before opening: opening a FIFO blocks until someone writes to it.
+    if !std::fs::metadata(path).ok()?.is_file() {
         return None;
     }
+    let file = std::fs::File::open(path).ok()?;
     let mut h = blake3::Hasher::new();
     h.update_reader(file).ok()?;
     Some(*h.finalize().as_bytes())

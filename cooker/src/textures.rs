@@ -139,6 +139,12 @@ pub fn decode(image: &Image, dir: &Path) -> Result<image::RgbaImage, String> {
     let path = crate::cache::name_relative_to(dir, full);
     let path = Path::new(&path);
     let full = full.as_path();
+    // Only regular files: opening a FIFO blocks until someone writes to it, and a device such
+    // as /dev/zero never ends.
+    match std::fs::metadata(full) {
+        Ok(m) if !m.is_file() => return Err(format!("{} is not a regular file", path.display())),
+        _ => {}
+    }
     let reader = image::ImageReader::open(full).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => format!("file not found: {}", path.display()),
         _ => format!("cannot read {}: {e}", path.display()),
