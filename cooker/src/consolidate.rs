@@ -582,6 +582,43 @@ pub fn vertex_cache_cost(indices: &[u32], valence: &mut [u64]) -> u64 {
     cost
 }
 
+/// Triangles per chunk of a submesh that meshopt's vertex cache and overdraw optimisers see at
+/// once. Chunks are optimised independently (in parallel) and stay in order; both optimisers
+/// are local (a 16-entry cache, clusters of a few triangles), so cutting a big submesh into
+/// chunks this large barely changes the result. The size is fixed, so the output does not
+/// depend on the thread count.
+pub const OPTIMISE_CHUNK_TRIANGLES: usize = 1 << 18;
+
+/// Vertex cache (when `cache`) and overdraw optimisation of one chunk of triangles, on a
+/// compact local numbering of its vertices. `local` is scratch, one slot per mesh vertex, all
+/// [`NONE`]; it is left so.
+fn optimise_chunk(chunk: &mut [u32], positions: &[[f32; 3]], local: &mut [u32], cache: bool) {
+    let mut global: Vec<u32> = Vec::new();
+    for i in chunk.iter_mut() {
+        let slot = &mut local[*i as usize];
+        if *slot == NONE {
+            *slot = global.len() as u32;
+            global.push(*i);
+        }
+        *i = *slot;
+    }
+    for &g in &global {
+        local[g as usize] = NONE;
+    }
+    if cache {
+        meshopt::optimize_vertex_cache_in_place(chunk, global.len());
+    }
+    let local_positions: Vec<[f32; 3]> = global.iter().map(|&g| positions[g as usize]).collect();
+    if let Ok(adapter) =
+        meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&local_positions), 12, 0)
+    {
+        meshopt::optimize_overdraw_in_place(chunk, &adapter, 1.05);
+    }
+    for i in chunk.iter_mut() {
+        *i = global[*i as usize];
+    }
+}
+
 /// Step 5: meshopt vertex cache and overdraw (threshold 1.05) per submesh, then vertex fetch
 /// order: vertices renumbered in order of first use, which is what meshopt's
 /// `optimizeVertexFetchRemap` computes, applied here to each of the separate streams.
@@ -590,17 +627,18 @@ pub fn optimise(w: &mut Welded) {
     if n == 0 {
         return;
     }
-    let position_bytes = meshopt::typed_to_bytes(&w.positions);
+    let positions = &w.positions;
     let mut valence = vec![0u64; n];
     for &(_, first, count) in &w.submeshes {
         let range = &mut w.indices[first..first + count];
-        if vertex_cache_cost(range, &mut valence) <= MAX_VERTEX_CACHE_COST_PER_INDEX * count as u64
-        {
-            meshopt::optimize_vertex_cache_in_place(range, n);
-        }
-        if let Ok(adapter) = meshopt::VertexDataAdapter::new(position_bytes, 12, 0) {
-            meshopt::optimize_overdraw_in_place(range, &adapter, 1.05);
-        }
+        let cache = vertex_cache_cost(range, &mut valence)
+            <= MAX_VERTEX_CACHE_COST_PER_INDEX * count as u64;
+        range
+            .par_chunks_mut(3 * OPTIMISE_CHUNK_TRIANGLES)
+            .for_each_init(
+                || vec![NONE; n],
+                |local, chunk| optimise_chunk(chunk, positions, local, cache),
+            );
     }
     // Vertex fetch: number vertices in order of first use (every vertex is used).
     let mut remap = vec![NONE; n];
