@@ -13,10 +13,14 @@ pub fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<Cow<'a, str>> {
         message,
     };
     if bytes.starts_with(&[0x1f, 0x8b]) {
-        return Err(fail("file is gzip-compressed, not XML (unpack it first)".into()));
+        return Err(fail(
+            "file is gzip-compressed, not XML (unpack it first)".into(),
+        ));
     }
     if bytes.starts_with(b"version https://git-lfs") {
-        return Err(fail("file is a Git LFS pointer, not the COLLADA document".into()));
+        return Err(fail(
+            "file is a Git LFS pointer, not the COLLADA document".into(),
+        ));
     }
     if bytes.is_empty() {
         return Err(fail("file is empty".into()));
@@ -24,7 +28,13 @@ pub fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<Cow<'a, str>> {
     let utf16 = |le: bool, body: &[u8]| -> Result<Cow<'a, str>> {
         let units: Vec<u16> = body
             .chunks_exact(2)
-            .map(|c| if le { u16::from_le_bytes([c[0], c[1]]) } else { u16::from_be_bytes([c[0], c[1]]) })
+            .map(|c| {
+                if le {
+                    u16::from_le_bytes([c[0], c[1]])
+                } else {
+                    u16::from_be_bytes([c[0], c[1]])
+                }
+            })
             .collect();
         String::from_utf16(&units)
             .map(|s| Cow::Owned(strip_decl_encoding(s)))
@@ -48,9 +58,17 @@ pub fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<Cow<'a, str>> {
         Ok(s) => Ok(Cow::Borrowed(s)),
         Err(e) => {
             // Latin-1 files exist in the wild: decode bytes as code points, with a clear line.
-            let line = body[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+            let line = body[..e.valid_up_to()]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1;
             if body[..body.len().min(512)].contains(&0) {
-                return Err(CookError::Xml { file: path.to_path_buf(), line: line as u32, message: "binary data, not XML text".into() });
+                return Err(CookError::Xml {
+                    file: path.to_path_buf(),
+                    line: line as u32,
+                    message: "binary data, not XML text".into(),
+                });
             }
             Ok(Cow::Owned(body.iter().map(|&b| b as char).collect()))
         }
@@ -101,7 +119,13 @@ mod tests {
     #[test]
     fn refuses_gzip_and_lfs() {
         let p = Path::new("x.dae");
-        assert!(decode(p, &[0x1f, 0x8b, 8, 0]).unwrap_err().to_string().contains("gzip"));
-        assert!(decode(p, b"version https://git-lfs.github.com/spec/v1\n").unwrap_err().to_string().contains("LFS"));
+        assert!(decode(p, &[0x1f, 0x8b, 8, 0])
+            .unwrap_err()
+            .to_string()
+            .contains("gzip"));
+        assert!(decode(p, b"version https://git-lfs.github.com/spec/v1\n")
+            .unwrap_err()
+            .to_string()
+            .contains("LFS"));
     }
 }
