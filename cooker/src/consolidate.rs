@@ -384,16 +384,32 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
     let normals = part_normals(part);
     let mut remap = vec![NONE; part.positions.len()];
     let p = &part.positions;
-    for t in part.indices.chunks_exact(3) {
+    // In parallel: which triangles are kept, and each vertex's weld hash (the same values as
+    // computed one by one, so the weld itself is unchanged).
+    let keep: Vec<bool> = part
+        .indices
+        .par_chunks_exact(3)
+        .map(|t| !degenerate(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]))
+        .collect();
+    let keep_uv = out.uvs.is_some();
+    let hashes: Vec<u64> = (0..p.len())
+        .into_par_iter()
+        .map(|i| {
+            let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
+            let (key, len) = weld_key(p[i], normals[i], uv, keep_uv);
+            hash_words(&key[..len])
+        })
+        .collect();
+    for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
         let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
-        if degenerate(p[a], p[b], p[c]) {
+        if !kept {
             continue;
         }
         let mut tri = [0u32; 3];
         for (k, &i) in [a, b, c].iter().enumerate() {
             if remap[i] == NONE {
                 let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
-                remap[i] = insert_vertex(out, table, p[i], normals[i], uv);
+                remap[i] = insert_vertex(out, table, p[i], normals[i], uv, hashes[i]);
             }
             tri[k] = remap[i];
         }
@@ -405,33 +421,48 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
     }
 }
 
+/// The welded vertex's attributes (canonical zeros, non-finite UVs as 0), as bits: the
+/// words hashed (`len` of them: 8 with UVs, 6 without), and the attributes themselves.
+#[inline]
+fn weld_key(p: [f32; 3], n: [f32; 3], uv: [f32; 2], keep_uv: bool) -> ([u32; 8], usize) {
+    let (p, n, uv) = canonical(p, n, uv);
+    let mut key = [0u32; 8];
+    for i in 0..3 {
+        key[i] = p[i].to_bits();
+        key[3 + i] = n[i].to_bits();
+    }
+    if keep_uv {
+        key[6] = uv[0].to_bits();
+        key[7] = uv[1].to_bits();
+        (key, 8)
+    } else {
+        (key, 6)
+    }
+}
+
+#[inline]
+fn canonical(p: [f32; 3], n: [f32; 3], uv: [f32; 2]) -> ([f32; 3], [f32; 3], [f32; 2]) {
+    // Non-finite UVs would weld by bits but sample garbage; they become 0.
+    (
+        p.map(canon),
+        n.map(canon),
+        uv.map(|v| if v.is_finite() { canon(v) } else { 0.0 }),
+    )
+}
+
+/// Welds one vertex whose [`weld_key`] hashes to `hash`.
 fn insert_vertex(
     out: &mut Welded,
     table: &mut Table,
     p: [f32; 3],
     n: [f32; 3],
     uv: [f32; 2],
+    hash: u64,
 ) -> u32 {
-    let p = p.map(canon);
-    let n = n.map(canon);
-    // Non-finite UVs would weld by bits but sample garbage; they become 0.
-    let uv = uv.map(|v| if v.is_finite() { canon(v) } else { 0.0 });
-    let keep_uv = out.uvs.is_some();
-    let mut key = [0u32; 8];
-    for i in 0..3 {
-        key[i] = p[i].to_bits();
-        key[3 + i] = n[i].to_bits();
-    }
-    let len = if keep_uv {
-        key[6] = uv[0].to_bits();
-        key[7] = uv[1].to_bits();
-        8
-    } else {
-        6
-    };
+    let (p, n, uv) = canonical(p, n, uv);
     let bits3 = |v: [f32; 3]| v.map(f32::to_bits);
     let bits2 = |v: [f32; 2]| v.map(f32::to_bits);
-    let found = table.find(hash_words(&key[..len]), |id| {
+    let found = table.find(hash, |id| {
         let id = id as usize;
         bits3(out.positions[id]) == bits3(p)
             && bits3(out.normals[id]) == bits3(n)
