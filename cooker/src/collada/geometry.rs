@@ -102,9 +102,6 @@ pub const WORK_PER_CORNER: u64 = 64;
 /// costs a scan of the text up to it.)
 pub const MAX_WARNINGS: usize = 32;
 
-/// Polygons per chunk when a primitive of many triangles and quads is built in parallel.
-pub const PARALLEL_POLYGONS: usize = 1 << 16;
-
 /// Warnings collected during parallel work, reported in document order afterwards.
 type Warnings<'a, 'i> = Vec<(Node<'a, 'i>, String)>;
 
@@ -613,12 +610,8 @@ fn build_part<'a, 'i>(
                 ));
             }
             b.reserve(corners, corners);
-            if corners / 3 > PARALLEL_POLYGONS {
-                b.small_polygons(&p, None, corners / 3)?;
-            } else {
-                for t in 0..corners / 3 {
-                    b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
-                }
+            for t in 0..corners / 3 {
+                b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
             }
             corners / 3
         }
@@ -635,15 +628,7 @@ fn build_part<'a, 'i>(
             };
             b.reserve(corners, corners * 3 / 2 + 16);
             let mut first = 0usize;
-            // Quads and triangles only, all inside <p>: chunks in parallel (the same result).
-            if vcount.len() > PARALLEL_POLYGONS
-                && vcount.iter().all(|&n| n <= 4)
-                && vcount.iter().map(|&n| n as u64).sum::<u64>() <= corners as u64
-            {
-                b.small_polygons(&p, Some(&vcount), vcount.len())?;
-                first = vcount.iter().map(|&n| n as usize).sum();
-            }
-            for &n in vcount.iter().skip(if first > 0 { vcount.len() } else { 0 }) {
+            for &n in &vcount {
                 let n = n as usize;
                 if first + n > corners {
                     return Err(ctx.err(
@@ -734,9 +719,6 @@ struct Builder<'s, 'a, 'i> {
     sources: &'s [Source<'a, 'i>],
     /// Chosen when the first index list is seen.
     map: Option<VertexMap>,
-    /// When recording (a chunk of [`Builder::small_polygons`]): per vertex, the offset in `p`
-    /// of the corner that made it.
-    origins: Option<Vec<usize>>,
     part: Part,
     flip: bool,
     triangulator: Triangulator,
@@ -762,7 +744,6 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             layout,
             sources,
             map: None,
-            origins: None,
             part: Part {
                 material_symbol: prim.attribute("material").unwrap_or_default().to_string(),
                 positions: Vec::new(),
@@ -966,179 +947,9 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             Some(existing) => Ok(existing),
             None => {
                 self.push_vertex(p, base)?;
-                if let Some(o) = &mut self.origins {
-                    o.push(base);
-                }
                 Ok(next)
             }
         }
-    }
-
-    /// Adds `count` consecutive polygons of `p` from corner 0, of `sizes[k]` corners each (or
-    /// 3 without `sizes`), every size at most 4 and all inside `p` (so the triangulator, whose
-    /// budget is shared in order, is never used). Chunks of [`PARALLEL_POLYGONS`] are built
-    /// in parallel, each with its own vertex map, then merged in order through this builder's
-    /// map: the vertices, their numbering (first use), the triangles and the first error are
-    /// exactly those of adding the polygons one by one.
-    fn small_polygons(&mut self, p: &[u32], sizes: Option<&[u32]>, count: usize) -> Result<()> {
-        let size = |k: usize| sizes.map_or(3, |s| s.get(k).map_or(0, |&n| n as usize));
-        // (first polygon, first corner) of each chunk.
-        let mut chunks = Vec::new();
-        let mut corner = 0usize;
-        for k in 0..count {
-            if k % PARALLEL_POLYGONS == 0 {
-                chunks.push((k, corner));
-            }
-            corner += size(k);
-        }
-        let (ctx, prim, layout, sources) = (self.ctx, self.prim, self.layout, self.sources);
-        let built: Vec<Result<Builder>> = chunks
-            .par_iter()
-            .map(|&(k0, c0)| {
-                let k1 = (k0 + PARALLEL_POLYGONS).min(count);
-                let mut c = Builder::new(ctx, prim, layout, sources);
-                let corners = (k0..k1).map(size).sum::<usize>();
-                c.map = Some(VertexMap::new(&layout, sources, corners));
-                c.origins = Some(Vec::new());
-                c.reserve(corners, corners * 3 / 2);
-                let mut first = c0;
-                for k in k0..k1 {
-                    let n = size(k);
-                    c.polygon(p, first, &[n])?;
-                    first += n;
-                }
-                Ok(c)
-            })
-            .collect();
-        // The first error in order, as one by one.
-        let chunks: Vec<Builder> = built.into_iter().collect::<Result<_>>()?;
-        // The chunks' vertices, in order, are "items": the first item of each index tuple is
-        // its vertex, numbered in order of first use as one by one. Items are sharded by tuple
-        // so that each shard finds its repeats in parallel.
-        let mut offsets: Vec<usize> = Vec::new();
-        for (_, c) in layout.channels() {
-            if !offsets.contains(&c.offset) {
-                offsets.push(c.offset);
-            }
-        }
-        let mut key = KeyLayout {
-            offsets: [0; 3],
-            shifts: [0; 3],
-            n: offsets.len().min(3),
-        };
-        for (k, &o) in offsets.iter().take(3).enumerate() {
-            key.offsets[k] = o;
-        }
-        let mut starts = Vec::with_capacity(chunks.len());
-        let mut total = 0usize;
-        for c in &chunks {
-            starts.push(total);
-            total += c.origins.as_ref().map_or(0, Vec::len);
-        }
-        type Shards = Vec<Vec<(u128, u32)>>;
-        let sharded: Vec<Shards> = chunks
-            .par_iter()
-            .zip(starts.par_iter())
-            .map(|(c, &start)| {
-                let mut lists: Shards = vec![Vec::new(); SHARDS];
-                for (k, &base) in c.origins.iter().flatten().enumerate() {
-                    let tuple = key.wide(p, base);
-                    lists[shard_of(tuple)].push((tuple, (start + k) as u32));
-                }
-                lists
-            })
-            .collect();
-        let repeats: Vec<Vec<(u32, u32)>> = (0..SHARDS)
-            .into_par_iter()
-            .map(|s| {
-                let n: usize = sharded.iter().map(|l| l[s].len()).sum();
-                let mut first: FastMap<u128> =
-                    FastMap::with_capacity_and_hasher(n, Default::default());
-                let mut repeats = Vec::new();
-                for &(tuple, item) in sharded.iter().flat_map(|l| &l[s]) {
-                    match first.entry(tuple) {
-                        Entry::Occupied(e) => repeats.push((item, *e.get())),
-                        Entry::Vacant(e) => {
-                            e.insert(item);
-                        }
-                    }
-                }
-                repeats
-            })
-            .collect();
-        drop(sharded);
-        let mut rep: Vec<u32> = (0..total as u32).collect();
-        for &(item, r) in repeats.iter().flatten() {
-            rep[item as usize] = r;
-        }
-        drop(repeats);
-        // The first item of each tuple is a vertex: numbered in item order, chunk by chunk.
-        let fresh: Vec<u32> = chunks
-            .par_iter()
-            .zip(starts.par_iter())
-            .map(|(c, &start)| {
-                let n = c.origins.as_ref().map_or(0, Vec::len);
-                (start..start + n).filter(|&i| rep[i] as usize == i).count() as u32
-            })
-            .collect();
-        let mut bases = Vec::with_capacity(fresh.len());
-        let mut next = self.part.positions.len() as u32;
-        for f in &fresh {
-            bases.push(next);
-            next += f;
-        }
-        let id: Vec<u32> = chunks
-            .par_iter()
-            .zip(starts.par_iter().zip(bases.par_iter()))
-            .flat_map_iter(|(c, (&start, &base))| {
-                let n = c.origins.as_ref().map_or(0, Vec::len);
-                let mut next = base;
-                let rep = &rep;
-                (start..start + n).map(move |i| {
-                    if rep[i] as usize == i {
-                        next += 1;
-                        next - 1
-                    } else {
-                        0
-                    }
-                })
-            })
-            .collect();
-        let id: Vec<u32> = (0..total)
-            .into_par_iter()
-            .map(|i| id[rep[i] as usize])
-            .collect();
-        let kept = |c: &Builder, start: usize| {
-            let n = c.origins.as_ref().map_or(0, Vec::len);
-            let rep = &rep;
-            (0..n).filter(move |&k| rep[start + k] as usize == start + k)
-        };
-        let items = || chunks.par_iter().zip(starts.par_iter());
-        self.part.positions.par_extend(
-            items().flat_map_iter(|(c, &s)| kept(c, s).filter_map(|k| c.part.positions.get(k))),
-        );
-        if let Some(to) = &mut self.part.normals {
-            to.par_extend(items().flat_map_iter(|(c, &s)| {
-                let from = c.part.normals.as_deref().unwrap_or(&[]);
-                kept(c, s).filter_map(|k| from.get(k))
-            }));
-        }
-        if let Some(to) = &mut self.part.uvs {
-            to.par_extend(items().flat_map_iter(|(c, &s)| {
-                let from = c.part.uvs.as_deref().unwrap_or(&[]);
-                kept(c, s).filter_map(|k| from.get(k))
-            }));
-        }
-        let id = &id;
-        self.part
-            .indices
-            .par_extend(items().flat_map_iter(|(c, &s)| {
-                c.part
-                    .indices
-                    .iter()
-                    .map(move |&i| id.get(s + i as usize).copied().unwrap_or(0))
-            }));
-        Ok(())
     }
 
     fn push_vertex(&mut self, p: &[u32], base: usize) -> Result<()> {
@@ -1348,17 +1159,6 @@ impl VertexMap {
     }
 }
 
-/// Shards of [`Builder::small_polygons`].
-const SHARDS: usize = 16;
-
-/// The shard of an index tuple: top bits of a mix unlike [`KeyHasher`]'s, so a shard's map
-/// still sees well-spread hashes.
-#[inline]
-fn shard_of(tuple: u128) -> usize {
-    let lo = (tuple as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    (fmix64(lo ^ (tuple >> 64) as u64 ^ 0x2545_f491_4f6c_dd1d) >> 60) as usize % SHARDS
-}
-
 /// A fast hasher for packed index tuples (murmur3's 64-bit finaliser); not DoS-resistant,
 /// which a cooker of local files does not need.
 #[derive(Default)]
@@ -1548,65 +1348,6 @@ mod tests {
         assert_eq!(part.uvs, None);
         for n in face_normals(&part) {
             assert!(n[2] > 0.0, "counter-clockwise about +z");
-        }
-    }
-
-    #[test]
-    fn large_polylist_is_built_in_parallel_chunks_with_first_use_numbering() {
-        // A grid of quads larger than one chunk, normals per row (offset 1), UVs per position
-        // (offset 2), and a last triangle that reuses the first vertices.
-        let (w, h) = (300usize, 220usize);
-        assert!(w * h > PARALLEL_POLYGONS);
-        let mut pos = Vec::new();
-        let mut uv = Vec::new();
-        for j in 0..=h {
-            for i in 0..=w {
-                pos.extend([i as f32, j as f32, 0.0]);
-                uv.extend([i as f32, j as f32]);
-            }
-        }
-        let normals: Vec<f32> = (0..=h).flat_map(|_| [0.0, 0.0, 1.0]).collect();
-        let at = |i: usize, j: usize| j * (w + 1) + i;
-        let mut p = String::new();
-        for j in 0..h {
-            for i in 0..w {
-                for (a, b) in [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)] {
-                    p.push_str(&format!("{} {b} {} ", at(a, b), at(a, b)));
-                }
-            }
-        }
-        p.push_str("0 0 0 1 0 1 301 1 301");
-        let mut vcount = "4 ".repeat(w * h);
-        vcount.push('3');
-        let rest = format!(
-            "{}{}<polylist count=\"{}\">\n<input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/>\n\
-             <input semantic=\"NORMAL\" source=\"#n\" offset=\"1\"/>\n\
-             <input semantic=\"TEXCOORD\" source=\"#uv\" offset=\"2\"/>\n\
-             <vcount>{vcount}</vcount>\n<p>{p}</p>\n</polylist>\n",
-            source("n", &["X", "Y", "Z"], &normals),
-            source("uv", &["S", "T"], &uv),
-            w * h + 1
-        );
-        let part = one_part(&doc("", &geometry(&pos, &rest)));
-        assert_eq!(part.positions.len(), (w + 1) * (h + 1));
-        assert_eq!(part.indices.len(), 6 * w * h + 3);
-        assert!((area(&part) - (w * h) as f64 - 0.5).abs() < 1e-6);
-        // Vertices are numbered in order of first use, as one by one.
-        let mut seen = 0u32;
-        for &i in &part.indices {
-            assert!(i <= seen, "index {i} before {seen}");
-            if i == seen {
-                seen += 1;
-            }
-        }
-        // Each vertex keeps its own attributes.
-        let uvs = part.uvs.as_ref().unwrap();
-        assert_eq!(part.normals.as_ref().unwrap().len(), part.positions.len());
-        for (p, t) in part.positions.iter().zip(uvs) {
-            assert_eq!([p[0], 1.0 - p[1]], *t);
-        }
-        for n in face_normals(&part) {
-            assert!(n[2] > 0.0);
         }
     }
 
