@@ -206,7 +206,7 @@ impl FromStr for Technique {
 /// Why a frame could not be rendered.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    #[error("renderer {0} is not implemented yet (see issue 4); implemented: forward")]
+    #[error("renderer {0} is not implemented in this build")]
     NotImplemented(Technique),
     #[error(transparent)]
     Shader(#[from] ShaderError),
