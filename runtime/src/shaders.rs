@@ -379,6 +379,13 @@ impl ShaderLibrary {
         self.embedded.insert(name, source);
     }
 
+    /// Registers every `(name, source)` pair of a technique's `SHADERS` table.
+    pub fn register_all(&mut self, files: &[(&'static str, &'static str)]) {
+        for &(name, source) in files {
+            self.register(name, source);
+        }
+    }
+
     /// The folder files are read from, when not embedded.
     pub fn dir(&self) -> Option<&Path> {
         self.dir.as_deref()

@@ -250,6 +250,25 @@ pub(crate) fn record_transparent(
     profiler.end_stats(&mut pass, slot);
 }
 
+/// Every program of deferred or inferred lighting (they differ in their G-buffer defines and
+/// material pass), for every normal encoding.
+pub(crate) fn lighting_shader_keys(
+    gbuffer_defines: &dyn Fn(NormalEncoding) -> Vec<&'static str>,
+    material_file: &'static str,
+) -> Vec<ShaderKey> {
+    let mut keys = Vec::new();
+    for n in NormalEncoding::ALL {
+        keys.extend(gbuffer::keys_over(
+            "gbuffer.wgsl",
+            SurfaceVariant::NORMAL_MAP,
+            &gbuffer_defines(n),
+        ));
+        keys.push(light_volumes::shader_key(false, n));
+    }
+    keys.extend(gbuffer::keys_over(material_file, gbuffer::COLOUR_BITS, &[]));
+    keys
+}
+
 /// The keys of deferred and inferred lighting for draws of `variant`, every encoding.
 pub(crate) fn lighting_variant_keys(
     variant: SurfaceVariant,
@@ -307,13 +326,8 @@ impl DeferredLighting {
         height: u32,
         settings: &GBufferSettings,
     ) -> DeferredLighting {
-        for (name, src) in SHADERS {
-            shaders.register(name, src);
-        }
-        let (settings, warnings) = settings.resolved(&ctx.caps);
-        for w in warnings {
-            eprintln!("warning: deferred lighting: {w}");
-        }
+        shaders.register_all(SHADERS);
+        let settings = settings.resolved_for(&ctx.caps, "deferred lighting");
         let label = "deferred lighting";
         let normals = settings.normal_encoding;
         let gbuffer = SurfacePass::new(
@@ -383,21 +397,7 @@ impl DeferredLighting {
 
     /// Every program of the technique, for every normal encoding.
     pub fn shader_keys() -> Vec<ShaderKey> {
-        let mut keys = Vec::new();
-        for n in NormalEncoding::ALL {
-            keys.extend(gbuffer::keys_over(
-                "gbuffer.wgsl",
-                SurfaceVariant::NORMAL_MAP,
-                &gbuffer_defines(n),
-            ));
-            keys.push(light_volumes::shader_key(false, n));
-        }
-        keys.extend(gbuffer::keys_over(
-            "deferred_material.wgsl",
-            gbuffer::COLOUR_BITS,
-            &[],
-        ));
-        keys
+        lighting_shader_keys(&gbuffer_defines, "deferred_material.wgsl")
     }
 
     /// The programs draws of `variant` use (for every normal encoding), and the light pass.
@@ -525,19 +525,14 @@ impl Renderer for DeferredLighting {
             &self.hdr,
             &t.depth,
         );
-        self.resolve.record(
+        self.resolve.finish_frame(
             ctx,
             shaders,
-            &mut encoder,
+            encoder,
             &mut self.profiler,
             &self.hdr.view,
-            inputs.output,
-            inputs.output_format,
-        )?;
-        self.profiler.end_frame(&mut encoder);
-        ctx.queue.submit([encoder.finish()]);
-        self.profiler.after_submit();
-        Ok(self.profiler.collect(ctx, inputs.wait_for_timings))
+            inputs,
+        )
     }
 
     fn target_bytes(&self) -> u64 {

@@ -127,13 +127,8 @@ impl DeferredShading {
         height: u32,
         settings: &GBufferSettings,
     ) -> DeferredShading {
-        for (name, src) in SHADERS {
-            shaders.register(name, src);
-        }
-        let (settings, warnings) = settings.resolved(&ctx.caps);
-        for w in warnings {
-            eprintln!("warning: deferred shading: {w}");
-        }
+        shaders.register_all(SHADERS);
+        let settings = settings.resolved_for(&ctx.caps, "deferred shading");
         let normals = settings.normal_encoding;
         let gbuffer = SurfacePass::new(
             ctx,
@@ -331,19 +326,14 @@ impl Renderer for DeferredShading {
             self.transparent.draw(&mut pass, scene, frame.transparent());
             self.profiler.end_stats(&mut pass, slot);
         }
-        self.resolve.record(
+        self.resolve.finish_frame(
             ctx,
             shaders,
-            &mut encoder,
+            encoder,
             &mut self.profiler,
             &t.hdr.view,
-            inputs.output,
-            inputs.output_format,
-        )?;
-        self.profiler.end_frame(&mut encoder);
-        ctx.queue.submit([encoder.finish()]);
-        self.profiler.after_submit();
-        Ok(self.profiler.collect(ctx, inputs.wait_for_timings))
+            inputs,
+        )
     }
 
     fn target_bytes(&self) -> u64 {

@@ -61,9 +61,7 @@ impl Forward {
         width: u32,
         height: u32,
     ) -> Forward {
-        for (name, src) in SHADERS {
-            shaders.register(name, src);
-        }
+        shaders.register_all(SHADERS);
         let layout = ctx
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -224,19 +222,14 @@ impl Renderer for Forward {
             }
             self.profiler.end_stats(&mut pass, slot);
         }
-        self.resolve.record(
+        self.resolve.finish_frame(
             ctx,
             shaders,
-            &mut encoder,
+            encoder,
             &mut self.profiler,
             &self.targets.color.view,
-            inputs.output,
-            inputs.output_format,
-        )?;
-        self.profiler.end_frame(&mut encoder);
-        ctx.queue.submit([encoder.finish()]);
-        self.profiler.after_submit();
-        Ok(self.profiler.collect(ctx, inputs.wait_for_timings))
+            inputs,
+        )
     }
 
     fn target_bytes(&self) -> u64 {

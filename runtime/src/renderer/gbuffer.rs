@@ -299,6 +299,15 @@ impl GBufferSettings {
         (out, warnings)
     }
 
+    /// [`resolved`](Self::resolved), printing each fallback as a warning of `technique`.
+    pub fn resolved_for(&self, caps: &Capabilities, technique: &str) -> GBufferSettings {
+        let (settings, warnings) = self.resolved(caps);
+        for w in warnings {
+            eprintln!("warning: {technique}: {w}");
+        }
+        settings
+    }
+
     /// One line for reports.
     pub fn line(&self) -> String {
         format!(

@@ -150,13 +150,8 @@ impl InferredLighting {
         height: u32,
         settings: &GBufferSettings,
     ) -> InferredLighting {
-        for (name, src) in SHADERS {
-            shaders.register(name, src);
-        }
-        let (settings, warnings) = settings.resolved(&ctx.caps);
-        for w in warnings {
-            eprintln!("warning: inferred lighting: {w}");
-        }
+        shaders.register_all(SHADERS);
+        let settings = settings.resolved_for(&ctx.caps, "inferred lighting");
         let normals = settings.normal_encoding;
         let gbuffer = SurfacePass::new(
             ctx,
@@ -234,21 +229,7 @@ impl InferredLighting {
 
     /// Every program of the technique, for every normal encoding.
     pub fn shader_keys() -> Vec<ShaderKey> {
-        let mut keys = Vec::new();
-        for n in NormalEncoding::ALL {
-            keys.extend(gbuffer::keys_over(
-                "gbuffer.wgsl",
-                SurfaceVariant::NORMAL_MAP,
-                &gbuffer_defines(n),
-            ));
-            keys.push(light_volumes::shader_key(false, n));
-        }
-        keys.extend(gbuffer::keys_over(
-            "inferred_material.wgsl",
-            gbuffer::COLOUR_BITS,
-            &[],
-        ));
-        keys
+        deferred_lighting::lighting_shader_keys(&gbuffer_defines, "inferred_material.wgsl")
     }
 
     /// The programs draws of `variant` use (for every normal encoding), and the light pass.
@@ -386,19 +367,14 @@ impl Renderer for InferredLighting {
             &out.hdr,
             &out.depth,
         );
-        self.resolve.record(
+        self.resolve.finish_frame(
             ctx,
             shaders,
-            &mut encoder,
+            encoder,
             &mut self.profiler,
             &out.hdr.view,
-            inputs.output,
-            inputs.output_format,
-        )?;
-        self.profiler.end_frame(&mut encoder);
-        ctx.queue.submit([encoder.finish()]);
-        self.profiler.after_submit();
-        Ok(self.profiler.collect(ctx, inputs.wait_for_timings))
+            inputs,
+        )
     }
 
     fn target_bytes(&self) -> u64 {

@@ -12,6 +12,7 @@ use std::collections::HashMap;
 
 use crate::gpu::GpuContext;
 use crate::renderer::timing::{GpuProfiler, PassSlot};
+use crate::renderer::{FrameInputs, PassTiming, RenderError};
 use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary};
 
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -203,6 +204,31 @@ impl ResolvePass {
             .ok_or_else(|| ShaderError::Missing {
                 file: "resolve.wgsl".into(),
             })
+    }
+    /// The end of every technique's frame: the resolve pass from `hdr` into `inputs.output`,
+    /// then the profiler's end of frame, the submission and the pass timings.
+    pub fn finish_frame(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut ShaderLibrary,
+        mut encoder: wgpu::CommandEncoder,
+        profiler: &mut GpuProfiler,
+        hdr: &wgpu::TextureView,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<Vec<PassTiming>, RenderError> {
+        self.record(
+            ctx,
+            shaders,
+            &mut encoder,
+            profiler,
+            hdr,
+            inputs.output,
+            inputs.output_format,
+        )?;
+        profiler.end_frame(&mut encoder);
+        ctx.queue.submit([encoder.finish()]);
+        profiler.after_submit();
+        Ok(profiler.collect(ctx, inputs.wait_for_timings))
     }
 
     /// Records the pass from `hdr` into `output` (of `format`).
