@@ -119,50 +119,12 @@ impl View {
                 } else {
                     DEFAULT_YFOV_DEG.to_radians()
                 };
-                let f = 1.0 / (0.5 * yfov).tan();
                 match self.far.filter(|f| f.is_finite() && *f > n) {
                     // depth = n / −z
-                    None => Mat4::from_cols_array(&[
-                        f / aspect,
-                        0.0,
-                        0.0,
-                        0.0, //
-                        0.0,
-                        f,
-                        0.0,
-                        0.0, //
-                        0.0,
-                        0.0,
-                        0.0,
-                        -1.0, //
-                        0.0,
-                        0.0,
-                        n,
-                        0.0,
-                    ]),
-                    // depth = (A·z + B) / −z with depth(−n) = 1, depth(−far) = 0
-                    Some(far) => {
-                        let a = n / (far - n);
-                        let b = far * n / (far - n);
-                        Mat4::from_cols_array(&[
-                            f / aspect,
-                            0.0,
-                            0.0,
-                            0.0, //
-                            0.0,
-                            f,
-                            0.0,
-                            0.0, //
-                            0.0,
-                            0.0,
-                            a,
-                            -1.0, //
-                            0.0,
-                            0.0,
-                            b,
-                            0.0,
-                        ])
-                    }
+                    None => Mat4::perspective_infinite_reverse_rh(yfov, aspect, n),
+                    // depth = (A·z + B) / −z with depth(−n) = 1, depth(−far) = 0: glam's
+                    // right-handed projection with the planes swapped
+                    Some(far) => Mat4::perspective_rh(yfov, aspect, far, n),
                 }
             }
             Lens::Orthographic { half_height } => {
