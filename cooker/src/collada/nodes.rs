@@ -953,6 +953,17 @@ mod tests {
         warnings: Vec<String>,
     }
 
+    impl Lowered {
+        /// (name, parent) of every node, in order.
+        fn hierarchy(&self) -> Vec<(&str, u32)> {
+            self.scene
+                .nodes
+                .iter()
+                .map(|n| (n.name.as_str(), n.parent))
+                .collect()
+        }
+    }
+
     /// Lowers materials and the visual scene of a document with `asset` and `body`; the
     /// geometries are stand-ins named by the ids of the document's `<geometry>` elements.
     fn lower_doc(asset: &str, body: &str) -> Result<Lowered> {
@@ -1136,12 +1147,7 @@ mod tests {
             )
         );
         let out = lower_doc("", &body).unwrap();
-        let nodes: Vec<(&str, u32)> = out
-            .scene
-            .nodes
-            .iter()
-            .map(|n| (n.name.as_str(), n.parent))
-            .collect();
+        let nodes = out.hierarchy();
         assert_eq!(nodes, [("rig", NONE), ("rig#bind_shape", 0)]);
         assert_close(
             stack_matrix(&out.scene.nodes[1].ops),
@@ -1187,12 +1193,7 @@ mod tests {
             )
         );
         let out = lower_doc("", &body).unwrap();
-        let nodes: Vec<(&str, u32)> = out
-            .scene
-            .nodes
-            .iter()
-            .map(|n| (n.name.as_str(), n.parent))
-            .collect();
+        let nodes = out.hierarchy();
         assert_eq!(
             nodes,
             [
@@ -1222,12 +1223,7 @@ mod tests {
             )
         );
         let out = lower_doc("", &body).unwrap();
-        let nodes: Vec<(&str, u32)> = out
-            .scene
-            .nodes
-            .iter()
-            .map(|n| (n.name.as_str(), n.parent))
-            .collect();
+        let nodes = out.hierarchy();
         assert_eq!(nodes, [("top", NONE), ("below", 0), ("fractal", 0)]);
         assert_eq!(out.warnings.len(), 2, "{:?}", out.warnings);
         assert!(
