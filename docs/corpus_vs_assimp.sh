@@ -5,7 +5,7 @@
 #   docs/corpus_vs_assimp.sh [CORPUS_DIR] [COOKER_BIN]
 #
 # CORPUS_DIR defaults to ../shared/corpus beside the checkout; COOKER_BIN to
-# target/release/cooker (build it with `cargo build --release -p cooker`). Packs go to a
+# target/release/cooker (build it with `cargo build --release -p shadelab-cooker`). Packs go to a
 # temporary folder that is removed at the end. docs/CORPUS.md records the results.
 set -euo pipefail
 
@@ -74,5 +74,5 @@ if [[ $have_cooker == 1 ]]; then
     echo "cooker build ok: $cooker_ok"
     echo "both ok: $both; assimp only: $only_assimp; cooker only: $only_cooker"
 else
-    echo "cooker: not built ($cooker); run cargo build --release -p cooker"
+    echo "cooker: not built ($cooker); run cargo build --release -p shadelab-cooker"
 fi

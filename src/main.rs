@@ -14,8 +14,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
 use clap::Parser;
-use runtime::render::{self, RenderOptions};
-use runtime::renderer::Technique;
+use shadelab_runtime::render::{self, RenderOptions};
+use shadelab_runtime::renderer::Technique;
 
 #[derive(Parser)]
 #[command(
@@ -56,15 +56,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
     } else {
         cli.paths.clone()
     };
-    let options = cooker::build::Options {
+    let options = shadelab_cooker::build::Options {
         out_dir: cli.cache.clone(),
         ..Default::default()
     };
-    let log = |scene: &cooker::build::SceneReport| {
+    let log = |scene: &shadelab_cooker::build::SceneReport| {
         let what = match scene.status {
-            cooker::build::Status::Cooked => "cooked",
-            cooker::build::Status::Skipped => "cached",
-            cooker::build::Status::Failed => "FAILED",
+            shadelab_cooker::build::Status::Cooked => "cooked",
+            shadelab_cooker::build::Status::Skipped => "cached",
+            shadelab_cooker::build::Status::Failed => "FAILED",
         };
         eprintln!(
             "{what} {} ({}, {:.2} s)",
@@ -73,11 +73,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             scene.seconds
         );
     };
-    let report = cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
+    let report = shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
     let mut packs = Vec::new();
     for scene in &report.scenes {
         if let Some(pack) = &scene.pack {
-            if scene.status != cooker::build::Status::Failed {
+            if scene.status != shadelab_cooker::build::Status::Failed {
                 packs.push(pack.clone());
             }
         }
@@ -87,8 +87,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
     let failed = !report.success();
 
-    if !cli.headless && runtime::app::has_display() {
-        runtime::app::run(packs, Technique::Forward).context("running the player window")?;
+    if !cli.headless && shadelab_runtime::app::has_display() {
+        shadelab_runtime::app::run(packs, Technique::Forward).context("running the player window")?;
         return Ok(if failed {
             ExitCode::FAILURE
         } else {
@@ -104,7 +104,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
 
     let (width, height) = render::parse_size(&cli.size)?;
     std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
-    let ctx = runtime::gpu::GpuContext::headless().context("opening a GPU adapter")?;
+    let ctx = shadelab_runtime::gpu::GpuContext::headless().context("opening a GPU adapter")?;
     eprintln!("adapter: {}", ctx.describe());
 
     let mut csv = String::from(

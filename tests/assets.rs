@@ -5,8 +5,8 @@
 #[allow(dead_code)]
 mod make_assets;
 
-use cooker::build::cook_file;
-use cooker::settings::Settings;
+use shadelab_cooker::build::cook_file;
+use shadelab_cooker::settings::Settings;
 use shadelab_format::{features, LightKind, Pack, TextureFormat, NONE};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -48,7 +48,7 @@ fn committed_assets_are_what_the_generator_writes() {
         assert!(
             committed[name] == *bytes,
             "assets/{name} differs from what make_assets writes; run \
-             `cargo run --release -p cooker --example make_assets`"
+             `cargo run --release -p shadelab-cooker --example make_assets`"
         );
     }
     let total: usize = committed.values().map(Vec::len).sum();

@@ -13,14 +13,14 @@
 //! - the rest (hand-written conformance files, files without a `<scene>`, external references)
 //!   may do either, as long as the rule above holds.
 //!
-//! Each file cooks on its own thread through the library driver ([`cooker::build::cook_scene`])
+//! Each file cooks on its own thread through the library driver ([`shadelab_cooker::build::cook_scene`])
 //! under `catch_unwind`, watched for 10 s; files cook in parallel (a rayon pool of its own, so
 //! that the cooker's inner parallelism keeps the global pool). Packs go to temporary folders;
 //! the test checks that the corpus itself is left untouched. The table of outcomes is printed
 //! (`cargo test --release --test corpus -- --nocapture`); docs/CORPUS.md records it.
 
-use cooker::build::{cook_scene, Options, Status};
-use cooker::timings::Timings;
+use shadelab_cooker::build::{cook_scene, Options, Status};
+use shadelab_cooker::timings::Timings;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -5,13 +5,13 @@
 //!   seeds mutates small documents written here and a few small files of `../shared/corpus`
 //!   (read where they are): bit flips, byte insertions and deletions, chunk duplication,
 //!   numbers and attribute values replaced by huge, negative or NaN ones, truncation. Every
-//!   mutation is cooked in memory through the library ([`cooker::build::cook_bytes`]) on its own
+//!   mutation is cooked in memory through the library ([`shadelab_cooker::build::cook_bytes`]) on its own
 //!   thread, under `catch_unwind`, watched for [`WATCHDOG`]. It must give a pack that opens and
 //!   holds only in-range references, in-range index values and finite vertex data, or an error
 //!   that names the file.
 //! - **Pack mutation smoke** ([`pack_mutation_smoke`]): the bytes of valid cooked packs are
 //!   damaged; [`shadelab_format::access`] must refuse them, or the runtime's
-//!   [`runtime::pack::check_references`] must, or what is left must be in range when walked
+//!   [`shadelab_runtime::pack::check_references`] must, or what is left must be in range when walked
 //!   (index *values* are counted and reported, not required: the runtime documents that it
 //!   leaves them to the GPU's robust buffer access), and the runtime's CPU scene must build
 //!   from it without panicking.
@@ -22,9 +22,9 @@
 //! index that produced it, so it can be replayed. Run with
 //! `cargo test --release --test hostile -- --nocapture` to see the tallies.
 
-use cooker::build::cook_bytes;
-use cooker::settings::Settings;
-use cooker::timings::Timings;
+use shadelab_cooker::build::cook_bytes;
+use shadelab_cooker::settings::Settings;
+use shadelab_cooker::timings::Timings;
 use shadelab_format::{self as format, ArchivedIndexFormat, ArchivedPack, NONE};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -603,7 +603,7 @@ fn check_cooked(bytes: &[u8]) -> Result<(), String> {
     let bytes = aligned(bytes);
     format::verify_hash(&bytes).map_err(|e| format!("hash: {e}"))?;
     let pack = format::access(&bytes).map_err(|e| format!("access: {e}"))?;
-    runtime::pack::check_references(pack).map_err(|e| format!("check_references: {e}"))?;
+    shadelab_runtime::pack::check_references(pack).map_err(|e| format!("check_references: {e}"))?;
     let w = walk(pack);
     if !w.problems.is_empty() || w.bad_index_values > 0 || w.non_finite > 0 {
         return Err(format!(
@@ -981,12 +981,12 @@ fn pack_mutation_smoke() {
                 let Ok(pack) = format::access(&bytes) else {
                     return Ok(None);
                 };
-                if runtime::pack::check_references(pack).is_err() {
+                if shadelab_runtime::pack::check_references(pack).is_err() {
                     return Err(String::new());
                 }
                 let w = walk(pack);
                 // The runtime's CPU side must take whatever passed its checks.
-                let mut scene = runtime::scene::Scene::from_pack(pack);
+                let mut scene = shadelab_runtime::scene::Scene::from_pack(pack);
                 scene.update(0.75);
                 let _ = scene.view_or_default(0, 16.0 / 9.0);
                 let _ = scene.instance_bounds();
@@ -1479,7 +1479,7 @@ fn animation_resampling_is_bounded_across_the_document() {
         .map(|a| a.times.len() + a.values.len())
         .sum();
     assert!(
-        values <= 2 * cooker::collada::animation::ANIMATION_VALUES_BUDGET,
+        values <= 2 * shadelab_cooker::collada::animation::ANIMATION_VALUES_BUDGET,
         "{values}"
     );
     assert!(
@@ -1531,7 +1531,7 @@ fn an_animated_node_instanced_a_hundred_thousand_times() {
         .map(|a| a.times.len() + a.values.len())
         .sum();
     assert!(
-        values <= 2 * cooker::collada::animation::ANIMATION_VALUES_BUDGET,
+        values <= 2 * shadelab_cooker::collada::animation::ANIMATION_VALUES_BUDGET,
         "{values}"
     );
     assert!(
@@ -1609,7 +1609,7 @@ fn an_image_that_is_a_fifo_or_a_device_is_a_placeholder_not_a_hang() {
     let path = dae.clone();
     std::thread::spawn(move || {
         let _ = tx
-            .send(cooker::build::cook_file(&path, &Settings::default()).map_err(|e| e.to_string()));
+            .send(shadelab_cooker::build::cook_file(&path, &Settings::default()).map_err(|e| e.to_string()));
     });
     let pack = match rx.recv_timeout(WATCHDOG) {
         Ok(Ok(pack)) => pack,

@@ -8,13 +8,13 @@
 
 use std::path::{Path, PathBuf};
 
-use runtime::render::{render_pack_with, RenderOptions};
-use runtime::{GpuContext, PackFile, Technique};
+use shadelab_runtime::render::{render_pack_with, RenderOptions};
+use shadelab_runtime::{GpuContext, PackFile, Technique};
 use shadelab_format as format;
 
 fn cook_showroom(dir: &Path) -> PathBuf {
     let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-    let pack = cooker::build::cook_file(&dae, &cooker::settings::Settings::default())
+    let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
         .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
     let path = dir.join("showroom.pack");
     std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
@@ -69,7 +69,7 @@ fn bundled_scene_renders_finite_and_non_trivial_images() {
             colours.sort_unstable();
             colours.dedup();
             if colours.len() < 500 || mean < 10.0 || sd < 8.0 {
-                let p = runtime::reference::test_output_dir()
+                let p = shadelab_runtime::reference::test_output_dir()
                     .join(format!("showroom_{technique}_{camera}.actual.png"));
                 let _ = std::fs::create_dir_all(p.parent().unwrap());
                 let _ = r.image.save_png(&p);

@@ -1,6 +1,6 @@
 //! Issue 4: every technique of `Technique::ALL` computes SHADING.md's picture.
 //!
-//! - The analytic floor (runtime::reference) with point, spot, directional and ambient light,
+//! - The analytic floor (shadelab_runtime::reference) with point, spot, directional and ambient light,
 //!   at the origin, 100 km away and with a light 1 mm above the floor, against the float64
 //!   reference: forward, deferred shading and deferred lighting within mean ≤ 1 and p99 ≤ 2
 //!   steps of 8 bits; inferred lighting within the bounds its module doc states.
@@ -18,14 +18,14 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
-use runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
-use runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
-use runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
-use runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
-use runtime::scene::Scene;
-use runtime::shaders::ShaderLibrary;
-use runtime::{GpuContext, PackFile};
+use shadelab_runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
+use shadelab_runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
+use shadelab_runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use shadelab_runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
+use shadelab_runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
+use shadelab_runtime::scene::Scene;
+use shadelab_runtime::shaders::ShaderLibrary;
+use shadelab_runtime::{GpuContext, PackFile};
 use shadelab_format::{self as format, LightKind};
 
 const W: u32 = 320;
@@ -415,7 +415,7 @@ fn showroom() -> &'static (tempfile::TempDir, PathBuf) {
     static PACK: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     PACK.get_or_init(|| {
         let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-        let pack = cooker::build::cook_file(&dae, &cooker::settings::Settings::default())
+        let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
             .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("showroom.pack");

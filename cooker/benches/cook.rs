@@ -2,7 +2,7 @@
 //! peak memory, no-op re-cook time, and `assimp info` on the same file as the peer.
 //!
 //! ```text
-//! cargo bench -p cooker --bench cook
+//! cargo bench -p shadelab-cooker --bench cook
 //! ```
 //!
 //! It generates `target/bench-data/grid-N.dae` once (`cooker/examples/gen_grid.rs`, N = 1000 by

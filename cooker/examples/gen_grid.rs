@@ -2,7 +2,7 @@
 //! 100 MB) with positions, normals and UVs.
 //!
 //! ```text
-//! cargo run --release -p cooker --example gen_grid -- OUT.dae [N]
+//! cargo run --release -p shadelab-cooker --example gen_grid -- OUT.dae [N]
 //! ```
 //!
 //! The document is written the way exporters write large meshes: Z_UP, one `<polylist>` with a

@@ -2,7 +2,7 @@
 //! with their textures, generated procedurally.
 //!
 //! ```text
-//! cargo run --release -p cooker --example make_assets [-- OUT_DIR]
+//! cargo run --release -p shadelab-cooker --example make_assets [-- OUT_DIR]
 //! ```
 //!
 //! The output is deterministic (no clock, no randomness): running it again gives the same bytes,

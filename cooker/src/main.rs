@@ -1,9 +1,9 @@
-//! The `cooker` command line: `cooker build` (the [`cooker::build`] driver) and
-//! `cooker inspect` ([`cooker::inspect`]).
+//! The `cooker` command line: `cooker build` (the [`shadelab_cooker::build`] driver) and
+//! `cooker inspect` ([`shadelab_cooker::inspect`]).
 
 use clap::{Parser, Subcommand};
-use cooker::build::{self, Options, SceneReport, Status};
-use cooker::settings::{Settings, TextureQuality};
+use shadelab_cooker::build::{self, Options, SceneReport, Status};
+use shadelab_cooker::settings::{Settings, TextureQuality};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -188,11 +188,11 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
-    let summary = cooker::inspect::inspect(&args.pack)?;
+    let summary = shadelab_cooker::inspect::inspect(&args.pack)?;
     if args.json {
         out(&format!("{}\n", serde_json::to_string_pretty(&summary)?));
     } else {
-        out(&cooker::inspect::human(
+        out(&shadelab_cooker::inspect::human(
             &summary,
             &args.pack.display().to_string(),
         ));

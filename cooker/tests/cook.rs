@@ -3,8 +3,8 @@
 mod common;
 
 use common::{cube_dae, png, write, Look};
-use cooker::build::cook_file;
-use cooker::settings::Settings;
+use shadelab_cooker::build::cook_file;
+use shadelab_cooker::settings::Settings;
 use shadelab_format::{features, Aabb, IndexFormat, Pack, TextureFormat};
 use std::path::Path;
 

@@ -3,9 +3,9 @@
 //! bound: every input gives a pack that validates, or an error that names the file.
 #![no_main]
 
-use cooker::build::cook_bytes;
-use cooker::settings::Settings;
-use cooker::timings::Timings;
+use shadelab_cooker::build::cook_bytes;
+use shadelab_cooker::settings::Settings;
+use shadelab_cooker::timings::Timings;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 

@@ -14,7 +14,7 @@ use std::process::Command;
 pub enum CookError {
     #[error("{0}: no such file or folder")]
     Missing(PathBuf),
-    #[error("cannot find the `cooker` executable next to {exe} or on PATH; build it with `cargo build --release -p cooker`, or cook by hand: cooker build {input} --out cache/")]
+    #[error("cannot find the `cooker` executable next to {exe} or on PATH; build it with `cargo build --release -p shadelab-cooker`, or cook by hand: cooker build {input} --out cache/")]
     NoCooker { exe: String, input: String },
     #[error("running {cooker}: {cause}")]
     Run {

@@ -12,9 +12,9 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use runtime::render::{self, RenderOptions};
-use runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
-use runtime::renderer::{GBufferSettings, Technique};
+use shadelab_runtime::render::{self, RenderOptions};
+use shadelab_runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use shadelab_runtime::renderer::{GBufferSettings, Technique};
 
 #[derive(Parser)]
 #[command(
@@ -135,12 +135,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         None => {
-            if !runtime::app::has_display() {
+            if !shadelab_runtime::app::has_display() {
                 // Say so before cooking anything.
-                anyhow::bail!("{}", runtime::app::NO_DISPLAY);
+                anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
-            let packs = runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
-            runtime::app::run(packs, cli.renderer)?;
+            let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
+            shadelab_runtime::app::run(packs, cli.renderer)?;
             Ok(())
         }
     }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use runtime::reference::FlatScene;
+use shadelab_runtime::reference::FlatScene;
 
 const PLAYER: &str = env!("CARGO_BIN_EXE_player");
 
