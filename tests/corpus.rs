@@ -19,9 +19,9 @@
 //! the test checks that the corpus itself is left untouched. The table of outcomes is printed
 //! (`cargo test --release --test corpus -- --nocapture`); docs/CORPUS.md records it.
 
+use rayon::prelude::*;
 use shadelab_cooker::build::{cook_scene, Options, Status};
 use shadelab_cooker::timings::Timings;
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;

@@ -1608,8 +1608,10 @@ fn an_image_that_is_a_fifo_or_a_device_is_a_placeholder_not_a_hang() {
     let (tx, rx) = mpsc::channel();
     let path = dae.clone();
     std::thread::spawn(move || {
-        let _ = tx
-            .send(shadelab_cooker::build::cook_file(&path, &Settings::default()).map_err(|e| e.to_string()));
+        let _ = tx.send(
+            shadelab_cooker::build::cook_file(&path, &Settings::default())
+                .map_err(|e| e.to_string()),
+        );
     });
     let pack = match rx.recv_timeout(WATCHDOG) {
         Ok(Ok(pack)) => pack,

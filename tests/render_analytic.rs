@@ -2,7 +2,7 @@
 //! cooker library, rendered by the player's headless path (what `player render` runs) with
 //! every implemented exact technique (`Technique::is_exact`; inferred lighting's own bounds
 //! are tested in tests/render_techniques.rs), and compared with the float64 evaluation of SHADING.md
-//! (`shadelab_runtime::reference`): mean absolute error at most 1 step of 8 bits, 99th percentile at
+//! (`shadelab_testkit::reference`): mean absolute error at most 1 step of 8 bits, 99th percentile at
 //! most 2 steps. On failure, `<name>.actual.png`, `.expected.png` and `.difference.png` are
 //! written under target/test-output/.
 //!
@@ -11,10 +11,11 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
-use shadelab_runtime::reference::{assert_close, shading_radius, FlatScene, RefLight};
+use shadelab_format as format;
 use shadelab_runtime::render::{render_to_file, RenderOptions};
 use shadelab_runtime::{PackFile, Technique};
-use shadelab_format as format;
+use shadelab_testkit::reference::{shading_radius, NORMAL_MAP_FILE};
+use shadelab_testkit::{assert_close, FlatScene, RefLight};
 
 const W: u32 = 320;
 const H: u32 = 180;
@@ -24,11 +25,11 @@ fn cook(dir: &Path, name: &str, scene: &FlatScene) -> PathBuf {
     let dae = dir.join(format!("{name}.dae"));
     std::fs::write(&dae, scene.to_dae()).unwrap();
     if let Some(img) = scene.normal_map_image() {
-        img.save_png(&dir.join(shadelab_runtime::reference::NORMAL_MAP_FILE))
-            .unwrap();
+        img.save_png(&dir.join(NORMAL_MAP_FILE)).unwrap();
     }
-    let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+    let pack =
+        shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
     let path = dir.join(format!("{name}.pack"));
     std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
     path

@@ -8,14 +8,15 @@
 
 use std::path::{Path, PathBuf};
 
+use shadelab_format as format;
 use shadelab_runtime::render::{render_pack_with, RenderOptions};
 use shadelab_runtime::{GpuContext, PackFile, Technique};
-use shadelab_format as format;
 
 fn cook_showroom(dir: &Path) -> PathBuf {
     let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-    let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+    let pack =
+        shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
     let path = dir.join("showroom.pack");
     std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
     path
@@ -69,7 +70,7 @@ fn bundled_scene_renders_finite_and_non_trivial_images() {
             colours.sort_unstable();
             colours.dedup();
             if colours.len() < 500 || mean < 10.0 || sd < 8.0 {
-                let p = shadelab_runtime::reference::test_output_dir()
+                let p = shadelab_testkit::test_output_dir()
                     .join(format!("showroom_{technique}_{camera}.actual.png"));
                 let _ = std::fs::create_dir_all(p.parent().unwrap());
                 let _ = r.image.save_png(&p);

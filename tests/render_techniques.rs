@@ -1,6 +1,6 @@
 //! Issue 4: every technique of `Technique::ALL` computes SHADING.md's picture.
 //!
-//! - The analytic floor (shadelab_runtime::reference) with point, spot, directional and ambient light,
+//! - The analytic floor (shadelab_testkit::reference) with point, spot, directional and ambient light,
 //!   at the origin, 100 km away and with a light 1 mm above the floor, against the float64
 //!   reference: forward, deferred shading and deferred lighting within mean ≤ 1 and p99 ≤ 2
 //!   steps of 8 bits; inferred lighting within the bounds its module doc states.
@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use shadelab_runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
+use shadelab_format::{self as format, LightKind};
+use shadelab_runtime::image::{compare, psnr, ssim, Image};
 use shadelab_runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
 use shadelab_runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
 use shadelab_runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
@@ -26,7 +27,7 @@ use shadelab_runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Techniq
 use shadelab_runtime::scene::Scene;
 use shadelab_runtime::shaders::ShaderLibrary;
 use shadelab_runtime::{GpuContext, PackFile};
-use shadelab_format::{self as format, LightKind};
+use shadelab_testkit::{write_failure_images, FlatScene, RefLight};
 
 const W: u32 = 320;
 const H: u32 = 180;
@@ -337,69 +338,6 @@ fn a_thousand_small_lights_match_forward_shading() {
     }
 }
 
-/// Mean SSIM of the luma (Rec. 601 weights on the 8-bit values) over 8 × 8 windows with a
-/// stride of 4, with the usual constants (k1 = 0.01, k2 = 0.03, L = 255).
-fn ssim(a: &Image, b: &Image) -> f64 {
-    assert_eq!((a.width, a.height), (b.width, b.height));
-    let luma = |img: &Image| -> Vec<f64> {
-        img.rgba
-            .chunks_exact(4)
-            .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
-            .collect()
-    };
-    let (la, lb) = (luma(a), luma(b));
-    let (w, h) = (a.width as usize, a.height as usize);
-    let (c1, c2) = ((0.01f64 * 255.0).powi(2), (0.03f64 * 255.0).powi(2));
-    let (mut sum, mut count) = (0.0, 0usize);
-    for y0 in (0..h.saturating_sub(7)).step_by(4) {
-        for x0 in (0..w.saturating_sub(7)).step_by(4) {
-            let (mut ma, mut mb) = (0.0, 0.0);
-            for y in y0..y0 + 8 {
-                for x in x0..x0 + 8 {
-                    ma += la[y * w + x];
-                    mb += lb[y * w + x];
-                }
-            }
-            ma /= 64.0;
-            mb /= 64.0;
-            let (mut va, mut vb, mut cov) = (0.0, 0.0, 0.0);
-            for y in y0..y0 + 8 {
-                for x in x0..x0 + 8 {
-                    let (da, db) = (la[y * w + x] - ma, lb[y * w + x] - mb);
-                    va += da * da;
-                    vb += db * db;
-                    cov += da * db;
-                }
-            }
-            va /= 63.0;
-            vb /= 63.0;
-            cov /= 63.0;
-            sum += ((2.0 * ma * mb + c1) * (2.0 * cov + c2))
-                / ((ma * ma + mb * mb + c1) * (va + vb + c2));
-            count += 1;
-        }
-    }
-    sum / count.max(1) as f64
-}
-
-/// PSNR of the RGB channels in dB (infinite for identical images).
-fn psnr(a: &Image, b: &Image) -> f64 {
-    let (mut se, mut n) = (0.0, 0usize);
-    for (p, q) in a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)) {
-        for k in 0..3 {
-            let d = p[k] as f64 - q[k] as f64;
-            se += d * d;
-            n += 1;
-        }
-    }
-    let mse = se / n.max(1) as f64;
-    if mse == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0 * 255.0 / mse).log10()
-    }
-}
-
 /// Least PSNR (dB) and SSIM against forward shading on the normal-mapped showroom.
 fn showroom_bounds(t: Technique) -> (f64, f64) {
     match t {
@@ -415,8 +353,11 @@ fn showroom() -> &'static (tempfile::TempDir, PathBuf) {
     static PACK: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     PACK.get_or_init(|| {
         let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-        let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+        let pack = shadelab_cooker::build::cook_file(
+            &dae,
+            &shadelab_cooker::settings::Settings::default(),
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("showroom.pack");
         std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();

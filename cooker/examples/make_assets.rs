@@ -24,8 +24,10 @@
 //!   instance, 64 small coloured point lights on a rig that rotates; two cameras.
 
 use image::{Rgb, RgbImage};
+use shadelab_testkit::collada::{
+    Asset, Binding, Bump, Camera, Document, Effect, FloatStyle, Fov, Input, LightKind, Value,
+};
 use std::f32::consts::PI;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn main() {
@@ -446,180 +448,117 @@ fn circle_outline(n: usize, r: f32) -> Vec<[f32; 2]> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// COLLADA text
+// COLLADA text, through the test kit's writer
+// ---------------------------------------------------------------------------------------------
 // ---------------------------------------------------------------------------------------------
 
-/// A float as exporters print it: at most 6 decimals, no trailing zeros, no "-0".
-fn f(x: f32) -> String {
-    let s = format!("{:.6}", x);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    match s {
-        "-0" | "" => "0".to_string(),
-        _ => s.to_string(),
-    }
-}
-
-fn join<T>(items: impl IntoIterator<Item = T>, fmt: impl Fn(T) -> String) -> String {
-    let v: Vec<String> = items.into_iter().map(fmt).collect();
-    v.join(" ")
-}
-
-fn floats(v: &[f32]) -> String {
-    join(v.iter().copied(), f)
-}
-
-fn header(out: &mut String, up_axis: &str, title: &str) {
-    let _ = write!(
-        out,
-        r#"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset>
-    <contributor>
-      <author>shadelab</author>
-      <authoring_tool>shadelab make_assets (cooker/examples/make_assets.rs)</authoring_tool>
-      <comments>{title}</comments>
-    </contributor>
-    <created>2024-01-01T00:00:00Z</created>
-    <modified>2024-01-01T00:00:00Z</modified>
-    <unit name="meter" meter="1"/>
-    <up_axis>{up_axis}</up_axis>
-  </asset>
-"#
+/// A new document in the bundled assets' layout: exporter floats, `<mesh>` children at the
+/// mesh's level, the contributor and fixed dates (so the bytes do not change).
+fn document(up_axis: &'static str, title: &str) -> Document<Vec<u8>> {
+    let mut d = Document::in_memory(
+        FloatStyle::Exporter,
+        &Asset {
+            author: Some("shadelab"),
+            authoring_tool: Some("shadelab make_assets (cooker/examples/make_assets.rs)"),
+            comments: Some(title),
+            date: Some("2024-01-01T00:00:00Z"),
+            ..Asset::metres(up_axis)
+        },
     );
+    d.flat_mesh = true;
+    d
 }
 
-/// A `<source>` with a float array and an accessor of the given params.
-fn source(out: &mut String, id: &str, values: &[f32], params: &[&str]) {
-    let stride = params.len();
-    let _ = writeln!(out, r#"      <source id="{id}">"#);
-    let _ = writeln!(
-        out,
-        r#"        <float_array id="{id}-array" count="{}">{}</float_array>"#,
-        values.len(),
-        floats(values)
-    );
-    let _ = writeln!(out, "        <technique_common>");
-    let _ = writeln!(
-        out,
-        r##"          <accessor source="#{id}-array" count="{}" stride="{stride}">"##,
-        values.len() / stride
-    );
-    for p in params {
-        let _ = writeln!(out, r#"            <param name="{p}" type="float"/>"#);
-    }
-    let _ = writeln!(out, "          </accessor>");
-    let _ = writeln!(out, "        </technique_common>");
-    let _ = writeln!(out, "      </source>");
+fn flat(v: &[V3]) -> Vec<f32> {
+    v.iter().flatten().copied().collect()
 }
 
 /// A `<geometry>` with one `<polylist>` of material `symbol`, as OpenCOLLADA and Blender write
 /// it: VERTEX, NORMAL and TEXCOORD at offsets 0, 1, 2, each with its own index stream.
-fn polylist_geometry(out: &mut String, id: &str, mesh: &Mesh, symbol: &str) {
-    let _ = writeln!(out, r#"    <geometry id="{id}" name="{id}">"#);
-    let _ = writeln!(out, "      <mesh>");
-    let flat = |v: &[V3]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    source(
-        out,
-        &format!("{id}-positions"),
-        &flat(&mesh.positions),
-        &["X", "Y", "Z"],
+fn polylist_geometry(d: &mut Doc, id: &str, mesh: &Mesh, symbol: &str) {
+    let (positions, normals, map) = (
+        format!("{id}-positions"),
+        format!("{id}-normals"),
+        format!("{id}-map-0"),
     );
-    source(
-        out,
-        &format!("{id}-normals"),
-        &flat(&mesh.normals),
-        &["X", "Y", "Z"],
-    );
+    let vertices = format!("{id}-vertices");
     let uvs: Vec<f32> = mesh.uvs.iter().flatten().copied().collect();
-    source(out, &format!("{id}-map-0"), &uvs, &["S", "T"]);
-    let _ = writeln!(out, r#"      <vertices id="{id}-vertices">"#);
-    let _ = writeln!(
-        out,
-        r##"        <input semantic="POSITION" source="#{id}-positions"/>"##
+    d.geometry(id, id)
+        .source(&positions, &flat(&mesh.positions), XYZ)
+        .source(&normals, &flat(&mesh.normals), XYZ)
+        .source(&map, &uvs, &["S", "T"])
+        .vertices(&vertices, &positions)
+        .primitive(
+            "polylist",
+            symbol,
+            mesh.polygons.len(),
+            &[
+                Input::new("VERTEX", &vertices, 0),
+                Input::new("NORMAL", &normals, 1),
+                Input::new("TEXCOORD", &map, 2).set(0),
+            ],
+        )
+        .indices("vcount", mesh.polygons.iter().map(Vec::len))
+        .indices(
+            "p",
+            mesh.polygons
+                .iter()
+                .flatten()
+                .flat_map(|&(a, b, c)| [a, b, c]),
+        )
+        .end()
+        .end_geometry();
+}
+
+/// A `<geometry>` with one `<triangles>` of material `symbol` over positions and normals, the
+/// NORMAL input at `normal_offset` (0: shared with VERTEX; 1: its own index stream).
+fn triangles_geometry(
+    d: &mut Doc,
+    id: &str,
+    (positions, normals): (&[f32], &[f32]),
+    symbol: &str,
+    normal_offset: u32,
+    p: &[usize],
+) {
+    let (pos_id, nrm_id, vertices) = (
+        format!("{id}-positions"),
+        format!("{id}-normals"),
+        format!("{id}-vertices"),
     );
-    let _ = writeln!(out, "      </vertices>");
-    {
-        let polygons = &mesh.polygons;
-        let _ = writeln!(
-            out,
-            r#"      <polylist material="{symbol}" count="{}">"#,
-            polygons.len()
-        );
-        let _ = writeln!(
-            out,
-            r##"        <input semantic="VERTEX" source="#{id}-vertices" offset="0"/>"##
-        );
-        let _ = writeln!(
-            out,
-            r##"        <input semantic="NORMAL" source="#{id}-normals" offset="1"/>"##
-        );
-        let _ = writeln!(
-            out,
-            r##"        <input semantic="TEXCOORD" source="#{id}-map-0" offset="2" set="0"/>"##
-        );
-        let _ = writeln!(
-            out,
-            "        <vcount>{}</vcount>",
-            join(polygons.iter(), |p| p.len().to_string())
-        );
-        let p = join(polygons.iter().flatten(), |(a, b, c)| {
-            format!("{a} {b} {c}")
-        });
-        let _ = writeln!(out, "        <p>{p}</p>");
-        let _ = writeln!(out, "      </polylist>");
-    }
-    let _ = writeln!(out, "      </mesh>");
-    let _ = writeln!(out, "    </geometry>");
+    let stride = 1 + normal_offset as usize;
+    d.geometry(id, id)
+        .source(&pos_id, positions, XYZ)
+        .source(&nrm_id, normals, XYZ)
+        .vertices(&vertices, &pos_id)
+        .primitive(
+            "triangles",
+            symbol,
+            p.len() / stride / 3,
+            &[
+                Input::new("VERTEX", &vertices, 0),
+                Input::new("NORMAL", &nrm_id, normal_offset),
+            ],
+        )
+        .indices("p", p)
+        .end()
+        .end_geometry();
 }
 
-/// An image in `library_images`.
-fn image(out: &mut String, id: &str, uri: &str) {
-    let _ = writeln!(out, r#"    <image id="{id}" name="{id}">"#);
-    let _ = writeln!(out, "      <init_from>{uri}</init_from>");
-    let _ = writeln!(out, "    </image>");
-}
+const XYZ: &[&str] = &["X", "Y", "Z"];
 
-/// The surface/sampler2D pair of `newparam`s for an image, named `<image>-surface` and
-/// `<image>-sampler` as FCollada names them.
-fn sampler_params(out: &mut String, image: &str) {
-    let _ = write!(
-        out,
-        r#"        <newparam sid="{image}-surface">
-          <surface type="2D">
-            <init_from>{image}</init_from>
-            <format>A8R8G8B8</format>
-          </surface>
-        </newparam>
-        <newparam sid="{image}-sampler">
-          <sampler2D>
-            <source>{image}-surface</source>
-            <wrap_s>WRAP</wrap_s>
-            <wrap_t>WRAP</wrap_t>
-            <minfilter>LINEAR_MIPMAP_LINEAR</minfilter>
-            <magfilter>LINEAR</magfilter>
-          </sampler2D>
-        </newparam>
-"#
-    );
-}
+type Doc = Document<Vec<u8>>;
 
-enum Value<'a> {
-    Color([f32; 4]),
-    Texture(&'a str),
-}
-
-fn value(v: &Value) -> String {
-    match v {
-        Value::Color(c) => format!("<color>{}</color>", floats(c)),
-        Value::Texture(image) => {
-            format!(r#"<texture texture="{image}-sampler" texcoord="CHANNEL1"/>"#)
-        }
+/// A texture of an image's sampler on UV channel CHANNEL1 (bound to TEXCOORD set 0).
+fn tex(image: &str) -> Value<'_> {
+    Value::Texture {
+        image,
+        texcoord: "CHANNEL1",
     }
 }
 
 /// Where a normal map is declared (both are read by the cooker's extension path).
 #[derive(Clone, Copy)]
-enum Bump<'a> {
+enum NormalMap<'a> {
     None,
     /// `<technique profile="FCOLLADA"><bump bumptype="NORMALMAP">` (ColladaMaya, ColladaMax).
     Fcollada(&'a str),
@@ -627,262 +566,110 @@ enum Bump<'a> {
     OpenCollada(&'a str),
 }
 
-struct Effect<'a> {
+/// A material as the scenes declare it; [`write_effect`] writes it the way exporters do.
+struct Surface<'a> {
     id: &'a str,
     /// "lambert", "phong" or "blinn".
     model: &'a str,
     diffuse: Value<'a>,
     specular: Option<Value<'a>>,
     shininess: f32,
-    bump: Bump<'a>,
+    normal_map: NormalMap<'a>,
     /// `<transparent opaque="A_ONE">` colour alpha (1 = opaque).
     alpha: f32,
 }
 
-fn effect(out: &mut String, e: &Effect) {
-    let _ = writeln!(out, r#"    <effect id="{}-fx">"#, e.id);
-    let _ = writeln!(out, "      <profile_COMMON>");
-    let mut images: Vec<&str> = Vec::new();
-    for v in [Some(&e.diffuse), e.specular.as_ref()]
+/// The effect `{id}-fx` of a surface with every term an exporter writes: black emission,
+/// ambient and reflective, A_ONE transparency; lambert without specular and shininess.
+fn write_effect(d: &mut Doc, s: &Surface) {
+    let id = format!("{}-fx", s.id);
+    let mut e = Effect::new(&id, s.model);
+    for v in [Some(&s.diffuse), s.specular.as_ref()]
         .into_iter()
         .flatten()
     {
-        if let Value::Texture(i) = v {
-            images.push(i);
+        if let Value::Texture { image, .. } = v {
+            e.samplers.push(image);
         }
     }
-    if let Bump::Fcollada(i) | Bump::OpenCollada(i) = e.bump {
-        images.push(i);
+    let black = Value::Color([0.0, 0.0, 0.0, 1.0]);
+    e.emission = Some(black);
+    e.ambient = Some(black);
+    e.diffuse = Some(s.diffuse);
+    if s.model != "lambert" {
+        e.specular = s.specular;
+        e.shininess = Some(s.shininess);
     }
-    for i in images {
-        sampler_params(out, i);
+    e.reflective = Some(black);
+    e.reflectivity = Some(0.0);
+    e.transparent = Some(("A_ONE", Value::Color([1.0, 1.0, 1.0, s.alpha])));
+    e.transparency = Some(1.0);
+    e.bump = match s.normal_map {
+        NormalMap::None => Bump::None,
+        NormalMap::Fcollada(image) => Bump::Fcollada {
+            image,
+            texcoord: "CHANNEL1",
+        },
+        NormalMap::OpenCollada(image) => Bump::OpenCollada {
+            image,
+            texcoord: "CHANNEL1",
+        },
+    };
+    if let Bump::Fcollada { image, .. } | Bump::OpenCollada { image, .. } = e.bump {
+        e.samplers.push(image);
     }
-    let _ = writeln!(out, r#"        <technique sid="common">"#);
-    let _ = writeln!(out, "          <{}>", e.model);
-    let _ = writeln!(
-        out,
-        "            <emission><color>0 0 0 1</color></emission>"
-    );
-    let _ = writeln!(out, "            <ambient><color>0 0 0 1</color></ambient>");
-    let _ = writeln!(out, "            <diffuse>{}</diffuse>", value(&e.diffuse));
-    if e.model != "lambert" {
-        if let Some(s) = &e.specular {
-            let _ = writeln!(out, "            <specular>{}</specular>", value(s));
-        }
-        let _ = writeln!(
-            out,
-            "            <shininess><float>{}</float></shininess>",
-            f(e.shininess)
-        );
-    }
-    let _ = writeln!(
-        out,
-        "            <reflective><color>0 0 0 1</color></reflective>"
-    );
-    let _ = writeln!(
-        out,
-        "            <reflectivity><float>0</float></reflectivity>"
-    );
-    let _ = writeln!(
-        out,
-        r#"            <transparent opaque="A_ONE"><color>1 1 1 {}</color></transparent>"#,
-        f(e.alpha)
-    );
-    let _ = writeln!(
-        out,
-        "            <transparency><float>1</float></transparency>"
-    );
-    let _ = writeln!(out, "          </{}>", e.model);
-    match e.bump {
-        Bump::None => {}
-        Bump::Fcollada(i) => {
-            let _ = write!(
-                out,
-                r#"          <extra>
-            <technique profile="FCOLLADA">
-              <bump bumptype="NORMALMAP">
-                <texture texture="{i}-sampler" texcoord="CHANNEL1"/>
-              </bump>
-            </technique>
-          </extra>
-"#
-            );
-        }
-        Bump::OpenCollada(i) => {
-            let _ = write!(
-                out,
-                r#"          <extra>
-            <technique profile="OpenCOLLADA3dsMax">
-              <bump>
-                <texture texture="{i}-sampler" texcoord="CHANNEL1"/>
-              </bump>
-            </technique>
-          </extra>
-"#
-            );
-        }
-    }
-    let _ = writeln!(out, "        </technique>");
-    let _ = writeln!(out, "      </profile_COMMON>");
-    let _ = writeln!(out, "    </effect>");
+    d.effect(&e);
 }
 
-fn materials(out: &mut String, ids: &[&str]) {
-    let _ = writeln!(out, "  <library_materials>");
-    for id in ids {
-        let _ = writeln!(out, r#"    <material id="{id}" name="{id}">"#);
-        let _ = writeln!(out, r##"      <instance_effect url="#{id}-fx"/>"##);
-        let _ = writeln!(out, "    </material>");
+/// `library_effects` and `library_materials`: one material `{id}` per surface.
+fn surfaces(d: &mut Doc, surfaces: &[Surface]) {
+    d.library("library_effects");
+    for s in surfaces {
+        write_effect(d, s);
     }
-    let _ = writeln!(out, "  </library_materials>");
+    d.end().library("library_materials");
+    for s in surfaces {
+        d.material(s.id, &format!("{}-fx", s.id));
+    }
+    d.end();
 }
 
-/// `<light>` with a point or spot `technique_common`.
-struct Light<'a> {
-    id: &'a str,
-    /// "ambient", "directional", "point" or "spot".
-    kind: &'a str,
-    color: [f32; 3],
-    /// constant, linear, quadratic (point and spot).
-    attenuation: [f32; 3],
-    /// falloff_angle (full cone, degrees) and falloff_exponent (spot).
-    cone: [f32; 2],
+/// A perspective camera with an aspect ratio, the field of view vertical or horizontal.
+fn camera(d: &mut Doc, id: &str, fov: Fov, aspect: f32, znear: f32, zfar: f32) {
+    d.camera(&Camera {
+        id,
+        fov,
+        aspect: Some(aspect),
+        znear,
+        zfar,
+    });
 }
 
-fn light(out: &mut String, l: &Light) {
-    let _ = writeln!(out, r#"    <light id="{}" name="{}">"#, l.id, l.id);
-    let _ = writeln!(out, "      <technique_common>");
-    let _ = writeln!(out, "        <{}>", l.kind);
-    let _ = writeln!(out, "          <color>{}</color>", floats(&l.color));
-    if l.kind == "point" || l.kind == "spot" {
-        let [c, lin, q] = l.attenuation;
-        let _ = writeln!(
-            out,
-            "          <constant_attenuation>{}</constant_attenuation>",
-            f(c)
-        );
-        let _ = writeln!(
-            out,
-            "          <linear_attenuation>{}</linear_attenuation>",
-            f(lin)
-        );
-        let _ = writeln!(
-            out,
-            "          <quadratic_attenuation>{}</quadratic_attenuation>",
-            f(q)
-        );
-    }
-    if l.kind == "spot" {
-        let _ = writeln!(
-            out,
-            "          <falloff_angle>{}</falloff_angle>",
-            f(l.cone[0])
-        );
-        let _ = writeln!(
-            out,
-            "          <falloff_exponent>{}</falloff_exponent>",
-            f(l.cone[1])
-        );
-    }
-    let _ = writeln!(out, "        </{}>", l.kind);
-    let _ = writeln!(out, "      </technique_common>");
-    let _ = writeln!(out, "    </light>");
-}
-
-/// A perspective camera with either `yfov` or `xfov` + `aspect_ratio`.
-fn camera(out: &mut String, id: &str, fov: &str, aspect: f32, znear: f32, zfar: f32) {
-    let _ = write!(
-        out,
-        r#"    <camera id="{id}" name="{id}">
-      <optics>
-        <technique_common>
-          <perspective>
-            {fov}
-            <aspect_ratio>{}</aspect_ratio>
-            <znear>{}</znear>
-            <zfar>{}</zfar>
-          </perspective>
-        </technique_common>
-      </optics>
-    </camera>
-"#,
-        f(aspect),
-        f(znear),
-        f(zfar)
+/// A node with one instance of geometry `url`, its material bound to `symbol`; textured
+/// materials bind CHANNEL1 to TEXCOORD set 0. The caller adds transforms in `transforms` and
+/// children after; [`Document::end`] closes it.
+fn geometry_node(
+    d: &mut Doc,
+    id: &str,
+    transforms: impl FnOnce(&mut Doc),
+    url: &str,
+    (symbol, target, textured): (&str, &str, bool),
+) {
+    d.node(id);
+    transforms(d);
+    d.instance_geometry(
+        url,
+        &[Binding {
+            symbol,
+            target,
+            texcoord: textured.then_some("CHANNEL1"),
+        }],
     );
 }
 
-/// An `<animation>` with a LINEAR sampler of one float output, targeting `target`.
-fn animation(out: &mut String, id: &str, target: &str, param: &str, times: &[f32], values: &[f32]) {
-    let n = times.len();
-    let _ = write!(
-        out,
-        r##"    <animation id="{id}">
-      <source id="{id}-input">
-        <float_array id="{id}-input-array" count="{n}">{}</float_array>
-        <technique_common>
-          <accessor source="#{id}-input-array" count="{n}" stride="1">
-            <param name="TIME" type="float"/>
-          </accessor>
-        </technique_common>
-      </source>
-      <source id="{id}-output">
-        <float_array id="{id}-output-array" count="{n}">{}</float_array>
-        <technique_common>
-          <accessor source="#{id}-output-array" count="{n}" stride="1">
-            <param name="{param}" type="float"/>
-          </accessor>
-        </technique_common>
-      </source>
-      <source id="{id}-interpolation">
-        <Name_array id="{id}-interpolation-array" count="{n}">{}</Name_array>
-        <technique_common>
-          <accessor source="#{id}-interpolation-array" count="{n}" stride="1">
-            <param name="INTERPOLATION" type="name"/>
-          </accessor>
-        </technique_common>
-      </source>
-      <sampler id="{id}-sampler">
-        <input semantic="INPUT" source="#{id}-input"/>
-        <input semantic="OUTPUT" source="#{id}-output"/>
-        <input semantic="INTERPOLATION" source="#{id}-interpolation"/>
-      </sampler>
-      <channel source="#{id}-sampler" target="{target}"/>
-    </animation>
-"##,
-        floats(times),
-        floats(values),
-        vec!["LINEAR"; n].join(" ")
-    );
-}
-
-/// `<instance_geometry>` with one `<instance_material>` per (symbol, material); textured
-/// materials bind CHANNEL1 to TEXCOORD set 0.
-fn instance_geometry(out: &mut String, indent: &str, url: &str, bindings: &[(&str, &str, bool)]) {
-    let _ = writeln!(out, r##"{indent}<instance_geometry url="#{url}">"##);
-    let _ = writeln!(out, "{indent}  <bind_material>");
-    let _ = writeln!(out, "{indent}    <technique_common>");
-    for (symbol, target, textured) in bindings {
-        if *textured {
-            let _ = writeln!(
-                out,
-                r##"{indent}      <instance_material symbol="{symbol}" target="#{target}">"##
-            );
-            let _ = writeln!(
-                out,
-                r#"{indent}        <bind_vertex_input semantic="CHANNEL1" input_semantic="TEXCOORD" input_set="0"/>"#
-            );
-            let _ = writeln!(out, "{indent}      </instance_material>");
-        } else {
-            let _ = writeln!(
-                out,
-                r##"{indent}      <instance_material symbol="{symbol}" target="#{target}"/>"##
-            );
-        }
-    }
-    let _ = writeln!(out, "{indent}    </technique_common>");
-    let _ = writeln!(out, "{indent}  </bind_material>");
-    let _ = writeln!(out, "{indent}</instance_geometry>");
+/// `translate sid="location"`.
+fn at(d: &mut Doc, t: [f32; 3]) {
+    d.translate(Some("location"), t);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -891,85 +678,95 @@ fn instance_geometry(out: &mut String, indent: &str, url: &str, bindings: &[(&st
 
 /// The textured, normal-mapped, animated scene. Z_UP, metres: the floor is z = 0.
 fn showroom() -> String {
-    let mut out = String::new();
-    header(
-        &mut out,
+    let mut d = document(
         "Z_UP",
         "showroom: textures, normal maps, specular maps, all light kinds, two cameras, animation",
     );
+    showroom_images(&mut d);
+    showroom_surfaces(&mut d);
+    showroom_geometries(&mut d);
+    showroom_lights(&mut d);
+    showroom_cameras(&mut d);
+    showroom_animations(&mut d);
+    showroom_nodes(&mut d);
+    d.scene("Scene");
+    d.into_string()
+}
 
-    out += "  <library_images>\n";
-    image(&mut out, "tiles_diffuse", "textures/tiles_diffuse.png");
-    image(&mut out, "tiles_normal", "textures/tiles_normal.png");
-    image(&mut out, "tiles_specular", "textures/tiles_specular.png");
-    image(&mut out, "bricks_diffuse", "./textures/bricks_diffuse.png");
-    image(&mut out, "bricks_normal", "./textures/bricks_normal.png");
-    out += "  </library_images>\n";
+fn showroom_images(d: &mut Doc) {
+    d.library("library_images")
+        .image("tiles_diffuse", "textures/tiles_diffuse.png")
+        .image("tiles_normal", "textures/tiles_normal.png")
+        .image("tiles_specular", "textures/tiles_specular.png")
+        .image("bricks_diffuse", "./textures/bricks_diffuse.png")
+        .image("bricks_normal", "./textures/bricks_normal.png")
+        .end();
+}
 
-    out += "  <library_effects>\n";
-    let effects = [
-        Effect {
-            id: "Tiles",
-            model: "phong",
-            diffuse: Value::Texture("tiles_diffuse"),
-            specular: Some(Value::Texture("tiles_specular")),
-            shininess: 40.0,
-            bump: Bump::Fcollada("tiles_normal"),
-            alpha: 1.0,
-        },
-        Effect {
-            id: "Bricks",
-            model: "blinn",
-            diffuse: Value::Texture("bricks_diffuse"),
-            specular: Some(Value::Color([0.08, 0.08, 0.08, 1.0])),
-            shininess: 12.0,
-            bump: Bump::OpenCollada("bricks_normal"),
-            alpha: 1.0,
-        },
-        Effect {
-            id: "Stone",
-            model: "lambert",
-            diffuse: Value::Color([0.62, 0.6, 0.56, 1.0]),
-            specular: None,
-            shininess: 0.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-        Effect {
-            id: "Brass",
-            model: "blinn",
-            diffuse: Value::Color([0.45, 0.32, 0.1, 1.0]),
-            specular: Some(Value::Color([0.9, 0.78, 0.45, 1.0])),
-            shininess: 60.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-        Effect {
-            id: "RedGloss",
-            model: "phong",
-            diffuse: Value::Color([0.6, 0.05, 0.04, 1.0]),
-            specular: Some(Value::Color([0.8, 0.8, 0.8, 1.0])),
-            shininess: 80.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-        Effect {
-            id: "Glass",
-            model: "phong",
-            diffuse: Value::Color([0.55, 0.7, 0.75, 1.0]),
-            specular: Some(Value::Color([1.0, 1.0, 1.0, 1.0])),
-            shininess: 120.0,
-            bump: Bump::None,
-            alpha: 0.3,
-        },
-    ];
-    for e in &effects {
-        effect(&mut out, e);
-    }
-    out += "  </library_effects>\n";
-    materials(&mut out, &effects.map(|e| e.id));
+fn showroom_surfaces(d: &mut Doc) {
+    surfaces(
+        d,
+        &[
+            Surface {
+                id: "Tiles",
+                model: "phong",
+                diffuse: tex("tiles_diffuse"),
+                specular: Some(tex("tiles_specular")),
+                shininess: 40.0,
+                normal_map: NormalMap::Fcollada("tiles_normal"),
+                alpha: 1.0,
+            },
+            Surface {
+                id: "Bricks",
+                model: "blinn",
+                diffuse: tex("bricks_diffuse"),
+                specular: Some(Value::Color([0.08, 0.08, 0.08, 1.0])),
+                shininess: 12.0,
+                normal_map: NormalMap::OpenCollada("bricks_normal"),
+                alpha: 1.0,
+            },
+            Surface {
+                id: "Stone",
+                model: "lambert",
+                diffuse: Value::Color([0.62, 0.6, 0.56, 1.0]),
+                specular: None,
+                shininess: 0.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+            Surface {
+                id: "Brass",
+                model: "blinn",
+                diffuse: Value::Color([0.45, 0.32, 0.1, 1.0]),
+                specular: Some(Value::Color([0.9, 0.78, 0.45, 1.0])),
+                shininess: 60.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+            Surface {
+                id: "RedGloss",
+                model: "phong",
+                diffuse: Value::Color([0.6, 0.05, 0.04, 1.0]),
+                specular: Some(Value::Color([0.8, 0.8, 0.8, 1.0])),
+                shininess: 80.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+            Surface {
+                id: "Glass",
+                model: "phong",
+                diffuse: Value::Color([0.55, 0.7, 0.75, 1.0]),
+                specular: Some(Value::Color([1.0, 1.0, 1.0, 1.0])),
+                shininess: 120.0,
+                normal_map: NormalMap::None,
+                alpha: 0.3,
+            },
+        ],
+    );
+}
 
-    out += "  <library_geometries>\n";
+fn showroom_geometries(d: &mut Doc) {
+    d.library("library_geometries");
     // Floor: 12 × 12 m in 6 × 6 quads, the tile texture repeating every 2 m.
     let mut floor = Mesh::default();
     floor.grid(
@@ -980,7 +777,7 @@ fn showroom() -> String {
         6,
         [6.0, 6.0],
     );
-    polylist_geometry(&mut out, "Floor-mesh", &floor, "TilesSG");
+    polylist_geometry(d, "Floor-mesh", &floor, "TilesSG");
     // Walls: back (y = 6, facing −y) and left (x = −6, facing +x), 4 m high.
     let mut walls = Mesh::default();
     walls.grid(
@@ -999,11 +796,11 @@ fn showroom() -> String {
         2,
         [6.0, 2.0],
     );
-    polylist_geometry(&mut out, "Walls-mesh", &walls, "BricksSG");
+    polylist_geometry(d, "Walls-mesh", &walls, "BricksSG");
     // Pedestal: 1.2 × 1.2 × 1 m box, standing on the floor.
     let mut pedestal = Mesh::default();
     pedestal.cuboid([0.0, 0.0, 0.5], [0.6, 0.6, 0.5]);
-    polylist_geometry(&mut out, "Pedestal-mesh", &pedestal, "StoneSG");
+    polylist_geometry(d, "Pedestal-mesh", &pedestal, "StoneSG");
     // Star: upright five-pointed star (concave 10-gon caps) facing ±y, centred on its node.
     let mut star = Mesh::default();
     star.prism(
@@ -1014,7 +811,7 @@ fn showroom() -> String {
         0.2,
     );
     // e1 × e2 = x × z = −y: the front cap faces −y, towards the main camera.
-    polylist_geometry(&mut out, "Star-mesh", &star, "BrassSG");
+    polylist_geometry(d, "Star-mesh", &star, "BrassSG");
     // Disc: r = 1 m, 0.2 m high, 32-gon caps (convex polygons with many corners).
     let mut disc = Mesh::default();
     disc.prism(
@@ -1024,104 +821,58 @@ fn showroom() -> String {
         &circle_outline(32, 1.0),
         0.2,
     );
-    polylist_geometry(&mut out, "Disc-mesh", &disc, "StoneSG");
+    polylist_geometry(d, "Disc-mesh", &disc, "StoneSG");
     // Glass pane: 1.6 × 0.04 × 1.8 m.
     let mut pane = Mesh::default();
     pane.cuboid([0.0, 0.0, 0.9], [0.8, 0.02, 0.9]);
-    polylist_geometry(&mut out, "Pane-mesh", &pane, "GlassSG");
+    polylist_geometry(d, "Pane-mesh", &pane, "GlassSG");
     // Sphere: r = 0.6 m, as <triangles> whose VERTEX and NORMAL inputs share offset 0.
     let s = sphere(0.6, 32, 16);
-    out += "    <geometry id=\"Sphere-mesh\" name=\"Sphere-mesh\">\n      <mesh>\n";
-    let flat = |v: &[V3]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    source(
-        &mut out,
-        "Sphere-mesh-positions",
-        &flat(&s.positions),
-        &["X", "Y", "Z"],
+    let p: Vec<usize> = s.triangles.iter().flatten().copied().collect();
+    triangles_geometry(
+        d,
+        "Sphere-mesh",
+        (&flat(&s.positions), &flat(&s.normals)),
+        "RedGlossSG",
+        0,
+        &p,
     );
-    source(
-        &mut out,
-        "Sphere-mesh-normals",
-        &flat(&s.normals),
-        &["X", "Y", "Z"],
-    );
-    let _ = write!(
-        out,
-        r##"      <vertices id="Sphere-mesh-vertices">
-        <input semantic="POSITION" source="#Sphere-mesh-positions"/>
-      </vertices>
-      <triangles material="RedGlossSG" count="{}">
-        <input semantic="VERTEX" source="#Sphere-mesh-vertices" offset="0"/>
-        <input semantic="NORMAL" source="#Sphere-mesh-normals" offset="0"/>
-        <p>{}</p>
-      </triangles>
-      </mesh>
-    </geometry>
-"##,
-        s.triangles.len(),
-        join(s.triangles.iter().flatten(), |i| i.to_string())
-    );
-    out += "  </library_geometries>\n";
+    d.end();
+}
 
-    out += "  <library_lights>\n";
-    let lights = [
-        Light {
-            id: "Ambient",
-            kind: "ambient",
-            color: [0.05, 0.05, 0.06],
-            attenuation: [1.0, 0.0, 0.0],
-            cone: [0.0, 0.0],
-        },
-        Light {
-            id: "Sun",
-            kind: "directional",
-            color: [0.22, 0.21, 0.19],
-            attenuation: [1.0, 0.0, 0.0],
-            cone: [0.0, 0.0],
-        },
-        Light {
-            id: "WarmLamp",
-            kind: "point",
-            color: [2.4, 2.0, 1.5],
-            attenuation: [1.0, 0.0, 0.25],
-            cone: [0.0, 0.0],
-        },
-        Light {
-            id: "CoolLamp",
-            kind: "point",
-            color: [0.8, 1.2, 2.0],
-            attenuation: [1.0, 0.2, 0.1],
-            cone: [0.0, 0.0],
-        },
-        Light {
-            id: "Spot",
-            kind: "spot",
-            color: [6.0, 6.0, 5.5],
-            attenuation: [1.0, 0.0, 0.15],
-            cone: [35.0, 2.0],
-        },
-    ];
-    for l in &lights {
-        light(&mut out, l);
-    }
-    out += "  </library_lights>\n";
+fn showroom_lights(d: &mut Doc) {
+    d.library("library_lights")
+        .light("Ambient", LightKind::Ambient, [0.05, 0.05, 0.06])
+        .light("Sun", LightKind::Directional, [0.22, 0.21, 0.19])
+        .light(
+            "WarmLamp",
+            LightKind::Point([1.0, 0.0, 0.25]),
+            [2.4, 2.0, 1.5],
+        )
+        .light(
+            "CoolLamp",
+            LightKind::Point([1.0, 0.2, 0.1]),
+            [0.8, 1.2, 2.0],
+        )
+        .light(
+            "Spot",
+            LightKind::Spot([1.0, 0.0, 0.15], 35.0, 2.0),
+            [6.0, 6.0, 5.5],
+        )
+        .end();
+}
 
-    out += "  <library_cameras>\n";
-    camera(
-        &mut out,
-        "MainCamera",
-        "<yfov>45</yfov>",
-        1.777778,
-        0.1,
-        200.0,
-    );
-    camera(&mut out, "TopCamera", "<xfov>70</xfov>", 1.5, 0.1, 200.0);
-    out += "  </library_cameras>\n";
+fn showroom_cameras(d: &mut Doc) {
+    d.library("library_cameras");
+    camera(d, "MainCamera", Fov::Y(45.0), 1.777778, 0.1, 200.0);
+    camera(d, "TopCamera", Fov::X(70.0), 1.5, 0.1, 200.0);
+    d.end();
+}
 
-    out += "  <library_animations>\n";
+fn showroom_animations(d: &mut Doc) {
+    d.library("library_animations");
     // The star turns once every 4 s about the vertical (source Z) axis.
-    animation(
-        &mut out,
+    d.animation(
         "Star-rotationZ",
         "Star/rotationZ.ANGLE",
         "ANGLE",
@@ -1129,186 +880,212 @@ fn showroom() -> String {
         &[0.0, 90.0, 180.0, 270.0, 360.0],
     );
     // The sphere bobs 0.3 m every 2 s.
-    animation(
-        &mut out,
+    d.animation(
         "Sphere-location.Z",
         "Sphere/location.Z",
         "Z",
         &[0.0, 1.0, 2.0],
         &[0.8, 1.1, 0.8],
     );
-    out += "  </library_animations>\n";
+    d.end();
+}
 
-    out += r#"  <library_visual_scenes>
-    <visual_scene id="Scene" name="Scene">
-"#;
-    let node_geo = |out: &mut String,
-                    id: &str,
-                    transforms: &str,
-                    url: &str,
-                    symbol: &str,
-                    target: &str,
-                    textured: bool| {
-        let _ = writeln!(out, r#"      <node id="{id}" name="{id}" type="NODE">"#);
-        out.push_str(transforms);
-        instance_geometry(out, "        ", url, &[(symbol, target, textured)]);
-        let _ = writeln!(out, "      </node>");
-    };
-    node_geo(
-        &mut out,
-        "Floor",
-        "",
-        "Floor-mesh",
-        "TilesSG",
-        "Tiles",
-        true,
-    );
-    node_geo(
-        &mut out,
+fn showroom_nodes(d: &mut Doc) {
+    const Z: [f32; 3] = [0.0, 0.0, 1.0];
+    const X: [f32; 3] = [1.0, 0.0, 0.0];
+    d.visual_scene("Scene");
+    geometry_node(d, "Floor", |_| {}, "Floor-mesh", ("TilesSG", "Tiles", true));
+    d.end();
+    geometry_node(
+        d,
         "Walls",
-        "",
+        |_| {},
         "Walls-mesh",
-        "BricksSG",
-        "Bricks",
-        true,
+        ("BricksSG", "Bricks", true),
     );
+    d.end();
     // The pedestal carries the star as a child node.
-    out += r#"      <node id="Pedestal" name="Pedestal" type="NODE">
-        <translate sid="location">0 0.5 0</translate>
-"#;
-    instance_geometry(
-        &mut out,
-        "        ",
+    geometry_node(
+        d,
+        "Pedestal",
+        |d| at(d, [0.0, 0.5, 0.0]),
         "Pedestal-mesh",
-        &[("StoneSG", "Stone", false)],
+        ("StoneSG", "Stone", false),
     );
-    out += r#"        <node id="Star" name="Star" type="NODE">
-          <translate sid="location">0 0 1.8</translate>
-          <rotate sid="rotationZ">0 0 1 0</rotate>
-"#;
-    instance_geometry(
-        &mut out,
-        "          ",
+    geometry_node(
+        d,
+        "Star",
+        |d| {
+            at(d, [0.0, 0.0, 1.8]);
+            d.rotate(Some("rotationZ"), Z, 0.0);
+        },
         "Star-mesh",
-        &[("BrassSG", "Brass", false)],
+        ("BrassSG", "Brass", false),
     );
-    out += "        </node>\n      </node>\n";
-    node_geo(
-        &mut out,
+    d.end().end();
+    geometry_node(
+        d,
         "Disc",
-        "        <translate sid=\"location\">-2.6 -1.6 0</translate>\n",
+        |d| at(d, [-2.6, -1.6, 0.0]),
         "Disc-mesh",
-        "StoneSG",
-        "Stone",
-        false,
+        ("StoneSG", "Stone", false),
     );
-    node_geo(
-        &mut out,
+    d.end();
+    geometry_node(
+        d,
         "Sphere",
-        "        <translate sid=\"location\">-2.6 -1.6 0.8</translate>\n",
+        |d| at(d, [-2.6, -1.6, 0.8]),
         "Sphere-mesh",
-        "RedGlossSG",
-        "RedGloss",
-        false,
+        ("RedGlossSG", "RedGloss", false),
     );
-    node_geo(
-        &mut out,
+    d.end();
+    geometry_node(
+        d,
         "Pane",
-        "        <translate sid=\"location\">2.9 -1.4 0</translate>\n        <rotate sid=\"rotationZ\">0 0 1 30</rotate>\n",
+        |d| {
+            at(d, [2.9, -1.4, 0.0]);
+            d.rotate(Some("rotationZ"), Z, 30.0);
+        },
         "Pane-mesh",
-        "GlassSG",
-        "Glass",
-        false,
+        ("GlassSG", "Glass", false),
     );
-    out += r##"      <node id="AmbientLight" name="AmbientLight" type="NODE">
-        <instance_light url="#Ambient"/>
-      </node>
-      <node id="SunLight" name="SunLight" type="NODE">
-        <rotate sid="rotationZ">0 0 1 20</rotate>
-        <rotate sid="rotationX">1 0 0 35</rotate>
-        <instance_light url="#Sun"/>
-      </node>
-      <node id="WarmLampNode" name="WarmLampNode" type="NODE">
-        <translate sid="location">-3 -2.5 3</translate>
-        <instance_light url="#WarmLamp"/>
-      </node>
-      <node id="CoolLampNode" name="CoolLampNode" type="NODE">
-        <translate sid="location">3.5 2.5 2.5</translate>
-        <instance_light url="#CoolLamp"/>
-      </node>
-      <node id="SpotNode" name="SpotNode" type="NODE">
-        <translate sid="location">0 -3 5</translate>
-        <rotate sid="rotationX">1 0 0 45</rotate>
-        <instance_light url="#Spot"/>
-      </node>
-      <node id="MainCameraNode" name="MainCameraNode" type="NODE">
-        <lookat sid="lookat">7.5 -8.5 4.8  0 0.5 1.2  0 0 1</lookat>
-        <instance_camera url="#MainCamera"/>
-      </node>
-      <node id="TopCameraNode" name="TopCameraNode" type="NODE">
-        <translate sid="location">0 -7 11</translate>
-        <rotate sid="rotationX">1 0 0 35</rotate>
-        <instance_camera url="#TopCamera"/>
-      </node>
-    </visual_scene>
-  </library_visual_scenes>
-  <scene>
-    <instance_visual_scene url="#Scene"/>
-  </scene>
-</COLLADA>
-"##;
-    out
+    d.end();
+    d.node("AmbientLight").instance_light("Ambient").end();
+    d.node("SunLight")
+        .rotate(Some("rotationZ"), Z, 20.0)
+        .rotate(Some("rotationX"), X, 35.0)
+        .instance_light("Sun")
+        .end();
+    d.node("WarmLampNode");
+    at(d, [-3.0, -2.5, 3.0]);
+    d.instance_light("WarmLamp").end();
+    d.node("CoolLampNode");
+    at(d, [3.5, 2.5, 2.5]);
+    d.instance_light("CoolLamp").end();
+    d.node("SpotNode");
+    at(d, [0.0, -3.0, 5.0]);
+    d.rotate(Some("rotationX"), X, 45.0)
+        .instance_light("Spot")
+        .end();
+    d.node("MainCameraNode")
+        .lookat(Some("lookat"), [7.5, -8.5, 4.8], [0.0, 0.5, 1.2], Z)
+        .instance_camera("MainCamera")
+        .end();
+    d.node("TopCameraNode");
+    at(d, [0.0, -7.0, 11.0]);
+    d.rotate(Some("rotationX"), X, 35.0)
+        .instance_camera("TopCamera")
+        .end();
+    d.end_visual_scene();
 }
 
 // ---------------------------------------------------------------------------------------------
 // light_sweep.dae
 // ---------------------------------------------------------------------------------------------
 
+/// Eight hues, each a light of radius 4 m by the SHADING.md rule read backwards:
+/// kc = 1, kl = 0, kq = (256 · max(col) − 1) / r².
+const HUES: [[f32; 3]; 8] = [
+    [2.0, 0.4, 0.3],
+    [2.0, 1.2, 0.3],
+    [1.6, 2.0, 0.3],
+    [0.3, 2.0, 0.5],
+    [0.3, 1.6, 2.0],
+    [0.3, 0.6, 2.0],
+    [1.2, 0.4, 2.0],
+    [2.0, 2.0, 2.0],
+];
+
 /// Many small point lights over a field of boxes. Y_UP, metres: the floor is y = 0.
 fn light_sweep() -> String {
-    let mut out = String::new();
-    header(
-        &mut out,
+    let mut d = document(
         "Y_UP",
         "light_sweep: 49 box instances, 64 small point lights on a rotating rig",
     );
-    out += "  <library_effects>\n";
-    let effects = [
-        Effect {
-            id: "Matte",
-            model: "lambert",
-            diffuse: Value::Color([0.5, 0.5, 0.5, 1.0]),
-            specular: None,
-            shininess: 0.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-        Effect {
-            id: "WhiteBlinn",
-            model: "blinn",
-            diffuse: Value::Color([0.8, 0.8, 0.78, 1.0]),
-            specular: Some(Value::Color([0.5, 0.5, 0.5, 1.0])),
-            shininess: 30.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-        Effect {
-            id: "BlueBlinn",
-            model: "blinn",
-            diffuse: Value::Color([0.22, 0.32, 0.75, 1.0]),
-            specular: Some(Value::Color([0.6, 0.6, 0.6, 1.0])),
-            shininess: 50.0,
-            bump: Bump::None,
-            alpha: 1.0,
-        },
-    ];
-    for e in &effects {
-        effect(&mut out, e);
-    }
-    out += "  </library_effects>\n";
-    materials(&mut out, &effects.map(|e| e.id));
+    light_sweep_surfaces(&mut d);
+    light_sweep_geometries(&mut d);
+    light_sweep_lights(&mut d);
+    light_sweep_cameras(&mut d);
+    d.library("library_animations")
+        .animation(
+            "LightRig-rotY",
+            "LightRig/rotY.ANGLE",
+            "ANGLE",
+            &[0.0, 3.0, 6.0, 9.0, 12.0],
+            &[0.0, 90.0, 180.0, 270.0, 360.0],
+        )
+        .end();
+    d.visual_scene("Scene");
+    geometry_node(
+        &mut d,
+        "Ground",
+        |_| {},
+        "Ground-mesh",
+        ("GroundSG", "Matte", false),
+    );
+    d.end();
+    light_sweep_boxes(&mut d);
+    d.node("AmbientLight").instance_light("Ambient").end();
+    light_sweep_rig(&mut d);
+    d.node("OverviewCamera")
+        .lookat(
+            Some("lookat"),
+            [0.0, 9.0, 13.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+        )
+        .instance_camera("Overview")
+        .end();
+    d.node("LowCamera")
+        .lookat(
+            Some("lookat"),
+            [9.5, 1.6, 9.5],
+            [0.0, 0.6, 0.0],
+            [0.0, 1.0, 0.0],
+        )
+        .instance_camera("Low")
+        .end();
+    d.end_visual_scene().scene("Scene");
+    d.into_string()
+}
 
-    out += "  <library_geometries>\n";
+fn light_sweep_surfaces(d: &mut Doc) {
+    surfaces(
+        d,
+        &[
+            Surface {
+                id: "Matte",
+                model: "lambert",
+                diffuse: Value::Color([0.5, 0.5, 0.5, 1.0]),
+                specular: None,
+                shininess: 0.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+            Surface {
+                id: "WhiteBlinn",
+                model: "blinn",
+                diffuse: Value::Color([0.8, 0.8, 0.78, 1.0]),
+                specular: Some(Value::Color([0.5, 0.5, 0.5, 1.0])),
+                shininess: 30.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+            Surface {
+                id: "BlueBlinn",
+                model: "blinn",
+                diffuse: Value::Color([0.22, 0.32, 0.75, 1.0]),
+                specular: Some(Value::Color([0.6, 0.6, 0.6, 1.0])),
+                shininess: 50.0,
+                normal_map: NormalMap::None,
+                alpha: 1.0,
+            },
+        ],
+    );
+}
+
+fn light_sweep_geometries(d: &mut Doc) {
+    d.library("library_geometries");
     // Floor: 16 × 16 m, 8 × 8 quads, facing +y: du = +x, dv = −z.
     let mut floor = Mesh::default();
     floor.grid(
@@ -1319,7 +1096,7 @@ fn light_sweep() -> String {
         8,
         [1.0, 1.0],
     );
-    polylist_geometry(&mut out, "Ground-mesh", &floor, "GroundSG");
+    polylist_geometry(d, "Ground-mesh", &floor, "GroundSG");
     // The unit cube as <triangles> with VERTEX at offset 0 and NORMAL at offset 1 (the way
     // OpenCOLLADA writes triangles), 8 positions and 6 normals.
     let corners: Vec<f32> = (0..8)
@@ -1347,167 +1124,76 @@ fn light_sweep() -> String {
     for (n, q) in faces {
         for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
             for c in t {
-                p.push(format!("{c} {n}"));
+                p.extend([c, n]);
             }
         }
     }
-    out += "    <geometry id=\"Box-mesh\" name=\"Box-mesh\">\n      <mesh>\n";
-    source(&mut out, "Box-mesh-positions", &corners, &["X", "Y", "Z"]);
-    source(&mut out, "Box-mesh-normals", &normals, &["X", "Y", "Z"]);
-    let _ = write!(
-        out,
-        r##"      <vertices id="Box-mesh-vertices">
-        <input semantic="POSITION" source="#Box-mesh-positions"/>
-      </vertices>
-      <triangles material="BoxSG" count="12">
-        <input semantic="VERTEX" source="#Box-mesh-vertices" offset="0"/>
-        <input semantic="NORMAL" source="#Box-mesh-normals" offset="1"/>
-        <p>{}</p>
-      </triangles>
-      </mesh>
-    </geometry>
-"##,
-        p.join(" ")
-    );
-    out += "  </library_geometries>\n";
+    triangles_geometry(d, "Box-mesh", (&corners, &normals), "BoxSG", 1, &p);
+    d.end();
+}
 
-    // Eight hues, each a light of radius 4 m by the SHADING.md rule read backwards:
-    // kc = 1, kl = 0, kq = (256 · max(col) − 1) / r².
-    let hues: [[f32; 3]; 8] = [
-        [2.0, 0.4, 0.3],
-        [2.0, 1.2, 0.3],
-        [1.6, 2.0, 0.3],
-        [0.3, 2.0, 0.5],
-        [0.3, 1.6, 2.0],
-        [0.3, 0.6, 2.0],
-        [1.2, 0.4, 2.0],
-        [2.0, 2.0, 2.0],
-    ];
+/// The hues' light names.
+fn hue_names() -> Vec<String> {
+    (0..HUES.len()).map(|i| format!("Hue{i}")).collect()
+}
+
+fn light_sweep_lights(d: &mut Doc) {
     let radius: f32 = 4.0;
-    let names: Vec<String> = (0..hues.len()).map(|i| format!("Hue{i}")).collect();
-    out += "  <library_lights>\n";
-    light(
-        &mut out,
-        &Light {
-            id: "Ambient",
-            kind: "ambient",
-            color: [0.03, 0.03, 0.035],
-            attenuation: [1.0, 0.0, 0.0],
-            cone: [0.0, 0.0],
-        },
-    );
-    for (name, c) in names.iter().zip(hues) {
+    d.library("library_lights")
+        .light("Ambient", LightKind::Ambient, [0.03, 0.03, 0.035]);
+    for (name, c) in hue_names().iter().zip(HUES) {
         let max = c[0].max(c[1]).max(c[2]);
-        light(
-            &mut out,
-            &Light {
-                id: name,
-                kind: "point",
-                color: c,
-                attenuation: [1.0, 0.0, (256.0 * max - 1.0) / (radius * radius)],
-                cone: [0.0, 0.0],
-            },
-        );
+        let kq = (256.0 * max - 1.0) / (radius * radius);
+        d.light(name, LightKind::Point([1.0, 0.0, kq]), c);
     }
-    out += "  </library_lights>\n";
+    d.end();
+}
 
-    out += "  <library_cameras>\n";
-    camera(
-        &mut out,
-        "Overview",
-        "<yfov>50</yfov>",
-        1.777778,
-        0.1,
-        100.0,
-    );
-    camera(&mut out, "Low", "<yfov>60</yfov>", 1.777778, 0.05, 100.0);
-    out += "  </library_cameras>\n";
+fn light_sweep_cameras(d: &mut Doc) {
+    d.library("library_cameras");
+    camera(d, "Overview", Fov::Y(50.0), 1.777778, 0.1, 100.0);
+    camera(d, "Low", Fov::Y(60.0), 1.777778, 0.05, 100.0);
+    d.end();
+}
 
-    out += "  <library_animations>\n";
-    animation(
-        &mut out,
-        "LightRig-rotY",
-        "LightRig/rotY.ANGLE",
-        "ANGLE",
-        &[0.0, 3.0, 6.0, 9.0, 12.0],
-        &[0.0, 90.0, 180.0, 270.0, 360.0],
-    );
-    out += "  </library_animations>\n";
-
-    out += "  <library_visual_scenes>\n    <visual_scene id=\"Scene\" name=\"Scene\">\n";
-    out += "      <node id=\"Ground\" name=\"Ground\" type=\"NODE\">\n";
-    instance_geometry(
-        &mut out,
-        "        ",
-        "Ground-mesh",
-        &[("GroundSG", "Matte", false)],
-    );
-    out += "      </node>\n";
+/// 7 × 7 boxes of hashed heights, alternating two materials.
+fn light_sweep_boxes(d: &mut Doc) {
     for j in 0..7 {
         for i in 0..7 {
             let (x, z) = (-6.0 + 2.0 * i as f32, -6.0 + 2.0 * j as f32);
             let h = 0.4 + 1.8 * unit(j * 7 + i + 1000);
-            let id = format!("Box_{i}_{j}");
             let target = if (i + j) % 2 == 0 {
                 "WhiteBlinn"
             } else {
                 "BlueBlinn"
             };
-            let _ = writeln!(out, r#"      <node id="{id}" name="{id}" type="NODE">"#);
-            let _ = writeln!(
-                out,
-                r#"        <translate sid="location">{} {} {}</translate>"#,
-                f(x),
-                f(h / 2.0),
-                f(z)
-            );
-            let _ = writeln!(
-                out,
-                r#"        <scale sid="scale">0.8 {} 0.8</scale>"#,
-                f(h)
-            );
-            instance_geometry(
-                &mut out,
-                "        ",
+            geometry_node(
+                d,
+                &format!("Box_{i}_{j}"),
+                |d| {
+                    at(d, [x, h / 2.0, z]);
+                    d.scale(Some("scale"), [0.8, h, 0.8]);
+                },
                 "Box-mesh",
-                &[("BoxSG", target, false)],
+                ("BoxSG", target, false),
             );
-            out += "      </node>\n";
+            d.end();
         }
     }
-    out += "      <node id=\"AmbientLight\" name=\"AmbientLight\" type=\"NODE\">\n        <instance_light url=\"#Ambient\"/>\n      </node>\n";
-    out += "      <node id=\"LightRig\" name=\"LightRig\" type=\"NODE\">\n        <rotate sid=\"rotY\">0 1 0 0</rotate>\n";
+}
+
+/// The rotating rig: 8 × 8 point lights 0.35 m above the floor, hues cycling.
+fn light_sweep_rig(d: &mut Doc) {
+    let names = hue_names();
+    d.node("LightRig")
+        .rotate(Some("rotY"), [0.0, 1.0, 0.0], 0.0);
     for j in 0..8 {
         for i in 0..8 {
             let (x, z) = (-7.0 + 2.0 * i as f32, -7.0 + 2.0 * j as f32);
-            let id = format!("Light_{i}_{j}");
-            let hue = &names[(i + 3 * j) % names.len()];
-            let _ = writeln!(out, r#"        <node id="{id}" name="{id}" type="NODE">"#);
-            let _ = writeln!(
-                out,
-                r#"          <translate sid="location">{} 0.35 {}</translate>"#,
-                f(x),
-                f(z)
-            );
-            let _ = writeln!(out, r##"          <instance_light url="#{hue}"/>"##);
-            out += "        </node>\n";
+            d.node(&format!("Light_{i}_{j}"));
+            at(d, [x, 0.35, z]);
+            d.instance_light(&names[(i + 3 * j) % names.len()]).end();
         }
     }
-    out += "      </node>\n";
-    out += r##"      <node id="OverviewCamera" name="OverviewCamera" type="NODE">
-        <lookat sid="lookat">0 9 13  0 0 0  0 1 0</lookat>
-        <instance_camera url="#Overview"/>
-      </node>
-      <node id="LowCamera" name="LowCamera" type="NODE">
-        <lookat sid="lookat">9.5 1.6 9.5  0 0.6 0  0 1 0</lookat>
-        <instance_camera url="#Low"/>
-      </node>
-    </visual_scene>
-  </library_visual_scenes>
-  <scene>
-    <instance_visual_scene url="#Scene"/>
-  </scene>
-</COLLADA>
-"##;
-    out
+    d.end();
 }

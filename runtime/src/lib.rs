@@ -2,8 +2,10 @@
 //! straight from the map) and renders them with interchangeable shading techniques, headless
 //! or in a window.
 //!
-//! The runtime never parses COLLADA and does not depend on the cooker crate; for `.dae` input
-//! the `player` binary runs the workspace's `cooker` executable ([`cook`]).
+//! The runtime neither parses nor writes COLLADA and does not depend on the cooker crate; for
+//! `.dae` input the `player` binary runs the workspace's `cooker` executable ([`cook`]). Test
+//! oracles (the float64 reference renderer, hand-built test packs, the COLLADA writer) live in
+//! the dev-only `shadelab-testkit` crate, not here.
 //!
 //! A frame, in order:
 //!
@@ -23,23 +25,44 @@
 //! | [`shaders`] | WGSL sources, `#include`/`#ifdef`, variants, naga validation, module cache |
 //! | [`renderer`] | `Renderer` trait, `Technique`, GPU scene, targets, timings, forward shading |
 //! | [`render`] | headless `player render` and `--measure-load` |
-//! | [`reference`] | float64 reference renderer of flat analytic scenes; image comparison |
+//! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
-//! | [`testing`] | small hand-built packs for tests |
 
 pub mod app;
 pub mod camera;
 pub mod cook;
 pub mod cull;
 pub mod gpu;
+pub mod image;
 pub mod pack;
-pub mod reference;
 pub mod render;
 pub mod renderer;
 pub mod scene;
 pub mod shaders;
-pub mod testing;
+
+// The unit tests use three files of shadelab-testkit compiled into this crate: as a
+// dev-dependency the test kit would link a second copy of this crate, whose `image::Image` is
+// another type than the one `render` returns. Those files name this crate `shadelab_runtime`.
+#[cfg(test)]
+extern crate self as shadelab_runtime;
+#[cfg(test)]
+#[allow(
+    dead_code,
+    reason = "the test kit's reference; the unit tests use some of it"
+)]
+#[path = "../../testkit/src/reference.rs"]
+mod reference;
+#[cfg(test)]
+#[path = "../../testkit/src/output.rs"]
+mod test_output;
+#[cfg(test)]
+#[allow(
+    dead_code,
+    reason = "the test kit's packs; the unit tests use some of them"
+)]
+#[path = "../../testkit/src/packs.rs"]
+mod testing;
 
 pub use gpu::{Capabilities, GpuContext};
 pub use pack::PackFile;

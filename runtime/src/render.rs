@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use crate::camera::View;
 use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError};
+use crate::image::Image;
 use crate::pack::{PackFile, PackOpenError};
-use crate::reference::Image;
 use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Technique};
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
@@ -428,7 +428,8 @@ pub fn measure_load(path: &Path, options: &RenderOptions) -> Result<String, Play
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reference::{assert_close, FlatScene, RefLight};
+    use crate::reference::{FlatScene, RefLight};
+    use crate::test_output::assert_close;
     use glam::DVec3;
 
     #[test]

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use shadelab_runtime::reference::FlatScene;
+use shadelab_testkit::FlatScene;
 
 const PLAYER: &str = env!("CARGO_BIN_EXE_player");
 

@@ -1,8 +1,14 @@
-//! Small COLLADA documents written by the tests, and helpers to run the `cooker` binary.
-#![allow(dead_code)]
+//! Small COLLADA documents written by the tests (with `shadelab_testkit::collada`), and helpers
+//! to run the `cooker` binary.
+#![allow(
+    dead_code,
+    reason = "each test file uses a different part of this module"
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use shadelab_testkit::collada::{Asset, Binding, Bump, Document, Effect, FloatStyle, Input, Value};
 
 /// What the cube's material looks like.
 #[derive(Clone, Copy, Default)]
@@ -14,7 +20,8 @@ pub struct Look<'a> {
 }
 
 /// A unit cube ([0, 1]³) as a `<polylist>` of 6 quads over 8 shared positions, with per-face
-/// normals and per-face UVs when asked, bound to one material.
+/// normals and per-face UVs when asked, bound to one material, written with the test kit's
+/// COLLADA writer.
 pub fn cube_dae(normals: bool, uvs: bool, look: Look) -> String {
     const FACES: [([usize; 4], usize); 6] = [
         ([0, 3, 2, 1], 0),
@@ -24,100 +31,105 @@ pub fn cube_dae(normals: bool, uvs: bool, look: Look) -> String {
         ([0, 4, 7, 3], 4),
         ([1, 2, 6, 5], 5),
     ];
-    let mut p = String::new();
+    let mut p = Vec::new();
     for (corners, n) in FACES {
         for (k, c) in corners.iter().enumerate() {
-            p += &format!("{c} ");
+            p.push(*c);
             if normals {
-                p += &format!("{n} ");
+                p.push(n);
             }
             if uvs {
-                p += &format!("{k} ");
+                p.push(k);
             }
         }
     }
-    let mut inputs =
-        String::from(r##"<input semantic="VERTEX" source="#cube-verts" offset="0"/>"##);
+    let mut inputs = vec![Input::new("VERTEX", "cube-verts", 0)];
     let mut offset = 1;
     if normals {
-        inputs += &format!(r##"<input semantic="NORMAL" source="#cube-nrm" offset="{offset}"/>"##);
+        inputs.push(Input::new("NORMAL", "cube-nrm", offset));
         offset += 1;
     }
     if uvs {
-        inputs += &format!(
-            r##"<input semantic="TEXCOORD" source="#cube-uv" offset="{offset}" set="0"/>"##
-        );
+        inputs.push(Input::new("TEXCOORD", "cube-uv", offset).set(0));
     }
-    let source = |id: &str, values: &str, count: usize, params: &[&str]| {
-        let n = values.split_whitespace().count();
-        let params: String = params
-            .iter()
-            .map(|p| format!(r#"<param name="{p}" type="float"/>"#))
-            .collect();
-        format!(
-            r##"<source id="{id}"><float_array id="{id}-a" count="{n}">{values}</float_array><technique_common><accessor source="#{id}-a" count="{count}" stride="{}">{params}</accessor></technique_common></source>"##,
-            n / count
-        )
-    };
-    let mut sources = source(
-        "cube-pos",
-        "0 0 0 1 0 0 1 1 0 0 1 0 0 0 1 1 0 1 1 1 1 0 1 1",
-        8,
-        &["X", "Y", "Z"],
-    );
+    let mut d = Document::in_memory(FloatStyle::Exporter, &Asset::metres("Y_UP"));
+    let images: Vec<(&str, &str)> = [
+        ("diffuse_img", look.diffuse),
+        ("normal_img", look.normal_map),
+    ]
+    .into_iter()
+    .filter_map(|(id, file)| Some((id, file?)))
+    .collect();
+    if !images.is_empty() {
+        d.library("library_images");
+        for (id, file) in &images {
+            d.image(id, file);
+        }
+        d.end();
+    }
+    let mut fx = Effect::new("fx", "phong");
+    fx.samplers = images.iter().map(|(id, _)| *id).collect();
+    fx.diffuse = Some(match look.diffuse {
+        Some(_) => Value::Texture {
+            image: "diffuse_img",
+            texcoord: "UV0",
+        },
+        None => Value::Color([0.8, 0.2, 0.2, 1.0]),
+    });
+    fx.specular = Some(Value::Color([0.5, 0.5, 0.5, 1.0]));
+    fx.shininess = Some(20.0);
+    if look.normal_map.is_some() {
+        fx.bump = Bump::Fcollada {
+            image: "normal_img",
+            texcoord: "UV0",
+        };
+    }
+    d.library("library_effects").effect(&fx).end();
+    d.library("library_materials").material("mat", "fx").end();
+    d.library("library_geometries")
+        .geometry("cube", "cube")
+        .source(
+            "cube-pos",
+            &[
+                0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0., 0., 0., 1., 1., 0., 1., 1., 1., 1.,
+                0., 1., 1.,
+            ],
+            &["X", "Y", "Z"],
+        );
     if normals {
-        sources += &source(
+        d.source(
             "cube-nrm",
-            "0 0 -1 0 0 1 0 -1 0 0 1 0 -1 0 0 1 0 0",
-            6,
+            &[
+                0., 0., -1., 0., 0., 1., 0., -1., 0., 0., 1., 0., -1., 0., 0., 1., 0., 0.,
+            ],
             &["X", "Y", "Z"],
         );
     }
     if uvs {
-        sources += &source("cube-uv", "0 0 1 0 1 1 0 1", 4, &["S", "T"]);
+        d.source("cube-uv", &[0., 0., 1., 0., 1., 1., 0., 1.], &["S", "T"]);
     }
-    let mut images = String::new();
-    let mut params = String::new();
-    let mut sampler = |id: &str, file: &str| {
-        images += &format!(r#"<image id="{id}"><init_from>{file}</init_from></image>"#);
-        params += &format!(
-            r#"<newparam sid="{id}-surface"><surface type="2D"><init_from>{id}</init_from></surface></newparam><newparam sid="{id}-sampler"><sampler2D><source>{id}-surface</source></sampler2D></newparam>"#
-        );
-    };
-    let diffuse = match look.diffuse {
-        Some(file) => {
-            sampler("diffuse_img", file);
-            r#"<texture texture="diffuse_img-sampler" texcoord="UV0"/>"#.to_string()
-        }
-        None => "<color>0.8 0.2 0.2 1</color>".to_string(),
-    };
-    let extra = match look.normal_map {
-        Some(file) => {
-            sampler("normal_img", file);
-            r#"<extra><technique profile="FCOLLADA"><bump><texture texture="normal_img-sampler" texcoord="UV0"/></bump></technique></extra>"#.to_string()
-        }
-        None => String::new(),
-    };
-    format!(
-        r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
-  <library_images>{images}</library_images>
-  <library_effects><effect id="fx"><profile_COMMON>{params}<technique sid="common"><phong><diffuse>{diffuse}</diffuse><specular><color>0.5 0.5 0.5 1</color></specular><shininess><float>20</float></shininess></phong>{extra}</technique></profile_COMMON></effect></library_effects>
-  <library_materials><material id="mat"><instance_effect url="#fx"/></material></library_materials>
-  <library_geometries><geometry id="cube"><mesh>
-    {sources}
-    <vertices id="cube-verts"><input semantic="POSITION" source="#cube-pos"/></vertices>
-    <polylist material="m" count="6">{inputs}<vcount>4 4 4 4 4 4</vcount><p>{p}</p></polylist>
-  </mesh></geometry></library_geometries>
-  <library_visual_scenes><visual_scene id="scene"><node id="box">
-    <translate>2 0 0</translate>
-    <instance_geometry url="#cube"><bind_material><technique_common><instance_material symbol="m" target="#mat"><bind_vertex_input semantic="UV0" input_semantic="TEXCOORD" input_set="0"/></instance_material></technique_common></bind_material></instance_geometry>
-  </node></visual_scene></library_visual_scenes>
-  <scene><instance_visual_scene url="#scene"/></scene>
-</COLLADA>
-"##
-    )
+    d.vertices("cube-verts", "cube-pos")
+        .primitive("polylist", "m", 6, &inputs)
+        .indices("vcount", [4; 6])
+        .indices("p", &p)
+        .end()
+        .end_geometry()
+        .end();
+    d.visual_scene("scene")
+        .node("box")
+        .translate(None, [2.0, 0.0, 0.0])
+        .instance_geometry(
+            "cube",
+            &[Binding {
+                symbol: "m",
+                target: "mat",
+                texcoord: Some("UV0"),
+            }],
+        )
+        .end()
+        .end_visual_scene()
+        .scene("scene");
+    d.into_string()
 }
 
 /// Writes a `w × h` PNG of one colour.

@@ -1,6 +1,6 @@
 //! Small packs built by hand from the format types, for tests of the runtime that must not wait
-//! for (or depend on) the cooker. The analytic scenes of the image tests live in
-//! [`crate::reference`].
+//! for (or depend on) the cooker. The analytic scenes of the image tests are
+//! `reference::FlatScene`s.
 
 use shadelab_format::{
     Aabb, Blob, IndexFormat, Light, LightKind, Material, Mesh, MeshInstance, Node, Pack,

@@ -3,20 +3,18 @@
 //! A [`FlatScene`] is a floor rectangle (plane y = const, normal +Y, one material), lights
 //! (point, spot, directional, ambient) and one perspective camera. [`FlatScene::render`]
 //! evaluates SHADING.md at the centre of every pixel in f64: a ray from the eye through the
-//! pixel centre (the same camera maths as [`crate::camera::View`]), its intersection with the
+//! pixel centre (the same camera maths as [`shadelab_runtime::camera::View`]), its intersection with the
 //! floor, then the equation with the same guards as `shaders/lighting.inc.wgsl`. Pixels whose
 //! ray misses the floor are black (the renderers clear to black).
 //!
 //! The same scene is written as a pack ([`FlatScene::to_pack`], for runtime tests that must
 //! not wait for the cooker) and as a COLLADA document ([`FlatScene::to_dae`], for end-to-end
 //! tests through the cooker). Every technique's image test compares against
-//! [`FlatScene::render`] with [`compare`].
+//! [`FlatScene::render`] with [`shadelab_runtime::image::compare`] (through
+//! `shadelab_testkit::assert_close`).
 //!
 //! Coordinates that go into the pack or the document are rounded to f32 first
 //! ([`FlatScene::rounded`]) so the reference shades exactly the scene the GPU receives.
-
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use shadelab_format::{
@@ -24,7 +22,8 @@ use shadelab_format::{
     Pack, Projection, ShadingModel, Slot, Submesh, TransformOp, IDENTITY, NONE,
 };
 
-use crate::camera::look_rotation;
+use shadelab_runtime::camera::look_rotation;
+use shadelab_runtime::image::Image;
 
 /// Metres per texture repeat of the floor's UVs.
 pub const UV_METRES: f64 = 4.0;
@@ -183,36 +182,6 @@ fn spot_factor(x: f64, cos_outer: f64, cos_inner: f64, exponent: f64) -> f64 {
         0.0
     };
     s * safe_pow(x, exponent)
-}
-
-/// An 8-bit RGBA image.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Image {
-    pub width: u32,
-    pub height: u32,
-    /// Row-major RGBA8, top row first.
-    pub rgba: Vec<u8>,
-}
-
-impl Image {
-    /// Writes a PNG.
-    pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
-        image::save_buffer(
-            path,
-            &self.rgba,
-            self.width,
-            self.height,
-            image::ColorType::Rgba8,
-        )
-    }
-
-    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
-        let i = (y as usize * self.width as usize + x as usize) * 4;
-        match self.rgba.get(i..i + 4) {
-            Some(p) => [p[0], p[1], p[2], p[3]],
-            None => [0; 4],
-        }
-    }
 }
 
 /// Linear [0, 1] → 8-bit sRGB (exact formula, rounded to nearest).
@@ -514,8 +483,11 @@ impl FlatScene {
 
     /// Floor grid: positions (mesh space, centred), normals, UVs as in the document (v up),
     /// indices, mesh bounds.
-    #[allow(clippy::type_complexity)]
-    fn floor_mesh(&self) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Aabb) {
+    #[allow(
+        clippy::type_complexity,
+        reason = "five parallel arrays of one mesh, used in two places"
+    )]
+    pub(crate) fn floor_mesh(&self) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Aabb) {
         let s = self.rounded();
         let n = self.floor_cells.max(1);
         let (x0, z0) = (s.floor_min[0], s.floor_min[1]);
@@ -558,7 +530,7 @@ impl FlatScene {
         )
     }
 
-    fn floor_translation(&self) -> [f64; 3] {
+    pub(crate) fn floor_translation(&self) -> [f64; 3] {
         let s = self.rounded();
         [
             0.5 * (s.floor_min[0] + s.floor_max[0]),
@@ -751,293 +723,6 @@ impl FlatScene {
             warnings: vec![],
         }
     }
-
-    /// The scene as a COLLADA 1.4.1 document (Y up, metres): one `<triangles>` floor, a phong
-    /// effect, the lights and the camera placed with `<lookat>`.
-    pub fn to_dae(&self) -> String {
-        let s = self.rounded();
-        let (positions, normals, uvs, indices, _) = self.floor_mesh();
-        let t = self.floor_translation();
-        let f = |v: f64| format!("{}", v as f32);
-        let mapped = self.normal_map.is_some();
-        let list = |v: &[f32]| {
-            v.iter()
-                .map(|x| format!("{x}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        };
-        let c3 = |c: [f64; 3]| format!("{} {} {}", f(c[0]), f(c[1]), f(c[2]));
-        let vcount = positions.len() / 3;
-        let mut d = String::new();
-        let _ = write!(
-            d,
-            r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
-{images}  <library_effects>
-    <effect id="floor-fx"><profile_COMMON>{params}<technique sid="common"><phong>
-      <emission><color>{e} 1</color></emission>
-      <diffuse><color>{dc} 1</color></diffuse>
-      <specular><color>{sc} 1</color></specular>
-      <shininess><float>{sh}</float></shininess>
-    </phong>{bump}</technique></profile_COMMON></effect>
-  </library_effects>
-  <library_materials><material id="floor-mat"><instance_effect url="#floor-fx"/></material></library_materials>
-  <library_geometries>
-    <geometry id="floor"><mesh>
-      <source id="floor-pos"><float_array id="floor-pos-a" count="{pc}">{pos}</float_array>
-        <technique_common><accessor source="#floor-pos-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
-      <source id="floor-nrm"><float_array id="floor-nrm-a" count="{pc}">{nrm}</float_array>
-        <technique_common><accessor source="#floor-nrm-a" count="{vcount}" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
-{uv_source}      <vertices id="floor-vtx"><input semantic="POSITION" source="#floor-pos"/></vertices>
-      <triangles material="floor" count="{tc}">
-        <input semantic="VERTEX" source="#floor-vtx" offset="0"/>
-        <input semantic="NORMAL" source="#floor-nrm" offset="0"/>
-{uv_input}        <p>{idx}</p>
-      </triangles>
-    </mesh></geometry>
-  </library_geometries>
-"##,
-            images = if mapped {
-                format!("  <library_images><image id=\"flat_normal\"><init_from>{NORMAL_MAP_FILE}</init_from></image></library_images>\n")
-            } else {
-                String::new()
-            },
-            params = if mapped {
-                "<newparam sid=\"normal-surface\"><surface type=\"2D\"><init_from>flat_normal</init_from></surface></newparam><newparam sid=\"normal-sampler\"><sampler2D><source>normal-surface</source></sampler2D></newparam>"
-            } else {
-                ""
-            },
-            bump = if mapped {
-                "<extra><technique profile=\"FCOLLADA\"><bump bumptype=\"NORMALMAP\"><texture texture=\"normal-sampler\" texcoord=\"UV0\"/></bump></technique></extra>"
-            } else {
-                ""
-            },
-            uv_source = if mapped {
-                format!("      <source id=\"floor-uv\"><float_array id=\"floor-uv-a\" count=\"{}\">{}</float_array>\n        <technique_common><accessor source=\"#floor-uv-a\" count=\"{vcount}\" stride=\"2\"><param name=\"S\" type=\"float\"/><param name=\"T\" type=\"float\"/></accessor></technique_common></source>\n", uvs.len(), list(&uvs))
-            } else {
-                String::new()
-            },
-            uv_input = if mapped {
-                "        <input semantic=\"TEXCOORD\" source=\"#floor-uv\" offset=\"0\" set=\"0\"/>\n"
-            } else {
-                ""
-            },
-            e = c3(s.material.emission),
-            dc = c3(s.material.diffuse),
-            sc = c3(s.material.specular),
-            sh = f(s.material.shininess),
-            pc = positions.len(),
-            pos = list(&positions),
-            nrm = list(&normals),
-            tc = indices.len() / 3,
-            idx = indices
-                .iter()
-                .map(|i| i.to_string())
-                .collect::<Vec<_>>()
-                .join(" "),
-        );
-        d.push_str("  <library_lights>\n");
-        for (i, l) in s.lights.iter().enumerate() {
-            let body = match l.kind {
-                LightKind::Ambient => format!("<ambient><color>{}</color></ambient>", c3(l.color)),
-                LightKind::Directional => {
-                    format!("<directional><color>{}</color></directional>", c3(l.color))
-                }
-                LightKind::Point => format!(
-                    "<point><color>{}</color><constant_attenuation>{}</constant_attenuation><linear_attenuation>{}</linear_attenuation><quadratic_attenuation>{}</quadratic_attenuation></point>",
-                    c3(l.color), f(l.kc), f(l.kl), f(l.kq)
-                ),
-                LightKind::Spot => format!(
-                    "<spot><color>{}</color><constant_attenuation>{}</constant_attenuation><linear_attenuation>{}</linear_attenuation><quadratic_attenuation>{}</quadratic_attenuation><falloff_angle>{}</falloff_angle><falloff_exponent>{}</falloff_exponent></spot>",
-                    c3(l.color), f(l.kc), f(l.kl), f(l.kq), f(l.falloff_angle), f(l.falloff_exponent)
-                ),
-            };
-            let _ = writeln!(
-                d,
-                "    <light id=\"light{i}\"><technique_common>{body}</technique_common></light>"
-            );
-        }
-        d.push_str("  </library_lights>\n");
-        let _ = write!(
-            d,
-            r##"  <library_cameras>
-    <camera id="camera"><optics><technique_common><perspective><yfov>{}</yfov><znear>{}</znear><zfar>1000</zfar></perspective></technique_common></optics></camera>
-  </library_cameras>
-  <library_visual_scenes>
-    <visual_scene id="scene">
-      <node id="Floor"><translate>{} {} {}</translate>
-        <instance_geometry url="#floor"><bind_material><technique_common><instance_material symbol="floor" target="#floor-mat">{bind}</instance_material></technique_common></bind_material></instance_geometry>
-      </node>
-"##,
-            f(s.yfov_deg),
-            f(s.znear),
-            f(t[0]),
-            f(t[1]),
-            f(t[2]),
-            bind = if mapped {
-                "<bind_vertex_input semantic=\"UV0\" input_semantic=\"TEXCOORD\" input_set=\"0\"/>"
-            } else {
-                ""
-            },
-        );
-        for (i, l) in s.lights.iter().enumerate() {
-            let target = l.position + l.direction;
-            let up = if l.direction.normalize_or_zero().y.abs() > 0.9 {
-                "0 0 -1"
-            } else {
-                "0 1 0"
-            };
-            let _ = writeln!(
-                d,
-                "      <node id=\"Light{i}\"><lookat>{} {} {} {} {} {} {up}</lookat><instance_light url=\"#light{i}\"/></node>",
-                f(l.position.x), f(l.position.y), f(l.position.z),
-                f(target.x), f(target.y), f(target.z)
-            );
-        }
-        let _ = write!(
-            d,
-            r##"      <node id="Camera"><lookat>{} {} {} {} {} {} 0 1 0</lookat><instance_camera url="#camera"/></node>
-    </visual_scene>
-  </library_visual_scenes>
-  <scene><instance_visual_scene url="#scene"/></scene>
-</COLLADA>
-"##,
-            f(s.eye.x),
-            f(s.eye.y),
-            f(s.eye.z),
-            f(s.target.x),
-            f(s.target.y),
-            f(s.target.z)
-        );
-        d
-    }
-}
-
-/// How far an image is from the expected one, in steps of 8 bits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Comparison {
-    /// Mean of |actual − expected| over every R, G and B sample.
-    pub mean: f64,
-    /// 99th percentile over pixels of the largest channel difference.
-    pub p99: u8,
-    pub max: u8,
-    /// Pixels whose largest channel difference exceeds 2 steps.
-    pub over_2: usize,
-}
-
-impl std::fmt::Display for Comparison {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "mean {:.3} steps, p99 {} steps, max {} steps, {} pixels over 2 steps",
-            self.mean, self.p99, self.max, self.over_2
-        )
-    }
-}
-
-/// Compares two images of the same size (different sizes compare as maximally different).
-pub fn compare(actual: &Image, expected: &Image) -> Comparison {
-    if (actual.width, actual.height) != (expected.width, expected.height)
-        || actual.rgba.len() != expected.rgba.len()
-    {
-        return Comparison {
-            mean: 255.0,
-            p99: 255,
-            max: 255,
-            over_2: usize::MAX,
-        };
-    }
-    let mut sum = 0u64;
-    let mut per_pixel = Vec::with_capacity(actual.rgba.len() / 4);
-    for (a, e) in actual
-        .rgba
-        .chunks_exact(4)
-        .zip(expected.rgba.chunks_exact(4))
-    {
-        let mut m = 0u8;
-        for k in 0..3 {
-            let d = a[k].abs_diff(e[k]);
-            sum += d as u64;
-            m = m.max(d);
-        }
-        per_pixel.push(m);
-    }
-    let n = per_pixel.len().max(1);
-    let over_2 = per_pixel.iter().filter(|d| **d > 2).count();
-    per_pixel.sort_unstable();
-    let idx = ((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1;
-    Comparison {
-        mean: sum as f64 / (3 * n) as f64,
-        p99: per_pixel.get(idx).copied().unwrap_or(0),
-        max: per_pixel.last().copied().unwrap_or(0),
-        over_2,
-    }
-}
-
-/// |a − e| × 16 per channel, for looking at.
-pub fn difference(actual: &Image, expected: &Image) -> Image {
-    let rgba = actual
-        .rgba
-        .chunks_exact(4)
-        .zip(expected.rgba.chunks_exact(4))
-        .flat_map(|(a, e)| {
-            let d = |k: usize| (a[k].abs_diff(e[k]) as u32 * 16).min(255) as u8;
-            [d(0), d(1), d(2), 255]
-        })
-        .collect();
-    Image {
-        width: actual.width,
-        height: actual.height,
-        rgba,
-    }
-}
-
-/// `target/test-output/` of the workspace the running test was built in (the directory
-/// holding cargo's `CACHEDIR.TAG`, else `CARGO_TARGET_DIR`, else `./target`).
-pub fn test_output_dir() -> PathBuf {
-    let target = std::env::current_exe()
-        .ok()
-        .and_then(|exe| {
-            exe.ancestors()
-                .find(|a| a.join("CACHEDIR.TAG").is_file())
-                .map(Path::to_path_buf)
-        })
-        .or_else(|| std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from("target"));
-    target.join("test-output")
-}
-
-/// Writes `<name>.actual.png`, `<name>.expected.png` and `<name>.difference.png` under
-/// [`test_output_dir`] and returns a sentence saying where they are.
-pub fn write_failure_images(name: &str, actual: &Image, expected: &Image) -> String {
-    let dir = test_output_dir();
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        return format!("(could not create {}: {e})", dir.display());
-    }
-    let mut written = Vec::new();
-    for (suffix, img) in [
-        ("actual", actual.clone()),
-        ("expected", expected.clone()),
-        ("difference", difference(actual, expected)),
-    ] {
-        let p = dir.join(format!("{name}.{suffix}.png"));
-        match img.save_png(&p) {
-            Ok(()) => written.push(p.display().to_string()),
-            Err(e) => written.push(format!("({}: {e})", p.display())),
-        }
-    }
-    format!("images written: {}", written.join(", "))
-}
-
-/// Asserts `actual` is within `mean_max` mean and `p99_max` 99th-percentile steps of
-/// `expected`; on failure writes the three images and says where in the panic message.
-pub fn assert_close(name: &str, actual: &Image, expected: &Image, mean_max: f64, p99_max: u8) {
-    let c = compare(actual, expected);
-    if c.mean > mean_max || c.p99 > p99_max {
-        let where_ = write_failure_images(name, actual, expected);
-        panic!("{name}: {c} (allowed: mean {mean_max}, p99 {p99_max}); {where_}");
-    }
 }
 
 #[cfg(test)]
@@ -1104,21 +789,6 @@ mod tests {
         let s = FlatScene::analytic();
         let far = s.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
         let (a, b) = (s.render(64, 36), far.render(64, 36));
-        assert!(compare(&a, &b).max <= 1);
-    }
-
-    #[test]
-    fn compare_counts_steps() {
-        let a = Image {
-            width: 2,
-            height: 1,
-            rgba: vec![10, 10, 10, 255, 200, 0, 0, 255],
-        };
-        let mut b = a.clone();
-        b.rgba[0] = 13;
-        let c = compare(&a, &b);
-        assert_eq!(c.max, 3);
-        assert_eq!(c.over_2, 1);
-        assert!((c.mean - 0.5).abs() < 1e-12);
+        assert!(shadelab_runtime::image::compare(&a, &b).max <= 1);
     }
 }
