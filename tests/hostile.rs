@@ -26,6 +26,7 @@ use shadelab_cooker::build::cook_bytes;
 use shadelab_cooker::settings::Settings;
 use shadelab_cooker::timings::Timings;
 use shadelab_format::{self as format, ArchivedIndexFormat, ArchivedPack, NONE};
+use shadelab_testkit::collada::{Asset, Document, FloatStyle};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -62,6 +63,11 @@ impl Rng {
 
 // ---------------------------------------------------------------------------------------------
 // Seed documents
+//
+// The seeds stay raw text, not the test kit's writer: the mutation passes pick byte positions
+// with a fixed-seed RNG, so a seed's exact bytes are what is tested, and the named hard cases
+// below edit TRIANGLE's exact text with `replace`. They hold on purpose what a writer would not
+// write (no namespace, a 1.5 document, empty ids, accessors without stride, `<ph>`, skins).
 
 /// Every feature the cooker reads, small: a textured, normal-mapped phong box (polylist) with
 /// bind_vertex_input, polygons with a hole, a concave polygon, strips, fans, lines, a skin
@@ -1045,19 +1051,21 @@ fn pack_mutation_smoke() {
 // ---------------------------------------------------------------------------------------------
 // Named hard cases
 
-/// A document of one `<geometry id="g">` whose mesh is `mesh`, instanced once.
+/// A document of one `<geometry id="g">` whose mesh is `mesh`, instanced once. The
+/// surroundings come from the test kit's writer; `mesh`, the deliberately broken part, is
+/// written as given.
 fn with_mesh(mesh: &str) -> String {
-    format!(
-        r##"<?xml version="1.0"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-<library_geometries><geometry id="g"><mesh>
-{mesh}
-</mesh></geometry></library_geometries>
-<library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
-<scene><instance_visual_scene url="#s"/></scene>
-</COLLADA>
-"##
-    )
+    let mut d = Document::in_memory(FloatStyle::Exact, &Asset::metres("Y_UP"));
+    d.library("library_geometries").geometry("g", "g");
+    d.xml.line(mesh);
+    d.end_geometry().end();
+    d.visual_scene("s")
+        .node("n")
+        .instance_geometry("g", &[])
+        .end()
+        .end_visual_scene()
+        .scene("s");
+    d.into_string()
 }
 
 /// A `<source id>` over a float_array with the given text and attributes.

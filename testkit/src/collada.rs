@@ -952,8 +952,14 @@ impl<W: Write> Document<W> {
         self.transform("lookat", sid, &text)
     }
 
-    /// `<instance_geometry>` with one `<instance_material>` per binding.
+    /// `<instance_geometry>` with one `<instance_material>` per binding (none: no
+    /// `<bind_material>`).
     pub fn instance_geometry(&mut self, url: &str, bindings: &[Binding]) -> &mut Self {
+        if bindings.is_empty() {
+            self.xml
+                .empty("instance_geometry", &[("url", &format!("#{url}"))]);
+            return self;
+        }
         self.xml
             .open("instance_geometry", &[("url", &format!("#{url}"))])
             .open("bind_material", &[])
