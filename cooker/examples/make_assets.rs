@@ -9,12 +9,14 @@
 //! so the committed files in `assets/` can be checked against it. `assets/README.md` describes
 //! the scenes.
 //!
-//! The documents are written the way real exporters write COLLADA 1.4.1 (FCollada, OpenCOLLADA,
-//! Blender): `library_images` with relative URIs, effects with `newparam` surface/sampler2D,
-//! `polylist` with `vcount` and one index stream per input, inputs sharing an offset,
-//! `bind_material` with `bind_vertex_input`, normal maps in FCOLLADA and OpenCOLLADA `<extra>`
-//! `<bump>` elements, `<lookat>` and transform stacks on nodes, and LINEAR animation samplers
-//! targeting `node/sid.ANGLE` and `node/sid.Z`.
+//! The documents are written with the test kit's COLLADA writer (`shadelab_testkit::collada`),
+//! the way real exporters write COLLADA 1.4.1 (FCollada, OpenCOLLADA, Blender):
+//! `library_images` with relative URIs, effects with `newparam` surface/sampler2D, `polylist`
+//! with `vcount` and one index stream per input, inputs sharing an offset, `bind_material` with
+//! `bind_vertex_input`, normal maps in FCOLLADA and OpenCOLLADA `<extra>` `<bump>` elements,
+//! `<lookat>` and transform stacks on nodes, and LINEAR animation samplers targeting
+//! `node/sid.ANGLE` and `node/sid.Z`. Each scene is one function per library, in document
+//! order.
 //!
 //! - `showroom.dae` (Z_UP, so the cooker's axis conversion is exercised): a tiled floor and two
 //!   brick walls with diffuse, specular and normal maps; a pedestal with a spinning star (concave

@@ -604,11 +604,9 @@ impl<W: Write> Document<W> {
             ("reflective", e.reflective),
             ("reflectivity", e.reflectivity.map(Value::Float)),
         ];
-        for (tag, v) in terms {
-            if let Some(v) = v {
-                let inner = self.value(&v);
-                self.xml.leaf(tag, &[], &inner);
-            }
+        for (tag, v) in terms.into_iter().filter_map(|(tag, v)| Some((tag, v?))) {
+            let inner = self.value(&v);
+            self.xml.leaf(tag, &[], &inner);
         }
         if let Some((opaque, v)) = e.transparent {
             let inner = self.value(&v);
