@@ -3,7 +3,7 @@
 //!
 //! | module | role |
 //! |---|---|
-//! | [`reference`] | float64 reference renderer of flat analytic scenes, and those scenes as packs |
+//! | [`reference`](mod@reference) | float64 reference renderer of flat analytic scenes, and those scenes as packs |
 //! | [`reference_dae`] | the analytic scenes as COLLADA documents ([`FlatScene::to_dae`]) |
 //! | [`packs`] | small hand-built packs for tests that must not wait for the cooker |
 //! | [`collada`] | the one COLLADA writer of every generator and test |
@@ -12,7 +12,7 @@
 //! Image comparison itself (mean, p99, PSNR, SSIM, difference images) is
 //! [`shadelab_runtime::image`]: the player reports it too.
 //!
-//! The runtime's own unit tests compile [`packs`], [`reference`] and [`output`] into the
+//! The runtime's own unit tests compile [`packs`], [`reference`](mod@reference) and [`output`] into the
 //! runtime crate (`#[path]` modules under `cfg(test)`, see `runtime/src/lib.rs`): a
 //! dev-dependency on this crate would give them a second copy of the runtime, whose
 //! [`Image`](shadelab_runtime::image::Image) is another type. These three files therefore name

@@ -1,4 +1,4 @@
-//! The analytic scenes of [`crate::reference`] as COLLADA documents, for end-to-end tests
+//! The analytic scenes of [`crate::reference`](mod@crate::reference) as COLLADA documents, for end-to-end tests
 //! through the cooker: what the cooker makes of [`FlatScene::to_dae`] is
 //! [`FlatScene::to_pack`].
 
