@@ -4,18 +4,23 @@
 //!    library and its cache (an unchanged scene only hashes).
 //! 2. With a display, opens them in the player's window (F5 / Shift+F5 switch technique, E/Q
 //!    switch scene, F7 next camera, Esc quits).
-//! 3. Without one (or with `--headless`), renders every scene with every implemented technique
-//!    from scene camera 0 into `shots/<scene>-<technique>.png`, prints a table of GPU pass
-//!    timings and counters, and writes it as `shots/timings.csv`.
+//! 3. Without one (or with `--headless`), renders every scene with every technique from scene
+//!    camera 0 into `shots/<scene>-<technique>.png`, prints a table of GPU pass timings and
+//!    counters, and writes it as `shots/timings.csv`.
+//!
+//! The deferred techniques take the player's precision options (`--inferred-scale`,
+//! `--gbuffer-normals`, `--light-buffers`) in both modes.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
 use clap::Parser;
-use shadelab_runtime::render::{self, RenderOptions};
-use shadelab_runtime::renderer::Technique;
+use shadelab_cooker::build::{SceneReport, Status};
+use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
+use shadelab_runtime::renderer::settings::SettingsArgs;
+use shadelab_runtime::renderer::{GBufferSettings, Technique};
 
 #[derive(Parser)]
 #[command(
@@ -38,6 +43,8 @@ struct Cli {
     /// Folder for cooked packs.
     #[arg(long, default_value = "cache")]
     cache: PathBuf,
+    #[command(flatten)]
+    settings: SettingsArgs,
 }
 
 fn main() -> ExitCode {
@@ -50,7 +57,32 @@ fn main() -> ExitCode {
     }
 }
 
+/// The three steps of the crate doc; fails (after showing what cooked) when a scene failed.
 fn run(cli: Cli) -> Result<ExitCode> {
+    let (packs, failed) = cook(&cli)?;
+    let settings = cli.settings.settings();
+    if !cli.headless && shadelab_runtime::app::has_display() {
+        shadelab_runtime::app::run(packs, Technique::Forward, settings)
+            .context("running the player window")?;
+    } else {
+        if !cli.headless {
+            eprintln!(
+                "no display ($DISPLAY and $WAYLAND_DISPLAY are unset): rendering headless into {}",
+                cli.out.display()
+            );
+        }
+        render_shots(&cli, &packs, &settings)?;
+    }
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Step 1: cooks the PATHs (default `assets/`) into the cache, logging each scene; returns
+/// the packs that cooked and whether any scene failed.
+fn cook(cli: &Cli) -> Result<(Vec<PathBuf>, bool)> {
     let paths = if cli.paths.is_empty() {
         vec![PathBuf::from("assets")]
     } else {
@@ -60,11 +92,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
         out_dir: cli.cache.clone(),
         ..Default::default()
     };
-    let log = |scene: &shadelab_cooker::build::SceneReport| {
+    let log = |scene: &SceneReport| {
         let what = match scene.status {
-            shadelab_cooker::build::Status::Cooked => "cooked",
-            shadelab_cooker::build::Status::Skipped => "cached",
-            shadelab_cooker::build::Status::Failed => "FAILED",
+            Status::Cooked => "cooked",
+            Status::Skipped => "cached",
+            Status::Failed => "FAILED",
         };
         eprintln!(
             "{what} {} ({}, {:.2} s)",
@@ -73,120 +105,131 @@ fn run(cli: Cli) -> Result<ExitCode> {
             scene.seconds
         );
     };
-    let report = shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
-    let mut packs = Vec::new();
-    for scene in &report.scenes {
-        if let Some(pack) = &scene.pack {
-            if scene.status != shadelab_cooker::build::Status::Failed {
-                packs.push(pack.clone());
-            }
-        }
-    }
+    let report =
+        shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
+    let packs: Vec<PathBuf> = report
+        .scenes
+        .iter()
+        .filter(|scene| scene.status != Status::Failed)
+        .filter_map(|scene| scene.pack.clone())
+        .collect();
     if packs.is_empty() {
         anyhow::bail!("no scene cooked");
     }
-    let failed = !report.success();
+    Ok((packs, !report.success()))
+}
 
-    if !cli.headless && shadelab_runtime::app::has_display() {
-        shadelab_runtime::app::run(packs, Technique::Forward).context("running the player window")?;
-        return Ok(if failed {
-            ExitCode::FAILURE
-        } else {
-            ExitCode::SUCCESS
-        });
-    }
-    if !cli.headless {
-        eprintln!(
-            "no display ($DISPLAY and $WAYLAND_DISPLAY are unset): rendering headless into {}",
-            cli.out.display()
+/// The scene's name in file names and the table: the pack's stem without its hash.
+fn scene_name(pack: &Path) -> String {
+    pack.file_stem()
+        .and_then(|s| s.to_str())
+        .map(|s| s.rsplit_once('-').map_or(s, |(stem, _)| stem))
+        .unwrap_or("scene")
+        .to_string()
+}
+
+/// The timing table printed at the end and its CSV twin.
+struct Timings {
+    table: String,
+    csv: String,
+}
+
+impl Timings {
+    fn new() -> Timings {
+        let mut table = String::new();
+        let _ = writeln!(
+            table,
+            "{:<20} {:<18} {:>10} {:>7} {:>10} {:>7} {:>9}  passes (ms)",
+            "scene", "technique", "gpu ms", "draws", "triangles", "lights", "targets"
         );
+        Timings {
+            table,
+            csv: String::from(
+                "scene,technique,pass,gpu_ms,draw_calls,triangles,lights_in_view,target_bytes\n",
+            ),
+        }
     }
 
-    let (width, height) = render::parse_size(&cli.size)?;
-    std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
-    let ctx = shadelab_runtime::gpu::GpuContext::headless().context("opening a GPU adapter")?;
-    eprintln!("adapter: {}", ctx.describe());
+    /// One table row and one CSV line per pass of a frame.
+    fn add(&mut self, scene: &str, technique: Technique, report: &RenderReport) {
+        let total: f64 = report.passes.iter().map(|p| p.gpu_ms).sum();
+        let c = &report.counters;
+        let passes: Vec<String> = report
+            .passes
+            .iter()
+            .map(|p| format!("{} {:.2}", p.name, p.gpu_ms))
+            .collect();
+        let _ = writeln!(
+            self.table,
+            "{:<20} {:<18} {:>10.3} {:>7} {:>10} {:>7} {:>8.1}M  {}",
+            scene,
+            technique.name(),
+            total,
+            c.draw_calls,
+            c.triangles,
+            c.lights_in_view,
+            report.target_bytes as f64 / (1 << 20) as f64,
+            passes.join(", ")
+        );
+        for p in &report.passes {
+            let _ = writeln!(
+                self.csv,
+                "{scene},{},{},{:.4},{},{},{},{}",
+                technique.name(),
+                p.name,
+                p.gpu_ms,
+                c.draw_calls,
+                c.triangles,
+                c.lights_in_view,
+                report.target_bytes
+            );
+        }
+    }
+}
 
-    let mut csv = String::from(
-        "scene,technique,pass,gpu_ms,draw_calls,triangles,lights_in_view,target_bytes\n",
-    );
-    let mut table = String::new();
-    let _ = writeln!(
-        table,
-        "{:<20} {:<18} {:>10} {:>7} {:>10} {:>7} {:>9}  passes (ms)",
-        "scene", "technique", "gpu ms", "draws", "triangles", "lights", "targets"
-    );
-    for pack in &packs {
-        let scene = pack
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .map(|s| s.rsplit_once('-').map_or(s, |(stem, _)| stem))
-            .unwrap_or("scene")
-            .to_string();
-        for technique in Technique::implemented() {
-            let options = RenderOptions {
+/// Step 3: every scene with every technique into `--out`, then the table and the CSV.
+fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Result<()> {
+    let (width, height) = headless::parse_size(&cli.size)?;
+    std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
+    let session = Headless::new().context("opening a GPU adapter")?;
+    eprintln!("adapter: {}", session.context().describe());
+    let mut timings = Timings::new();
+    for pack in packs {
+        let scene = scene_name(pack);
+        for technique in Technique::ALL {
+            let options = HeadlessOptions {
                 technique,
                 width,
                 height,
+                settings: *settings,
                 ..Default::default()
             };
-            let report = match render::render_pack_with(&ctx, pack, &options) {
+            let report = match session.render(pack, &options) {
                 Ok(r) => r,
                 Err(e) => {
                     eprintln!("{scene} {technique}: {e}");
                     continue;
                 }
             };
+            for w in &report.fallbacks {
+                eprintln!("warning: {w}");
+            }
             let out = cli.out.join(format!("{scene}-{technique}.png"));
             report
                 .image
                 .save_png(&out)
                 .with_context(|| format!("writing {}", out.display()))?;
-            let total: f64 = report.passes.iter().map(|p| p.gpu_ms).sum();
-            let c = &report.counters;
-            let passes: Vec<String> = report
-                .passes
-                .iter()
-                .map(|p| format!("{} {:.2}", p.name, p.gpu_ms))
-                .collect();
-            let _ = writeln!(
-                table,
-                "{:<20} {:<18} {:>10.3} {:>7} {:>10} {:>7} {:>8.1}M  {}",
-                scene,
-                technique.name(),
-                total,
-                c.draw_calls,
-                c.triangles,
-                c.lights_in_view,
-                report.target_bytes as f64 / (1 << 20) as f64,
-                passes.join(", ")
-            );
-            for p in &report.passes {
-                let _ = writeln!(
-                    csv,
-                    "{scene},{},{},{:.4},{},{},{},{}",
-                    technique.name(),
-                    p.name,
-                    p.gpu_ms,
-                    c.draw_calls,
-                    c.triangles,
-                    c.lights_in_view,
-                    report.target_bytes
-                );
-            }
+            timings.add(&scene, technique, &report);
         }
     }
-    println!("{table}");
+    println!("{}", timings.table);
     let csv_path = cli.out.join("timings.csv");
-    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    std::fs::write(&csv_path, timings.csv)
+        .with_context(|| format!("writing {}", csv_path.display()))?;
     println!(
         "images and {} written to {}/ (GPU times on a software rasteriser say little about real GPUs)",
         csv_path.file_name().unwrap_or_default().to_string_lossy(),
         cli.out.display()
     );
-    Ok(if failed {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
-    })
+    Ok(())
 }

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use shadelab_runtime::reference::{assert_close, shading_radius, FlatScene, RefLight};
-use shadelab_runtime::render::{render_to_file, RenderOptions};
+use shadelab_runtime::headless::{Headless, HeadlessOptions};
 use shadelab_runtime::{PackFile, Technique};
 use shadelab_format as format;
 
@@ -72,17 +72,20 @@ fn check(name: &str, scene: &FlatScene) {
         }
     }
     let expected = scene.render(W, H);
-    for technique in Technique::implemented().filter(|t| t.is_exact()) {
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    for technique in Technique::ALL.into_iter().filter(|t| t.is_exact()) {
         let out = dir.path().join(format!("{name}-{technique}.png"));
-        let options = RenderOptions {
+        let options = HeadlessOptions {
             technique,
             camera: Some(0),
             width: W,
             height: H,
             time: 0.0,
             check_finite: true,
+            ..HeadlessOptions::default()
         };
-        let report = render_to_file(&pack, &options, &out)
+        let report = session
+            .render_to_file(&pack, &options, &out)
             .unwrap_or_else(|e| panic!("{name} {technique}: {e}"));
         assert!(out.is_file());
         assert_eq!(

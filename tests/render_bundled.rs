@@ -1,6 +1,6 @@
 //! The bundled scene through the whole pipeline: `assets/showroom.dae` (textures, normal maps,
 //! every light kind, two cameras, animation, transparency) cooked by the cooker library and
-//! rendered headless by every implemented technique from both of its cameras: no NaN or
+//! rendered headless by every technique from both of its cameras: no NaN or
 //! infinite value in the HDR target, and a non-trivial image. A damaged copy of its pack is
 //! refused with an error that names the file.
 //!
@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use shadelab_runtime::render::{render_pack_with, RenderOptions};
-use shadelab_runtime::{GpuContext, PackFile, Technique};
+use shadelab_runtime::headless::{Headless, HeadlessOptions};
+use shadelab_runtime::{PackFile, Technique};
 use shadelab_format as format;
 
 fn cook_showroom(dir: &Path) -> PathBuf {
@@ -27,18 +27,20 @@ fn bundled_scene_renders_finite_and_non_trivial_images() {
     let pack = cook_showroom(dir.path());
     let cameras = PackFile::open(&pack).unwrap().pack().cameras.len();
     assert_eq!(cameras, 2, "showroom.dae has two cameras");
-    let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
-    for technique in Technique::implemented() {
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    for technique in Technique::ALL {
         for camera in 0..cameras {
-            let options = RenderOptions {
+            let options = HeadlessOptions {
                 technique,
                 camera: Some(camera),
                 width: 320,
                 height: 180,
                 time: 0.75,
                 check_finite: true,
+                ..HeadlessOptions::default()
             };
-            let r = render_pack_with(&ctx, &pack, &options)
+            let r = session
+                .render(&pack, &options)
                 .unwrap_or_else(|e| panic!("{technique} camera {camera}: {e}"));
             let what = format!("{technique} camera {camera}");
             assert_eq!(

@@ -19,8 +19,8 @@ use std::sync::OnceLock;
 
 use glam::DVec3;
 use shadelab_runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
-use shadelab_runtime::render::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
-use shadelab_runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
+use shadelab_runtime::headless::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
+use shadelab_runtime::renderer::settings::{LightFormat, NormalEncoding};
 use shadelab_runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
 use shadelab_runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
 use shadelab_runtime::scene::Scene;
@@ -34,9 +34,10 @@ const H: u32 = 180;
 /// Bounds against the float64 reference (mean steps, p99 steps) per technique on the analytic
 /// floors. Inferred lighting's are measured (its module doc: mean ≤ 0.12, p99 ≤ 2 there).
 fn reference_bounds(t: Technique) -> (f64, u8) {
-    match t {
-        Technique::Forward | Technique::DeferredShading | Technique::DeferredLighting => (1.0, 2),
-        Technique::InferredLighting => (0.5, 3),
+    if t.is_exact() {
+        (1.0, 2)
+    } else {
+        (0.5, 3)
     }
 }
 
@@ -74,9 +75,7 @@ fn render_sizes(
     let mut gpu = GpuScene::new(ctx, pack.pack(), &scene);
     let mut shaders = ShaderLibrary::new();
     let (w0, h0) = sizes[0];
-    let mut renderer = technique
-        .build_with(ctx, &gpu, &mut shaders, w0, h0, settings)
-        .unwrap_or_else(|e| panic!("{technique}: {e}"));
+    let mut renderer = technique.build(ctx, &gpu, w0, h0, settings);
     let mut last = None;
     for &(w, h) in sizes {
         let view = select_view(pack.path(), &scene, Some(camera), w as f32 / h as f32).unwrap();
@@ -402,12 +401,15 @@ fn psnr(a: &Image, b: &Image) -> f64 {
 
 /// Least PSNR (dB) and SSIM against forward shading on the normal-mapped showroom.
 fn showroom_bounds(t: Technique) -> (f64, f64) {
-    match t {
-        Technique::Forward => (f64::INFINITY, 1.0),
+    if t == Technique::Forward {
+        (f64::INFINITY, 1.0)
+    } else if t.is_exact() {
         // Measured: 64–65 dB, SSIM 1.0000 (f16 G-buffer rounding only).
-        Technique::DeferredShading | Technique::DeferredLighting => (55.0, 0.999),
-        // Measured: 41.0–41.3 dB, SSIM 0.990–0.993 (normal-mapped detail at 0.7 scale).
-        Technique::InferredLighting => (38.0, 0.985),
+        (55.0, 0.999)
+    } else {
+        // Measured (inferred lighting): 41.0–41.3 dB, SSIM 0.990–0.993 (normal-mapped detail
+        // at 0.7 scale).
+        (38.0, 0.985)
     }
 }
 

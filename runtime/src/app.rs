@@ -6,10 +6,10 @@
 //! | W / A / S / D | move along the view / strafe |
 //! | mouse, with Shift held | look around (rotation is locked otherwise) |
 //! | wheel | movement speed |
-//! | F5 / Shift+F5 | next / previous technique (unimplemented ones are skipped) |
+//! | F5 / Shift+F5 | next / previous technique |
 //! | F7 | next scene camera |
 //! | E / Q | next / previous scene (when several packs are open) |
-//! | F4 | reload shaders from `shaders/` (kept as they were if the new ones do not validate) |
+//! | F4 | reload shaders from `shaders/` (kept as they were if a variant compiled so far no longer validates) |
 //! | Esc | quit |
 //!
 //! The title shows the scene, the technique, frame time, GPU pass times and the counters.
@@ -27,7 +27,7 @@ use winit::window::{Window, WindowId};
 use crate::camera::{FlyCamera, FlyInput};
 use crate::gpu::{self, GpuContext};
 use crate::pack::PackFile;
-use crate::renderer::{FrameInputs, GpuScene, PassTiming, Renderer, Technique};
+use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
 
@@ -53,8 +53,13 @@ pub enum AppError {
     Startup(String),
 }
 
-/// Opens a window on the packs and runs until it is closed.
-pub fn run(packs: Vec<PathBuf>, technique: Technique) -> Result<(), AppError> {
+/// Opens a window on the packs and runs until it is closed; the deferred techniques use
+/// `settings` (the fallbacks a renderer makes are printed as warnings).
+pub fn run(
+    packs: Vec<PathBuf>,
+    technique: Technique,
+    settings: GBufferSettings,
+) -> Result<(), AppError> {
     if !has_display() {
         return Err(AppError::NoDisplay(NO_DISPLAY));
     }
@@ -66,6 +71,7 @@ pub fn run(packs: Vec<PathBuf>, technique: Technique) -> Result<(), AppError> {
     let mut app = App {
         packs,
         technique,
+        settings,
         state: None,
         error: None,
     };
@@ -92,6 +98,7 @@ struct State {
     loaded: Loaded,
     scene_index: usize,
     renderer: Box<dyn Renderer>,
+    settings: GBufferSettings,
     fly: FlyCamera,
     input: FlyInput,
     modifiers: ModifiersState,
@@ -106,6 +113,7 @@ struct State {
 struct App {
     packs: Vec<PathBuf>,
     technique: Technique,
+    settings: GBufferSettings,
     state: Option<State>,
     error: Option<String>,
 }
@@ -124,6 +132,21 @@ fn load(ctx: &GpuContext, path: &std::path::Path) -> Result<Loaded, String> {
     Ok(Loaded { gpu, scene, file })
 }
 
+/// Builds `technique` for the surface, printing the fallbacks its settings needed.
+fn build(
+    ctx: &GpuContext,
+    scene: &GpuScene,
+    technique: Technique,
+    config: &wgpu::SurfaceConfiguration,
+    settings: &GBufferSettings,
+) -> Box<dyn Renderer> {
+    let renderer = technique.build(ctx, scene, config.width, config.height, settings);
+    for w in renderer.fallbacks() {
+        eprintln!("warning: {w}");
+    }
+    renderer
+}
+
 fn fly_for(scene: &Scene, aspect: f32, camera: Option<usize>) -> FlyCamera {
     let view = scene.view_or_default(camera.unwrap_or(0), aspect);
     let speed = (scene.instance_bounds().diagonal() / 10.0).max(0.5);
@@ -135,6 +158,7 @@ impl State {
         event_loop: &ActiveEventLoop,
         packs: &[PathBuf],
         technique: Technique,
+        settings: GBufferSettings,
     ) -> Result<State, String> {
         let window = Arc::new(
             event_loop
@@ -173,18 +197,11 @@ impl State {
         surface.configure(&ctx.device, &config);
         let path = packs.first().ok_or("no packs")?;
         let loaded = load(&ctx, path)?;
-        let mut shaders = ShaderLibrary::new();
+        let shaders = ShaderLibrary::new();
         if let Some(d) = shaders.dir() {
             println!("shaders: {} (F4 reloads)", d.display());
         }
-        let technique = if technique.is_implemented() {
-            technique
-        } else {
-            Technique::Forward
-        };
-        let renderer = technique
-            .build(&ctx, &loaded.gpu, &mut shaders, config.width, config.height)
-            .map_err(|e| e.to_string())?;
+        let renderer = build(&ctx, &loaded.gpu, technique, &config, &settings);
         let aspect = config.width as f32 / config.height.max(1) as f32;
         let fly = fly_for(&loaded.scene, aspect, None);
         let now = Instant::now();
@@ -197,6 +214,7 @@ impl State {
             loaded,
             scene_index: 0,
             renderer,
+            settings,
             fly,
             input: FlyInput::default(),
             modifiers: ModifiersState::empty(),
@@ -225,23 +243,14 @@ impl State {
 
     fn switch_technique(&mut self, step: i32) {
         let next = self.renderer.technique().cycle(step);
-        if next == self.renderer.technique() {
-            println!("only {next} is implemented");
-            return;
-        }
-        match next.build(
+        self.renderer = build(
             &self.ctx,
             &self.loaded.gpu,
-            &mut self.shaders,
-            self.config.width,
-            self.config.height,
-        ) {
-            Ok(r) => {
-                self.renderer = r;
-                println!("technique: {next}");
-            }
-            Err(e) => eprintln!("cannot switch to {next}: {e}"),
-        }
+            next,
+            &self.config,
+            &self.settings,
+        );
+        println!("technique: {next}");
     }
 
     fn switch_scene(&mut self, packs: &[PathBuf], step: i32) {
@@ -252,22 +261,11 @@ impl State {
         match load(&self.ctx, &packs[i]) {
             Ok(l) => {
                 let t = self.renderer.technique();
-                match t.build(
-                    &self.ctx,
-                    &l.gpu,
-                    &mut self.shaders,
-                    self.config.width,
-                    self.config.height,
-                ) {
-                    Ok(r) => {
-                        self.renderer = r;
-                        self.loaded = l;
-                        self.scene_index = i;
-                        self.camera_index = None;
-                        self.fly = fly_for(&self.loaded.scene, self.aspect(), None);
-                    }
-                    Err(e) => eprintln!("{e}"),
-                }
+                self.renderer = build(&self.ctx, &l.gpu, t, &self.config, &self.settings);
+                self.loaded = l;
+                self.scene_index = i;
+                self.camera_index = None;
+                self.fly = fly_for(&self.loaded.scene, self.aspect(), None);
             }
             Err(e) => eprintln!("{e}"),
         }
@@ -288,22 +286,9 @@ impl State {
     }
 
     fn reload_shaders(&mut self) {
-        // Check what this scene uses, from disk, before dropping the working modules.
-        let mut keys = vec![crate::renderer::targets::ResolvePass::shader_key(
-            self.config.format,
-        )];
-        let t = self.renderer.technique();
-        let scene = &self.loaded.scene;
-        let mut variants = std::collections::BTreeSet::new();
-        for inst in &scene.instances {
-            for &m in &inst.materials {
-                variants.insert(self.loaded.gpu.variant(scene, inst.mesh, m));
-            }
-        }
-        for v in variants {
-            keys.extend(t.variant_keys(v));
-        }
-        match self.shaders.check(&keys) {
+        // Re-validate every variant compiled so far, from disk, before dropping the working
+        // modules.
+        match self.shaders.check_compiled() {
             Ok(()) => {
                 let g = self.shaders.reload();
                 println!("shaders reloaded (generation {g})");
@@ -391,7 +376,7 @@ impl ApplicationHandler for App {
         if self.state.is_some() {
             return;
         }
-        match State::new(event_loop, &self.packs, self.technique) {
+        match State::new(event_loop, &self.packs, self.technique, self.settings) {
             Ok(s) => self.state = Some(s),
             Err(e) => {
                 self.error = Some(e);

@@ -21,8 +21,8 @@
 //! | [`camera`] | views, reversed-Z projection, COLLADA fov rules, fly camera |
 //! | [`cull`] | frustum planes, box and sphere tests, frame counters |
 //! | [`shaders`] | WGSL sources, `#include`/`#ifdef`, variants, naga validation, module cache |
-//! | [`renderer`] | `Renderer` trait, `Technique`, GPU scene, targets, timings, forward shading |
-//! | [`render`] | headless `player render` and `--measure-load` |
+//! | [`renderer`] | `Renderer` trait, `Technique` table, GPU scene, shared passes, settings, the techniques |
+//! | [`headless`] | the headless session: `player render`, `--measure-load`, the `shadelab` shots |
 //! | [`reference`] | float64 reference renderer of flat analytic scenes; image comparison |
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
@@ -33,9 +33,9 @@ pub mod camera;
 pub mod cook;
 pub mod cull;
 pub mod gpu;
+pub mod headless;
 pub mod pack;
 pub mod reference;
-pub mod render;
 pub mod renderer;
 pub mod scene;
 pub mod shaders;

@@ -4,7 +4,9 @@
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
 //! player PACK --measure-load [--size WxH]    open + validate, upload, first frame, separately
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
-//!               [--inferred-scale S] [--gbuffer-normals ENC] [--light-buffers FORMAT]
+//!
+//! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
+//! [--light-buffers FORMAT]
 //! ```
 
 use std::path::PathBuf;
@@ -12,9 +14,9 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use shadelab_runtime::render::{self, RenderOptions};
-use shadelab_runtime::renderer::gbuffer::{LightFormat, NormalEncoding};
-use shadelab_runtime::renderer::{GBufferSettings, Technique};
+use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
+use shadelab_runtime::renderer::settings::SettingsArgs;
+use shadelab_runtime::renderer::Technique;
 
 #[derive(Parser)]
 #[command(
@@ -41,6 +43,8 @@ struct Cli {
     /// Folder for cooked packs.
     #[arg(long, default_value = "cache")]
     cache: PathBuf,
+    #[command(flatten)]
+    settings: SettingsArgs,
 }
 
 #[derive(Subcommand)]
@@ -48,8 +52,7 @@ enum Cmd {
     /// Render one frame headless and write it as an 8-bit sRGB PNG.
     Render {
         pack: PathBuf,
-        /// forward, deferred-shading, deferred-lighting or inferred-lighting.
-        #[arg(long, default_value = "forward")]
+        #[arg(long, default_value = "forward", help = technique_list())]
         renderer: Technique,
         /// Scene camera, counted from 0 in document order (default: 0, or a view framing the
         /// scene when it has none).
@@ -62,16 +65,25 @@ enum Cmd {
         time: f64,
         #[arg(long)]
         out: PathBuf,
-        /// Inferred lighting's G-buffer and light-buffer resolution per axis (0.1–1).
-        #[arg(long, default_value_t = GBufferSettings::DEFAULT_INFERRED_SCALE)]
-        inferred_scale: f32,
-        /// G-buffer normals of the deferred techniques: octahedral16, rgba8 or rgba16f.
-        #[arg(long, default_value = "octahedral16")]
-        gbuffer_normals: NormalEncoding,
-        /// Light buffers of deferred and inferred lighting: rgba16f, rgba32f or rg11b10f.
-        #[arg(long, default_value = "rgba16f")]
-        light_buffers: LightFormat,
+        #[command(flatten)]
+        settings: SettingsArgs,
     },
+}
+
+/// "forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
+fn technique_list() -> String {
+    let names = Technique::ALL.map(Technique::name);
+    match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
+    }
+}
+
+/// Prints the fallbacks the renderer made (to stderr, as warnings).
+fn print_fallbacks(report: &RenderReport) {
+    for w in &report.fallbacks {
+        eprintln!("warning: {w}");
+    }
 }
 
 fn main() -> ExitCode {
@@ -94,28 +106,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             size,
             time,
             out,
-            inferred_scale,
-            gbuffer_normals,
-            light_buffers,
+            settings,
         }) => {
-            let (width, height) = render::parse_size(&size)?;
-            let options = RenderOptions {
+            let (width, height) = headless::parse_size(&size)?;
+            let options = HeadlessOptions {
                 technique: renderer,
                 camera,
                 width,
                 height,
                 time,
                 check_finite: false,
+                settings: settings.settings(),
             };
-            let settings = GBufferSettings {
-                normal_encoding: gbuffer_normals,
-                light_format: light_buffers,
-                inferred_scale,
-            };
-            let report = render::render_to_file_with(&pack, &options, &settings, &out)?;
+            let report = Headless::new()?.render_to_file(&pack, &options, &out)?;
+            print_fallbacks(&report);
             print!("{}", report.text());
-            if renderer != Technique::Forward {
-                println!("deferred settings: {}", settings.line());
+            if let Some(used) = &report.settings_used {
+                println!("deferred settings: {}", used.line());
             }
             println!("wrote {}", out.display());
             Ok(())
@@ -124,14 +131,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let pack = cli
                 .path
                 .context("--measure-load needs a pack: player PACK --measure-load")?;
-            let (width, height) = render::parse_size(&cli.size)?;
-            let options = RenderOptions {
+            let (width, height) = headless::parse_size(&cli.size)?;
+            let options = HeadlessOptions {
                 technique: cli.renderer,
                 width,
                 height,
-                ..RenderOptions::default()
+                settings: cli.settings.settings(),
+                ..HeadlessOptions::default()
             };
-            print!("{}", render::measure_load(&pack, &options)?);
+            let report = Headless::new()?.render(&pack, &options)?;
+            print_fallbacks(&report);
+            print!("{}", report.load_text(&pack));
             Ok(())
         }
         None => {
@@ -140,7 +150,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
-            shadelab_runtime::app::run(packs, cli.renderer)?;
+            shadelab_runtime::app::run(packs, cli.renderer, cli.settings.settings())?;
             Ok(())
         }
     }

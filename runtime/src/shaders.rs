@@ -3,8 +3,9 @@
 //! Shaders live in `shaders/` at the workspace root. Every file is embedded in the binary
 //! (`include_str!`); when a `shaders/` folder is found at run time (`SHADELAB_SHADERS`, else
 //! `./shaders`, else the workspace the executable was built in), files are read from it
-//! instead, so [`ShaderLibrary::reload`] (F4 in the player) picks up edits without a restart.
-//! A renderer added later registers its own files with [`ShaderLibrary::register`].
+//! instead, so [`ShaderLibrary::reload`] (F4 in the player) picks up edits without a restart,
+//! after [`ShaderLibrary::check_compiled`] has re-validated every variant compiled so far.
+//! [`EMBEDDED`] is the one table of files.
 //!
 //! # Preprocessor
 //!
@@ -33,7 +34,8 @@ use std::path::{Path, PathBuf};
 
 use crate::scene::{material_flags, LightKind};
 
-/// The shared files, embedded.
+/// Every WGSL file, embedded: the one table of shader files (a technique's new file is one
+/// row here).
 pub const EMBEDDED: &[(&str, &str)] = &[
     (
         "lighting.inc.wgsl",
@@ -44,6 +46,24 @@ pub const EMBEDDED: &[(&str, &str)] = &[
         include_str!("../../shaders/scene.inc.wgsl"),
     ),
     ("resolve.wgsl", include_str!("../../shaders/resolve.wgsl")),
+    ("forward.wgsl", include_str!("../../shaders/forward.wgsl")),
+    (
+        "gbuffer.inc.wgsl",
+        include_str!("../../shaders/gbuffer.inc.wgsl"),
+    ),
+    ("gbuffer.wgsl", include_str!("../../shaders/gbuffer.wgsl")),
+    (
+        "light_volume.wgsl",
+        include_str!("../../shaders/light_volume.wgsl"),
+    ),
+    (
+        "deferred_material.wgsl",
+        include_str!("../../shaders/deferred_material.wgsl"),
+    ),
+    (
+        "inferred_material.wgsl",
+        include_str!("../../shaders/inferred_material.wgsl"),
+    ),
 ];
 
 /// Sign applied to the green channel of tangent-space normal maps.
@@ -374,16 +394,9 @@ impl ShaderLibrary {
         lib
     }
 
-    /// Adds an embedded file (a renderer's own program).
+    /// Adds an embedded file (a program of a test, or one not in [`EMBEDDED`]).
     pub fn register(&mut self, name: &'static str, source: &'static str) {
         self.embedded.insert(name, source);
-    }
-
-    /// Registers every `(name, source)` pair of a technique's `SHADERS` table.
-    pub fn register_all(&mut self, files: &[(&'static str, &'static str)]) {
-        for &(name, source) in files {
-            self.register(name, source);
-        }
     }
 
     /// The folder files are read from, when not embedded.
@@ -436,12 +449,20 @@ impl ShaderLibrary {
         self.generation
     }
 
-    /// Checks that every key expands and validates (used by reload before swapping).
+    /// Checks that every key expands and validates.
     pub fn check(&self, keys: &[ShaderKey]) -> Result<(), ShaderError> {
         for k in keys {
             validate(&k.to_string(), &self.expand(k)?)?;
         }
         Ok(())
+    }
+
+    /// Checks that every variant compiled so far still expands and validates from the current
+    /// files: what F4 runs before [`reload`](Self::reload) drops the working modules.
+    pub fn check_compiled(&self) -> Result<(), ShaderError> {
+        let mut keys: Vec<ShaderKey> = self.modules.keys().cloned().collect();
+        keys.sort();
+        self.check(&keys)
     }
 
     /// Incremented by every [`reload`](Self::reload).

@@ -14,7 +14,8 @@
 //!    view-projection, evaluates `light_terms` of the shared lighting include and adds
 //!    `m_d·D + m_s·S` to the HDR target (additive blending).
 //! 3. **transparent** — transparent draws, back to front, with forward shading's pipelines
-//!    (alpha blending, depth test without writes), when there are any.
+//!    (alpha blending, depth test without writes), when there are any
+//!    ([`super::passes::TransparentPass`]).
 //! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
 //!
 //! # Render targets (output size)
@@ -24,7 +25,7 @@
 //! | colour (HDR) | `Rgba16Float` | 8 |
 //! | albedo m_d | `Rgba16Float` | 8 |
 //! | specular m_s, exponent s | `Rgba16Float` | 8 |
-//! | normal | by [`NormalEncoding`]: `R32Uint` octahedral 2×16 (default), `Rgba8Unorm` or `Rgba16Float` | 4, 4 or 8 |
+//! | normal | by [`NormalEncoding`](super::settings::NormalEncoding): `R32Uint` octahedral 2×16 (default), `Rgba8Unorm` or `Rgba16Float` | 4, 4 or 8 |
 //! | depth | `Depth32Float`, reversed Z | 4 |
 //!
 //! 32 bytes per pixel by default (28 of colour attachments in the G-buffer pass as wgpu counts
@@ -45,19 +46,39 @@
 //! showroom against forward: PSNR 64 dB, SSIM 1.0000. With `Rgba8` normals mean 0.34, p99 1.
 
 use crate::gpu::GpuContext;
-use crate::renderer::forward::Forward;
-use crate::renderer::gbuffer::{
-    self, entry, DeferredUniform, GBufferSettings, GpuDeferredFrame, NormalEncoding, SurfacePass,
-};
+use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_volumes::{self, LightVolumes};
+use crate::renderer::passes::{self, entry, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
-use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique};
+use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo};
 use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
 
-/// This technique's WGSL (the includes and `forward.wgsl` for transparent objects included).
-pub const SHADERS: &[(&str, &str)] = gbuffer::SHADERS;
+/// The row of [`Technique::info`].
+pub const INFO: TechniqueInfo = TechniqueInfo {
+    name: "deferred-shading",
+    exact: true,
+    build: |ctx, scene, width, height, settings| {
+        Box::new(DeferredShading::new(ctx, scene, width, height, settings))
+    },
+    shader_keys: DeferredShading::shader_keys,
+};
+
+const LABEL: &str = "deferred shading";
+
+/// The albedo target: m_d (alpha unused). A float target so that material colours are kept
+/// as forward shading uses them (8-bit sRGB would add up to half a step).
+pub const ALBEDO_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// The specular target: m_s and the exponent s.
+pub const SPECULAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// Variant bits the G-buffer pass needs: material colours and normal maps (no light kinds,
+/// no blending).
+pub const MATERIAL_BITS: u32 = SurfaceVariant::DIFFUSE_TEXTURE
+    | SurfaceVariant::SPECULAR_TEXTURE
+    | SurfaceVariant::EMISSION_TEXTURE
+    | SurfaceVariant::NORMAL_MAP;
 
 /// The G-buffer at the output's size.
 struct Targets {
@@ -71,18 +92,12 @@ struct Targets {
 impl Targets {
     fn new(device: &wgpu::Device, normals: NormalEncoding, width: u32, height: u32) -> Targets {
         let t = |label: &str, format| {
-            RenderTarget::new(
-                device,
-                &format!("deferred shading {label}"),
-                width,
-                height,
-                format,
-            )
+            RenderTarget::new(device, &format!("{LABEL} {label}"), width, height, format)
         };
         Targets {
             hdr: t("hdr colour", targets::HDR_FORMAT),
-            albedo: t("albedo", gbuffer::ALBEDO_FORMAT),
-            specular: t("specular", gbuffer::SPECULAR_FORMAT),
+            albedo: t("albedo", ALBEDO_FORMAT),
+            specular: t("specular", SPECULAR_FORMAT),
             normal: t("normal", normals.format()),
             depth: t("depth", targets::DEPTH_FORMAT),
         }
@@ -104,9 +119,10 @@ impl Targets {
 
 pub struct DeferredShading {
     settings: GBufferSettings,
+    fallbacks: Vec<String>,
     targets: Targets,
     gbuffer: SurfacePass,
-    transparent: SurfacePass,
+    transparent: TransparentPass,
     light_layout: wgpu::BindGroupLayout,
     lights: LightVolumes,
     uniform: DeferredUniform,
@@ -122,13 +138,11 @@ impl DeferredShading {
     pub fn new(
         ctx: &GpuContext,
         scene: &GpuScene,
-        shaders: &mut ShaderLibrary,
         width: u32,
         height: u32,
         settings: &GBufferSettings,
     ) -> DeferredShading {
-        shaders.register_all(SHADERS);
-        let settings = settings.resolved_for(&ctx.caps, "deferred shading");
+        let (settings, fallbacks) = settings.resolved(&ctx.caps);
         let normals = settings.normal_encoding;
         let gbuffer = SurfacePass::new(
             ctx,
@@ -136,15 +150,15 @@ impl DeferredShading {
             "deferred shading gbuffer",
             "gbuffer.wgsl",
             gbuffer_defines(normals),
-            gbuffer::MATERIAL_BITS,
+            MATERIAL_BITS,
             None,
             vec![
-                gbuffer::target(targets::HDR_FORMAT),
-                gbuffer::target(gbuffer::ALBEDO_FORMAT),
-                gbuffer::target(gbuffer::SPECULAR_FORMAT),
-                gbuffer::target(normals.format()),
+                passes::target(targets::HDR_FORMAT),
+                passes::target(ALBEDO_FORMAT),
+                passes::target(SPECULAR_FORMAT),
+                passes::target(normals.format()),
             ],
-            gbuffer::depth_state(true, targets::DEPTH_COMPARE),
+            passes::depth_state(true, targets::DEPTH_COMPARE),
         );
         let light_layout = ctx
             .device
@@ -162,21 +176,22 @@ impl DeferredShading {
         let lights = LightVolumes::new(
             ctx,
             scene,
-            "deferred shading",
+            LABEL,
             &light_layout,
             light_volumes::shader_key(true, normals),
             &[targets::HDR_FORMAT],
         );
         DeferredShading {
             settings,
+            fallbacks: fallbacks.iter().map(|w| format!("{LABEL}: {w}")).collect(),
             targets: Targets::new(&ctx.device, normals, width, height),
             gbuffer,
-            transparent: SurfacePass::transparent(ctx, scene, "deferred shading transparent"),
+            transparent: TransparentPass::new(ctx, scene, "deferred shading transparent"),
             light_layout,
             lights,
-            uniform: DeferredUniform::new(&ctx.device, "deferred shading"),
+            uniform: DeferredUniform::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
-            profiler: GpuProfiler::new(ctx, "deferred shading"),
+            profiler: GpuProfiler::new(ctx, LABEL),
         }
     }
 
@@ -184,38 +199,14 @@ impl DeferredShading {
     pub fn shader_keys() -> Vec<ShaderKey> {
         let mut keys = Vec::new();
         for n in NormalEncoding::ALL {
-            keys.extend(gbuffer::keys_over(
+            keys.extend(passes::keys_over(
                 "gbuffer.wgsl",
-                gbuffer::MATERIAL_BITS,
+                MATERIAL_BITS,
                 &gbuffer_defines(n),
             ));
             keys.push(light_volumes::shader_key(true, n));
         }
         keys
-    }
-
-    /// The programs draws of `variant` use (for every normal encoding), and the light pass.
-    pub fn variant_keys(variant: SurfaceVariant) -> Vec<ShaderKey> {
-        let mut keys = Vec::new();
-        for n in NormalEncoding::ALL {
-            if variant.has(SurfaceVariant::ALPHA_BLEND) {
-                keys.push(Forward::shader_key(variant));
-            } else {
-                keys.push(SurfacePass::shader_key_of(
-                    "gbuffer.wgsl",
-                    &gbuffer_defines(n),
-                    SurfaceVariant(variant.0 & gbuffer::MATERIAL_BITS),
-                ));
-            }
-            keys.push(light_volumes::shader_key(true, n));
-        }
-        keys.dedup();
-        keys
-    }
-
-    /// The settings in use (after falling back for missing features).
-    pub fn settings(&self) -> &GBufferSettings {
-        &self.settings
     }
 
     /// The light draws of the last frame.
@@ -245,15 +236,14 @@ impl Renderer for DeferredShading {
         let scene = inputs.scene;
         self.resize(ctx, frame.width, frame.height);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
-        self.transparent
-            .prepare(ctx, shaders, frame.transparent())?;
+        self.transparent.prepare(ctx, shaders, inputs)?;
         self.lights.prepare(ctx, shaders, frame)?;
         let t = &self.targets;
         self.uniform.write(
             ctx,
             &GpuDeferredFrame::new(frame, (t.hdr.width, t.hdr.height), [0.0; 4]),
         );
-        let light_group = gbuffer::bind_group(
+        let light_group = passes::bind_group(
             &ctx.device,
             "deferred shading light bind group",
             &self.light_layout,
@@ -266,66 +256,42 @@ impl Renderer for DeferredShading {
                 wgpu::BindingResource::TextureView(&t.specular.view),
             ],
         );
-        let mut encoder = ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("deferred shading frame"),
-            });
-        self.profiler.begin_frame();
+        let mut encoder = passes::begin_frame(ctx, &mut self.profiler, "deferred shading");
         let black = Some(wgpu::Color::BLACK);
         let zero = Some(wgpu::Color::TRANSPARENT);
-        {
-            let slot = self.profiler.pass("gbuffer");
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("deferred shading gbuffer pass"),
-                color_attachments: &[
-                    gbuffer::color_attachment(&t.hdr.view, black),
-                    gbuffer::color_attachment(&t.albedo.view, zero),
-                    gbuffer::color_attachment(&t.specular.view, zero),
-                    gbuffer::color_attachment(&t.normal.view, zero),
-                ],
-                depth_stencil_attachment: gbuffer::depth_clear(&t.depth.view),
-                timestamp_writes: self.profiler.timestamp_writes(slot),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            self.profiler.begin_stats(&mut pass, slot);
-            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-            self.gbuffer.draw(&mut pass, scene, frame.opaque());
-            self.profiler.end_stats(&mut pass, slot);
-        }
-        {
-            let slot = self.profiler.pass("lights");
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("deferred shading light pass"),
-                color_attachments: &[gbuffer::color_attachment(&t.hdr.view, None)],
-                depth_stencil_attachment: gbuffer::depth_read_only(&t.depth.view),
-                timestamp_writes: self.profiler.timestamp_writes(slot),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            self.profiler.begin_stats(&mut pass, slot);
-            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-            pass.set_bind_group(1, &scene.empty_material_bind_group, &[]);
-            pass.set_bind_group(2, &light_group, &[]);
-            self.lights.record(&mut pass);
-            self.profiler.end_stats(&mut pass, slot);
-        }
-        if !frame.transparent().is_empty() {
-            let slot = self.profiler.pass("transparent");
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("deferred shading transparent pass"),
-                color_attachments: &[gbuffer::color_attachment(&t.hdr.view, None)],
-                depth_stencil_attachment: gbuffer::depth_read_only(&t.depth.view),
-                timestamp_writes: self.profiler.timestamp_writes(slot),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            self.profiler.begin_stats(&mut pass, slot);
-            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-            self.transparent.draw(&mut pass, scene, frame.transparent());
-            self.profiler.end_stats(&mut pass, slot);
-        }
+        profiled_pass(
+            &mut encoder,
+            &mut self.profiler,
+            "gbuffer",
+            "deferred shading gbuffer pass",
+            &[
+                passes::color_attachment(&t.hdr.view, black),
+                passes::color_attachment(&t.albedo.view, zero),
+                passes::color_attachment(&t.specular.view, zero),
+                passes::color_attachment(&t.normal.view, zero),
+            ],
+            passes::depth_clear(&t.depth.view),
+            |pass| {
+                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                self.gbuffer.draw(pass, scene, frame.opaque());
+            },
+        );
+        profiled_pass(
+            &mut encoder,
+            &mut self.profiler,
+            "lights",
+            "deferred shading light pass",
+            &[passes::color_attachment(&t.hdr.view, None)],
+            passes::depth_read_only(&t.depth.view),
+            |pass| {
+                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                pass.set_bind_group(1, &scene.empty_material_bind_group, &[]);
+                pass.set_bind_group(2, &light_group, &[]);
+                self.lights.record(pass);
+            },
+        );
+        self.transparent
+            .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
         self.resolve.finish_frame(
             ctx,
             shaders,
@@ -338,6 +304,14 @@ impl Renderer for DeferredShading {
 
     fn target_bytes(&self) -> u64 {
         self.targets.bytes()
+    }
+
+    fn settings_used(&self) -> Option<&GBufferSettings> {
+        Some(&self.settings)
+    }
+
+    fn fallbacks(&self) -> &[String] {
+        &self.fallbacks
     }
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {

@@ -410,7 +410,7 @@ impl LightVolumes {
                 .map(|&format| {
                     Some(wgpu::ColorTargetState {
                         format,
-                        blend: Some(super::gbuffer::ADDITIVE),
+                        blend: Some(super::passes::ADDITIVE),
                         write_mask: wgpu::ColorWrites::ALL,
                     })
                 })
@@ -494,7 +494,7 @@ impl LightVolumes {
                         cull_mode: cull,
                         ..wgpu::PrimitiveState::default()
                     },
-                    depth_stencil: Some(super::gbuffer::depth_state(false, compare)),
+                    depth_stencil: Some(super::passes::depth_state(false, compare)),
                     multisample: wgpu::MultisampleState::default(),
                     fragment: Some(wgpu::FragmentState {
                         module,
@@ -538,7 +538,7 @@ impl LightVolumes {
 }
 
 /// The light-pass shader key (`LIGHT_FULL` for deferred shading, `LIGHT_SPLIT` otherwise).
-pub fn shader_key(full: bool, normals: super::gbuffer::NormalEncoding) -> ShaderKey {
+pub fn shader_key(full: bool, normals: super::settings::NormalEncoding) -> ShaderKey {
     ShaderKey::new(
         "light_volume.wgsl",
         &[

@@ -1,21 +1,28 @@
 //! The shading techniques behind one small interface.
 //!
-//! [`Technique`] is the single place that names a technique, parses its name and builds its
-//! [`Renderer`]; tests, the benchmark and the window iterate [`Technique::ALL`]. A technique
-//! is one module that opens with its passes, render-target formats and bytes per pixel, costs
-//! and limits. They share:
+//! [`Technique`] names the techniques; its [`info`](Technique::info) is the one table of
+//! what they differ in ([`TechniqueInfo`]: name, exactness, how it is built, the shaders it
+//! needs), and tests, the benchmark, the CLIs and the window iterate [`Technique::ALL`]. A
+//! technique is one short module that opens with its passes, render-target formats and bytes
+//! per pixel, costs and limits, and composes what they share:
 //!
 //! - [`gpu_scene`]: meshes, textures, materials, the per-frame buffers and the culled draw list
 //!   (one bind-group layout every surface shader uses);
+//! - [`passes`]: the surface pass (pipelines per shader variant), the transparent pass, one
+//!   profiled render pass and the attachment and bind-group helpers;
+//! - [`light_prepass`]: the thin G-buffer, the light pass and the light buffers deferred and
+//!   inferred lighting share; [`light_volumes`]: the lights' volumes;
+//! - [`gbuffer`]: the uniform of the G-buffer passes and the attachment-size rule;
+//! - [`settings`]: the precision settings ([`GBufferSettings`]);
 //! - [`targets`]: the HDR colour and reversed-Z depth targets and the final sRGB resolve pass;
 //! - [`timing`]: per-pass GPU timings and pipeline statistics;
 //! - `shaders/lighting.inc.wgsl` and `shaders/scene.inc.wgsl`: one lighting include, one
 //!   material evaluation, so the techniques differ only in where lighting is evaluated.
 //!
-//! Adding a technique: a module here with a type implementing [`Renderer`], its WGSL under
-//! `shaders/` registered with [`crate::shaders::ShaderLibrary::register`], and its arm in
-//! [`Technique::build`], [`Technique::shader_keys`], [`Technique::variant_keys`] and
-//! [`Technique::shader_files`] (and [`Technique::is_implemented`]).
+//! Adding a technique: a module here with a type implementing [`Renderer`] and its `INFO`
+//! row, a variant of [`Technique`] (and of [`Technique::ALL`]) whose arm in
+//! [`Technique::info`] returns that row, and its WGSL files in the one table of embedded
+//! shaders, [`crate::shaders::EMBEDDED`].
 
 pub mod deferred_lighting;
 pub mod deferred_shading;
@@ -23,7 +30,10 @@ pub mod forward;
 pub mod gbuffer;
 pub mod gpu_scene;
 pub mod inferred_lighting;
+pub mod light_prepass;
 pub mod light_volumes;
+pub mod passes;
+pub mod settings;
 pub mod targets;
 pub mod timing;
 
@@ -32,8 +42,8 @@ use std::str::FromStr;
 
 use crate::gpu::GpuContext;
 use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary};
-pub use gbuffer::GBufferSettings;
 pub use gpu_scene::{DrawItem, FrameData, GpuScene, PipelineKey};
+pub use settings::GBufferSettings;
 pub use timing::{PassTiming, PipelineStats};
 
 /// The shading techniques of the comparison.
@@ -45,6 +55,21 @@ pub enum Technique {
     InferredLighting,
 }
 
+/// What a technique differs in: its name, how it is built and the shaders it needs. Each
+/// technique module defines one (`INFO`); [`Technique::info`] is the table.
+pub struct TechniqueInfo {
+    /// The name on the command line (`--renderer NAME`) and in reports.
+    pub name: &'static str,
+    /// True when it evaluates SHADING.md's sum at every output pixel; see
+    /// [`Technique::is_exact`].
+    pub exact: bool,
+    /// Builds the renderer for an output of `width` × `height` with the precision settings
+    /// (techniques without G-buffers ignore them).
+    pub build: fn(&GpuContext, &GpuScene, u32, u32, &GBufferSettings) -> Box<dyn Renderer>,
+    /// Every shader program it can compile (all variants), for validation.
+    pub shader_keys: fn() -> Vec<ShaderKey>,
+}
+
 impl Technique {
     /// Every technique, in the order of the comparison.
     pub const ALL: [Technique; 4] = [
@@ -54,25 +79,24 @@ impl Technique {
         Technique::InferredLighting,
     ];
 
-    /// The name on the command line (`--renderer NAME`) and in reports.
-    pub fn name(self) -> &'static str {
+    /// The technique's row of the table.
+    pub fn info(self) -> &'static TechniqueInfo {
         match self {
-            Technique::Forward => "forward",
-            Technique::DeferredShading => "deferred-shading",
-            Technique::DeferredLighting => "deferred-lighting",
-            Technique::InferredLighting => "inferred-lighting",
+            Technique::Forward => &forward::INFO,
+            Technique::DeferredShading => &deferred_shading::INFO,
+            Technique::DeferredLighting => &deferred_lighting::INFO,
+            Technique::InferredLighting => &inferred_lighting::INFO,
         }
     }
 
-    /// True when [`build`](Self::build) can make this technique in this build.
-    pub fn is_implemented(self) -> bool {
-        matches!(
-            self,
-            Technique::Forward
-                | Technique::DeferredShading
-                | Technique::DeferredLighting
-                | Technique::InferredLighting
-        )
+    /// The name on the command line (`--renderer NAME`) and in reports.
+    pub fn name(self) -> &'static str {
+        self.info().name
+    }
+
+    /// Every name, in [`ALL`](Self::ALL) order, joined by `sep`.
+    pub fn names(sep: &str) -> String {
+        Self::ALL.map(Technique::name).join(sep)
     }
 
     /// True for techniques that evaluate SHADING.md's sum at every output pixel (forward,
@@ -80,105 +104,33 @@ impl Technique {
     /// strict bounds (mean ≤ 1, p99 ≤ 2 steps). Inferred lighting evaluates lighting at a
     /// fraction of the resolution and is held to the bounds its module doc states.
     pub fn is_exact(self) -> bool {
-        !matches!(self, Technique::InferredLighting)
+        self.info().exact
     }
 
-    /// The implemented techniques, in [`ALL`](Self::ALL) order.
-    pub fn implemented() -> impl Iterator<Item = Technique> {
-        Self::ALL.into_iter().filter(|t| t.is_implemented())
-    }
-
-    /// Builds the renderer for an output of `width` × `height`.
+    /// Builds the renderer for an output of `width` × `height` with the deferred techniques'
+    /// precision settings (forward shading ignores them). What it runs with after clamping
+    /// and fallbacks: [`Renderer::settings_used`] and [`Renderer::fallbacks`].
     pub fn build(
         self,
         ctx: &GpuContext,
         scene: &GpuScene,
-        shaders: &mut ShaderLibrary,
-        width: u32,
-        height: u32,
-    ) -> Result<Box<dyn Renderer>, RenderError> {
-        self.build_with(
-            ctx,
-            scene,
-            shaders,
-            width,
-            height,
-            &GBufferSettings::default(),
-        )
-    }
-
-    /// [`build`](Self::build) with the deferred techniques' precision settings (forward
-    /// shading ignores them).
-    pub fn build_with(
-        self,
-        ctx: &GpuContext,
-        scene: &GpuScene,
-        shaders: &mut ShaderLibrary,
         width: u32,
         height: u32,
         settings: &GBufferSettings,
-    ) -> Result<Box<dyn Renderer>, RenderError> {
-        match self {
-            Technique::Forward => Ok(Box::new(forward::Forward::new(
-                ctx, scene, shaders, width, height,
-            ))),
-            Technique::DeferredShading => Ok(Box::new(deferred_shading::DeferredShading::new(
-                ctx, scene, shaders, width, height, settings,
-            ))),
-            Technique::DeferredLighting => Ok(Box::new(deferred_lighting::DeferredLighting::new(
-                ctx, scene, shaders, width, height, settings,
-            ))),
-            Technique::InferredLighting => Ok(Box::new(inferred_lighting::InferredLighting::new(
-                ctx, scene, shaders, width, height, settings,
-            ))),
-        }
+    ) -> Box<dyn Renderer> {
+        (self.info().build)(ctx, scene, width, height, settings)
     }
 
     /// Every shader program this technique can compile (all variants), for validation.
     pub fn shader_keys(self) -> Vec<ShaderKey> {
-        match self {
-            Technique::Forward => forward::Forward::shader_keys(),
-            Technique::DeferredShading => deferred_shading::DeferredShading::shader_keys(),
-            Technique::DeferredLighting => deferred_lighting::DeferredLighting::shader_keys(),
-            Technique::InferredLighting => inferred_lighting::InferredLighting::shader_keys(),
-        }
+        (self.info().shader_keys)()
     }
 
-    /// The programs this technique compiles for draws of one surface variant.
-    pub fn variant_keys(self, variant: crate::shaders::SurfaceVariant) -> Vec<ShaderKey> {
-        match self {
-            Technique::Forward => vec![forward::Forward::shader_key(variant)],
-            Technique::DeferredShading => deferred_shading::DeferredShading::variant_keys(variant),
-            Technique::DeferredLighting => {
-                deferred_lighting::DeferredLighting::variant_keys(variant)
-            }
-            Technique::InferredLighting => {
-                inferred_lighting::InferredLighting::variant_keys(variant)
-            }
-        }
-    }
-
-    /// The embedded shader files this technique registers.
-    pub fn shader_files(self) -> &'static [(&'static str, &'static str)] {
-        match self {
-            Technique::Forward => forward::SHADERS,
-            Technique::DeferredShading => deferred_shading::SHADERS,
-            Technique::DeferredLighting => deferred_lighting::SHADERS,
-            Technique::InferredLighting => inferred_lighting::SHADERS,
-        }
-    }
-
-    /// The next technique in `ALL` order that is implemented (`step` +1 or −1), wrapping.
+    /// The next technique in `ALL` order (`step` +1 or −1), wrapping.
     pub fn cycle(self, step: i32) -> Technique {
         let all = Self::ALL;
-        let mut i = all.iter().position(|t| *t == self).unwrap_or(0) as i32;
-        for _ in 0..all.len() {
-            i = (i + step).rem_euclid(all.len() as i32);
-            if all[i as usize].is_implemented() {
-                return all[i as usize];
-            }
-        }
-        self
+        let i = all.iter().position(|t| *t == self).unwrap_or(0) as i32;
+        all[(i + step).rem_euclid(all.len() as i32) as usize]
     }
 }
 
@@ -190,7 +142,7 @@ impl fmt::Display for Technique {
 
 /// An unknown technique name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown renderer {0:?}; known: forward, deferred-shading, deferred-lighting, inferred-lighting")]
+#[error("unknown renderer {0:?}; known: {known}", known = Technique::names(", "))]
 pub struct UnknownTechnique(pub String);
 
 impl FromStr for Technique {
@@ -206,8 +158,6 @@ impl FromStr for Technique {
 /// Why a frame could not be rendered.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    #[error("renderer {0} is not implemented in this build")]
-    NotImplemented(Technique),
     #[error(transparent)]
     Shader(#[from] ShaderError),
     #[error(transparent)]
@@ -250,6 +200,18 @@ pub trait Renderer {
     /// Bytes of the render targets this renderer holds (not counting the output).
     fn target_bytes(&self) -> u64;
 
+    /// The precision settings this renderer runs with, after clamping and fallbacks for
+    /// missing features (`None` for a technique that has none).
+    fn settings_used(&self) -> Option<&GBufferSettings> {
+        None
+    }
+
+    /// Why [`settings_used`](Self::settings_used) differs from the settings asked for, one
+    /// line per fallback, each starting with the technique (the caller shows them).
+    fn fallbacks(&self) -> &[String] {
+        &[]
+    }
+
     /// The `Rgba16Float` target holding the lit image before the resolve pass, for checks
     /// (finite values) and debug views.
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
@@ -275,30 +237,35 @@ mod tests {
     }
 
     #[test]
-    fn cycling_skips_unimplemented_techniques() {
-        let all_implemented: Vec<_> = Technique::implemented().collect();
-        let mut t = all_implemented[0];
-        for _ in 0..all_implemented.len() {
+    fn cycling_visits_every_technique_and_wraps() {
+        let mut t = Technique::ALL[0];
+        for expected in Technique::ALL
+            .iter()
+            .cycle()
+            .skip(1)
+            .take(Technique::ALL.len())
+        {
             t = t.cycle(1);
-            assert!(t.is_implemented());
+            assert_eq!(t, *expected);
         }
-        assert_eq!(t, all_implemented[0]);
-        assert!(Technique::Forward.cycle(-1).is_implemented());
+        assert_eq!(t, Technique::ALL[0]);
+        assert_eq!(
+            Technique::Forward.cycle(-1),
+            Technique::ALL[Technique::ALL.len() - 1]
+        );
+        assert_eq!(Technique::Forward.cycle(-1).cycle(1), Technique::Forward);
     }
 
-    /// Every variant of every program of every implemented technique, and the resolve pass,
-    /// expands and validates with naga (CPU only, embedded sources).
+    /// Every variant of every program of every technique, and the resolve pass, expands and
+    /// validates with naga (CPU only, embedded sources).
     #[test]
     fn every_shader_variant_validates_with_naga() {
-        let mut lib = ShaderLibrary::with_dir(None);
+        let lib = ShaderLibrary::with_dir(None);
         let mut keys = vec![
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Rgba8Unorm),
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Bgra8UnormSrgb),
         ];
-        for t in Technique::implemented() {
-            for (name, src) in t.shader_files() {
-                lib.register(name, src);
-            }
+        for t in Technique::ALL {
             let k = t.shader_keys();
             assert!(!k.is_empty(), "{t} lists no shaders");
             keys.extend(k);

@@ -1,9 +1,12 @@
-//! Headless rendering: `player render` and `player PACK --measure-load`, as library functions
-//! so tests call them directly.
+//! Headless rendering: `player render`, `player PACK --measure-load` and the `shadelab`
+//! command's shots, as one session type that tests call directly.
 //!
-//! [`render_pack`] opens a pack, uploads it, renders one frame with a technique into an
-//! offscreen `Rgba8Unorm` image (the resolve pass encodes sRGB), reads it back and reports the
-//! adapter, the counters, the GPU pass timings and the load timings.
+//! A [`Headless`] session holds a GPU context. [`Headless::render`] opens a pack, uploads it,
+//! renders one frame as its [`HeadlessOptions`] say (technique, camera, size, time, precision
+//! settings) into an offscreen `Rgba8Unorm` image (the resolve pass encodes sRGB), reads it
+//! back and reports the adapter, the counters, the GPU pass timings, the load timings and
+//! the settings the renderer used. [`Headless::render_to_file`] also writes the PNG;
+//! [`RenderReport::load_text`] formats the load timings (`--measure-load`).
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -13,7 +16,9 @@ use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError};
 use crate::pack::{PackFile, PackOpenError};
 use crate::reference::Image;
-use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Technique};
+use crate::renderer::{
+    FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Renderer, Technique,
+};
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
 
@@ -60,7 +65,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), PlayerError> {
 
 /// What to render.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RenderOptions {
+pub struct HeadlessOptions {
     pub technique: Technique,
     /// Scene camera index; `None`: camera 0, or a view framing the scene when it has none.
     pub camera: Option<usize>,
@@ -70,17 +75,20 @@ pub struct RenderOptions {
     pub time: f64,
     /// Also read the HDR target back and count non-finite values (tests).
     pub check_finite: bool,
+    /// The deferred techniques' precision settings (forward shading ignores them).
+    pub settings: GBufferSettings,
 }
 
-impl Default for RenderOptions {
+impl Default for HeadlessOptions {
     fn default() -> Self {
-        RenderOptions {
+        HeadlessOptions {
             technique: Technique::Forward,
             camera: None,
             width: 320,
             height: 180,
             time: 0.0,
             check_finite: false,
+            settings: GBufferSettings::default(),
         }
     }
 }
@@ -110,8 +118,14 @@ pub struct RenderReport {
     pub uploaded_bytes: u64,
     pub load: LoadTimings,
     pub image: Image,
+    /// What the scene's upload warned about.
     pub warnings: Vec<String>,
-    /// NaN or infinite HDR channels, when `RenderOptions::check_finite` asked.
+    /// The precision settings the renderer used, after clamping and fallbacks (`None` for a
+    /// technique without them).
+    pub settings_used: Option<GBufferSettings>,
+    /// Why `settings_used` differs from the settings asked for, one line each.
+    pub fallbacks: Vec<String>,
+    /// NaN or infinite HDR channels, when `HeadlessOptions::check_finite` asked.
     pub nonfinite: Option<usize>,
 }
 
@@ -142,6 +156,30 @@ impl RenderReport {
             }
         }
         s
+    }
+}
+
+impl RenderReport {
+    /// `player PACK --measure-load`: the load timings of the pack at `path`, as text.
+    pub fn load_text(&self, path: &Path) -> String {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        let l = self.load;
+        format!(
+            "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}, pipelines compiled on first use)\n",
+            self.adapter,
+            path.display(),
+            bytes as f64 / (1 << 20) as f64,
+            ms(l.map + l.validate),
+            ms(l.map),
+            ms(l.validate),
+            ms(l.upload),
+            self.uploaded_bytes as f64 / (1 << 20) as f64,
+            ms(l.first_frame),
+            self.image.width,
+            self.image.height,
+            self.technique,
+        )
     }
 }
 
@@ -281,148 +319,171 @@ pub fn select_view(
     }
 }
 
-/// Opens `path` and renders one frame with a context of its own.
-pub fn render_pack(path: &Path, options: &RenderOptions) -> Result<RenderReport, PlayerError> {
-    let ctx = GpuContext::headless()?;
-    render_pack_with(&ctx, path, options)
+/// A headless rendering session: one GPU context, any number of packs and frames.
+pub struct Headless {
+    ctx: GpuContext,
 }
 
-/// Opens `path` and renders one frame on `ctx`.
-pub fn render_pack_with(
-    ctx: &GpuContext,
-    path: &Path,
-    options: &RenderOptions,
-) -> Result<RenderReport, PlayerError> {
-    let pack = PackFile::open(path)?;
-    render_opened(ctx, &pack, options)
+/// A pack's scene, animated to the frame's time and uploaded.
+struct Uploaded {
+    scene: Scene,
+    gpu: GpuScene,
+    /// Scene setup and upload, until the GPU finished.
+    time: Duration,
 }
 
-/// Renders one frame of an opened pack on `ctx`.
-pub fn render_opened(
-    ctx: &GpuContext,
-    pack: &PackFile,
-    options: &RenderOptions,
-) -> Result<RenderReport, PlayerError> {
-    render_opened_with(ctx, pack, options, &GBufferSettings::default())
+/// One rendered frame, before it becomes a report.
+struct Rendered {
+    renderer: Box<dyn Renderer>,
+    counters: Counters,
+    passes: Vec<PassTiming>,
+    image: Image,
+    /// Pipelines compiled on first use, rendered and read back.
+    time: Duration,
 }
 
-/// [`render_opened`] with the deferred techniques' precision settings.
-pub fn render_opened_with(
-    ctx: &GpuContext,
-    pack: &PackFile,
-    options: &RenderOptions,
-    settings: &GBufferSettings,
-) -> Result<RenderReport, PlayerError> {
-    let (w, h) = (options.width.max(1), options.height.max(1));
-    let t0 = Instant::now();
-    let mut scene = Scene::from_pack(pack.pack());
-    scene.update(options.time);
-    let mut gpu_scene = GpuScene::new(ctx, pack.pack(), &scene);
-    ctx.wait();
-    ctx.check_errors()?;
-    let upload = t0.elapsed();
-    let t1 = Instant::now();
-    let view = select_view(pack.path(), &scene, options.camera, w as f32 / h as f32)?;
-    let mut shaders = ShaderLibrary::new();
-    let technique = options.technique;
-    let mut renderer = technique.build_with(ctx, &gpu_scene, &mut shaders, w, h, settings)?;
-    let frame = gpu_scene.prepare(ctx, &scene, &view, w, h, options.time as f32);
-    let out = Offscreen::new(ctx, w, h);
-    let passes = renderer.render(
-        ctx,
-        &mut shaders,
-        &FrameInputs {
-            scene: &gpu_scene,
-            frame: &frame,
-            output: &out.view,
-            output_format: OUTPUT_FORMAT,
-            wait_for_timings: true,
-        },
-    )?;
-    let image = out.read(ctx)?;
-    let first_frame = t1.elapsed();
-    let nonfinite = match (options.check_finite, renderer.hdr_color()) {
-        (true, Some(t)) => Some(count_nonfinite_f16(ctx, t)?),
-        _ => None,
-    };
-    Ok(RenderReport {
-        adapter: ctx.describe(),
-        capabilities: ctx.caps.report(),
-        technique: options.technique,
-        counters: frame.counters,
-        passes,
-        target_bytes: renderer.target_bytes(),
-        uploaded_bytes: gpu_scene.uploaded_bytes,
-        load: LoadTimings {
-            map: pack.timings.map,
-            validate: pack.timings.validate,
-            upload,
-            first_frame,
-        },
-        image,
-        warnings: gpu_scene.warnings.clone(),
-        nonfinite,
-    })
-}
+impl Headless {
+    /// A session on a headless context of its own.
+    pub fn new() -> Result<Headless, PlayerError> {
+        Ok(Headless::with_context(GpuContext::headless()?))
+    }
 
-/// `player render`: renders and writes the PNG; returns the report.
-pub fn render_to_file(
-    pack: &Path,
-    options: &RenderOptions,
-    out: &Path,
-) -> Result<RenderReport, PlayerError> {
-    let report = render_pack(pack, options)?;
-    report
-        .image
-        .save_png(out)
-        .map_err(|cause| PlayerError::WriteImage {
-            path: out.to_path_buf(),
-            cause,
-        })?;
-    Ok(report)
-}
+    /// A session on `ctx`.
+    pub fn with_context(ctx: GpuContext) -> Headless {
+        Headless { ctx }
+    }
 
-/// `player render` with the deferred techniques' precision settings (`--inferred-scale`…).
-pub fn render_to_file_with(
-    pack: &Path,
-    options: &RenderOptions,
-    settings: &GBufferSettings,
-    out: &Path,
-) -> Result<RenderReport, PlayerError> {
-    let ctx = GpuContext::headless()?;
-    let report = render_opened_with(&ctx, &PackFile::open(pack)?, options, settings)?;
-    report
-        .image
-        .save_png(out)
-        .map_err(|cause| PlayerError::WriteImage {
-            path: out.to_path_buf(),
-            cause,
-        })?;
-    Ok(report)
-}
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
 
-/// `player PACK --measure-load`: the load timings of one pack, as text.
-pub fn measure_load(path: &Path, options: &RenderOptions) -> Result<String, PlayerError> {
-    let ctx = GpuContext::headless()?;
-    let report = render_pack_with(&ctx, path, options)?;
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-    let l = report.load;
-    Ok(format!(
-        "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}, pipelines compiled on first use)\n",
-        report.adapter,
-        path.display(),
-        bytes as f64 / (1 << 20) as f64,
-        ms(l.map + l.validate),
-        ms(l.map),
-        ms(l.validate),
-        ms(l.upload),
-        report.uploaded_bytes as f64 / (1 << 20) as f64,
-        ms(l.first_frame),
-        options.width,
-        options.height,
-        report.technique,
-    ))
+    /// Opens `path` and renders one frame.
+    pub fn render(
+        &self,
+        path: &Path,
+        options: &HeadlessOptions,
+    ) -> Result<RenderReport, PlayerError> {
+        self.render_pack(&PackFile::open(path)?, options)
+    }
+
+    /// `player render`: renders one frame of `path` and writes it to `out` as a PNG.
+    pub fn render_to_file(
+        &self,
+        path: &Path,
+        options: &HeadlessOptions,
+        out: &Path,
+    ) -> Result<RenderReport, PlayerError> {
+        let report = self.render(path, options)?;
+        report
+            .image
+            .save_png(out)
+            .map_err(|cause| PlayerError::WriteImage {
+                path: out.to_path_buf(),
+                cause,
+            })?;
+        Ok(report)
+    }
+
+    /// Renders one frame of an opened pack: upload, then the frame, then the report.
+    pub fn render_pack(
+        &self,
+        pack: &PackFile,
+        options: &HeadlessOptions,
+    ) -> Result<RenderReport, PlayerError> {
+        let mut uploaded = self.upload(pack, options.time)?;
+        let frame = self.render_frame(pack, &mut uploaded, options)?;
+        self.report(pack, &uploaded, frame, options)
+    }
+
+    /// Reads the scene, animates it to `time` and uploads it (waiting for the GPU).
+    fn upload(&self, pack: &PackFile, time: f64) -> Result<Uploaded, PlayerError> {
+        let t0 = Instant::now();
+        let mut scene = Scene::from_pack(pack.pack());
+        scene.update(time);
+        let gpu = GpuScene::new(&self.ctx, pack.pack(), &scene);
+        self.ctx.wait();
+        self.ctx.check_errors()?;
+        Ok(Uploaded {
+            scene,
+            gpu,
+            time: t0.elapsed(),
+        })
+    }
+
+    /// Builds the renderer and renders the frame into an offscreen image, read back.
+    fn render_frame(
+        &self,
+        pack: &PackFile,
+        up: &mut Uploaded,
+        options: &HeadlessOptions,
+    ) -> Result<Rendered, PlayerError> {
+        let ctx = &self.ctx;
+        let (w, h) = (options.width.max(1), options.height.max(1));
+        let t1 = Instant::now();
+        let view = select_view(pack.path(), &up.scene, options.camera, w as f32 / h as f32)?;
+        let mut shaders = ShaderLibrary::new();
+        let mut renderer = options
+            .technique
+            .build(ctx, &up.gpu, w, h, &options.settings);
+        let frame = up
+            .gpu
+            .prepare(ctx, &up.scene, &view, w, h, options.time as f32);
+        let out = Offscreen::new(ctx, w, h);
+        let passes = renderer.render(
+            ctx,
+            &mut shaders,
+            &FrameInputs {
+                scene: &up.gpu,
+                frame: &frame,
+                output: &out.view,
+                output_format: OUTPUT_FORMAT,
+                wait_for_timings: true,
+            },
+        )?;
+        let image = out.read(ctx)?;
+        Ok(Rendered {
+            renderer,
+            counters: frame.counters,
+            passes,
+            image,
+            time: t1.elapsed(),
+        })
+    }
+
+    /// The report of a rendered frame (counting non-finite HDR values when asked).
+    fn report(
+        &self,
+        pack: &PackFile,
+        up: &Uploaded,
+        frame: Rendered,
+        options: &HeadlessOptions,
+    ) -> Result<RenderReport, PlayerError> {
+        let ctx = &self.ctx;
+        let nonfinite = match (options.check_finite, frame.renderer.hdr_color()) {
+            (true, Some(t)) => Some(count_nonfinite_f16(ctx, t)?),
+            _ => None,
+        };
+        Ok(RenderReport {
+            adapter: ctx.describe(),
+            capabilities: ctx.caps.report(),
+            technique: options.technique,
+            counters: frame.counters,
+            passes: frame.passes,
+            target_bytes: frame.renderer.target_bytes(),
+            uploaded_bytes: up.gpu.uploaded_bytes,
+            load: LoadTimings {
+                map: pack.timings.map,
+                validate: pack.timings.validate,
+                upload: up.time,
+                first_frame: frame.time,
+            },
+            image: frame.image,
+            warnings: up.gpu.warnings.clone(),
+            settings_used: frame.renderer.settings_used().copied(),
+            fallbacks: frame.renderer.fallbacks().to_vec(),
+            nonfinite,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -439,16 +500,21 @@ mod tests {
         assert!(parse_size("10x").is_err());
     }
 
-    fn render_flat(ctx: &GpuContext, scene: &FlatScene, name: &str, technique: Technique) -> Image {
+    fn render_flat(
+        session: &Headless,
+        scene: &FlatScene,
+        name: &str,
+        technique: Technique,
+    ) -> Image {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(format!("{name}.pack"));
         std::fs::write(&path, shadelab_format::to_bytes(&scene.to_pack()).unwrap()).unwrap();
-        let options = RenderOptions {
+        let options = HeadlessOptions {
             technique,
             check_finite: true,
-            ..RenderOptions::default()
+            ..HeadlessOptions::default()
         };
-        let report = render_pack_with(ctx, &path, &options).unwrap();
+        let report = session.render(&path, &options).unwrap();
         assert_eq!(
             report.nonfinite,
             Some(0),
@@ -459,13 +525,12 @@ mod tests {
         report.image
     }
 
-    /// The hand-built analytic pack against the float64 reference, for every implemented
-    /// exact technique ([`Technique::is_exact`]); the same at 100 km, with a light 1 mm above
+    /// The hand-built analytic pack against the float64 reference, for every exact technique ([`Technique::is_exact`]); the same at 100 km, with a light 1 mm above
     /// the floor, with a normal map, with spot and directional lights, and with 1 024 lights
     /// on one object. (The same scenes through the cooker: tests/render_analytic.rs.)
     #[test]
     fn analytic_scene_matches_the_reference() {
-        let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+        let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
         let base = FlatScene::analytic();
         let far = base.moved(DVec3::new(100_000.0, 0.0, -100_000.0));
         let mapped = FlatScene::analytic_normal_mapped();
@@ -488,8 +553,8 @@ mod tests {
             ("analytic_1024_lights", &many),
         ] {
             let expected = scene.render(320, 180);
-            for t in Technique::implemented().filter(|t| t.is_exact()) {
-                let actual = render_flat(&ctx, scene, name, t);
+            for t in Technique::ALL.into_iter().filter(|t| t.is_exact()) {
+                let actual = render_flat(&session, scene, name, t);
                 assert_close(&format!("runtime_{name}_{t}"), &actual, &expected, 1.0, 2);
             }
         }
