@@ -246,204 +246,248 @@ fn finite_matrix(m: Mat4) -> DMat4 {
     }
 }
 
+/// Step 1 of [`Scene::from_pack`]: nodes (a parent must come earlier) and their rest pose.
+fn read_nodes(pack: &ArchivedPack, axis: &[f32; 16]) -> Vec<SceneNode> {
+    let n_nodes = pack.nodes.len();
+    pack.nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let ops: Vec<TransformOp> = n.ops.iter().map(op_from_archived).collect();
+            SceneNode {
+                parent: node_index(n.parent.to_native(), i.min(n_nodes)),
+                rest: finite_matrix(format::local_matrix(axis, &ops)),
+                ops,
+                animated: false,
+            }
+        })
+        .collect()
+}
+
+/// Step 2 of [`Scene::from_pack`]: the channels that target an existing op with consistent
+/// keys (others are dropped), marking their nodes animated, and the loop's length.
+fn read_channels(pack: &ArchivedPack, nodes: &mut [SceneNode]) -> (Vec<Channel>, f32) {
+    let mut channels = Vec::new();
+    let mut duration = 0.0f32;
+    for a in pack.animations.iter() {
+        let Some(node) = node_index(a.node.to_native(), nodes.len()) else {
+            continue;
+        };
+        let op = a.op.to_native() as usize;
+        if op >= nodes[node].ops.len() || a.times.is_empty() {
+            continue;
+        }
+        let stride = a.stride.to_native() as usize;
+        if stride == 0 || a.values.len() != a.times.len() * stride {
+            continue;
+        }
+        let times: Vec<f32> = a
+            .times
+            .iter()
+            .map(|t| finite_or(t.to_native(), 0.0))
+            .collect();
+        let element = a.element.to_native();
+        duration = duration.max(times.last().copied().unwrap_or(0.0));
+        nodes[node].animated = true;
+        channels.push(Channel {
+            node,
+            op,
+            element: (element != NONE).then_some(element as usize),
+            times,
+            values: a
+                .values
+                .iter()
+                .map(|v| finite_or(v.to_native(), 0.0))
+                .collect(),
+            stride,
+            step: a.step,
+        });
+    }
+    (channels, duration)
+}
+
+/// Step 3 of [`Scene::from_pack`]: a mesh's streams, submeshes and bounds.
+fn read_mesh(m: &format::ArchivedMesh) -> SceneMesh {
+    SceneMesh {
+        name: m.name.as_str().to_string(),
+        vertex_count: m.vertex_count.to_native(),
+        index_count: m.index_count.to_native(),
+        has_uvs: m.uvs.is_some(),
+        has_tangents: m.tangents.is_some(),
+        submeshes: m
+            .submeshes
+            .iter()
+            .map(|s| SceneSubmesh {
+                first_index: s.first_index.to_native(),
+                index_count: s.index_count.to_native(),
+            })
+            .collect(),
+        bounds: Bounds::from_f32(
+            m.aabb.min.map(|v| v.to_native()),
+            m.aabb.max.map(|v| v.to_native()),
+        ),
+    }
+}
+
+/// Step 3 of [`Scene::from_pack`]: the instances whose node and mesh exist.
+fn read_instances(pack: &ArchivedPack, nodes: usize, meshes: usize) -> Vec<SceneInstance> {
+    pack.mesh_instances
+        .iter()
+        .filter_map(|inst| {
+            let (Some(node), Some(mesh)) = (
+                node_index(inst.node.to_native(), nodes),
+                node_index(inst.mesh.to_native(), meshes),
+            ) else {
+                return None;
+            };
+            Some(SceneInstance {
+                node,
+                mesh,
+                materials: inst.materials.iter().map(|m| m.to_native()).collect(),
+                bounds: Bounds::EMPTY,
+            })
+        })
+        .collect()
+}
+
+/// Step 4 of [`Scene::from_pack`]: a material, with the slots its shading model has.
+fn read_material(m: &format::ArchivedMaterial) -> SceneMaterial {
+    let (diffuse, specular) = match m.model {
+        ArchivedShadingModel::Constant => (false, false),
+        ArchivedShadingModel::Lambert => (true, false),
+        ArchivedShadingModel::Phong | ArchivedShadingModel::Blinn => (true, true),
+    };
+    let normal_map = m.normal_map.to_native();
+    SceneMaterial {
+        name: m.name.as_str().to_string(),
+        diffuse: slot(&m.diffuse, diffuse),
+        specular: slot(&m.specular, specular),
+        emission: slot(&m.emission, true),
+        shininess: finite_or(m.shininess.to_native(), 0.0),
+        normal_map: (normal_map != NONE && diffuse).then_some(normal_map),
+        opacity: finite_or(m.opacity.to_native(), 1.0).clamp(0.0, 1.0),
+        double_sided: m.double_sided,
+    }
+}
+
+/// Step 5 of [`Scene::from_pack`]: a light, non-finite values replaced by their defaults.
+fn read_light(l: &format::ArchivedLight, nodes: usize, diagonal: f32) -> SceneLight {
+    let kind = match l.kind {
+        ArchivedLightKind::Ambient => LightKind::Ambient,
+        ArchivedLightKind::Directional => LightKind::Directional,
+        ArchivedLightKind::Point => LightKind::Point,
+        ArchivedLightKind::Spot => LightKind::Spot,
+    };
+    let color = Vec3::from(f3(&l.color));
+    let color = if color.is_finite() { color } else { Vec3::ZERO };
+    let radius = l.radius.to_native();
+    // SHADING.md: a light without a finite radius gets the scene's diagonal. 0 (an
+    // empty scene) leaves it unbounded.
+    let radius = if radius.is_finite() && radius > 0.0 {
+        radius
+    } else if diagonal.is_finite() {
+        diagonal
+    } else {
+        0.0
+    };
+    SceneLight {
+        name: l.name.as_str().to_string(),
+        node: node_index(l.node.to_native(), nodes),
+        kind,
+        color,
+        kc: finite_or(l.constant_attenuation.to_native(), 1.0),
+        kl: finite_or(l.linear_attenuation.to_native(), 0.0),
+        kq: finite_or(l.quadratic_attenuation.to_native(), 0.0),
+        falloff_angle: finite_or(l.falloff_angle.to_native(), 180.0),
+        falloff_exponent: finite_or(l.falloff_exponent.to_native(), 0.0),
+        radius,
+        local_direction: Vec3::from(f3(&l.direction)),
+    }
+}
+
+/// Step 6 of [`Scene::from_pack`]: a camera.
+fn read_camera(c: &format::ArchivedCamera, nodes: usize) -> SceneCamera {
+    SceneCamera {
+        name: c.name.as_str().to_string(),
+        node: node_index(c.node.to_native(), nodes),
+        projection: match &c.projection {
+            ArchivedProjection::Perspective { yfov, xfov, aspect } => {
+                format::Projection::Perspective {
+                    yfov: yfov.as_ref().map(|v| v.to_native()),
+                    xfov: xfov.as_ref().map(|v| v.to_native()),
+                    aspect: aspect.as_ref().map(|v| v.to_native()),
+                }
+            }
+            ArchivedProjection::Orthographic { xmag, ymag, aspect } => {
+                format::Projection::Orthographic {
+                    xmag: xmag.as_ref().map(|v| v.to_native()),
+                    ymag: ymag.as_ref().map(|v| v.to_native()),
+                    aspect: aspect.as_ref().map(|v| v.to_native()),
+                }
+            }
+        },
+        znear: c.znear.to_native(),
+        zfar: c.zfar.to_native(),
+        forward: Vec3::from(f3(&c.forward)),
+        up: Vec3::from(f3(&c.up)),
+    }
+}
+
 impl Scene {
     /// Reads the scene of a pack that `crate::pack::check_references` accepted (indices out of
-    /// range are ignored here rather than trusted, so this never panics either way).
+    /// range are ignored here rather than trusted, so this never panics either way), in order:
+    ///
+    /// 1. the nodes and their rest pose;
+    /// 2. the animation channels (marking their nodes animated) and the loop's length;
+    /// 3. the meshes, then their instances;
+    /// 4. the materials;
+    /// 5. the lights (SHADING.md's radius rule) and the ambient sum;
+    /// 6. the cameras;
+    ///
+    /// then poses it at time 0.
     pub fn from_pack(pack: &ArchivedPack) -> Scene {
         let axis = pack.axis.map(|v| v.to_native());
-        let n_nodes = pack.nodes.len();
-        let nodes: Vec<SceneNode> = pack
-            .nodes
+        let mut nodes = read_nodes(pack, &axis);
+        let (channels, duration) = read_channels(pack, &mut nodes);
+        let meshes: Vec<SceneMesh> = pack.meshes.iter().map(read_mesh).collect();
+        let instances = read_instances(pack, nodes.len(), meshes.len());
+        let materials = pack.materials.iter().map(read_material).collect();
+        let bounds = Bounds::from_f32(
+            pack.world_aabb.min.map(|v| v.to_native()),
+            pack.world_aabb.max.map(|v| v.to_native()),
+        );
+        let diagonal = bounds.diagonal() as f32;
+        let lights: Vec<SceneLight> = pack
+            .lights
             .iter()
-            .enumerate()
-            .map(|(i, n)| {
-                let ops: Vec<TransformOp> = n.ops.iter().map(op_from_archived).collect();
-                SceneNode {
-                    parent: node_index(n.parent.to_native(), i.min(n_nodes)),
-                    rest: finite_matrix(format::local_matrix(&axis, &ops)),
-                    ops,
-                    animated: false,
-                }
-            })
+            .map(|l| read_light(l, nodes.len(), diagonal))
+            .collect();
+        let ambient = lights
+            .iter()
+            .filter(|l| l.kind == LightKind::Ambient)
+            .fold(Vec3::ZERO, |sum, l| sum + l.color);
+        let cameras = pack
+            .cameras
+            .iter()
+            .map(|c| read_camera(c, nodes.len()))
             .collect();
         let mut scene = Scene {
             name: pack.source_name.as_str().to_string(),
             axis,
             world: vec![DMat4::IDENTITY; nodes.len()],
             nodes,
-            channels: Vec::new(),
-            duration: 0.0,
-            meshes: Vec::new(),
-            instances: Vec::new(),
-            materials: Vec::new(),
-            lights: Vec::new(),
+            channels,
+            duration,
+            meshes,
+            instances,
+            materials,
+            lights,
             world_lights: Vec::new(),
-            cameras: Vec::new(),
-            ambient: Vec3::ZERO,
-            bounds: Bounds::from_f32(
-                pack.world_aabb.min.map(|v| v.to_native()),
-                pack.world_aabb.max.map(|v| v.to_native()),
-            ),
+            cameras,
+            ambient,
+            bounds,
             features: pack.features.to_native(),
         };
-        for a in pack.animations.iter() {
-            let Some(node) = node_index(a.node.to_native(), scene.nodes.len()) else {
-                continue;
-            };
-            let op = a.op.to_native() as usize;
-            if op >= scene.nodes[node].ops.len() || a.times.is_empty() {
-                continue;
-            }
-            let stride = a.stride.to_native() as usize;
-            if stride == 0 || a.values.len() != a.times.len() * stride {
-                continue;
-            }
-            let times: Vec<f32> = a
-                .times
-                .iter()
-                .map(|t| finite_or(t.to_native(), 0.0))
-                .collect();
-            let element = a.element.to_native();
-            scene.duration = scene.duration.max(times.last().copied().unwrap_or(0.0));
-            scene.nodes[node].animated = true;
-            scene.channels.push(Channel {
-                node,
-                op,
-                element: (element != NONE).then_some(element as usize),
-                times,
-                values: a
-                    .values
-                    .iter()
-                    .map(|v| finite_or(v.to_native(), 0.0))
-                    .collect(),
-                stride,
-                step: a.step,
-            });
-        }
-        scene.meshes = pack
-            .meshes
-            .iter()
-            .map(|m| SceneMesh {
-                name: m.name.as_str().to_string(),
-                vertex_count: m.vertex_count.to_native(),
-                index_count: m.index_count.to_native(),
-                has_uvs: m.uvs.is_some(),
-                has_tangents: m.tangents.is_some(),
-                submeshes: m
-                    .submeshes
-                    .iter()
-                    .map(|s| SceneSubmesh {
-                        first_index: s.first_index.to_native(),
-                        index_count: s.index_count.to_native(),
-                    })
-                    .collect(),
-                bounds: Bounds::from_f32(
-                    m.aabb.min.map(|v| v.to_native()),
-                    m.aabb.max.map(|v| v.to_native()),
-                ),
-            })
-            .collect();
-        for inst in pack.mesh_instances.iter() {
-            let (Some(node), Some(mesh)) = (
-                node_index(inst.node.to_native(), scene.nodes.len()),
-                node_index(inst.mesh.to_native(), scene.meshes.len()),
-            ) else {
-                continue;
-            };
-            scene.instances.push(SceneInstance {
-                node,
-                mesh,
-                materials: inst.materials.iter().map(|m| m.to_native()).collect(),
-                bounds: Bounds::EMPTY,
-            });
-        }
-        scene.materials = pack
-            .materials
-            .iter()
-            .map(|m| {
-                let (diffuse, specular) = match m.model {
-                    ArchivedShadingModel::Constant => (false, false),
-                    ArchivedShadingModel::Lambert => (true, false),
-                    ArchivedShadingModel::Phong | ArchivedShadingModel::Blinn => (true, true),
-                };
-                let normal_map = m.normal_map.to_native();
-                SceneMaterial {
-                    name: m.name.as_str().to_string(),
-                    diffuse: slot(&m.diffuse, diffuse),
-                    specular: slot(&m.specular, specular),
-                    emission: slot(&m.emission, true),
-                    shininess: finite_or(m.shininess.to_native(), 0.0),
-                    normal_map: (normal_map != NONE && diffuse).then_some(normal_map),
-                    opacity: finite_or(m.opacity.to_native(), 1.0).clamp(0.0, 1.0),
-                    double_sided: m.double_sided,
-                }
-            })
-            .collect();
-        let diagonal = scene.bounds.diagonal() as f32;
-        for l in pack.lights.iter() {
-            let kind = match l.kind {
-                ArchivedLightKind::Ambient => LightKind::Ambient,
-                ArchivedLightKind::Directional => LightKind::Directional,
-                ArchivedLightKind::Point => LightKind::Point,
-                ArchivedLightKind::Spot => LightKind::Spot,
-            };
-            let color = Vec3::from(f3(&l.color));
-            let color = if color.is_finite() { color } else { Vec3::ZERO };
-            if kind == LightKind::Ambient {
-                scene.ambient += color;
-            }
-            let radius = l.radius.to_native();
-            // SHADING.md: a light without a finite radius gets the scene's diagonal. 0 (an
-            // empty scene) leaves it unbounded.
-            let radius = if radius.is_finite() && radius > 0.0 {
-                radius
-            } else if diagonal.is_finite() {
-                diagonal
-            } else {
-                0.0
-            };
-            scene.lights.push(SceneLight {
-                name: l.name.as_str().to_string(),
-                node: node_index(l.node.to_native(), scene.nodes.len()),
-                kind,
-                color,
-                kc: finite_or(l.constant_attenuation.to_native(), 1.0),
-                kl: finite_or(l.linear_attenuation.to_native(), 0.0),
-                kq: finite_or(l.quadratic_attenuation.to_native(), 0.0),
-                falloff_angle: finite_or(l.falloff_angle.to_native(), 180.0),
-                falloff_exponent: finite_or(l.falloff_exponent.to_native(), 0.0),
-                radius,
-                local_direction: Vec3::from(f3(&l.direction)),
-            });
-        }
-        scene.cameras = pack
-            .cameras
-            .iter()
-            .map(|c| SceneCamera {
-                name: c.name.as_str().to_string(),
-                node: node_index(c.node.to_native(), scene.nodes.len()),
-                projection: match &c.projection {
-                    ArchivedProjection::Perspective { yfov, xfov, aspect } => {
-                        format::Projection::Perspective {
-                            yfov: yfov.as_ref().map(|v| v.to_native()),
-                            xfov: xfov.as_ref().map(|v| v.to_native()),
-                            aspect: aspect.as_ref().map(|v| v.to_native()),
-                        }
-                    }
-                    ArchivedProjection::Orthographic { xmag, ymag, aspect } => {
-                        format::Projection::Orthographic {
-                            xmag: xmag.as_ref().map(|v| v.to_native()),
-                            ymag: ymag.as_ref().map(|v| v.to_native()),
-                            aspect: aspect.as_ref().map(|v| v.to_native()),
-                        }
-                    }
-                },
-                znear: c.znear.to_native(),
-                zfar: c.zfar.to_native(),
-                forward: Vec3::from(f3(&c.forward)),
-                up: Vec3::from(f3(&c.up)),
-            })
-            .collect();
         scene.update(0.0);
         scene
     }

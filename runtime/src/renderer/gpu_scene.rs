@@ -33,7 +33,7 @@ use crate::camera::View;
 use crate::cull::{Counters, Frustum};
 use crate::gpu::GpuContext;
 use crate::pack::{self, GpuMesh, GpuTexture};
-use crate::scene::{GpuLight, GpuMaterial, LightKind, Scene};
+use crate::scene::{GpuLight, GpuMaterial, LightKind, Scene, SceneInstance, SceneMesh, WorldLight};
 use crate::shaders::{SurfaceVariant, DRAW_NEGATIVE_DETERMINANT};
 
 /// `Frame` in scene.inc.wgsl.
@@ -327,10 +327,306 @@ fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// Step 2 of [`GpuScene::new`]: the pack's textures, a magenta placeholder (and a printed
+/// warning) for each one the adapter refuses.
+fn upload_textures(
+    ctx: &GpuContext,
+    pack: &ArchivedPack,
+    warnings: &mut Vec<String>,
+) -> Vec<GpuTexture> {
+    let mut textures = Vec::with_capacity(pack.textures.len());
+    for (i, t) in pack.textures.iter().enumerate() {
+        match pack::upload_texture(&ctx.device, &ctx.queue, i, t, ctx.caps.bc()) {
+            Ok(t) => textures.push(t),
+            Err(e) => {
+                let msg = format!("{e}: drawn with a magenta placeholder");
+                eprintln!("warning: {msg}");
+                warnings.push(msg);
+                textures.push(solid_texture(
+                    ctx,
+                    &format!("placeholder for texture {i}"),
+                    wgpu::TextureFormat::Rgba8UnormSrgb,
+                    [255, 0, 255, 255],
+                ));
+            }
+        }
+    }
+    textures
+}
+
+/// Group 0: the frame uniform and the draw, light, light-list and material buffers.
+fn frame_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vf = wgpu::ShaderStages::VERTEX_FRAGMENT;
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("scene frame bind group layout"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: vf,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<GpuFrame>() as u64),
+                },
+                count: None,
+            },
+            storage_entry(1, vf),
+            storage_entry(2, vf),
+            storage_entry(3, vf),
+            storage_entry(4, vf),
+        ],
+    })
+}
+
+/// Group 1: a material's four textures and the sampler.
+fn material_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("scene material bind group layout"),
+        entries: &[
+            texture_entry(0),
+            texture_entry(1),
+            texture_entry(2),
+            texture_entry(3),
+            wgpu::BindGroupLayoutEntry {
+                binding: 4,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+/// Step 4 of [`GpuScene::new`]: streams a material needs and its mesh lacks; such draws go
+/// without that texture. Each (mesh, material) pair is printed once and returned.
+fn missing_stream_warnings(scene: &Scene) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for inst in &scene.instances {
+        for &m in &inst.materials {
+            let (Some(mat), Some(mesh)) =
+                (scene.materials.get(m as usize), scene.meshes.get(inst.mesh))
+            else {
+                continue;
+            };
+            let textured = mat.diffuse.texture.is_some()
+                || mat.specular.texture.is_some()
+                || mat.emission.texture.is_some()
+                || mat.normal_map.is_some();
+            let missing = if textured && !mesh.has_uvs {
+                "UVs"
+            } else if mat.normal_map.is_some() && !mesh.has_tangents {
+                "tangents"
+            } else {
+                continue;
+            };
+            if seen.insert((inst.mesh, m)) {
+                let msg = format!(
+                    "mesh {:?} has no {missing} for the textures of material {:?}: drawn without them",
+                    mesh.name, mat.name
+                );
+                eprintln!("warning: {msg}");
+                warnings.push(msg);
+            }
+        }
+    }
+    warnings
+}
+
+/// Step 5 of [`GpuScene::new`]: group 1 of every material (white or flat-normal placeholders
+/// for the slots without a texture), and the group of placeholders only.
+fn material_bind_groups(
+    ctx: &GpuContext,
+    layout: &wgpu::BindGroupLayout,
+    scene: &Scene,
+    textures: &[GpuTexture],
+) -> (Vec<wgpu::BindGroup>, wgpu::BindGroup) {
+    let device = &ctx.device;
+    let white = solid_texture(
+        ctx,
+        "placeholder white",
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+        [255; 4],
+    );
+    let flat = solid_texture(
+        ctx,
+        "placeholder flat normal",
+        wgpu::TextureFormat::Rgba8Unorm,
+        [128, 128, 255, 255],
+    );
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("material sampler"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        address_mode_w: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        anisotropy_clamp: 8,
+        ..Default::default()
+    });
+    let tex = |t: Option<u32>, fallback: &GpuTexture| -> wgpu::TextureView {
+        t.and_then(|i| textures.get(i as usize))
+            .map(|t| t.view.clone())
+            .unwrap_or_else(|| fallback.view.clone())
+    };
+    let group = |label: &str, views: [wgpu::TextureView; 4]| {
+        let mut entries: Vec<wgpu::BindGroupEntry<'_>> = views
+            .iter()
+            .enumerate()
+            .map(|(i, v)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: wgpu::BindingResource::TextureView(v),
+            })
+            .collect();
+        entries.push(wgpu::BindGroupEntry {
+            binding: 4,
+            resource: wgpu::BindingResource::Sampler(&sampler),
+        });
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout,
+            entries: &entries,
+        })
+    };
+    let groups = scene
+        .materials
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            group(
+                &format!("material {i} {} bind group", m.name),
+                [
+                    tex(m.diffuse.texture, &white),
+                    tex(m.specular.texture, &white),
+                    tex(m.emission.texture, &white),
+                    tex(m.normal_map, &flat),
+                ],
+            )
+        })
+        .collect();
+    let empty = group(
+        "empty material bind group",
+        [
+            white.view.clone(),
+            white.view.clone(),
+            white.view.clone(),
+            flat.view.clone(),
+        ],
+    );
+    (groups, empty)
+}
+
+/// The scene's materials as a storage buffer (one zeroed material when there are none).
+fn material_buffer(device: &wgpu::Device, materials: &[GpuMaterial]) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    let bytes: Vec<u8> = if materials.is_empty() {
+        vec![0; std::mem::size_of::<GpuMaterial>()]
+    } else {
+        bytemuck::cast_slice(materials).to_vec()
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("scene materials"),
+        contents: &bytes,
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
+/// The light-kind bits of the scene's lights.
+fn light_variant(scene: &Scene) -> SurfaceVariant {
+    let mut bits = 0;
+    for l in &scene.lights {
+        bits |= match l.kind {
+            LightKind::Ambient => 0,
+            LightKind::Directional => SurfaceVariant::DIRECTIONAL_LIGHTS,
+            LightKind::Point => SurfaceVariant::POINT_LIGHTS,
+            LightKind::Spot => SurfaceVariant::SPOT_LIGHTS,
+        };
+    }
+    SurfaceVariant(bits)
+}
+
+/// The draws of a frame as [`GpuScene::prepare`] builds them.
+#[derive(Default)]
+struct DrawList {
+    draws: Vec<GpuDraw>,
+    /// Per-draw light lists: indices into the frame's lights.
+    indices: Vec<u32>,
+    items: Vec<DrawItem>,
+}
+
+impl DrawList {
+    /// Step 2: the instance's light list, appended to `indices`: every directional light and
+    /// every point or spot light whose sphere touches the instance's box. Returns its
+    /// (offset, count).
+    fn light_list(&mut self, inst: &SceneInstance, light_world: &[&WorldLight]) -> (u32, u32) {
+        let offset = self.indices.len() as u32;
+        for (i, l) in light_world.iter().enumerate() {
+            let touches = match l.kind {
+                LightKind::Directional => true,
+                _ => inst.bounds.touches_sphere(l.position, l.radius as f64),
+            };
+            if touches {
+                self.indices.push(i as u32);
+            }
+        }
+        (offset, self.indices.len() as u32 - offset)
+    }
+}
+
+/// Step 1 for lights: those that reach the view (counted), in upload order, as the GPU sees
+/// them and as the world has them (ambient light is counted but not uploaded).
+fn cull_lights<'a>(
+    scene: &'a Scene,
+    view: &View,
+    frustum: &Frustum,
+    counters: &mut Counters,
+) -> (Vec<GpuLight>, Vec<&'a WorldLight>) {
+    let mut lights = Vec::new();
+    let mut light_world = Vec::new();
+    for l in &scene.world_lights {
+        let reaches = match l.kind {
+            LightKind::Ambient | LightKind::Directional => true,
+            LightKind::Point | LightKind::Spot => {
+                frustum.intersects_sphere(l.position, l.radius as f64)
+            }
+        };
+        if reaches {
+            counters.lights_in_view += 1;
+            if l.kind != LightKind::Ambient {
+                lights.push(GpuLight::new(l, view));
+                light_world.push(l);
+            }
+        }
+    }
+    (lights, light_world)
+}
+
+/// Step 4: opaque draws first, grouped by pipeline and material; transparent ones after, back
+/// to front. Returns the number of opaque draws.
+fn sort_items(items: &mut [DrawItem]) -> usize {
+    items.sort_by(|a, b| {
+        a.transparent.cmp(&b.transparent).then_with(|| {
+            if a.transparent {
+                b.depth.total_cmp(&a.depth)
+            } else {
+                (a.pipeline_key(), a.material, a.draw).cmp(&(b.pipeline_key(), b.material, b.draw))
+            }
+        })
+    });
+    items.iter().take_while(|i| !i.transparent).count()
+}
+
 impl GpuScene {
-    /// Uploads the pack's meshes and textures and builds the materials. Textures the adapter
-    /// cannot take (BC without the feature, odd sizes) are replaced by placeholders, each with
-    /// a printed warning.
+    /// Uploads the pack and builds what every frame binds, in order:
+    ///
+    /// 1. the meshes, straight from the map;
+    /// 2. the textures; those the adapter cannot take (BC without the feature, odd sizes) are
+    ///    replaced by magenta placeholders, each with a printed warning;
+    /// 3. the bind-group layouts of groups 0 and 1;
+    /// 4. a warning for each material whose textures need streams its mesh lacks;
+    /// 5. a group 1 per material (and one of placeholders for passes that bind none);
+    /// 6. the material buffer and the growable per-frame buffers, and group 0 over them.
     pub fn new(ctx: &GpuContext, pack: &ArchivedPack, scene: &Scene) -> GpuScene {
         let device = &ctx.device;
         let mut warnings = Vec::new();
@@ -340,188 +636,16 @@ impl GpuScene {
             .enumerate()
             .map(|(i, m)| pack::upload_mesh(device, i, m))
             .collect();
-        let white = solid_texture(
-            ctx,
-            "placeholder white",
-            wgpu::TextureFormat::Rgba8UnormSrgb,
-            [255; 4],
-        );
-        let flat = solid_texture(
-            ctx,
-            "placeholder flat normal",
-            wgpu::TextureFormat::Rgba8Unorm,
-            [128, 128, 255, 255],
-        );
-        let missing = |ctx: &GpuContext, i: usize| {
-            solid_texture(
-                ctx,
-                &format!("placeholder for texture {i}"),
-                wgpu::TextureFormat::Rgba8UnormSrgb,
-                [255, 0, 255, 255],
-            )
-        };
-        let mut textures = Vec::with_capacity(pack.textures.len());
-        for (i, t) in pack.textures.iter().enumerate() {
-            match pack::upload_texture(device, &ctx.queue, i, t, ctx.caps.bc()) {
-                Ok(t) => textures.push(t),
-                Err(e) => {
-                    let msg = format!("{e}: drawn with a magenta placeholder");
-                    eprintln!("warning: {msg}");
-                    warnings.push(msg);
-                    textures.push(missing(ctx, i));
-                }
-            }
-        }
+        let textures = upload_textures(ctx, pack, &mut warnings);
         let uploaded_bytes = meshes.iter().flatten().map(|m| m.bytes).sum::<u64>()
             + textures.iter().map(|t| t.bytes).sum::<u64>();
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("material sampler"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            address_mode_w: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            anisotropy_clamp: 8,
-            ..Default::default()
-        });
-        let vf = wgpu::ShaderStages::VERTEX_FRAGMENT;
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("scene frame bind group layout"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: vf,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<GpuFrame>() as u64
-                        ),
-                    },
-                    count: None,
-                },
-                storage_entry(1, vf),
-                storage_entry(2, vf),
-                storage_entry(3, vf),
-                storage_entry(4, vf),
-            ],
-        });
-        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("scene material bind group layout"),
-            entries: &[
-                texture_entry(0),
-                texture_entry(1),
-                texture_entry(2),
-                texture_entry(3),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 4,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-            ],
-        });
+        let frame_layout = frame_layout(device);
+        let material_layout = material_layout(device);
+        warnings.extend(missing_stream_warnings(scene));
+        let (material_bind_groups, empty_material_bind_group) =
+            material_bind_groups(ctx, &material_layout, scene, &textures);
         let materials: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::new).collect();
-        // Streams a material needs and its mesh lacks: drawn without that texture (say so).
-        let mut seen = std::collections::BTreeSet::new();
-        for inst in &scene.instances {
-            for &m in &inst.materials {
-                let (Some(mat), Some(mesh)) =
-                    (scene.materials.get(m as usize), scene.meshes.get(inst.mesh))
-                else {
-                    continue;
-                };
-                let textured = mat.diffuse.texture.is_some()
-                    || mat.specular.texture.is_some()
-                    || mat.emission.texture.is_some()
-                    || mat.normal_map.is_some();
-                let missing = if textured && !mesh.has_uvs {
-                    "UVs"
-                } else if mat.normal_map.is_some() && !mesh.has_tangents {
-                    "tangents"
-                } else {
-                    continue;
-                };
-                if seen.insert((inst.mesh, m)) {
-                    let msg = format!(
-                        "mesh {:?} has no {missing} for the textures of material {:?}: drawn without them",
-                        mesh.name, mat.name
-                    );
-                    eprintln!("warning: {msg}");
-                    warnings.push(msg);
-                }
-            }
-        }
-        let tex = |t: Option<u32>, fallback: &GpuTexture| -> wgpu::TextureView {
-            t.and_then(|i| textures.get(i as usize))
-                .map(|t| t.view.clone())
-                .unwrap_or_else(|| fallback.view.clone())
-        };
-        let material_group = |label: &str, views: [wgpu::TextureView; 4]| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(label),
-                layout: &material_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&views[0]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&views[1]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::TextureView(&views[2]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::TextureView(&views[3]),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                ],
-            })
-        };
-        let material_bind_groups = scene
-            .materials
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                material_group(
-                    &format!("material {i} {} bind group", m.name),
-                    [
-                        tex(m.diffuse.texture, &white),
-                        tex(m.specular.texture, &white),
-                        tex(m.emission.texture, &white),
-                        tex(m.normal_map, &flat),
-                    ],
-                )
-            })
-            .collect();
-        let empty_material_bind_group = material_group(
-            "empty material bind group",
-            [
-                white.view.clone(),
-                white.view.clone(),
-                white.view.clone(),
-                flat.view.clone(),
-            ],
-        );
-        let material_bytes: Vec<u8> = if materials.is_empty() {
-            vec![0; std::mem::size_of::<GpuMaterial>()]
-        } else {
-            bytemuck::cast_slice(&materials).to_vec()
-        };
-        use wgpu::util::DeviceExt;
-        let material_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("scene materials"),
-            contents: &material_bytes,
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let material_buffer = material_buffer(device, &materials);
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("scene frame constants"),
             size: std::mem::size_of::<GpuFrame>() as u64,
@@ -532,15 +656,6 @@ impl GpuScene {
         let draws = Growable::new(device, "scene draws", storage);
         let lights = Growable::new(device, "scene lights", storage);
         let light_indices = Growable::new(device, "scene light lists", storage);
-        let mut light_variant = 0;
-        for l in &scene.lights {
-            light_variant |= match l.kind {
-                LightKind::Ambient => 0,
-                LightKind::Directional => SurfaceVariant::DIRECTIONAL_LIGHTS,
-                LightKind::Point => SurfaceVariant::POINT_LIGHTS,
-                LightKind::Spot => SurfaceVariant::SPOT_LIGHTS,
-            };
-        }
         let frame_bind_group = Self::make_frame_bind_group(
             device,
             &frame_layout,
@@ -566,7 +681,7 @@ impl GpuScene {
             frame_bind_group,
             uploaded_bytes,
             warnings,
-            light_variant: SurfaceVariant(light_variant),
+            light_variant: light_variant(scene),
         }
     }
 
@@ -644,8 +759,8 @@ impl GpuScene {
         SurfaceVariant(v)
     }
 
-    /// Culls, builds the draw list and light lists, and uploads the frame (see the module
-    /// doc). `time` is passed to the shaders.
+    /// Culls, builds the draw list and light lists, and uploads the frame: the five steps of
+    /// the module doc, one function each. `time` is passed to the shaders.
     pub fn prepare(
         &mut self,
         ctx: &GpuContext,
@@ -664,29 +779,10 @@ impl GpuScene {
             lights_total: scene.lights.len() as u32,
             ..Default::default()
         };
-        // Lights that reach the view, uploaded in this order.
-        let mut lights = Vec::new();
-        let mut light_world = Vec::new();
-        for l in &scene.world_lights {
-            let reaches = match l.kind {
-                LightKind::Ambient | LightKind::Directional => true,
-                LightKind::Point | LightKind::Spot => {
-                    frustum.intersects_sphere(l.position, l.radius as f64)
-                }
-            };
-            if reaches {
-                counters.lights_in_view += 1;
-                if l.kind != LightKind::Ambient {
-                    lights.push(GpuLight::new(l, view));
-                    light_world.push(l);
-                }
-            }
-        }
-        let forward = view.forward();
-        let mut draws: Vec<GpuDraw> = Vec::new();
-        let mut indices: Vec<u32> = Vec::new();
-        let mut items = Vec::new();
+        let (lights, light_world) = cull_lights(scene, view, &frustum, &mut counters);
+        let mut list = DrawList::default();
         for inst in &scene.instances {
+            // Step 1: instances outside the frustum (or without a mesh) are skipped.
             if !frustum.intersects_box(&inst.bounds) {
                 continue;
             }
@@ -698,83 +794,18 @@ impl GpuScene {
             };
             counters.instances_visible += 1;
             counters.vertices += mesh.vertex_count as u64;
-            let world: DMat4 = scene.world[inst.node];
-            let model = view.relative_matrix(&world);
-            let m3 = DMat3::from_mat4(world);
-            let det = m3.determinant();
-            let normal = if det.abs() > 1e-300 && det.is_finite() {
-                m3.inverse().transpose()
-            } else {
-                DMat3::IDENTITY
-            }
-            .as_mat3();
-            let mirrored = det < 0.0;
-            let light_offset = indices.len() as u32;
-            for (i, l) in light_world.iter().enumerate() {
-                let touches = match l.kind {
-                    LightKind::Directional => true,
-                    _ => inst.bounds.touches_sphere(l.position, l.radius as f64),
-                };
-                if touches {
-                    indices.push(i as u32);
-                }
-            }
-            let light_count = indices.len() as u32 - light_offset;
-            let depth = (inst.bounds.center() - view.eye).dot(forward) as f32;
-            for (s, sub) in scene_mesh.submeshes.iter().enumerate() {
-                if sub.index_count == 0 {
-                    continue;
-                }
-                let material = inst.materials.get(s).copied().unwrap_or(0);
-                let draw = draws.len() as u32;
-                draws.push(GpuDraw {
-                    model: model.to_cols_array(),
-                    normal_matrix: [
-                        normal.x_axis.extend(0.0).to_array(),
-                        normal.y_axis.extend(0.0).to_array(),
-                        normal.z_axis.extend(0.0).to_array(),
-                    ],
-                    material,
-                    light_offset,
-                    light_count,
-                    flags: if mirrored {
-                        DRAW_NEGATIVE_DETERMINANT
-                    } else {
-                        0
-                    },
-                });
-                let m = scene.materials.get(material as usize);
-                items.push(DrawItem {
-                    draw,
-                    mesh: inst.mesh as u32,
-                    first_index: sub.first_index,
-                    index_count: sub.index_count,
-                    material,
-                    variant: self.variant(scene, inst.mesh, material),
-                    double_sided: m.is_some_and(|m| m.double_sided),
-                    mirrored,
-                    transparent: m.is_some_and(|m| m.is_transparent()),
-                    depth,
-                });
-                counters.draw_calls += 1;
-                counters.triangles += sub.index_count as u64 / 3;
-            }
+            let lights = list.light_list(inst, &light_world);
+            self.push_draws(
+                &mut list,
+                &mut counters,
+                scene,
+                view,
+                inst,
+                scene_mesh,
+                lights,
+            );
         }
-        // Opaque first, grouped; transparent after, back to front.
-        items.sort_by(|a, b| {
-            a.transparent.cmp(&b.transparent).then_with(|| {
-                if a.transparent {
-                    b.depth.total_cmp(&a.depth)
-                } else {
-                    (a.pipeline_key(), a.material, a.draw).cmp(&(
-                        b.pipeline_key(),
-                        b.material,
-                        b.draw,
-                    ))
-                }
-            })
-        });
-        let opaque_count = items.iter().take_while(|i| !i.transparent).count();
+        let opaque_count = sort_items(&mut list.items);
         let frame = GpuFrame {
             view_proj: view_proj.to_cols_array(),
             ambient: scene.ambient.extend(0.0).to_array(),
@@ -785,17 +816,107 @@ impl GpuScene {
                 1.0 / height as f32,
             ],
             light_count: lights.len() as u32,
-            draw_count: draws.len() as u32,
+            draw_count: list.draws.len() as u32,
             time,
             flags: 0,
         };
+        self.upload_frame(ctx, &frame, &list, &lights);
+        FrameData {
+            view: *view,
+            width,
+            height,
+            view_proj,
+            items: list.items,
+            opaque_count,
+            counters,
+            lights,
+            light_variant: self.light_variant,
+        }
+    }
+
+    /// Step 3: one draw per submesh of a visible instance, its model matrix made eye-relative
+    /// in f64, sharing the instance's light list `(offset, count)`.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the frame's accumulators, then the instance and what it is drawn from"
+    )]
+    fn push_draws(
+        &self,
+        list: &mut DrawList,
+        counters: &mut Counters,
+        scene: &Scene,
+        view: &View,
+        inst: &SceneInstance,
+        scene_mesh: &SceneMesh,
+        (light_offset, light_count): (u32, u32),
+    ) {
+        let world: DMat4 = scene.world[inst.node];
+        let model = view.relative_matrix(&world);
+        let m3 = DMat3::from_mat4(world);
+        let det = m3.determinant();
+        let normal = if det.abs() > 1e-300 && det.is_finite() {
+            m3.inverse().transpose()
+        } else {
+            DMat3::IDENTITY
+        }
+        .as_mat3();
+        let mirrored = det < 0.0;
+        let depth = (inst.bounds.center() - view.eye).dot(view.forward()) as f32;
+        for (s, sub) in scene_mesh.submeshes.iter().enumerate() {
+            if sub.index_count == 0 {
+                continue;
+            }
+            let material = inst.materials.get(s).copied().unwrap_or(0);
+            let draw = list.draws.len() as u32;
+            list.draws.push(GpuDraw {
+                model: model.to_cols_array(),
+                normal_matrix: [
+                    normal.x_axis.extend(0.0).to_array(),
+                    normal.y_axis.extend(0.0).to_array(),
+                    normal.z_axis.extend(0.0).to_array(),
+                ],
+                material,
+                light_offset,
+                light_count,
+                flags: if mirrored {
+                    DRAW_NEGATIVE_DETERMINANT
+                } else {
+                    0
+                },
+            });
+            let m = scene.materials.get(material as usize);
+            list.items.push(DrawItem {
+                draw,
+                mesh: inst.mesh as u32,
+                first_index: sub.first_index,
+                index_count: sub.index_count,
+                material,
+                variant: self.variant(scene, inst.mesh, material),
+                double_sided: m.is_some_and(|m| m.double_sided),
+                mirrored,
+                transparent: m.is_some_and(|m| m.is_transparent()),
+                depth,
+            });
+            counters.draw_calls += 1;
+            counters.triangles += sub.index_count as u64 / 3;
+        }
+    }
+
+    /// Step 5: writes the frame's buffers (rebuilding group 0 when one grew).
+    fn upload_frame(
+        &mut self,
+        ctx: &GpuContext,
+        frame: &GpuFrame,
+        list: &DrawList,
+        lights: &[GpuLight],
+    ) {
         ctx.queue
-            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
-        let mut grew = self.draws.write(ctx, bytemuck::cast_slice(&draws));
-        grew |= self.lights.write(ctx, bytemuck::cast_slice(&lights));
+            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(frame));
+        let mut grew = self.draws.write(ctx, bytemuck::cast_slice(&list.draws));
+        grew |= self.lights.write(ctx, bytemuck::cast_slice(lights));
         grew |= self
             .light_indices
-            .write(ctx, bytemuck::cast_slice(&indices));
+            .write(ctx, bytemuck::cast_slice(&list.indices));
         if grew {
             self.frame_bind_group = Self::make_frame_bind_group(
                 &ctx.device,
@@ -806,17 +927,6 @@ impl GpuScene {
                 &self.light_indices.buffer,
                 &self.material_buffer,
             );
-        }
-        FrameData {
-            view: *view,
-            width,
-            height,
-            view_proj,
-            items,
-            opaque_count,
-            counters,
-            lights,
-            light_variant: self.light_variant,
         }
     }
 

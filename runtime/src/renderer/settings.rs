@@ -17,12 +17,13 @@
 //!   0.5°, visible in tight highlights); `Rgba16Float` stores `n` as it is.
 //! - `Rgba32Float` light buffers need `FLOAT32_BLENDABLE` (lights add by blending) and
 //!   `Rg11b10Float` needs `RG11B10UFLOAT_RENDERABLE`. Without the feature the renderer falls
-//!   back to `Rgba16Float` and prints a warning ([`GBufferSettings::resolved`]; the renderer keeps the lines for its caller,
-//! [`Renderer::fallbacks`](super::Renderer::fallbacks)).
+//!   back to `Rgba16Float` with a warning ([`GBufferSettings::resolved`]), which it hands to
+//!   its caller to show ([`Renderer::fallbacks`](super::Renderer::fallbacks)).
 //!
 //! Every default layout stays within wgpu's default 32 bytes per sample of colour attachments
-//! (counted by wgpu's table, where `Rgba8*` costs 8; see [`attachment_cost`](super::gbuffer::attachment_cost)); so do all the
-//! settings' combinations.
+//! (counted by wgpu's table, where `Rgba8*` costs 8; see
+//! [`attachment_cost`](super::gbuffer::attachment_cost)); so do all the settings'
+//! combinations.
 
 use std::fmt;
 use std::str::FromStr;
