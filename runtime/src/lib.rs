@@ -23,7 +23,7 @@
 //! | [`shaders`] | WGSL sources, `#include`/`#ifdef`, variants, naga validation, module cache |
 //! | [`renderer`] | `Renderer` trait, `Technique` table, GPU scene, shared passes, settings, the techniques |
 //! | [`headless`] | the headless session: `player render`, `--measure-load`, the `shadelab` shots |
-//! | [`reference`] | float64 reference renderer of flat analytic scenes; image comparison |
+//! | [`mod@reference`] | float64 reference renderer of flat analytic scenes; image comparison |
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
 //! | [`testing`] | small hand-built packs for tests |

@@ -25,7 +25,7 @@
 //! | colour (HDR) | `Rgba16Float` | 8 |
 //! | albedo m_d | `Rgba16Float` | 8 |
 //! | specular m_s, exponent s | `Rgba16Float` | 8 |
-//! | normal | by [`NormalEncoding`](super::settings::NormalEncoding): `R32Uint` octahedral 2×16 (default), `Rgba8Unorm` or `Rgba16Float` | 4, 4 or 8 |
+//! | normal | by [`NormalEncoding`]: `R32Uint` octahedral 2×16 (default), `Rgba8Unorm` or `Rgba16Float` | 4, 4 or 8 |
 //! | depth | `Depth32Float`, reversed Z | 4 |
 //!
 //! 32 bytes per pixel by default (28 of colour attachments in the G-buffer pass as wgpu counts
