@@ -11,10 +11,10 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
-use shadelab_runtime::reference::{assert_close, shading_radius, FlatScene, RefLight};
-use shadelab_runtime::headless::{Headless, HeadlessOptions};
-use shadelab_runtime::{PackFile, Technique};
 use shadelab_format as format;
+use shadelab_runtime::headless::{Headless, HeadlessOptions};
+use shadelab_runtime::reference::{assert_close, shading_radius, FlatScene, RefLight};
+use shadelab_runtime::{PackFile, Technique};
 
 const W: u32 = 320;
 const H: u32 = 180;
@@ -27,8 +27,9 @@ fn cook(dir: &Path, name: &str, scene: &FlatScene) -> PathBuf {
         img.save_png(&dir.join(shadelab_runtime::reference::NORMAL_MAP_FILE))
             .unwrap();
     }
-    let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+    let pack =
+        shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
     let path = dir.join(format!("{name}.pack"));
     std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
     path

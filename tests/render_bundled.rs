@@ -8,14 +8,15 @@
 
 use std::path::{Path, PathBuf};
 
+use shadelab_format as format;
 use shadelab_runtime::headless::{Headless, HeadlessOptions};
 use shadelab_runtime::{PackFile, Technique};
-use shadelab_format as format;
 
 fn cook_showroom(dir: &Path) -> PathBuf {
     let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-    let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+    let pack =
+        shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
     let path = dir.join("showroom.pack");
     std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
     path

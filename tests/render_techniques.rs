@@ -18,15 +18,15 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use shadelab_runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
+use shadelab_format::{self as format, LightKind};
 use shadelab_runtime::headless::{count_nonfinite_f16, select_view, Offscreen, OUTPUT_FORMAT};
-use shadelab_runtime::renderer::settings::{LightFormat, NormalEncoding};
+use shadelab_runtime::reference::{compare, write_failure_images, FlatScene, Image, RefLight};
 use shadelab_runtime::renderer::light_volumes::{LightPlan, VolumeDraw};
+use shadelab_runtime::renderer::settings::{LightFormat, NormalEncoding};
 use shadelab_runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Technique};
 use shadelab_runtime::scene::Scene;
 use shadelab_runtime::shaders::ShaderLibrary;
 use shadelab_runtime::{GpuContext, PackFile};
-use shadelab_format::{self as format, LightKind};
 
 const W: u32 = 320;
 const H: u32 = 180;
@@ -417,8 +417,11 @@ fn showroom() -> &'static (tempfile::TempDir, PathBuf) {
     static PACK: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     PACK.get_or_init(|| {
         let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/showroom.dae");
-        let pack = shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
+        let pack = shadelab_cooker::build::cook_file(
+            &dae,
+            &shadelab_cooker::settings::Settings::default(),
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", dae.display()));
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("showroom.pack");
         std::fs::write(&path, format::to_bytes(&pack).unwrap()).unwrap();
