@@ -11,7 +11,7 @@
 //!   that names the file.
 //! - **Pack mutation smoke** ([`pack_mutation_smoke`]): the bytes of valid cooked packs are
 //!   damaged; [`shadelab_format::access`] must refuse them, or the runtime's
-//!   [`shadelab_runtime::pack::check_references`] must, or what is left must be in range when walked
+//!   [`shadelab_format::check_references`] must, or what is left must be in range when walked
 //!   (index *values* are counted and reported, not required: the runtime documents that it
 //!   leaves them to the GPU's robust buffer access), and the runtime's CPU scene must build
 //!   from it without panicking.
@@ -603,7 +603,7 @@ fn check_cooked(bytes: &[u8]) -> Result<(), String> {
     let bytes = aligned(bytes);
     format::verify_hash(&bytes).map_err(|e| format!("hash: {e}"))?;
     let pack = format::access(&bytes).map_err(|e| format!("access: {e}"))?;
-    shadelab_runtime::pack::check_references(pack).map_err(|e| format!("check_references: {e}"))?;
+    shadelab_format::check_references(pack).map_err(|e| format!("check_references: {e}"))?;
     let w = walk(pack);
     if !w.problems.is_empty() || w.bad_index_values > 0 || w.non_finite > 0 {
         return Err(format!(
@@ -981,7 +981,7 @@ fn pack_mutation_smoke() {
                 let Ok(pack) = format::access(&bytes) else {
                     return Ok(None);
                 };
-                if shadelab_runtime::pack::check_references(pack).is_err() {
+                if shadelab_format::check_references(pack).is_err() {
                     return Err(String::new());
                 }
                 let w = walk(pack);

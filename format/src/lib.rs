@@ -18,6 +18,8 @@
 //! with a message that names the version it found. [`access`] then validates the archive with
 //! bytecheck; [`access_trusted`] skips validation, is `unsafe`, and is only sound for bytes whose
 //! hash has been checked against the header by [`verify_hash`] (or that this process wrote).
+//! [`check_references`] then checks what bytecheck cannot: every index in range, every blob as
+//! long as its counts say (see [`check`]).
 //!
 //! Bulk data (vertex streams, indices, texture mips) is stored as [`Blob`]s: arrays of 32-bit
 //! words, so that every blob starts 4-byte aligned inside the archive and can be handed to the GPU
@@ -33,8 +35,10 @@
 
 use rkyv::{Archive, Deserialize, Serialize};
 
+pub mod check;
 pub mod math;
 
+pub use check::check_references;
 pub use math::{local_matrix, IDENTITY};
 
 /// First eight bytes of every pack.

@@ -1,11 +1,12 @@
-//! Bytes → a 16-byte aligned buffer → `shadelab_format::access`. Must never panic. When the
-//! archive validates, every mesh and texture blob and every index is walked, as a player that
-//! trusted `access` alone would: reading them must not panic either (out-of-range values are
-//! the player's to check; see `runtime::pack::check_references`).
+//! Bytes → a 16-byte aligned buffer → `shadelab_format::access` → `shadelab_format::check_references`.
+//! Must never panic. When the archive validates, the reference checks run, and every mesh and
+//! texture blob and every index is walked, as a player that trusted `access` alone would:
+//! reading them must not panic either. When the checks pass, every submesh range must lie
+//! inside its mesh's index buffer.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use shadelab_format::{access, ArchivedIndexFormat, Header, HEADER_LEN};
+use shadelab_format::{access, check_references, ArchivedIndexFormat, Header, HEADER_LEN};
 
 fuzz_target!(|data: &[u8]| {
     let mut buf = vec![0u8; data.len() + 16];
@@ -17,6 +18,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     assert!(bytes.len() >= HEADER_LEN);
+    let checked = check_references(pack).is_ok();
     let mut out_of_range = 0u64;
     for m in pack.meshes.iter() {
         let v = u64::from(m.vertex_count.to_native());
@@ -42,7 +44,11 @@ fuzz_target!(|data: &[u8]| {
             out_of_range += u64::from(i >= v);
         }
         for s in m.submeshes.iter() {
-            std::hint::black_box((s.first_index.to_native(), s.material_symbol.as_str()));
+            let (first, n) = (s.first_index.to_native(), s.index_count.to_native());
+            if checked {
+                assert!(u64::from(first) + u64::from(n) <= ib.len() as u64 / size as u64);
+            }
+            std::hint::black_box((first, s.material_symbol.as_str()));
         }
     }
     for t in pack.textures.iter() {

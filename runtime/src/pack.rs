@@ -8,7 +8,7 @@
 //!    says which.
 //! 3. **validate** once with [`shadelab_format::access`] (bytecheck over the object graph; the
 //!    bulk blobs are word arrays, so the cost follows the object count, not the bulk size), then
-//!    [`check_references`]: every index the rest of the player follows (parents, meshes,
+//!    [`check_references`] (in `shadelab_format`, where the pack fuzz target covers it): every index the rest of the player follows (parents, meshes,
 //!    materials, textures, nodes, animation targets) is in range, every blob is as long as its
 //!    counts say, every submesh range lies inside its index buffer, every mip is the size its
 //!    format and extent demand. After this, no code of the player indexes out of bounds on a
@@ -26,8 +26,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use shadelab_format::{
-    self as format, ArchivedBlob, ArchivedIndexFormat, ArchivedMesh, ArchivedPack, ArchivedTexture,
-    ArchivedTextureFormat, NONE,
+    self as format, check_references, ArchivedBlob, ArchivedIndexFormat, ArchivedMesh,
+    ArchivedPack, ArchivedTexture, ArchivedTextureFormat,
 };
 use wgpu::util::DeviceExt;
 
@@ -148,192 +148,6 @@ impl PackFile {
     pub fn bytes(&self) -> &[u8] {
         &self.map
     }
-}
-
-/// Bytes per element of an index format.
-pub fn index_size(f: &ArchivedIndexFormat) -> u64 {
-    match f {
-        ArchivedIndexFormat::U16 => 2,
-        ArchivedIndexFormat::U32 => 4,
-    }
-}
-
-/// Bytes a mip of `width` × `height` texels takes in `format`.
-pub fn mip_bytes(format: &ArchivedTextureFormat, width: u32, height: u32) -> u64 {
-    let (w, h) = (width as u64, height as u64);
-    match format {
-        ArchivedTextureFormat::Bc7Srgb | ArchivedTextureFormat::Bc5Unorm => {
-            w.div_ceil(4) * h.div_ceil(4) * 16
-        }
-        ArchivedTextureFormat::Rgba8Srgb | ArchivedTextureFormat::Rgba8Unorm => w * h * 4,
-    }
-}
-
-fn blob_at_least(blob: &ArchivedBlob, bytes: u64, what: &dyn Fn() -> String) -> Result<(), String> {
-    let have = blob.as_bytes().len() as u64;
-    if have < bytes {
-        return Err(format!("{} holds {have} bytes, expected {bytes}", what()));
-    }
-    Ok(())
-}
-
-fn index_ok(i: u32, len: usize) -> bool {
-    (i as usize) < len
-}
-
-/// Checks every cross reference and blob size of a validated pack (see the module doc). Cost:
-/// one pass over the objects; bulk bytes are measured, not read.
-pub fn check_references(pack: &ArchivedPack) -> Result<(), String> {
-    let n_nodes = pack.nodes.len();
-    let n_meshes = pack.meshes.len();
-    let n_materials = pack.materials.len();
-    let n_textures = pack.textures.len();
-    for (i, node) in pack.nodes.iter().enumerate() {
-        let p = node.parent.to_native();
-        if p != NONE && p as usize >= i {
-            return Err(format!(
-                "node {i} ({:?}) has parent {p}, which does not come before it",
-                node.name.as_str()
-            ));
-        }
-    }
-    for (i, mesh) in pack.meshes.iter().enumerate() {
-        let name = mesh.name.as_str();
-        let v = mesh.vertex_count.to_native() as u64;
-        blob_at_least(&mesh.positions, v * 12, &|| {
-            format!("mesh {i} ({name:?}) positions")
-        })?;
-        blob_at_least(&mesh.normals, v * 12, &|| {
-            format!("mesh {i} ({name:?}) normals")
-        })?;
-        if let Some(t) = mesh.tangents.as_ref() {
-            blob_at_least(t, v * 16, &|| format!("mesh {i} ({name:?}) tangents"))?;
-        }
-        if let Some(uv) = mesh.uvs.as_ref() {
-            blob_at_least(uv, v * 8, &|| format!("mesh {i} ({name:?}) uvs"))?;
-        }
-        let count = mesh.index_count.to_native() as u64;
-        blob_at_least(
-            &mesh.indices,
-            count * index_size(&mesh.index_format),
-            &|| format!("mesh {i} ({name:?}) indices"),
-        )?;
-        for (s, sub) in mesh.submeshes.iter().enumerate() {
-            let end = sub.first_index.to_native() as u64 + sub.index_count.to_native() as u64;
-            if end > count {
-                return Err(format!(
-                    "mesh {i} ({name:?}) submesh {s} ends at index {end}, past the {count} indices"
-                ));
-            }
-        }
-    }
-    let tex_ref = |t: u32, what: &dyn Fn() -> String| -> Result<(), String> {
-        if t != NONE && !index_ok(t, n_textures) {
-            return Err(format!("{} refers to texture {t} of {n_textures}", what()));
-        }
-        Ok(())
-    };
-    for (i, m) in pack.materials.iter().enumerate() {
-        let name = m.name.as_str();
-        let what = |slot: &str| format!("material {i} ({name:?}) {slot}");
-        tex_ref(m.diffuse.texture.to_native(), &|| what("diffuse"))?;
-        tex_ref(m.specular.texture.to_native(), &|| what("specular"))?;
-        tex_ref(m.emission.texture.to_native(), &|| what("emission"))?;
-        tex_ref(m.normal_map.to_native(), &|| what("normal map"))?;
-    }
-    for (i, t) in pack.textures.iter().enumerate() {
-        let name = t.name.as_str();
-        if t.mips.is_empty() {
-            return Err(format!("texture {i} ({name:?}) has no mips"));
-        }
-        let (w, h) = (t.width.to_native(), t.height.to_native());
-        if w == 0 || h == 0 {
-            return Err(format!("texture {i} ({name:?}) is {w}×{h}"));
-        }
-        let max_mips = 32 - w.max(h).leading_zeros() as usize; // ⌊log2(max(w, h))⌋ + 1
-        if t.mips.len() > max_mips {
-            return Err(format!(
-                "texture {i} ({name:?}) of {w}×{h} has {} mips, at most {max_mips} possible",
-                t.mips.len()
-            ));
-        }
-        for (level, mip) in t.mips.iter().enumerate() {
-            let (ew, eh) = ((w >> level).max(1), (h >> level).max(1));
-            let (mw, mh) = (mip.width.to_native(), mip.height.to_native());
-            if (mw, mh) != (ew, eh) {
-                return Err(format!(
-                    "texture {i} ({name:?}) mip {level} is {mw}×{mh}, expected {ew}×{eh}"
-                ));
-            }
-            blob_at_least(&mip.data, mip_bytes(&t.format, mw, mh), &|| {
-                format!("texture {i} ({name:?}) mip {level}")
-            })?;
-        }
-    }
-    for (i, inst) in pack.mesh_instances.iter().enumerate() {
-        let (node, mesh) = (inst.node.to_native(), inst.mesh.to_native());
-        if !index_ok(node, n_nodes) {
-            return Err(format!(
-                "mesh instance {i} refers to node {node} of {n_nodes}"
-            ));
-        }
-        let Some(m) = pack.meshes.get(mesh as usize) else {
-            return Err(format!(
-                "mesh instance {i} refers to mesh {mesh} of {n_meshes}"
-            ));
-        };
-        if inst.materials.len() != m.submeshes.len() {
-            return Err(format!(
-                "mesh instance {i} binds {} materials to {} submeshes",
-                inst.materials.len(),
-                m.submeshes.len()
-            ));
-        }
-        for mat in inst.materials.iter() {
-            let mat = mat.to_native();
-            if !index_ok(mat, n_materials) {
-                return Err(format!(
-                    "mesh instance {i} refers to material {mat} of {n_materials}"
-                ));
-            }
-        }
-    }
-    for (i, l) in pack.lights.iter().enumerate() {
-        let node = l.node.to_native();
-        if node != NONE && !index_ok(node, n_nodes) {
-            return Err(format!("light {i} refers to node {node} of {n_nodes}"));
-        }
-    }
-    for (i, c) in pack.cameras.iter().enumerate() {
-        let node = c.node.to_native();
-        if node != NONE && !index_ok(node, n_nodes) {
-            return Err(format!("camera {i} refers to node {node} of {n_nodes}"));
-        }
-    }
-    for (i, a) in pack.animations.iter().enumerate() {
-        let node = a.node.to_native();
-        let Some(n) = pack.nodes.get(node as usize) else {
-            return Err(format!(
-                "animation channel {i} targets node {node} of {n_nodes}"
-            ));
-        };
-        let op = a.op.to_native();
-        if !index_ok(op, n.ops.len()) {
-            return Err(format!(
-                "animation channel {i} targets op {op} of node {node}, which has {}",
-                n.ops.len()
-            ));
-        }
-        let stride = a.stride.to_native() as u64;
-        if stride == 0 || a.times.len() as u64 * stride != a.values.len() as u64 {
-            return Err(format!(
-                "animation channel {i} has {} keys of stride {stride} but {} values",
-                a.times.len(),
-                a.values.len()
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// A mesh's vertex streams and indices on the GPU. Streams stay separate, as in the pack.
@@ -692,12 +506,5 @@ mod tests {
             err.contains("positions holds 36 bytes, expected 48"),
             "{err}"
         );
-    }
-
-    #[test]
-    fn mip_sizes() {
-        assert_eq!(mip_bytes(&ArchivedTextureFormat::Bc7Srgb, 1, 1), 16);
-        assert_eq!(mip_bytes(&ArchivedTextureFormat::Bc5Unorm, 8, 6), 64);
-        assert_eq!(mip_bytes(&ArchivedTextureFormat::Rgba8Unorm, 3, 2), 24);
     }
 }
