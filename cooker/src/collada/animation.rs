@@ -53,8 +53,9 @@
 //! - A `STEP` segment among others becomes a hold: an extra key [`HOLD_EPSILON`] seconds (or a
 //!   quarter of the segment, if shorter) before the next key, with the previous value.
 
-use super::nodes::{parse_number, Targets};
-use super::{children, tag, Ctx};
+use super::dom::{children, tag, Ctx};
+use super::floats::parse_number;
+use super::nodes::Targets;
 use crate::error::Result;
 use crate::scene::Scene;
 use roxmltree::Node;
@@ -262,6 +263,10 @@ fn elements(op: &TransformOp, member: Member) -> Result<Option<Vec<u32>>, ()> {
     }
 }
 
+/// One channel, in three steps: its target ([`channel_target`]), its curve read from the
+/// sampler ([`channel_curve`]), and the channels stored for every node the target became
+/// ([`store_channels`], within the document's budget). A channel that cannot be lowered is
+/// skipped (see the module doc); broken data is an error.
 fn lower_channel<'a, 'i>(
     ctx: &Ctx<'a, 'i>,
     scene: &mut Scene,
@@ -270,13 +275,44 @@ fn lower_channel<'a, 'i>(
     skipped: &mut Skipped<'a, 'i>,
 ) -> Result<()> {
     let target = ctx.attr(channel, "target")?;
+    let Some(driven) = channel_target(ctx, scene, targets, channel, target, skipped) else {
+        return Ok(());
+    };
+    let Some(curve) = channel_curve(ctx, channel, driven.want, skipped)? else {
+        return Ok(());
+    };
+    store_channels(scene, &driven, curve, channel, target, skipped);
+    Ok(())
+}
+
+/// What a channel's target drives.
+struct Driven<'t> {
+    /// The `(node, op)` pairs of every scene node the target node became.
+    drives: &'t [(u32, u32)],
+    /// The op elements the channel writes; None for the whole op.
+    elements: Option<Vec<u32>>,
+    /// Values per key the target takes.
+    want: usize,
+    is_matrix: bool,
+}
+
+/// Step 1 of [`lower_channel`]: the channel's target, resolved to the ops it drives; None (skipped)
+/// when it is not a node transform of the visual scene or its member does not fit the op.
+fn channel_target<'a, 'i, 't>(
+    ctx: &Ctx<'a, 'i>,
+    scene: &Scene,
+    targets: &'t Targets,
+    channel: Node<'a, 'i>,
+    target: &str,
+    skipped: &mut Skipped<'a, 'i>,
+) -> Option<Driven<'t>> {
     let Some((parts, member)) = split_target(target) else {
         skipped.add(
             "the target is not a sid address this cooker reads",
             channel,
             target,
         );
-        return Ok(());
+        return None;
     };
     let Some(element) = resolve_path(ctx, &parts, &mut skipped.search_budget) else {
         let reason = if skipped.search_budget == 0 {
@@ -285,7 +321,7 @@ fn lower_channel<'a, 'i>(
             "the target names no element"
         };
         skipped.add(reason, channel, target);
-        return Ok(());
+        return None;
     };
     let is_transform = matches!(
         tag(&element),
@@ -293,7 +329,7 @@ fn lower_channel<'a, 'i>(
     );
     if !is_transform || element.parent_element().is_none_or(|p| tag(&p) != "node") {
         skipped.add("the target is not a node transform (material, light, camera or morph parameters are not animated)", channel, target);
-        return Ok(());
+        return None;
     }
     let drives = targets.ops_of(element.id());
     let Some(&(first_node, first_op)) = drives.first() else {
@@ -302,27 +338,36 @@ fn lower_channel<'a, 'i>(
             channel,
             target,
         );
-        return Ok(());
+        return None;
     };
-    let Some(op) = scene
+    let op = scene
         .nodes
         .get(first_node as usize)
-        .and_then(|n| n.ops.get(first_op as usize))
-    else {
-        return Ok(());
-    };
-    let op_len = op_len(op);
-    let is_matrix = matches!(op, TransformOp::Matrix(_));
+        .and_then(|n| n.ops.get(first_op as usize))?;
     let Ok(elements) = elements(op, member) else {
         skipped.add(
             "the target's member does not exist on that transform",
             channel,
             target,
         );
-        return Ok(());
+        return None;
     };
-    let want = elements.as_ref().map_or(op_len, |e| e.len());
+    Some(Driven {
+        drives,
+        want: elements.as_ref().map_or(op_len(op), |e| e.len()),
+        elements,
+        is_matrix: matches!(op, TransformOp::Matrix(_)),
+    })
+}
 
+/// Step 2 of [`lower_channel`]: the curve of the channel's `<sampler>`, within what is left of the
+/// budget for `want` values per key; None when the sampler gives no curve.
+fn channel_curve<'a, 'i>(
+    ctx: &Ctx<'a, 'i>,
+    channel: Node<'a, 'i>,
+    want: usize,
+    skipped: &Skipped<'a, 'i>,
+) -> Result<Option<Curve>> {
     let source = ctx.attr(channel, "source")?;
     let sampler = ctx.lookup(channel, source)?;
     if tag(&sampler) != "sampler" {
@@ -335,10 +380,25 @@ fn lower_channel<'a, 'i>(
         ));
     }
     let room = skipped.values_left / (want + 1);
-    let curve = read_sampler(ctx, sampler, room.min(MAX_SAMPLES))?;
-    let Some(curve) = curve else {
-        return Ok(());
-    };
+    read_sampler(ctx, sampler, room.min(MAX_SAMPLES))
+}
+
+/// Step 3 of [`lower_channel`]: the channels of every driven node, when the curve fits the target
+/// and the document's budget (skipped otherwise).
+fn store_channels<'a, 'i>(
+    scene: &mut Scene,
+    driven: &Driven,
+    curve: Curve,
+    channel: Node<'a, 'i>,
+    target: &str,
+    skipped: &mut Skipped<'a, 'i>,
+) {
+    let Driven {
+        drives,
+        ref elements,
+        want,
+        is_matrix,
+    } = *driven;
     let keys = curve.times.len();
     let built = keys.saturating_mul(curve.dims + 1);
     if curve.dims != want {
@@ -348,10 +408,10 @@ fn lower_channel<'a, 'i>(
             channel,
             target,
         );
-        return Ok(());
+        return;
     }
     // What the channels of every node the target became will hold.
-    let stored = match &elements {
+    let stored = match elements {
         None => drives.len().saturating_mul(built),
         Some(e) => drives
             .len()
@@ -366,7 +426,7 @@ fn lower_channel<'a, 'i>(
             channel,
             target,
         );
-        return Ok(());
+        return;
     }
     skipped.values_left -= stored;
     let mut values = curve.values;
@@ -377,7 +437,7 @@ fn lower_channel<'a, 'i>(
         }
     }
     for &(node, op) in drives {
-        match &elements {
+        match elements {
             None => scene.animations.push(AnimationChannel {
                 node,
                 op,
@@ -402,7 +462,6 @@ fn lower_channel<'a, 'i>(
             }
         }
     }
-    Ok(())
 }
 
 /// A source read through its accessor: `rows` keys of `cols` values each (only the named
@@ -577,39 +636,28 @@ pub struct Tangents<'t> {
     pub two_d: bool,
 }
 
-/// Reads a sampler; None (with a warning) when it has no keys.
-/// Reads a `<sampler>`; curved segments are resampled to at most `max_samples` keys.
+/// The sources of a `<sampler>`'s inputs, by semantic.
+#[derive(Default)]
+struct SamplerInputs<'a, 'i> {
+    input: Option<Node<'a, 'i>>,
+    output: Option<Node<'a, 'i>>,
+    interpolation: Option<Node<'a, 'i>>,
+    tangent_in: Option<Node<'a, 'i>>,
+    tangent_out: Option<Node<'a, 'i>>,
+}
+
+/// Reads a `<sampler>`: its inputs' sources ([`sampler_inputs`]), the keys (INPUT, OUTPUT),
+/// the interpolation per key ([`interpolations`]), the tangents of curved segments
+/// ([`curve_tangents`]); then builds the curve, curved segments resampled to at most
+/// `max_samples` keys. None (with a warning) when it has no keys.
 fn read_sampler(ctx: &Ctx, sampler: Node, max_samples: usize) -> Result<Option<Curve>> {
-    let mut input = None;
-    let mut output = None;
-    let mut interpolation = None;
-    let mut tangent_in = None;
-    let mut tangent_out = None;
-    for i in children(sampler, "input") {
-        let semantic = ctx.attr(i, "semantic")?;
-        let slot = match semantic {
-            "INPUT" => &mut input,
-            "OUTPUT" => &mut output,
-            "INTERPOLATION" => &mut interpolation,
-            "IN_TANGENT" => &mut tangent_in,
-            "OUT_TANGENT" => &mut tangent_out,
-            _ => continue,
-        };
-        let url = ctx.attr(i, "source")?;
-        let source = ctx.lookup(i, url)?;
-        if tag(&source) != "source" {
-            return Err(ctx.err(
-                i,
-                format!(
-                    "source \"{url}\" names a <{}>, not a <source>",
-                    tag(&source)
-                ),
-            ));
-        }
-        *slot = Some(source);
-    }
-    let input = input.ok_or_else(|| ctx.err(sampler, "sampler without an INPUT"))?;
-    let output = output.ok_or_else(|| ctx.err(sampler, "sampler without an OUTPUT"))?;
+    let inputs = sampler_inputs(ctx, sampler)?;
+    let input = inputs
+        .input
+        .ok_or_else(|| ctx.err(sampler, "sampler without an INPUT"))?;
+    let output = inputs
+        .output
+        .ok_or_else(|| ctx.err(sampler, "sampler without an OUTPUT"))?;
     let times = read_floats(ctx, input)?;
     let values = read_floats(ctx, output)?;
     if times.cols != 1 {
@@ -628,70 +676,9 @@ fn read_sampler(ctx: &Ctx, sampler: Node, max_samples: usize) -> Result<Option<C
         ctx.warn(sampler, "sampler without keys: channel skipped");
         return Ok(None);
     }
-    let n = times.rows;
-    let dims = values.cols;
-    let mut interps = vec![Interpolation::Linear; n];
-    if let Some(source) = interpolation {
-        let names = read_names(ctx, source)?;
-        if names.len() != n {
-            return Err(ctx.err(
-                source,
-                format!("INTERPOLATION has {} keys, INPUT {n}", names.len()),
-            ));
-        }
-        let mut unknown = None;
-        for (slot, name) in interps.iter_mut().zip(&names) {
-            *slot = match *name {
-                "LINEAR" => Interpolation::Linear,
-                "STEP" => Interpolation::Step,
-                "BEZIER" => Interpolation::Bezier,
-                "HERMITE" => Interpolation::Hermite,
-                other => {
-                    unknown.get_or_insert(other);
-                    Interpolation::Linear
-                }
-            };
-        }
-        if let Some(name) = unknown {
-            ctx.warn(
-                source,
-                format!("{name} interpolation is not supported: read as LINEAR"),
-            );
-        }
-    }
-    let curved = interps[..n - 1]
-        .iter()
-        .any(|i| matches!(i, Interpolation::Bezier | Interpolation::Hermite));
-    let mut tangents = [None, None];
-    if curved {
-        for (slot, source) in tangents.iter_mut().zip([tangent_in, tangent_out]) {
-            let Some(source) = source else { continue };
-            let t = read_floats(ctx, source)?;
-            if t.rows != n || (t.cols != dims && t.cols != 2 * dims) {
-                return Err(ctx.err(
-                    source,
-                    format!(
-                        "tangents have {} keys of {} values; expected {n} keys of {dims} or {}",
-                        t.rows,
-                        t.cols,
-                        2 * dims
-                    ),
-                ));
-            }
-            *slot = Some(t);
-        }
-        if tangents.iter().any(Option::is_none) {
-            ctx.warn(
-                sampler,
-                "curve segments without IN_TANGENT and OUT_TANGENT: read as LINEAR",
-            );
-            for i in interps.iter_mut() {
-                if matches!(i, Interpolation::Bezier | Interpolation::Hermite) {
-                    *i = Interpolation::Linear;
-                }
-            }
-        }
-    }
+    let (n, dims) = (times.rows, values.cols);
+    let mut interps = interpolations(ctx, inputs.interpolation, n)?;
+    let tangents = curve_tangents(ctx, sampler, &inputs, &mut interps, n, dims)?;
     let [tin, tout] = tangents.map(|t| t.map(|t| (t.cols == 2 * dims, t.values)));
     let tin = tin.as_ref().map(|(two_d, v)| Tangents {
         values: v,
@@ -716,6 +703,124 @@ fn read_sampler(ctx: &Ctx, sampler: Node, max_samples: usize) -> Result<Option<C
         );
     }
     Ok(Some(curve))
+}
+
+/// The `<source>` each `<input>` of a sampler names, by semantic (others are ignored).
+fn sampler_inputs<'a, 'i>(
+    ctx: &Ctx<'a, 'i>,
+    sampler: Node<'a, 'i>,
+) -> Result<SamplerInputs<'a, 'i>> {
+    let mut out = SamplerInputs::default();
+    for i in children(sampler, "input") {
+        let semantic = ctx.attr(i, "semantic")?;
+        let slot = match semantic {
+            "INPUT" => &mut out.input,
+            "OUTPUT" => &mut out.output,
+            "INTERPOLATION" => &mut out.interpolation,
+            "IN_TANGENT" => &mut out.tangent_in,
+            "OUT_TANGENT" => &mut out.tangent_out,
+            _ => continue,
+        };
+        let url = ctx.attr(i, "source")?;
+        let source = ctx.lookup(i, url)?;
+        if tag(&source) != "source" {
+            return Err(ctx.err(
+                i,
+                format!(
+                    "source \"{url}\" names a <{}>, not a <source>",
+                    tag(&source)
+                ),
+            ));
+        }
+        *slot = Some(source);
+    }
+    Ok(out)
+}
+
+/// The interpolation of each of the `n` keys: from the INTERPOLATION source, LINEAR where
+/// there is none or the name is unknown (with a warning).
+fn interpolations(ctx: &Ctx, source: Option<Node>, n: usize) -> Result<Vec<Interpolation>> {
+    let mut interps = vec![Interpolation::Linear; n];
+    let Some(source) = source else {
+        return Ok(interps);
+    };
+    let names = read_names(ctx, source)?;
+    if names.len() != n {
+        return Err(ctx.err(
+            source,
+            format!("INTERPOLATION has {} keys, INPUT {n}", names.len()),
+        ));
+    }
+    let mut unknown = None;
+    for (slot, name) in interps.iter_mut().zip(&names) {
+        *slot = match *name {
+            "LINEAR" => Interpolation::Linear,
+            "STEP" => Interpolation::Step,
+            "BEZIER" => Interpolation::Bezier,
+            "HERMITE" => Interpolation::Hermite,
+            other => {
+                unknown.get_or_insert(other);
+                Interpolation::Linear
+            }
+        };
+    }
+    if let Some(name) = unknown {
+        ctx.warn(
+            source,
+            format!("{name} interpolation is not supported: read as LINEAR"),
+        );
+    }
+    Ok(interps)
+}
+
+/// The IN and OUT tangents, read only when a segment is curved; without both, curved segments
+/// are read as LINEAR (a warning), which `interps` is changed to.
+fn curve_tangents(
+    ctx: &Ctx,
+    sampler: Node,
+    inputs: &SamplerInputs,
+    interps: &mut [Interpolation],
+    n: usize,
+    dims: usize,
+) -> Result<[Option<Table>; 2]> {
+    let mut tangents = [None, None];
+    let curved = interps[..n - 1]
+        .iter()
+        .any(|i| matches!(i, Interpolation::Bezier | Interpolation::Hermite));
+    if !curved {
+        return Ok(tangents);
+    }
+    for (slot, source) in tangents
+        .iter_mut()
+        .zip([inputs.tangent_in, inputs.tangent_out])
+    {
+        let Some(source) = source else { continue };
+        let t = read_floats(ctx, source)?;
+        if t.rows != n || (t.cols != dims && t.cols != 2 * dims) {
+            return Err(ctx.err(
+                source,
+                format!(
+                    "tangents have {} keys of {} values; expected {n} keys of {dims} or {}",
+                    t.rows,
+                    t.cols,
+                    2 * dims
+                ),
+            ));
+        }
+        *slot = Some(t);
+    }
+    if tangents.iter().any(Option::is_none) {
+        ctx.warn(
+            sampler,
+            "curve segments without IN_TANGENT and OUT_TANGENT: read as LINEAR",
+        );
+        for i in interps.iter_mut() {
+            if matches!(i, Interpolation::Bezier | Interpolation::Hermite) {
+                *i = Interpolation::Linear;
+            }
+        }
+    }
+    Ok(tangents)
 }
 
 /// Builds the sampled curve of keys `times` (seconds) with `dims` values each, per-key

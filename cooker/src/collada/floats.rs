@@ -227,8 +227,20 @@ fn msvc_special(token: &[u8]) -> Option<f32> {
     }
 }
 
-/// `21,920870` read as `21.920870`: exactly one comma, and a float once it is a point.
-fn decimal_comma(token: &[u8]) -> Option<f32> {
+/// One number of COLLADA text outside the lists (a scalar element, an attribute, a key of an
+/// animation source): what Rust's `f32` parser reads, or the same with a decimal comma
+/// ([`decimal_comma`]; FBX COLLADA writes `0,5` in some locales).
+pub fn parse_number(token: &str) -> Option<f32> {
+    token
+        .parse()
+        .ok()
+        .or_else(|| decimal_comma(token.as_bytes()))
+}
+
+/// The decimal-comma rule, for the lists and for [`parse_number`] alike: `21,920870` is read as
+/// `21.920870` when it has exactly one comma, no point, and is a float once the comma is a
+/// point (digits, signs and an exponent only: not `nan,` or `inf,`; at most 64 bytes).
+pub fn decimal_comma(token: &[u8]) -> Option<f32> {
     let mut buf = [0u8; 64];
     let text = buf.get_mut(..token.len())?;
     if token.iter().filter(|&&b| b == b',').count() != 1 {

@@ -1,4 +1,4 @@
-//! Stage 3a of the front end: `<library_geometries>` into [`Geometry`]: triangles, Y up, metres.
+//! Lowering, geometry: `<library_geometries>` into [`Geometry`]: triangles, Y up, metres.
 //!
 //! Every `<geometry>` gets an entry, in document order, so that indices are stable and
 //! [`super::nodes`] finds geometries by id; only `<mesh>` has content (`<convex_mesh>`,
@@ -13,7 +13,7 @@
 //!    `NORMAL`/`TEXCOORD` when an exporter puts them there) share the `VERTEX` offset. A
 //!    primitive's own `NORMAL`/`TEXCOORD` win over those of `<vertices>`. Of several `TEXCOORD`
 //!    sets, the one that the instances' `<bind_vertex_input>` select for the primitive's
-//!    `material` symbol is used ([`super::nodes::uv_sets`]), else the lowest `set` (a selected
+//!    `material` symbol is used ([`super::texcoords::uv_sets`]), else the lowest `set` (a selected
 //!    set that the primitive lacks is a warning when it has more than one). Other semantics
 //!    only count towards the stride.
 //! 2. **Sources**, read once per mesh and only when a kept input names them:
@@ -44,10 +44,10 @@
 //! One [`Part`] per primitive element that yields at least one triangle, with the primitive's
 //! `material` symbol.
 
+use super::dom::{child, children, tag, Ctx};
 use super::floats;
-use super::nodes::UvSets;
+use super::texcoords::UvSets;
 use super::triangulate::{Triangulator, WORK_BUDGET};
-use super::{child, children, tag, Ctx};
 use crate::error::Result;
 use crate::scene::{Geometry, Part};
 use rayon::prelude::*;

@@ -73,14 +73,14 @@
 //!   colour, meaning "0 % transparent"): such a material is cooked opaque, with a warning.
 //!   Nobody exports an invisible material on purpose.
 
-use super::{child, children, tag, uri, Ctx};
+use super::dom::{child, children, tag, Ctx};
+use super::floats::parse_number;
+use super::uri;
 use crate::error::Result;
 use crate::scene::{Image, Material, Slot, TextureRef};
 use roxmltree::{Node, NodeId};
 use shadelab_format::ShadingModel;
 use std::collections::HashMap;
-
-use super::nodes::{floats, parse_number};
 
 /// Shininess of a phong or blinn effect without `<shininess>`.
 pub const DEFAULT_SHININESS: f32 = 20.0;
@@ -300,7 +300,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
 
     /// An RGB or RGBA colour, cleaned: finite, colour in [0, 65504], alpha in [0, 1].
     fn color(&self, e: Node) -> Result<[f32; 4]> {
-        let v = floats(self.ctx, e)?;
+        let v = self.ctx.floats(e)?;
         if v.len() != 3 && v.len() != 4 {
             return Err(self
                 .ctx
