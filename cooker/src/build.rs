@@ -7,11 +7,13 @@
 //! that fails does not stop the others; a scene that panics is caught ([`std::panic::catch_unwind`],
 //! the last line of defence) and reported as an internal error naming its file.
 
-use crate::cache::{self, Decision};
+use crate::cache::{self, Decision, Entry};
+use crate::consolidate::{self, Consolidated};
 use crate::error::{CookError, Result};
+use crate::scene::Scene;
 use crate::settings::Settings;
-use crate::timings::Timings;
-use crate::{collada, consolidate, encode, textures};
+use crate::timings::{Stage, Timings};
+use crate::{collada, encode, textures};
 use rayon::prelude::*;
 use shadelab_format as format;
 use std::panic::AssertUnwindSafe;
@@ -57,7 +59,7 @@ pub struct SceneReport {
     pub status: Status,
     /// The pack (written or found); None when the scene failed before its key was known.
     pub pack: Option<PathBuf>,
-    /// Why it was cooked or skipped (see [`cache::decide`]); the error for failures.
+    /// Why it was cooked or skipped (see [`cache::Entry::decide`]); the error for failures.
     pub reason: String,
     /// More lines for `--why`.
     pub details: Vec<String>,
@@ -232,7 +234,9 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
     }
 }
 
-/// Hashes one scene, and cooks and writes it when the cache says so.
+/// Cooks one scene through the stages of the crate doc, in their order: [`Stage::Hash`]
+/// decides through the scene's [`cache::Entry`] whether to cook at all, [`cook_bytes`] runs
+/// parse to encode, [`Stage::Write`] commits the pack.
 pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneReport {
     let start = Instant::now();
     let mut report = SceneReport {
@@ -248,78 +252,44 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         r.seconds = start.elapsed().as_secs_f64();
         r
     };
-    // 1. hash: from a memory map, so an up-to-date scene is never read into memory; a scene
-    // to cook is then read, and its bytes checked against the key.
-    let hashed = timings.time("hash", || -> Result<_> {
-        let key =
-            cache::key_of_file(path, &options.settings).map_err(|e| CookError::io(path, e))?;
-        let pack = cache::pack_path(&options.out_dir, path, &key);
-        let previous = match cache::pack_state(&pack) {
-            cache::PackState::Valid if !options.force => None, // skipped: no need to read it
-            _ => cache::previous(&options.out_dir, path),
+    let io = |e| CookError::io(path, e);
+    // Hash: an up-to-date scene is never read into memory; a scene to cook is then read, and
+    // its bytes checked against the key.
+    let hashed = timings.time(Stage::Hash, || -> Result<_> {
+        let mut entry = Entry::open(&options.out_dir, path, &options.settings).map_err(io)?;
+        let decision = entry.decide(options.force);
+        let details = entry.details(&decision);
+        let bytes = match decision {
+            Decision::UpToDate => Vec::new(),
+            Decision::Cook(_) => entry.read().map_err(io)?,
         };
-        let decision = cache::decide(&pack, &key, previous.as_ref(), options.force);
-        if !decision.cook {
-            return Ok((key, pack, decision, Vec::new()));
-        }
-        let bytes = cache::read_file(path).map_err(|e| CookError::io(path, e))?;
-        if key.inputs.first().and_then(|i| i.hash) == Some(*blake3::hash(&bytes).as_bytes()) {
-            return Ok((key, pack, decision, bytes));
-        }
-        // The file changed since it was hashed: the pack is named after what it holds.
-        let key = cache::key(path, &bytes, &options.settings);
-        let pack = cache::pack_path(&options.out_dir, path, &key);
-        Ok((key, pack, decision, bytes))
+        Ok((entry, decision, details, bytes))
     });
-    let (
-        key,
-        pack,
-        Decision {
-            cook,
-            reason,
-            details,
-        },
-        bytes,
-    ) = match hashed {
+    let (entry, decision, details, bytes) = match hashed {
         Ok(h) => h,
         Err(e) => {
             report.reason = e.to_string();
             return finish(report);
         }
     };
-    report.pack = Some(pack.clone());
-    report.reason = reason;
+    report.pack = Some(entry.pack().to_path_buf());
+    report.reason = decision.to_string();
     report.details = details;
-    if !cook {
+    if !decision.cook() {
         report.status = Status::Skipped;
         return finish(report);
     }
-    // 2–5. parse, lower, consolidate, textures, encode
-    let cooked = cook_bytes(path, bytes, key.hash, &options.settings, timings);
-    let (packed, warnings) = match cooked {
-        Ok(c) => c,
-        Err(e) => {
-            report.reason = e.to_string();
-            return finish(report);
-        }
-    };
+    // Parse, lower, consolidate, textures, encode.
+    let (packed, warnings) =
+        match cook_bytes(path, bytes, entry.key().hash, &options.settings, timings) {
+            Ok(c) => c,
+            Err(e) => {
+                report.reason = e.to_string();
+                return finish(report);
+            }
+        };
     report.warnings = warnings;
-    // 6. write
-    let written = timings.time("write", || {
-        cache::write_atomic(&pack, &packed).map_err(|e| CookError::Write {
-            file: pack.clone(),
-            message: e.to_string(),
-        })?;
-        // The manifest only improves the log; failing to update it is a warning.
-        if let Err(e) = cache::record(&options.out_dir, path, &key, &pack) {
-            return Ok(Some(format!(
-                "{}: cannot update the cache manifest: {e}",
-                options.out_dir.display()
-            )));
-        }
-        Ok::<_, CookError>(None)
-    });
-    match written {
+    match timings.time(Stage::Write, || entry.commit(&packed)) {
         Ok(warning) => {
             report.warnings.extend(warning);
             report.status = Status::Cooked;
@@ -329,36 +299,25 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
     finish(report)
 }
 
-/// Stages 2–4: parse and lower, consolidate, textures. The document's bytes are freed as soon
-/// as the scene is lowered, so they do not add to the peak memory of the later stages.
+/// Parse, lower, consolidate and textures on a `.dae` already read: what the encoder takes.
+/// The document's bytes are freed as soon as the scene is lowered, and its vertex arrays once
+/// consolidated, so they do not add to the peak memory of the later stages.
 fn front(
     path: &Path,
     bytes: Vec<u8>,
     settings: &Settings,
     timings: &Timings,
-) -> Result<(crate::scene::Scene, Vec<format::Mesh>, textures::Cooked)> {
+) -> Result<(Scene, Consolidated, textures::Cooked)> {
     let mut scene = collada::load_bytes(path, &bytes, timings)?;
     drop(bytes);
-    let meshes = timings.time("consolidate", || consolidate::consolidate(&scene))?;
-    // The lowered vertex arrays are in the meshes now; only the parts' symbols are still read
-    // (by the material binding of the later stages).
-    for part in scene.geometries.iter_mut().flat_map(|g| g.parts.iter_mut()) {
-        part.positions = Vec::new();
-        part.normals = None;
-        part.uvs = None;
-        part.indices = Vec::new();
-    }
-    let cooked = timings.time("textures", || {
-        textures::cook(
-            &scene,
-            &encode::used_materials(&scene),
-            settings.texture_quality,
-        )
+    let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
+    let textures = timings.time(Stage::Textures, || {
+        textures::cook(&scene, &consolidated.materials, settings.texture_quality)
     });
-    Ok((scene, meshes, cooked))
+    Ok((scene, consolidated, textures))
 }
 
-/// Stages 2–5 on a `.dae` already read: the serialised pack and its warnings.
+/// Parse to encode on a `.dae` already read: the serialised pack and its warnings.
 pub fn cook_bytes(
     path: &Path,
     bytes: Vec<u8>,
@@ -366,9 +325,9 @@ pub fn cook_bytes(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Vec<u8>, Vec<String>)> {
-    let (scene, meshes, cooked) = front(path, bytes, settings, timings)?;
-    timings.time("encode", || {
-        let pack = encode::encode(&scene, meshes, cooked, source_hash);
+    let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
+    timings.time(Stage::Encode, || {
+        let pack = encode::encode(&scene, consolidated, textures, source_hash);
         drop(scene);
         let bytes = format::to_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
@@ -378,7 +337,7 @@ pub fn cook_bytes(
     })
 }
 
-/// Stages 2–5 up to the [`format::Pack`] value, unserialised (for tests and tools).
+/// Parse to encode up to the [`format::Pack`] value, unserialised (for tests and tools).
 pub fn cook_pack(
     path: &Path,
     bytes: Vec<u8>,
@@ -386,9 +345,9 @@ pub fn cook_pack(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<format::Pack> {
-    let (scene, meshes, cooked) = front(path, bytes, settings, timings)?;
-    Ok(timings.time("encode", || {
-        encode::encode(&scene, meshes, cooked, source_hash)
+    let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
+    Ok(timings.time(Stage::Encode, || {
+        encode::encode(&scene, consolidated, textures, source_hash)
     }))
 }
 

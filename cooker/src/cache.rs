@@ -1,4 +1,5 @@
-//! Stages 1 and 6 of the cooker: the cache key (**hash**) and the pack file (**write**).
+//! The [`Hash`](crate::Stage::Hash) and [`Write`](crate::Stage::Write) stages of the cooker: the
+//! cache key and the pack file, through one [`Entry`] per cook (open, decide, commit).
 //!
 //! # The key
 //!
@@ -23,7 +24,7 @@
 //!
 //! Next to the packs, `<stem>.manifest.json` remembers, per source file (by canonical path,
 //! since two folders may hold scenes of the same stem), the key, pack name and per-input hashes
-//! of its last cook. It serves the log only: it lets [`decide`] say *which* input changed, and
+//! of its last cook. It serves the log only: it lets [`Entry::decide`] say *which* input changed, and
 //! lets the cooker remove the pack that a re-cook replaces (the previous pack of the same
 //! source, unless another source's entry names it). Packs of other sources are never touched.
 //! A lost or damaged manifest costs a less precise log line and one stale pack, never a wrong
@@ -32,6 +33,7 @@
 use crate::collada;
 use crate::settings::Settings;
 use serde_json::{json, Map, Value};
+use std::fmt;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -427,7 +429,7 @@ fn read_manifest(path: &Path) -> Map<String, Value> {
 }
 
 /// The last cook of `dae` recorded in `out`, if any.
-pub fn previous(out: &Path, dae: &Path) -> Option<Record> {
+fn previous(out: &Path, dae: &Path) -> Option<Record> {
     let scenes = read_manifest(&manifest_path(out, dae));
     Record::from_json(scenes.get(&source_id(dae))?)
 }
@@ -439,7 +441,7 @@ static MANIFEST_LOCK: Mutex<()> = Mutex::new(());
 
 /// Records a finished cook in the manifest and removes the pack it replaces (see the module
 /// doc). Errors here are returned for the log; the pack itself is already in place.
-pub fn record(out: &Path, dae: &Path, key: &Key, pack: &Path) -> std::io::Result<()> {
+fn record(out: &Path, dae: &Path, key: &Key, pack: &Path) -> std::io::Result<()> {
     let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let path = manifest_path(out, dae);
     let mut scenes = read_manifest(&path);
@@ -461,70 +463,253 @@ pub fn record(out: &Path, dae: &Path, key: &Key, pack: &Path) -> std::io::Result
     write_atomic(&path, text.as_bytes())
 }
 
-/// Whether to cook, and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Decision {
-    pub cook: bool,
-    /// One line for the log: "up to date", "--force", "inputs changed: a.png"…
-    pub reason: String,
-    /// More lines for `--why`: keys, and each changed input with its old and new hash.
-    pub details: Vec<String>,
+/// One cook's way through the cache: [`Entry::open`] keys the source, [`Entry::decide`] says
+/// whether to cook and why, [`Entry::read`] reads the bytes to cook, and [`Entry::commit`]
+/// writes the pack and records it in the manifest.
+#[derive(Debug, Clone)]
+pub struct Entry {
+    out: PathBuf,
+    dae: PathBuf,
+    settings: Settings,
+    key: Key,
+    pack: PathBuf,
 }
 
-/// Decides whether the pack at `pack` for `key` must be cooked, with the reason, from the
-/// pack's state and the source's previous manifest record.
-pub fn decide(pack: &Path, key: &Key, previous: Option<&Record>, force: bool) -> Decision {
-    let name = pack
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut details = vec![format!("key {}", key.hex())];
-    let state = pack_state(pack);
-    if force {
-        return Decision {
-            cook: true,
-            reason: "--force".into(),
-            details,
-        };
+impl Entry {
+    /// Keys `dae` from the file on disk ([`key_of_file`]: big files through a memory map, so an
+    /// up-to-date scene is never read into memory); its pack would be in `out`.
+    pub fn open(out: &Path, dae: &Path, settings: &Settings) -> std::io::Result<Entry> {
+        let key = key_of_file(dae, settings)?;
+        Ok(Entry {
+            pack: pack_path(out, dae, &key),
+            out: out.to_path_buf(),
+            dae: dae.to_path_buf(),
+            settings: *settings,
+            key,
+        })
     }
-    match state {
-        PackState::Valid => {
-            return Decision {
-                cook: false,
-                reason: "up to date".into(),
-                details,
+
+    /// The key (see the module doc).
+    pub fn key(&self) -> &Key {
+        &self.key
+    }
+
+    /// The pack's path, `<out>/<stem>-<key16>.pack`.
+    pub fn pack(&self) -> &Path {
+        &self.pack
+    }
+
+    /// Whether the pack must be cooked, and why: from the pack's header and, when it is
+    /// missing, the source's previous manifest record.
+    pub fn decide(&self, force: bool) -> Decision {
+        if force {
+            return Decision::Cook(Reason::Forced);
+        }
+        let name = || {
+            self.pack
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        };
+        match pack_state(&self.pack) {
+            PackState::Valid => return Decision::UpToDate,
+            PackState::Damaged => return Decision::Cook(Reason::Damaged { pack: name() }),
+            PackState::Missing => {}
+        }
+        let key = self.key.short();
+        let Some(prev) = previous(&self.out, &self.dae) else {
+            return Decision::Cook(Reason::FirstCook { key });
+        };
+        if prev.key == self.key.hex() {
+            return Decision::Cook(Reason::Removed { pack: name() });
+        }
+        Decision::Cook(Reason::Changed {
+            key,
+            changes: changes(&prev, &self.key),
+            previous: prev.key,
+        })
+    }
+
+    /// The lines `--why` adds to a decision: the key, and for [`Reason::Changed`] the previous
+    /// key and each changed input with its old and new hash.
+    pub fn details(&self, decision: &Decision) -> Vec<String> {
+        let mut out = vec![format!("key {}", self.key.hex())];
+        if let Decision::Cook(Reason::Changed {
+            previous, changes, ..
+        }) = decision
+        {
+            out.push(format!("previous key {previous}"));
+            out.extend(changes.iter().filter_map(Change::detail));
+        }
+        out
+    }
+
+    /// The bytes to cook, read afresh and checked against the key. When the file changed since
+    /// it was keyed, the key and the pack's path follow the bytes read: the pack is named after
+    /// what it holds.
+    pub fn read(&mut self) -> std::io::Result<Vec<u8>> {
+        let bytes = read_file(&self.dae)?;
+        let hash = self.key.inputs.first().and_then(|i| i.hash);
+        if hash != Some(*blake3::hash(&bytes).as_bytes()) {
+            self.key = key(&self.dae, &bytes, &self.settings);
+            self.pack = pack_path(&self.out, &self.dae, &self.key);
+        }
+        Ok(bytes)
+    }
+
+    /// Writes the cooked pack atomically under its name ([`write_atomic`]) and records the
+    /// cook in the manifest, which removes the pack it replaces. Failing to update
+    /// the manifest only costs a log detail: it is returned as a warning.
+    pub fn commit(&self, pack_bytes: &[u8]) -> crate::Result<Option<String>> {
+        write_atomic(&self.pack, pack_bytes).map_err(|e| crate::CookError::Write {
+            file: self.pack.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(record(&self.out, &self.dae, &self.key, &self.pack)
+            .err()
+            .map(|e| {
+                format!(
+                    "{}: cannot update the cache manifest: {e}",
+                    self.out.display()
+                )
+            }))
+    }
+}
+
+/// Whether to cook.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Decision {
+    /// A valid pack with the key exists: nothing to write.
+    UpToDate,
+    Cook(Reason),
+}
+
+impl Decision {
+    pub fn cook(&self) -> bool {
+        matches!(self, Decision::Cook(_))
+    }
+}
+
+/// The log's line: "up to date", or the reason to cook.
+impl fmt::Display for Decision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Decision::UpToDate => f.write_str("up to date"),
+            Decision::Cook(reason) => reason.fmt(f),
+        }
+    }
+}
+
+/// Why a pack is cooked.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Reason {
+    /// `--force`.
+    Forced,
+    /// The pack's header is not valid ([`PackState::Damaged`]).
+    Damaged { pack: String },
+    /// No pack with the key (`key`: its 16 digits), and no record of an earlier cook.
+    FirstCook { key: String },
+    /// The manifest's last cook had this key, but its pack is gone.
+    Removed { pack: String },
+    /// The last cook had the key `previous`: what differs since (nothing recorded may differ).
+    Changed {
+        key: String,
+        previous: String,
+        changes: Vec<Change>,
+    },
+}
+
+impl fmt::Display for Reason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Reason::Forced => f.write_str("--force"),
+            Reason::Damaged { pack } => write!(f, "pack {pack} is damaged (bad header)"),
+            Reason::FirstCook { key } => write!(f, "no pack for key {key} (first cook)"),
+            Reason::Removed { pack } => write!(f, "pack {pack} was removed"),
+            Reason::Changed {
+                key,
+                previous,
+                changes,
+            } => {
+                let was = previous.get(..16).unwrap_or(previous);
+                if changes.is_empty() {
+                    write!(f, "no pack for key {key} (was key {was})")
+                } else {
+                    let list: Vec<String> = changes.iter().map(Change::to_string).collect();
+                    write!(f, "inputs changed: {} (was key {was})", list.join(", "))
+                }
             }
         }
-        PackState::Damaged => {
-            return Decision {
-                cook: true,
-                reason: format!("pack {name} is damaged (bad header)"),
-                details,
+    }
+}
+
+/// One difference between a key and the manifest's record of the last cook. Hashes are hex,
+/// `None` for a missing file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Change {
+    Input {
+        name: String,
+        was: Option<String>,
+        now: Option<String>,
+    },
+    New {
+        name: String,
+        now: Option<String>,
+    },
+    Gone {
+        name: String,
+    },
+    Settings,
+    CookerVersion {
+        was: String,
+    },
+    FormatVersion {
+        was: u32,
+    },
+}
+
+impl Change {
+    /// The `--why` line of a changed input.
+    fn detail(&self) -> Option<String> {
+        let show = |h: &Option<String>| {
+            h.as_deref()
+                .map_or("missing".to_string(), |h| h[..h.len().min(16)].to_string())
+        };
+        match self {
+            Change::Input { name, was, now } => {
+                Some(format!("{name}: {} → {}", show(was), show(now)))
             }
+            Change::New { name, now } => Some(format!("{name}: new input, {}", show(now))),
+            Change::Gone { name } => Some(format!("{name}: no longer referenced")),
+            _ => None,
         }
-        PackState::Missing => {}
     }
-    let Some(prev) = previous else {
-        return Decision {
-            cook: true,
-            reason: format!("no pack for key {} (first cook)", key.short()),
-            details,
-        };
-    };
-    let was = prev.key.get(..16).unwrap_or(&prev.key).to_string();
-    if prev.key == key.hex() {
-        return Decision {
-            cook: true,
-            reason: format!("pack {name} was removed"),
-            details,
-        };
+}
+
+/// The change's part of the reason line.
+impl fmt::Display for Change {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Change::Input { name, .. } => f.write_str(name),
+            Change::New { name, .. } => write!(f, "{name} (new)"),
+            Change::Gone { name } => write!(f, "{name} (no longer referenced)"),
+            Change::Settings => f.write_str("cook settings"),
+            Change::CookerVersion { was } => {
+                write!(f, "cooker version ({was} → {})", env!("CARGO_PKG_VERSION"))
+            }
+            Change::FormatVersion { was } => write!(
+                f,
+                "format version ({was} → {})",
+                shadelab_format::FORMAT_VERSION
+            ),
+        }
     }
-    details.push(format!("previous key {}", prev.key));
-    let mut changed: Vec<String> = Vec::new();
-    let show = |h: &Option<String>| {
-        h.as_deref()
-            .map_or("missing".to_string(), |h| h[..h.len().min(16)].to_string())
-    };
+}
+
+/// What differs between `key` and the record `prev`: the inputs in the key's order, those no
+/// longer referenced, then settings and versions.
+fn changes(prev: &Record, key: &Key) -> Vec<Change> {
+    let mut out = Vec::new();
     let now: Vec<(String, Option<String>)> = key
         .inputs
         .iter()
@@ -533,49 +718,36 @@ pub fn decide(pack: &Path, key: &Key, previous: Option<&Record>, force: bool) ->
     for (n, h) in &now {
         match prev.inputs.iter().find(|(pn, _)| pn == n) {
             Some((_, ph)) if ph == h => {}
-            Some((_, ph)) => {
-                changed.push(n.clone());
-                details.push(format!("{n}: {} → {}", show(ph), show(h)));
-            }
-            None => {
-                changed.push(format!("{n} (new)"));
-                details.push(format!("{n}: new input, {}", show(h)));
-            }
+            Some((_, ph)) => out.push(Change::Input {
+                name: n.clone(),
+                was: ph.clone(),
+                now: h.clone(),
+            }),
+            None => out.push(Change::New {
+                name: n.clone(),
+                now: h.clone(),
+            }),
         }
     }
     for (pn, _) in &prev.inputs {
         if !now.iter().any(|(n, _)| n == pn) {
-            changed.push(format!("{pn} (no longer referenced)"));
-            details.push(format!("{pn}: no longer referenced"));
+            out.push(Change::Gone { name: pn.clone() });
         }
     }
     if prev.settings != hex(&key.settings) {
-        changed.push("cook settings".into());
+        out.push(Change::Settings);
     }
     if prev.cooker_version != env!("CARGO_PKG_VERSION") {
-        changed.push(format!(
-            "cooker version ({} → {})",
-            prev.cooker_version,
-            env!("CARGO_PKG_VERSION")
-        ));
+        out.push(Change::CookerVersion {
+            was: prev.cooker_version.clone(),
+        });
     }
     if prev.format_version != shadelab_format::FORMAT_VERSION {
-        changed.push(format!(
-            "format version ({} → {})",
-            prev.format_version,
-            shadelab_format::FORMAT_VERSION
-        ));
+        out.push(Change::FormatVersion {
+            was: prev.format_version,
+        });
     }
-    let reason = if changed.is_empty() {
-        format!("no pack for key {} (was key {was})", key.short())
-    } else {
-        format!("inputs changed: {} (was key {was})", changed.join(", "))
-    };
-    Decision {
-        cook: true,
-        reason,
-        details,
-    }
+    out
 }
 
 #[cfg(test)]
@@ -726,32 +898,34 @@ mod tests {
     fn decisions_say_what_changed() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("cache");
+        let s = Settings::default();
         std::fs::write(dir.path().join("t.png"), b"v1").unwrap();
         let (path, bytes) = dae(dir.path(), "t.png");
-        let k1 = key(&path, &bytes, &Settings::default());
-        let p1 = pack_path(&out, &path, &k1);
-        let d = decide(&p1, &k1, previous(&out, &path).as_ref(), false);
-        assert!(d.cook && d.reason.contains("first cook"), "{d:?}");
-        write_atomic(&p1, b"not really a pack").unwrap();
-        record(&out, &path, &k1, &p1).unwrap();
-        assert!(decide(&p1, &k1, previous(&out, &path).as_ref(), false)
-            .reason
-            .contains("damaged"));
-        assert_eq!(decide(&p1, &k1, None, true).reason, "--force");
+        let e1 = Entry::open(&out, &path, &s).unwrap();
+        let (k1, p1) = (e1.key().clone(), e1.pack().to_path_buf());
+        assert_eq!(k1, key(&path, &bytes, &s));
+        let d = e1.decide(false);
+        assert!(d.cook() && d.to_string().contains("first cook"), "{d:?}");
+        e1.commit(b"not really a pack").unwrap();
+        assert!(e1.decide(false).to_string().contains("damaged"));
+        assert_eq!(e1.decide(true).to_string(), "--force");
 
         std::fs::write(dir.path().join("t.png"), b"v2").unwrap();
-        let k2 = key(&path, &bytes, &Settings::default());
-        let p2 = pack_path(&out, &path, &k2);
-        let d = decide(&p2, &k2, previous(&out, &path).as_ref(), false);
-        assert!(d.cook);
+        let mut e2 = Entry::open(&out, &path, &s).unwrap();
+        let (k2, p2) = (e2.key().clone(), e2.pack().to_path_buf());
+        let d = e2.decide(false);
+        assert!(d.cook());
         assert_eq!(
-            d.reason,
+            d.to_string(),
             format!("inputs changed: t.png (was key {})", k1.short())
         );
-        assert!(d.details.iter().any(|l| l.starts_with("t.png: ")), "{d:?}");
+        let details = e2.details(&d);
+        assert!(details.iter().any(|l| l.starts_with("t.png: ")), "{d:?}");
+        // The bytes read are those keyed: the entry keeps its key and pack.
+        assert_eq!(e2.read().unwrap(), bytes);
+        assert_eq!((e2.key(), e2.pack()), (&k2, p2.as_path()));
         // Recording the new cook removes the pack it replaces.
-        write_atomic(&p2, b"x").unwrap();
-        record(&out, &path, &k2, &p2).unwrap();
+        e2.commit(b"x").unwrap();
         assert!(!p1.exists() && p2.exists());
         assert_eq!(previous(&out, &path).unwrap().key, k2.hex());
     }

@@ -1,5 +1,5 @@
-//! Stage 3, consolidate: each [`scene::Geometry`](crate::scene::Geometry) becomes one
-//! [`format::Mesh`], ready for the GPU.
+//! The [`Consolidate`](crate::Stage::Consolidate) stage: each
+//! [`scene::Geometry`](crate::scene::Geometry) becomes one [`format::Mesh`], ready for the GPU.
 //!
 //! Per geometry, in this order (one function per step):
 //!
@@ -85,19 +85,43 @@ pub fn needs(scene: &Scene, materials: &[usize]) -> Needs {
     n
 }
 
-/// Consolidates every geometry of the scene, in parallel. `meshes[i]` is `scene.geometries[i]`.
-/// A geometry whose triangles are all degenerate gives a mesh with no vertices and no
-/// submeshes (the encoder skips its instances).
-pub fn consolidate(scene: &Scene) -> Result<Vec<format::Mesh>> {
+/// The scene materials a pack holds (indices into `scene.materials`, ascending): those that
+/// [`bound_materials`] finds for any geometry.
+pub fn used_materials(bound: &[Vec<usize>]) -> Vec<usize> {
+    let mut used: Vec<usize> = bound.iter().flatten().copied().collect();
+    used.sort_unstable();
+    used.dedup();
+    used
+}
+
+/// What consolidation hands on to the later stages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Consolidated {
+    /// `meshes[i]` is the consolidated geometry `i` (in the order of `scene.geometries`).
+    pub meshes: Vec<format::Mesh>,
+    /// The materials the pack holds ([`used_materials`]): the textures stage cooks theirs, the
+    /// encoder copies them.
+    pub materials: Vec<usize>,
+}
+
+/// Consolidates every geometry of the scene, in parallel, and takes them: `scene.geometries`
+/// is empty afterwards (each geometry's vertex arrays are freed as soon as its mesh is made;
+/// the later stages read only the meshes and [`Consolidated::materials`]). A geometry whose
+/// triangles are all degenerate gives a mesh with no vertices and no submeshes (the encoder
+/// skips its instances).
+pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
     let bound = bound_materials(scene);
-    let results: Vec<Result<format::Mesh>> = scene
-        .geometries
-        .par_iter()
+    let materials = used_materials(&bound);
+    let geometries = std::mem::take(&mut scene.geometries);
+    let scene = &*scene;
+    let results: Vec<Result<format::Mesh>> = geometries
+        .into_par_iter()
         .zip(bound.par_iter())
-        .map(|(g, m)| consolidate_geometry(&scene.source, g, needs(scene, m)))
+        .map(|(g, m)| consolidate_geometry(&scene.source, &g, needs(scene, m)))
         .collect();
     // The first error in document order, whatever the schedule.
-    results.into_iter().collect()
+    let meshes = results.into_iter().collect::<Result<_>>()?;
+    Ok(Consolidated { meshes, materials })
 }
 
 /// Consolidates one geometry (steps 2–6 of the module doc).
@@ -1207,7 +1231,7 @@ mod tests {
 
     #[test]
     fn needs_come_from_instance_bindings() {
-        let scene = Scene {
+        let mut scene = Scene {
             geometries: vec![
                 geometry(vec![soup_cube(true, true)]),
                 geometry(vec![soup_cube(true, true)]),
@@ -1249,7 +1273,9 @@ mod tests {
             ..Scene::default()
         };
         assert_eq!(bound_materials(&scene), vec![vec![0], vec![1], vec![0, 2]]);
-        let meshes = consolidate(&scene).unwrap();
+        let Consolidated { meshes, materials } = consolidate(&mut scene).unwrap();
+        assert_eq!(materials, [0, 1, 2]);
+        assert!(scene.geometries.is_empty());
         assert!(meshes[0].uvs.is_none() && meshes[0].tangents.is_none());
         assert!(meshes[1].uvs.is_some() && meshes[1].tangents.is_none());
         assert!(meshes[2].uvs.is_some() && meshes[2].tangents.is_some());
@@ -1268,7 +1294,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| consolidate(&scene).unwrap())
+                .install(|| consolidate(&mut scene.clone()).unwrap())
         };
         assert_eq!(run(1), run(4));
     }

@@ -1,7 +1,7 @@
-//! Stage 5, encode: the scene, its consolidated meshes and its cooked textures become one
-//! [`format::Pack`].
+//! The [`Encode`](crate::Stage::Encode) stage: the scene, its consolidated meshes and its cooked
+//! textures become one [`format::Pack`].
 //!
-//! 1. **materials** ([`used_materials`]): the scene's materials that an instance binds to a
+//! 1. **materials** ([`Consolidated::materials`]): the scene's materials that an instance binds to a
 //!    symbol its geometry uses, in document order; a submesh whose symbol no instance binds
 //!    gets the grey fallback material ([`Material::fallback`]), appended once at the end when
 //!    needed. Texture references become indices into the pack's textures.
@@ -18,20 +18,11 @@
 //!
 //! Everything here is sequential and ordered by the scene, so the pack is deterministic.
 
-use crate::consolidate::bound_materials;
+use crate::consolidate::Consolidated;
 use crate::scene::{Material, Scene, Slot};
 use crate::textures::{Cooked, Usage};
 use glam::{Mat4, Vec4};
 use shadelab_format::{self as format, features, Aabb, LightKind, ShadingModel, NONE};
-
-/// The scene materials a pack holds (indices into `scene.materials`, ascending): those bound by
-/// an instance to a symbol its geometry uses.
-pub fn used_materials(scene: &Scene) -> Vec<usize> {
-    let mut used: Vec<usize> = bound_materials(scene).into_iter().flatten().collect();
-    used.sort_unstable();
-    used.dedup();
-    used
-}
 
 /// Bounds of `b` transformed by the affine matrix `m` (Arvo 1990): per output axis, the
 /// translation plus, per input axis, the smaller and larger of the two products. Exact for the
@@ -127,23 +118,76 @@ pub fn feature_bits(pack: &format::Pack) -> u32 {
     bits
 }
 
-/// Assembles the pack. `meshes[i]` is the consolidated `scene.geometries[i]`; `textures` was
-/// cooked for [`used_materials`]. `source_hash` is the cache key.
+/// Assembles the pack, in the steps of the module doc. `consolidated` holds the meshes
+/// (`meshes[i]` is geometry `i`) and the materials the pack holds; `textures` was cooked for
+/// those materials. `source_hash` is the cache key.
 pub fn encode(
     scene: &Scene,
-    meshes: Vec<format::Mesh>,
+    consolidated: Consolidated,
     textures: Cooked,
     source_hash: [u8; 32],
 ) -> format::Pack {
-    // Warnings start with the file as the command line spelled it; the pack says only its
-    // name, so that its bytes do not depend on the spelling or the project's location.
+    // The pack says only the file's name, so that its bytes do not depend on how the command
+    // line spelled the path or where the project lives.
     let name = scene
         .source
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let mut warnings = Warnings {
+        file: &name,
+        list: renamed_warnings(scene, &textures, &name),
+    };
+    let meshes = consolidated.meshes;
+    let mut materials = Materials::new(scene, &consolidated.materials, &textures);
+    let (nodes, world) = nodes(scene, &mut warnings);
+    let mesh_instances = mesh_instances(scene, &meshes, &world, &mut materials, &mut warnings);
+    let world_aabb = mesh_instances
+        .iter()
+        .fold(Aabb::EMPTY, |b, i| b.union(&i.world_aabb));
+    let lights = lights(scene, &world_aabb, nodes.len(), &mut warnings);
+    let cameras = cameras(scene, nodes.len(), &mut warnings);
+    let animations = animations(scene, &nodes, &mut warnings);
+    let mut pack = format::Pack {
+        source_name: name.clone(),
+        source_hash,
+        cooker_version: env!("CARGO_PKG_VERSION").to_string(),
+        axis: scene.axis,
+        meshes,
+        materials: materials.list,
+        textures: textures.textures,
+        nodes,
+        mesh_instances,
+        lights,
+        cameras,
+        animations,
+        world_aabb,
+        features: 0,
+        warnings: warnings.list,
+    };
+    // 5. Features.
+    pack.features = feature_bits(&pack);
+    pack
+}
+
+/// The pack's warnings as they are collected: the scene's and the textures' first, then those
+/// of the steps, each starting with the file's name.
+struct Warnings<'n> {
+    file: &'n str,
+    list: Vec<String>,
+}
+
+impl Warnings<'_> {
+    fn push(&mut self, message: impl std::fmt::Display) {
+        self.list.push(format!("{}: {message}", self.file));
+    }
+}
+
+/// The scene's and the textures' warnings, which start with the file as the command line
+/// spelled it, with that spelling replaced by the file's `name`.
+fn renamed_warnings(scene: &Scene, textures: &Cooked, name: &str) -> Vec<String> {
     let full = scene.source.display().to_string();
-    let mut warnings: Vec<String> = scene
+    scene
         .warnings
         .iter()
         .chain(&textures.warnings)
@@ -151,26 +195,64 @@ pub fn encode(
             Some(rest) if !full.is_empty() => format!("{name}{rest}"),
             _ => w.clone(),
         })
-        .collect();
-    let file = &name;
+        .collect()
+}
 
-    // 1. Materials.
-    let used = used_materials(scene);
-    let mut pack_index = vec![NONE; scene.materials.len()];
-    let mut materials: Vec<format::Material> = Vec::with_capacity(used.len() + 1);
-    for &m in &used {
-        pack_index[m] = materials.len() as u32;
-        materials.push(material(&scene.materials[m], &textures));
+/// Step 1 of the module doc: the pack's materials: the used ones first, in scene order, then the
+/// fallback once, when a submesh needs it ([`Materials::for_symbol`]).
+struct Materials<'t> {
+    list: Vec<format::Material>,
+    /// Scene material → pack material (NONE for those the pack does not hold).
+    pack_index: Vec<u32>,
+    /// The fallback's index, once it is appended.
+    fallback: u32,
+    textures: &'t Cooked,
+}
+
+impl<'t> Materials<'t> {
+    fn new(scene: &Scene, used: &[usize], textures: &'t Cooked) -> Materials<'t> {
+        let mut pack_index = vec![NONE; scene.materials.len()];
+        let mut list: Vec<format::Material> = Vec::with_capacity(used.len() + 1);
+        for &m in used {
+            pack_index[m] = list.len() as u32;
+            list.push(material(&scene.materials[m], textures));
+        }
+        Materials {
+            list,
+            pack_index,
+            fallback: NONE,
+            textures,
+        }
     }
-    let mut default_material = NONE;
 
-    // 2. Nodes and their world matrices.
+    /// The pack material of a submesh with `symbol` in an instance with `bindings`: the bound
+    /// one, or the fallback.
+    fn for_symbol(&mut self, bindings: &[(String, usize)], symbol: &str) -> u32 {
+        let bound = bindings
+            .iter()
+            .find(|(s, _)| *s == symbol)
+            .and_then(|(_, m)| self.pack_index.get(*m).copied())
+            .filter(|&m| m != NONE);
+        bound.unwrap_or_else(|| {
+            if self.fallback == NONE {
+                self.fallback = self.list.len() as u32;
+                self.list
+                    .push(material(&Material::fallback(), self.textures));
+            }
+            self.fallback
+        })
+    }
+}
+
+/// Step 2 of the module doc: the nodes, in document order, and their world matrices; a node that
+/// comes before its parent is made a root.
+fn nodes(scene: &Scene, warnings: &mut Warnings) -> (Vec<format::Node>, Vec<Mat4>) {
     let mut nodes = scene.nodes.clone();
     let mut world: Vec<Mat4> = Vec::with_capacity(nodes.len());
     for (i, node) in nodes.iter_mut().enumerate() {
         if node.parent != NONE && node.parent as usize >= i {
-            warnings.push(format!(
-                "{file}: node \"{}\" comes before its parent {}; it is made a root",
+            warnings.push(format_args!(
+                "node \"{}\" comes before its parent {}; it is made a root",
                 node.name, node.parent
             ));
             node.parent = NONE;
@@ -181,23 +263,33 @@ pub fn encode(
             p => world[p as usize] * local,
         });
     }
+    (nodes, world)
+}
 
-    // 3. Mesh instances.
-    let mut mesh_instances = Vec::with_capacity(scene.instances.len());
+/// Step 3 of the module doc: one mesh instance per scene instance whose mesh has triangles, with a
+/// material per submesh and world-space bounds.
+fn mesh_instances(
+    scene: &Scene,
+    meshes: &[format::Mesh],
+    world: &[Mat4],
+    materials: &mut Materials,
+    warnings: &mut Warnings,
+) -> Vec<format::MeshInstance> {
+    let mut out = Vec::with_capacity(scene.instances.len());
     let mut empty_warned = vec![false; meshes.len()];
     for inst in &scene.instances {
         let (Some(mesh), Some(w)) = (meshes.get(inst.geometry), world.get(inst.node as usize))
         else {
-            warnings.push(format!(
-                "{file}: an instance names geometry {} at node {}, which do not exist; skipped",
+            warnings.push(format_args!(
+                "an instance names geometry {} at node {}, which do not exist; skipped",
                 inst.geometry, inst.node
             ));
             continue;
         };
         if mesh.submeshes.is_empty() {
             if !std::mem::replace(&mut empty_warned[inst.geometry], true) {
-                warnings.push(format!(
-                    "{file}: geometry \"{}\" has no triangles left after consolidation; its instances are skipped",
+                warnings.push(format_args!(
+                    "geometry \"{}\" has no triangles left after consolidation; its instances are skipped",
                     mesh.name
                 ));
             }
@@ -206,52 +298,46 @@ pub fn encode(
         let submesh_materials = mesh
             .submeshes
             .iter()
-            .map(|s| {
-                let bound = inst
-                    .bindings
-                    .iter()
-                    .find(|(symbol, _)| *symbol == s.material_symbol)
-                    .and_then(|(_, m)| pack_index.get(*m).copied())
-                    .filter(|&m| m != NONE);
-                bound.unwrap_or_else(|| {
-                    if default_material == NONE {
-                        default_material = materials.len() as u32;
-                        materials.push(material(&Material::fallback(), &textures));
-                    }
-                    default_material
-                })
-            })
+            .map(|s| materials.for_symbol(&inst.bindings, &s.material_symbol))
             .collect();
-        mesh_instances.push(format::MeshInstance {
+        out.push(format::MeshInstance {
             node: inst.node,
             mesh: inst.geometry as u32,
             materials: submesh_materials,
             world_aabb: transform_aabb(w, &mesh.aabb),
         });
     }
+    out
+}
 
-    // 4. Scene bounds and light radii.
-    let world_aabb = mesh_instances
-        .iter()
-        .fold(Aabb::EMPTY, |b, i| b.union(&i.world_aabb));
+/// Whether node `n` exists; a warning that skips the `what` named `name` when it does not.
+fn node_ok(n: u32, nodes: usize, what: &str, name: &str, warnings: &mut Warnings) -> bool {
+    let ok = (n as usize) < nodes;
+    if !ok {
+        warnings.push(format_args!(
+            "{what} \"{name}\" names node {n}, which does not exist; skipped"
+        ));
+    }
+    ok
+}
+
+/// Step 4 of the module doc: the lights at existing nodes; a point or spot light without a finite
+/// radius gets the diagonal of the scene bounds (1 m when they are empty or a point).
+fn lights(
+    scene: &Scene,
+    world_aabb: &Aabb,
+    nodes: usize,
+    warnings: &mut Warnings,
+) -> Vec<format::Light> {
     let diagonal = world_aabb.diagonal();
     let fallback_radius = if diagonal.is_finite() && diagonal > 0.0 {
         diagonal
     } else {
         1.0
     };
-    let node_ok = |n: u32, what: &str, name: &str, warnings: &mut Vec<String>| {
-        let ok = (n as usize) < nodes.len();
-        if !ok {
-            warnings.push(format!(
-                "{file}: {what} \"{name}\" names node {n}, which does not exist; skipped"
-            ));
-        }
-        ok
-    };
-    let mut lights = Vec::with_capacity(scene.lights.len());
+    let mut out = Vec::with_capacity(scene.lights.len());
     for l in &scene.lights {
-        if !node_ok(l.node, "light", &l.name, &mut warnings) {
+        if !node_ok(l.node, nodes, "light", &l.name, warnings) {
             continue;
         }
         let mut l = l.clone();
@@ -260,49 +346,43 @@ pub fn encode(
         {
             l.radius = fallback_radius;
         }
-        lights.push(l);
+        out.push(l);
     }
-    let mut cameras = Vec::with_capacity(scene.cameras.len());
+    out
+}
+
+/// The cameras at existing nodes.
+fn cameras(scene: &Scene, nodes: usize, warnings: &mut Warnings) -> Vec<format::Camera> {
+    let mut out = Vec::with_capacity(scene.cameras.len());
     for c in &scene.cameras {
-        if node_ok(c.node, "camera", &c.name, &mut warnings) {
-            cameras.push(c.clone());
+        if node_ok(c.node, nodes, "camera", &c.name, warnings) {
+            out.push(c.clone());
         }
     }
-    let mut animations = Vec::with_capacity(scene.animations.len());
+    out
+}
+
+/// The animation channels whose op exists.
+fn animations(
+    scene: &Scene,
+    nodes: &[format::Node],
+    warnings: &mut Warnings,
+) -> Vec<format::AnimationChannel> {
+    let mut out = Vec::with_capacity(scene.animations.len());
     for a in &scene.animations {
         let op_ok = nodes
             .get(a.node as usize)
             .is_some_and(|n| (a.op as usize) < n.ops.len());
         if op_ok {
-            animations.push(a.clone());
+            out.push(a.clone());
         } else {
-            warnings.push(format!(
-                "{file}: an animation channel targets op {} of node {}, which does not exist; skipped",
+            warnings.push(format_args!(
+                "an animation channel targets op {} of node {}, which does not exist; skipped",
                 a.op, a.node
             ));
         }
     }
-
-    let mut pack = format::Pack {
-        source_name: name.clone(),
-        source_hash,
-        cooker_version: env!("CARGO_PKG_VERSION").to_string(),
-        axis: scene.axis,
-        meshes,
-        materials,
-        textures: textures.textures,
-        nodes,
-        mesh_instances,
-        lights,
-        cameras,
-        animations,
-        world_aabb,
-        features: 0,
-        warnings,
-    };
-    // 5. Features.
-    pack.features = feature_bits(&pack);
-    pack
+    out
 }
 
 /// The world matrix of every node of a pack (rest pose), for tests and tools.
@@ -424,8 +504,9 @@ mod tests {
     }
 
     fn pack_of(scene: &Scene) -> format::Pack {
-        let meshes = consolidate(scene).unwrap();
-        encode(scene, meshes, Cooked::default(), [1; 32])
+        let mut scene = scene.clone();
+        let consolidated = consolidate(&mut scene).unwrap();
+        encode(&scene, consolidated, Cooked::default(), [1; 32])
     }
 
     #[test]

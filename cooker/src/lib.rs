@@ -1,18 +1,27 @@
 //! The cooker: COLLADA scenes into consolidated, cached, zero-copy packs.
 //!
-//! The pipeline, in the order it runs (one module per stage; each takes the previous stage's
-//! type and returns the next):
+//! The pipeline, in the order it runs. [`timings::Stage`] numbers the stages once: the build
+//! ([`build::cook_scene`]) runs them in that order, the `--timings` table prints them in it, and
+//! the module docs name them by it. Each takes the previous stage's output and returns what
+//! the next ones need:
 //!
-//! 1. **hash** ([`cache`]): the cache key, blake3 over the `.dae` bytes, every file it
-//!    references, the cook settings and the format and cooker versions. An existing pack with
-//!    that key means there is nothing to do.
-//! 2. **read, parse, lower** ([`collada`]): bytes → text → DOM → [`scene::Scene`] (Y up,
-//!    metres, triangles).
-//! 3. **consolidate** ([`consolidate`]): per geometry, weld vertices by hash, drop degenerate
-//!    triangles, generate normals and tangents where needed, meshopt, bounds.
-//! 4. **textures** ([`textures`]): decode, mip chains in linear light, BC7/BC5.
-//! 5. **encode** ([`encode`]): assemble the [`shadelab_format::Pack`] and serialise it.
-//! 6. **write** ([`cache`]): atomically, temporary file then rename.
+//! 1. **hash** ([`cache`], [`Stage::Hash`]): the cache key, blake3 over the `.dae` bytes, every
+//!    file it references, the cook settings and the format and cooker versions. An existing
+//!    pack with that key means there is nothing to do ([`cache::Entry::decide`]).
+//! 2. **parse** ([`collada`], [`Stage::Parse`]): bytes → text ([`collada::text`]), the DOCTYPE
+//!    check ([`collada::dtd`]), text → DOM.
+//! 3. **lower** ([`collada`], [`Stage::Lower`]): DOM → [`scene::Scene`] (Y up, metres,
+//!    triangles).
+//! 4. **consolidate** ([`consolidate`], [`Stage::Consolidate`]): per geometry, weld vertices by
+//!    hash, drop degenerate triangles, generate normals and tangents where needed, meshopt,
+//!    bounds. It consumes the scene's vertex arrays and returns the meshes and the materials
+//!    the pack holds.
+//! 5. **textures** ([`textures`], [`Stage::Textures`]): decode, mip chains in linear light,
+//!    BC7/BC5, for those materials.
+//! 6. **encode** ([`encode`], [`Stage::Encode`]): assemble the [`shadelab_format::Pack`] and
+//!    serialise it.
+//! 7. **write** ([`cache`], [`Stage::Write`]): atomically, temporary file then rename, and the
+//!    manifest ([`cache::Entry::commit`]).
 //!
 //! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
 //! is deterministic: the same inputs give the same bytes.
@@ -33,3 +42,4 @@ pub mod textures;
 pub mod timings;
 
 pub use error::{CookError, Result};
+pub use timings::Stage;

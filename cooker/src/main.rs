@@ -2,9 +2,9 @@
 //! `cooker inspect` ([`shadelab_cooker::inspect`]).
 
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
 use shadelab_cooker::settings::{Settings, TextureQuality};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,4 +1,5 @@
-//! Stage 4, textures: the images that the pack's materials use become GPU-ready mip chains.
+//! The [`Textures`](crate::Stage::Textures) stage: the images that the pack's materials use
+//! become GPU-ready mip chains.
 //!
 //! 1. **requests** ([`requests`]): each distinct (image, [`Usage`]) pair that a material of the
 //!    pack uses, in material order (emission, diffuse, specular, normal map). An image used

@@ -4,22 +4,57 @@ use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// The phases of a cook, in pipeline order (the order the table prints them in).
-pub const PHASES: [&str; 7] = [
-    "hash",
-    "parse",
-    "lower",
-    "consolidate",
-    "textures",
-    "encode",
-    "write",
-];
+/// The stages of a cook, in the order they run: the one numbering of the pipeline, which the
+/// crate doc describes, the build follows and the timings table prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// 1. The cache key; an up-to-date pack ends the cook here ([`crate::cache`]).
+    Hash,
+    /// 2. Bytes to text, the DOCTYPE check, the DOM ([`crate::collada`]).
+    Parse,
+    /// 3. The DOM to the scene IR ([`crate::collada`]).
+    Lower,
+    /// 4. Geometries to meshes ([`crate::consolidate`]).
+    Consolidate,
+    /// 5. Images to GPU textures ([`crate::textures`]).
+    Textures,
+    /// 6. The pack value and its bytes ([`crate::encode`]).
+    Encode,
+    /// 7. The pack file and the manifest ([`crate::cache`]).
+    Write,
+}
 
-/// Accumulated wall time and call count per named phase. Shared between rayon workers, so
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 7] = [
+        Stage::Hash,
+        Stage::Parse,
+        Stage::Lower,
+        Stage::Consolidate,
+        Stage::Textures,
+        Stage::Encode,
+        Stage::Write,
+    ];
+
+    /// The stage's name in the timings table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Hash => "hash",
+            Stage::Parse => "parse",
+            Stage::Lower => "lower",
+            Stage::Consolidate => "consolidate",
+            Stage::Textures => "textures",
+            Stage::Encode => "encode",
+            Stage::Write => "write",
+        }
+    }
+}
+
+/// Accumulated wall time and call count per stage. Shared between rayon workers, so
 /// times of parallel work add up (the table says so).
 #[derive(Default, Debug)]
 pub struct Timings {
-    phases: Mutex<BTreeMap<&'static str, (Duration, u64)>>,
+    phases: Mutex<BTreeMap<Stage, (Duration, u64)>>,
 }
 
 impl Timings {
@@ -27,34 +62,25 @@ impl Timings {
         Timings::default()
     }
 
-    /// Runs `f`, adding its wall time to `phase`.
-    pub fn time<T>(&self, phase: &'static str, f: impl FnOnce() -> T) -> T {
+    /// Runs `f`, adding its wall time to `stage`.
+    pub fn time<T>(&self, stage: Stage, f: impl FnOnce() -> T) -> T {
         let start = Instant::now();
         let out = f();
-        self.add(phase, start.elapsed());
+        self.add(stage, start.elapsed());
         out
     }
 
-    pub fn add(&self, phase: &'static str, d: Duration) {
+    pub fn add(&self, stage: Stage, d: Duration) {
         let mut m = self.phases.lock().unwrap();
-        let e = m.entry(phase).or_default();
+        let e = m.entry(stage).or_default();
         e.0 += d;
         e.1 += 1;
     }
 
-    /// (phase, total time, count), pipeline phases first, then any others by name.
+    /// (stage name, total time, count) of the stages that ran, in pipeline order.
     pub fn rows(&self) -> Vec<(&'static str, Duration, u64)> {
         let m = self.phases.lock().unwrap();
-        let mut rows: Vec<_> = PHASES
-            .iter()
-            .filter_map(|p| m.get(p).map(|(d, n)| (*p, *d, *n)))
-            .collect();
-        rows.extend(
-            m.iter()
-                .filter(|(k, _)| !PHASES.contains(k))
-                .map(|(k, (d, n))| (*k, *d, *n)),
-        );
-        rows
+        m.iter().map(|(s, (d, n))| (s.name(), *d, *n)).collect()
     }
 
     /// The table as text.

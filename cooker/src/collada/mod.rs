@@ -1,4 +1,5 @@
-//! The COLLADA front end: the parse and lower stages of the cooker.
+//! The COLLADA front end: the [`Parse`](Stage::Parse) and [`Lower`](Stage::Lower) stages of the
+//! cooker (numbered in the crate doc).
 //!
 //! - **parse**: [`text`] turns the bytes into text (UTF-8 with or without BOM, UTF-16 LE/BE);
 //!   [`dtd`] refuses documents whose DOCTYPE entities would expand out of all proportion to
@@ -26,11 +27,12 @@ pub mod uri;
 
 use crate::error::{CookError, Result};
 use crate::scene::Scene;
-use crate::timings::Timings;
+use crate::timings::{Stage, Timings};
 use dom::Ctx;
 use std::path::{Path, PathBuf};
 
-/// Reads, parses and lowers one `.dae` file. Phases `parse` and `lower` are timed.
+/// Reads, parses and lowers one `.dae` file. Stages [`Stage::Parse`] and [`Stage::Lower`] are
+/// timed.
 pub fn load(path: &Path, timings: &Timings) -> Result<Scene> {
     let bytes = std::fs::read(path).map_err(|e| CookError::io(path, e))?;
     load_bytes(path, &bytes, timings)
@@ -58,7 +60,7 @@ pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene>
         ..Default::default()
     };
     let doc = timings
-        .time("parse", || {
+        .time(Stage::Parse, || {
             roxmltree::Document::parse_with_options(&text, opts)
         })
         .map_err(|e| CookError::Xml {
@@ -66,7 +68,7 @@ pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene>
             line: e.pos().row,
             message: e.to_string(),
         })?;
-    timings.time("lower", || lower(path, &doc))
+    timings.time(Stage::Lower, || lower(path, &doc))
 }
 
 fn lower(path: &Path, doc: &roxmltree::Document) -> Result<Scene> {

@@ -1,4 +1,4 @@
-//! Stage 1, read: bytes to text.
+//! The first step of the [`Parse`](crate::Stage::Parse) stage: bytes to text.
 
 use crate::error::{CookError, Result};
 use std::borrow::Cow;
