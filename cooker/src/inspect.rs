@@ -176,6 +176,53 @@ fn vec3(v: &Value) -> String {
     }
 }
 
+/// The strings of a JSON array, joined by `separator` (empty for anything else).
+fn joined(v: &Value, separator: &str) -> String {
+    v.as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_str)
+                .collect::<Vec<_>>()
+                .join(separator)
+        })
+        .unwrap_or_default()
+}
+
+/// One mesh of [`summary`]'s `meshes`, as [`human`] lists it.
+fn mesh_line(m: &Value) -> String {
+    format!(
+        "{}: {} vertices, {} triangles, {} submesh{}, {}, {}",
+        m["name"].as_str().unwrap_or(""),
+        m["vertices"],
+        m["triangles"],
+        m["submeshes"],
+        if m["submeshes"].as_u64() == Some(1) {
+            ""
+        } else {
+            "es"
+        },
+        m["index_format"].as_str().unwrap_or(""),
+        joined(&m["streams"], "+")
+    )
+}
+
+/// One texture of [`summary`]'s `textures`, as [`human`] lists it.
+fn texture_line(t: &Value) -> String {
+    format!(
+        "{}: {}×{} {}, {} mips{}",
+        t["name"].as_str().unwrap_or(""),
+        t["width"],
+        t["height"],
+        t["format"].as_str().unwrap_or(""),
+        t["mips"],
+        if t["placeholder"].as_bool() == Some(true) {
+            " (placeholder)"
+        } else {
+            ""
+        }
+    )
+}
+
 /// The human summary of [`summary`]'s object.
 pub fn human(s: &Value, name: &str) -> String {
     let n = |k: &str| s[k].as_u64().unwrap_or(0);
@@ -210,51 +257,13 @@ pub fn human(s: &Value, name: &str) -> String {
         ),
     );
     for m in &meshes {
-        line(
-            "",
-            format!(
-                "{}: {} vertices, {} triangles, {} submesh{}, {}, {}",
-                m["name"].as_str().unwrap_or(""),
-                m["vertices"],
-                m["triangles"],
-                m["submeshes"],
-                if m["submeshes"].as_u64() == Some(1) {
-                    ""
-                } else {
-                    "es"
-                },
-                m["index_format"].as_str().unwrap_or(""),
-                m["streams"]
-                    .as_array()
-                    .map(|a| a
-                        .iter()
-                        .filter_map(Value::as_str)
-                        .collect::<Vec<_>>()
-                        .join("+"))
-                    .unwrap_or_default()
-            ),
-        );
+        line("", mesh_line(m));
     }
     line("materials", n("materials").to_string());
     let textures = s["textures"].as_array().cloned().unwrap_or_default();
     line("textures", textures.len().to_string());
     for t in &textures {
-        line(
-            "",
-            format!(
-                "{}: {}×{} {}, {} mips{}",
-                t["name"].as_str().unwrap_or(""),
-                t["width"],
-                t["height"],
-                t["format"].as_str().unwrap_or(""),
-                t["mips"],
-                if t["placeholder"].as_bool() == Some(true) {
-                    " (placeholder)"
-                } else {
-                    ""
-                }
-            ),
-        );
+        line("", texture_line(t));
     }
     let l = &s["lights"];
     line(
@@ -268,15 +277,7 @@ pub fn human(s: &Value, name: &str) -> String {
     line("nodes", n("nodes").to_string());
     line("instances", n("mesh_instances").to_string());
     line("animation", format!("{} channels", n("animation_channels")));
-    let features = s["features"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(Value::as_str)
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .unwrap_or_default();
+    let features = joined(&s["features"], ", ");
     line(
         "features",
         if features.is_empty() {

@@ -588,7 +588,8 @@ fn attr_usize(ctx: &Ctx, n: Node, name: &str) -> Result<Option<usize>> {
     }
 }
 
-/// Builds the [`Part`] of one primitive element.
+/// Builds the [`Part`] of one primitive element: its triangles by kind ([`triangles`],
+/// [`polylist`], [`polygons`], [`strips_or_fans`]), then `count` against what the element holds.
 fn build_part<'a, 'i>(
     ctx: &Ctx<'a, 'i>,
     prim: Node<'a, 'i>,
@@ -600,104 +601,10 @@ fn build_part<'a, 'i>(
     let count = attr_usize(ctx, prim, "count")?;
     // How many primitives the data holds, to compare with `count`.
     let found = match kind {
-        "triangles" => {
-            let p = b.indices(children(prim, "p"))?;
-            let corners = p.len() / layout.stride;
-            if !corners.is_multiple_of(3) {
-                return Err(ctx.err(
-                    prim,
-                    format!("<p> holds {corners} vertices, not a multiple of 3"),
-                ));
-            }
-            b.reserve(corners, corners);
-            for t in 0..corners / 3 {
-                b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
-            }
-            corners / 3
-        }
-        "polylist" => {
-            let p = b.indices(children(prim, "p"))?;
-            let corners = p.len() / layout.stride;
-            let vcount_node = child(prim, "vcount");
-            let vcount = match vcount_node {
-                Some(v) => {
-                    floats::parse_u32s(&text_of(v)).map_err(|e| ctx.err(v, e.to_string()))?
-                }
-                None if corners == 0 => Vec::new(),
-                None => return Err(ctx.err(prim, "missing <vcount>")),
-            };
-            b.reserve(corners, corners * 3 / 2 + 16);
-            let mut first = 0usize;
-            for &n in &vcount {
-                let n = n as usize;
-                if first + n > corners {
-                    return Err(ctx.err(
-                        vcount_node.unwrap_or(prim),
-                        format!(
-                            "<vcount> sums to {} vertices, but <p> holds {corners}",
-                            vcount.iter().map(|&v| v as u64).sum::<u64>()
-                        ),
-                    ));
-                }
-                b.polygon(&p, first, &[n])?;
-                first += n;
-            }
-            if first < corners {
-                b.warn(format!(
-                    "<p> holds {corners} vertices but <vcount> uses {first}; the rest is ignored"
-                ));
-            }
-            vcount.len()
-        }
-        "polygons" => {
-            let mut n = 0;
-            for c in prim.children().filter(|c| c.is_element()) {
-                match tag(&c) {
-                    "p" => {
-                        let p = b.indices([c])?;
-                        let corners = p.len() / layout.stride;
-                        b.polygon(&p, 0, &[corners])?;
-                        n += 1;
-                    }
-                    "ph" => {
-                        let outer = b.indices(children(c, "p"))?;
-                        let mut rings = vec![outer.len() / layout.stride];
-                        let mut all = outer;
-                        for h in children(c, "h") {
-                            let hole = b.indices([h])?;
-                            rings.push(hole.len() / layout.stride);
-                            all.extend_from_slice(&hole);
-                        }
-                        b.polygon(&all, 0, &rings)?;
-                        n += 1;
-                    }
-                    _ => {}
-                }
-            }
-            n
-        }
-        _ => {
-            // tristrips, trifans
-            let strips = kind == "tristrips";
-            let mut n = 0;
-            for c in children(prim, "p") {
-                let p = b.indices([c])?;
-                let corners = p.len() / layout.stride;
-                b.reserve(corners, 3 * corners);
-                for i in 0..corners.saturating_sub(2) {
-                    let t = if !strips {
-                        [0, i + 1, i + 2]
-                    } else if i.is_multiple_of(2) {
-                        [i, i + 1, i + 2]
-                    } else {
-                        [i + 1, i, i + 2]
-                    };
-                    b.triangle(&p, t)?;
-                }
-                n += 1;
-            }
-            n
-        }
+        "triangles" => triangles(ctx, prim, layout, &mut b)?,
+        "polylist" => polylist(ctx, prim, layout, &mut b)?,
+        "polygons" => polygons(prim, layout, &mut b)?,
+        _ => strips_or_fans(prim, layout, kind == "tristrips", &mut b)?,
     };
     match count {
         Some(c) if c > found => {
@@ -709,6 +616,127 @@ fn build_part<'a, 'i>(
         _ => {}
     }
     b.finish()
+}
+
+/// `<triangles>`: three corners each; returns how many.
+fn triangles<'a, 'i>(
+    ctx: &Ctx<'a, 'i>,
+    prim: Node<'a, 'i>,
+    layout: Layout,
+    b: &mut Builder<'_, 'a, 'i>,
+) -> Result<usize> {
+    let p = b.indices(children(prim, "p"))?;
+    let corners = p.len() / layout.stride;
+    if !corners.is_multiple_of(3) {
+        return Err(ctx.err(
+            prim,
+            format!("<p> holds {corners} vertices, not a multiple of 3"),
+        ));
+    }
+    b.reserve(corners, corners);
+    for t in 0..corners / 3 {
+        b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
+    }
+    Ok(corners / 3)
+}
+
+/// `<polylist>`: polygons of `<vcount>` corners each; returns how many.
+fn polylist<'a, 'i>(
+    ctx: &Ctx<'a, 'i>,
+    prim: Node<'a, 'i>,
+    layout: Layout,
+    b: &mut Builder<'_, 'a, 'i>,
+) -> Result<usize> {
+    let p = b.indices(children(prim, "p"))?;
+    let corners = p.len() / layout.stride;
+    let vcount_node = child(prim, "vcount");
+    let vcount = match vcount_node {
+        Some(v) => floats::parse_u32s(&text_of(v)).map_err(|e| ctx.err(v, e.to_string()))?,
+        None if corners == 0 => Vec::new(),
+        None => return Err(ctx.err(prim, "missing <vcount>")),
+    };
+    b.reserve(corners, corners * 3 / 2 + 16);
+    let mut first = 0usize;
+    for &n in &vcount {
+        let n = n as usize;
+        if first + n > corners {
+            return Err(ctx.err(
+                vcount_node.unwrap_or(prim),
+                format!(
+                    "<vcount> sums to {} vertices, but <p> holds {corners}",
+                    vcount.iter().map(|&v| v as u64).sum::<u64>()
+                ),
+            ));
+        }
+        b.polygon(&p, first, &[n])?;
+        first += n;
+    }
+    if first < corners {
+        b.warn(format!(
+            "<p> holds {corners} vertices but <vcount> uses {first}; the rest is ignored"
+        ));
+    }
+    Ok(vcount.len())
+}
+
+/// `<polygons>`: one polygon per `<p>`, and per `<ph>` one with holes; returns how many.
+fn polygons<'a, 'i>(
+    prim: Node<'a, 'i>,
+    layout: Layout,
+    b: &mut Builder<'_, 'a, 'i>,
+) -> Result<usize> {
+    let mut n = 0;
+    for c in prim.children().filter(|c| c.is_element()) {
+        match tag(&c) {
+            "p" => {
+                let p = b.indices([c])?;
+                let corners = p.len() / layout.stride;
+                b.polygon(&p, 0, &[corners])?;
+                n += 1;
+            }
+            "ph" => {
+                let outer = b.indices(children(c, "p"))?;
+                let mut rings = vec![outer.len() / layout.stride];
+                let mut all = outer;
+                for h in children(c, "h") {
+                    let hole = b.indices([h])?;
+                    rings.push(hole.len() / layout.stride);
+                    all.extend_from_slice(&hole);
+                }
+                b.polygon(&all, 0, &rings)?;
+                n += 1;
+            }
+            _ => {}
+        }
+    }
+    Ok(n)
+}
+
+/// `<tristrips>` (`strips`) or `<trifans>`: one strip or fan per `<p>`; returns how many.
+fn strips_or_fans<'a, 'i>(
+    prim: Node<'a, 'i>,
+    layout: Layout,
+    strips: bool,
+    b: &mut Builder<'_, 'a, 'i>,
+) -> Result<usize> {
+    let mut n = 0;
+    for c in children(prim, "p") {
+        let p = b.indices([c])?;
+        let corners = p.len() / layout.stride;
+        b.reserve(corners, 3 * corners);
+        for i in 0..corners.saturating_sub(2) {
+            let t = if !strips {
+                [0, i + 1, i + 2]
+            } else if i.is_multiple_of(2) {
+                [i, i + 1, i + 2]
+            } else {
+                [i + 1, i, i + 2]
+            };
+            b.triangle(&p, t)?;
+        }
+        n += 1;
+    }
+    Ok(n)
 }
 
 /// Accumulates one part: the vertex map, the converted attributes, the triangles.
