@@ -2,7 +2,10 @@
 //! for byte), and they cook into packs that hold exactly what `assets/README.md` promises.
 
 #[path = "../cooker/examples/make_assets.rs"]
-#[allow(dead_code)]
+#[allow(
+    dead_code,
+    reason = "the example's main and command-line parsing are not used by the test"
+)]
 mod make_assets;
 
 use shadelab_cooker::build::cook_file;

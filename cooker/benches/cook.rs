@@ -26,7 +26,10 @@
 //! size, no-op under 5 % of the cold cook. The benchmark reports; it asserts nothing.
 
 #[path = "../examples/gen_grid.rs"]
-#[allow(dead_code)]
+#[allow(
+    dead_code,
+    reason = "the example's main and command-line parsing are not used by the benchmark"
+)]
 mod gen_grid;
 
 use std::fmt::Write as _;

@@ -228,9 +228,8 @@ impl ArchivedBlob {
         // SAFETY: archived u32 words are plain 4-byte integers without padding (rkyv's `u32_le`
         // under the default little-endian format), so their memory is `words.len() * 4`
         // initialised bytes, valid for the lifetime of `self`.
-        let all = unsafe {
-            std::slice::from_raw_parts(words.as_ptr() as *const u8, std::mem::size_of_val(words))
-        };
+        let all =
+            unsafe { std::slice::from_raw_parts(words.as_ptr() as *const u8, size_of_val(words)) };
         &all[..(self.len.to_native() as usize).min(all.len())]
     }
 

@@ -704,7 +704,7 @@ pub struct GpuMaterial {
     pub flags: u32,
     pub _pad: [u32; 3],
 }
-const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 64);
+const _: () = assert!(size_of::<GpuMaterial>() == 64);
 
 /// `GpuMaterial::flags` bits.
 pub mod material_flags {
@@ -771,7 +771,7 @@ pub struct GpuLight {
     /// cos_outer, cos_inner, unused, unused.
     pub spot: [f32; 4],
 }
-const _: () = assert!(std::mem::size_of::<GpuLight>() == 80);
+const _: () = assert!(size_of::<GpuLight>() == 80);
 
 impl GpuLight {
     pub fn new(l: &WorldLight, view: &View) -> GpuLight {

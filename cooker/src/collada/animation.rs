@@ -953,7 +953,10 @@ pub fn build_curve_within(
 
 /// The Bézier control points (c0 time, c0 value, c1 time, c1 value) of dimension `d` of the
 /// segment from key `a` (time t0, value v0) to key `b` (t1, v1).
-#[allow(clippy::too_many_arguments)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "a segment's two keys, their tangents and the curve kind are the inputs of the formula"
+)]
 fn bezier_controls(
     kind: Interpolation,
     (t0, v0): (f64, f64),

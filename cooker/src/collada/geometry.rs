@@ -132,7 +132,7 @@ fn par_map_in_order<T: Sync, R: Send>(
 }
 
 /// Material symbol → selected `TEXCOORD` set, for one geometry.
-type SymbolSets = std::collections::HashMap<String, u64>;
+type SymbolSets = HashMap<String, u64>;
 
 fn lower_geometry<'a, 'i>(
     ctx: &Ctx<'a, 'i>,

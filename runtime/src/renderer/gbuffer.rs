@@ -36,7 +36,7 @@ pub struct GpuDeferredFrame {
     /// difference, absolute plane tolerance (metres), unused.
     pub filter: [f32; 4],
 }
-const _: () = assert!(std::mem::size_of::<GpuDeferredFrame>() == 112);
+const _: () = assert!(size_of::<GpuDeferredFrame>() == 112);
 
 impl GpuDeferredFrame {
     pub fn new(frame: &FrameData, gbuffer: (u32, u32), filter: [f32; 4]) -> GpuDeferredFrame {
@@ -69,7 +69,7 @@ impl DeferredUniform {
         DeferredUniform {
             buffer: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(&format!("{label} deferred frame uniform")),
-                size: std::mem::size_of::<GpuDeferredFrame>() as u64,
+                size: size_of::<GpuDeferredFrame>() as u64,
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }),

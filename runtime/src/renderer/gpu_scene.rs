@@ -48,7 +48,7 @@ pub struct GpuFrame {
     pub time: f32,
     pub flags: u32,
 }
-const _: () = assert!(std::mem::size_of::<GpuFrame>() == 112);
+const _: () = assert!(size_of::<GpuFrame>() == 112);
 
 /// `Draw` in scene.inc.wgsl (std430: mat3x3 columns padded to 16 bytes).
 #[repr(C)]
@@ -61,7 +61,7 @@ pub struct GpuDraw {
     pub light_count: u32,
     pub flags: u32,
 }
-const _: () = assert!(std::mem::size_of::<GpuDraw>() == 128);
+const _: () = assert!(size_of::<GpuDraw>() == 128);
 
 /// One draw of the frame's list.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -366,7 +366,7 @@ fn frame_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
-                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<GpuFrame>() as u64),
+                    min_binding_size: wgpu::BufferSize::new(size_of::<GpuFrame>() as u64),
                 },
                 count: None,
             },
@@ -521,7 +521,7 @@ fn material_bind_groups(
 fn material_buffer(device: &wgpu::Device, materials: &[GpuMaterial]) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
     let bytes: Vec<u8> = if materials.is_empty() {
-        vec![0; std::mem::size_of::<GpuMaterial>()]
+        vec![0; size_of::<GpuMaterial>()]
     } else {
         bytemuck::cast_slice(materials).to_vec()
     };
@@ -648,7 +648,7 @@ impl GpuScene {
         let material_buffer = material_buffer(device, &materials);
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("scene frame constants"),
-            size: std::mem::size_of::<GpuFrame>() as u64,
+            size: size_of::<GpuFrame>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });

@@ -193,7 +193,10 @@ pub struct SurfacePass {
 
 impl SurfacePass {
     /// A pass whose pipeline layout is the scene's groups 0 and 1, then `extra` (group 2).
-    #[allow(clippy::too_many_arguments)]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "each argument is one independent part of a surface pipeline (shader, targets, depth, layout)"
+    )]
     pub fn new(
         ctx: &GpuContext,
         scene: &GpuScene,

@@ -232,7 +232,10 @@ impl ResolvePass {
     }
 
     /// Records the pass from `hdr` into `output` (of `format`).
-    #[allow(clippy::too_many_arguments)]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the resolve needs the GPU, the shaders, the encoder, its input, its output and the profiler; bundling them would only move the list"
+    )]
     pub fn record(
         &mut self,
         ctx: &GpuContext,
