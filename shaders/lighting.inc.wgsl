@@ -1,6 +1,6 @@
-// The lighting of SHADING.md, shared by every renderer. Nothing here may produce NaN or
+// The lighting of docs/SHADING.md, shared by every renderer. Nothing here may produce NaN or
 // infinity: zero-length vectors, s = 0, a light on the surface and an eye on a light all give
-// finite results. The float64 reference (runtime/src/reference.rs) mirrors these functions
+// finite results. The float64 reference (testkit/src/reference.rs) mirrors these functions
 // guard for guard.
 //
 // Needs from the prelude: LIGHT_AMBIENT, LIGHT_DIRECTIONAL, LIGHT_POINT, LIGHT_SPOT.
@@ -18,7 +18,7 @@ struct Light {
     spot: vec4<f32>,        // cos_outer, cos_inner, -, -
 }
 
-// The two sums of SHADING.md's equation, kept apart so deferred lighting can store them:
+// The two sums of docs/SHADING.md's equation, kept apart so deferred lighting can store them:
 // diffuse = Σ spot·att·col·max(N·L, 0), specular = Σ spot·att·col·[N·L > 0]·max(N·H, 0)^s.
 struct LightSum {
     diffuse: vec3<f32>,
@@ -119,7 +119,7 @@ fn light_terms(light: Light, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, s: f32) -
     return out;
 }
 
-// SHADING.md's equation from the two sums: c = e + c_amb ⊗ m_d + m_d ⊗ D + m_s ⊗ S.
+// docs/SHADING.md's equation from the two sums: c = e + c_amb ⊗ m_d + m_d ⊗ D + m_s ⊗ S.
 fn shade(e: vec3<f32>, ambient: vec3<f32>, m_d: vec3<f32>, m_s: vec3<f32>, sum: LightSum) -> vec3<f32> {
     return e + ambient * m_d + m_d * sum.diffuse + m_s * sum.specular;
 }

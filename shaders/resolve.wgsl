@@ -1,4 +1,4 @@
-// The final pass of every renderer: the HDR linear colour, clamped to [0, 1] (SHADING.md: no
+// The final pass of every renderer: the HDR linear colour, clamped to [0, 1] (docs/SHADING.md: no
 // tone mapping), written to the output. With ENCODE_SRGB the shader encodes sRGB itself (for
 // non-sRGB outputs such as the headless Rgba8Unorm image); otherwise the output format is
 // *Srgb and the hardware encodes.
@@ -27,7 +27,7 @@ fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
 @fragment
 fn fs_main(in: Out) -> @location(0) vec4<f32> {
     let c = textureLoad(hdr, vec2<i32>(in.clip.xy), 0).rgb;
-    // Nothing upstream may produce NaN (SHADING.md: the tests check the HDR target); the
+    // Nothing upstream may produce NaN (docs/SHADING.md: the tests check the HDR target); the
     // max(…, 0) first keeps negative values of a bad input out of the sRGB curve.
     let linear = clamp(max(c, vec3<f32>(0.0)), vec3<f32>(0.0), vec3<f32>(1.0));
 #ifdef ENCODE_SRGB

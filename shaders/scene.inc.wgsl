@@ -95,7 +95,7 @@ fn scene_vertex(in: VertexIn) -> VertexOut {
     return out;
 }
 
-// What SHADING.md's equation needs at one fragment.
+// What docs/SHADING.md's equation needs at one fragment.
 struct Surface {
     p: vec3<f32>,     // eye-relative position
     n: vec3<f32>,     // unit normal (facing the viewer on double-sided back faces)

@@ -174,7 +174,7 @@ fn light_sweep_cooks_with_its_many_lights_and_instances() {
     assert_eq!(pack.animations.len(), 1);
     assert_eq!(pack.materials.len(), 3);
     assert!(pack.textures.is_empty());
-    // Radius 4 m by construction (SHADING.md read backwards).
+    // Radius 4 m by construction (docs/SHADING.md read backwards).
     for l in pack.lights.iter().filter(|l| l.kind == LightKind::Point) {
         assert!(
             (l.radius - 4.0).abs() < 1e-3,

@@ -1,7 +1,7 @@
 //! Issue 3's analytic image tests, end to end: the scene is written as COLLADA, cooked by the
 //! cooker library, rendered by the player's headless path (what `player render` runs) with
 //! every implemented exact technique (`Technique::is_exact`; inferred lighting's own bounds
-//! are tested in tests/render_techniques.rs), and compared with the float64 evaluation of SHADING.md
+//! are tested in tests/render_techniques.rs), and compared with the float64 evaluation of docs/SHADING.md
 //! (`shadelab_testkit::reference`): mean absolute error at most 1 step of 8 bits, 99th percentile at
 //! most 2 steps. On failure, `<name>.actual.png`, `.expected.png` and `.difference.png` are
 //! written under target/test-output/.
@@ -40,7 +40,7 @@ fn check(name: &str, scene: &FlatScene) {
     let dir = tempfile::tempdir().unwrap();
     let pack = cook(dir.path(), name, scene);
     {
-        // The cooked pack holds what the document says, with SHADING.md's radii.
+        // The cooked pack holds what the document says, with docs/SHADING.md's radii.
         let pf = PackFile::open(&pack).unwrap();
         let p = pf.pack();
         assert_eq!(p.meshes.len(), 1);
@@ -67,7 +67,7 @@ fn check(name: &str, scene: &FlatScene) {
             let r = cooked.radius.to_native() as f64;
             assert!(
                 (r - expected).abs() <= 1e-4 * expected.max(1.0),
-                "{name}: light {:?} radius {r}, SHADING.md gives {expected}",
+                "{name}: light {:?} radius {r}, docs/SHADING.md gives {expected}",
                 cooked.name.as_str()
             );
         }

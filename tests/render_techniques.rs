@@ -1,4 +1,4 @@
-//! Issue 4: every technique of `Technique::ALL` computes SHADING.md's picture.
+//! Issue 4: every technique of `Technique::ALL` computes docs/SHADING.md's picture.
 //!
 //! - The analytic floor (shadelab_testkit::reference) with point, spot, directional and ambient light,
 //!   at the origin, 100 km away and with a light 1 mm above the floor, against the float64
@@ -139,7 +139,7 @@ fn assert_within(name: &str, actual: &Image, expected: &Image, bounds: (f64, u8)
     }
 }
 
-/// A light of radius `r` by SHADING.md's rule for generated lights (kc = 1, kl = 0).
+/// A light of radius `r` by docs/SHADING.md's rule for generated lights (kc = 1, kl = 0).
 fn generated(position: DVec3, color: [f64; 3], r: f64) -> RefLight {
     let max = color.iter().cloned().fold(0.0, f64::max);
     RefLight {

@@ -985,7 +985,7 @@ fn showroom_nodes(d: &mut Doc) {
 // light_sweep.dae
 // ---------------------------------------------------------------------------------------------
 
-/// Eight hues, each a light of radius 4 m by the SHADING.md rule read backwards:
+/// Eight hues, each a light of radius 4 m by the docs/SHADING.md rule read backwards:
 /// kc = 1, kl = 0, kq = (256 · max(col) − 1) / r².
 const HUES: [[f32; 3]; 8] = [
     [2.0, 0.4, 0.3],

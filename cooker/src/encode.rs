@@ -12,7 +12,7 @@
 //!    [`shadelab_format::local_matrix`] along the parent chain, with the pack's axis) applied to
 //!    the mesh box by Arvo's method, which gives the exact bounds of the transformed box.
 //! 4. **scene bounds, lights**: `world_aabb` is the union of the instance bounds; a point or
-//!    spot light without a finite radius (0, see SHADING.md) gets the diagonal of that box, or
+//!    spot light without a finite radius (0, see docs/SHADING.md) gets the diagonal of that box, or
 //!    1 m when the box is empty or a point.
 //! 5. **features**: the [`format::features`] bits the materials and lights call for.
 //!

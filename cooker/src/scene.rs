@@ -84,7 +84,7 @@ impl Slot {
     };
 }
 
-/// A `<material>` with its profile_COMMON effect resolved (SHADING.md table).
+/// A `<material>` with its profile_COMMON effect resolved (docs/SHADING.md table).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
     /// The `<material>` id.

@@ -27,7 +27,7 @@
 //!
 //! # Conventions
 //!
-//! Everything is Y up, metres, right-handed (see `SHADING.md`). Matrices are column-major
+//! Everything is Y up, metres, right-handed (see `docs/SHADING.md`). Matrices are column-major
 //! `[f32; 16]`. Node transforms are kept as the COLLADA transform stack in the *source* frame
 //! ([`TransformOp`]) so that animation channels can target single elements; the converted local
 //! matrix is `axis · L(ops) · axis⁻¹` ([`Pack::axis`], [`local_matrix`]). Vertex data, bounds,
@@ -420,7 +420,7 @@ pub struct Slot {
     pub texture: u32,
 }
 
-/// A profile_COMMON material, resolved to the terms of SHADING.md.
+/// A profile_COMMON material, resolved to the terms of docs/SHADING.md.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Material {
     /// The COLLADA `<material>` id (or `"default"` for the cooker's fallback material).
@@ -533,7 +533,7 @@ pub struct Light {
     /// Full cone angle θ in degrees (spot lights).
     pub falloff_angle: f32,
     pub falloff_exponent: f32,
-    /// Radius of the light's bounded volume in metres (SHADING.md).
+    /// Radius of the light's bounded volume in metres (docs/SHADING.md).
     pub radius: f32,
     /// Direction the light shines in node-local (converted) space: the source −Z.
     pub direction: [f32; 3],

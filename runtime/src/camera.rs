@@ -13,7 +13,7 @@
 //! buffer is `Depth32Float`, cleared to 0, compared with `GreaterEqual`. With a float depth
 //! buffer this spreads precision evenly over distance.
 //!
-//! # Scene cameras (SHADING.md)
+//! # Scene cameras (docs/SHADING.md)
 //!
 //! `yfov` is the full vertical angle; with only `xfov`, `yfov = 2·atan(tan(xfov/2) / aspect)`,
 //! where aspect is the camera's `aspect_ratio` or else the viewport's. Orthographic `xmag`/`ymag`
@@ -214,7 +214,7 @@ impl View {
     }
 }
 
-/// The vertical field of view (radians) of a COLLADA perspective camera (SHADING.md):
+/// The vertical field of view (radians) of a COLLADA perspective camera (docs/SHADING.md):
 /// `yfov`, or from `xfov` and the camera's aspect ratio, else the viewport's.
 pub fn collada_yfov(
     yfov_deg: Option<f32>,

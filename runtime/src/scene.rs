@@ -62,7 +62,7 @@ pub struct WorldLight {
     pub kq: f32,
     /// 0 = unbounded.
     pub radius: f32,
-    /// cos(θ/2) and cos(0.9·θ/2) (SHADING.md).
+    /// cos(θ/2) and cos(0.9·θ/2) (docs/SHADING.md).
     pub cos_outer: f32,
     pub cos_inner: f32,
     pub falloff_exponent: f32,
@@ -117,7 +117,7 @@ pub struct SceneSlot {
     pub texture: Option<u32>,
 }
 
-/// A material resolved to SHADING.md's terms (constant and lambert already zero the terms their
+/// A material resolved to docs/SHADING.md's terms (constant and lambert already zero the terms their
 /// model does not have).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneMaterial {
@@ -381,7 +381,7 @@ fn read_light(l: &format::ArchivedLight, nodes: usize, diagonal: f32) -> SceneLi
     let color = Vec3::from(f3(&l.color));
     let color = if color.is_finite() { color } else { Vec3::ZERO };
     let radius = l.radius.to_native();
-    // SHADING.md: a light without a finite radius gets the scene's diagonal. 0 (an
+    // docs/SHADING.md: a light without a finite radius gets the scene's diagonal. 0 (an
     // empty scene) leaves it unbounded.
     let radius = if radius.is_finite() && radius > 0.0 {
         radius
@@ -441,7 +441,7 @@ impl Scene {
     /// 2. the animation channels (marking their nodes animated) and the loop's length;
     /// 3. the meshes, then their instances;
     /// 4. the materials;
-    /// 5. the lights (SHADING.md's radius rule) and the ambient sum;
+    /// 5. the lights (docs/SHADING.md's radius rule) and the ambient sum;
     /// 6. the cameras;
     ///
     /// then poses it at time 0.

@@ -68,7 +68,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
 
 /// Sign applied to the green channel of tangent-space normal maps.
 ///
-/// Normal maps are +Y green (SHADING.md): green points along +v of the image's original
+/// Normal maps are +Y green (docs/SHADING.md): green points along +v of the image's original
 /// texture space. The cooker flips v (`v' = 1 − v`, so (0, 0) is the image's top-left as wgpu
 /// samples it) before computing MikkTSpace tangents, so the bitangent `sign · (N × T)` points
 /// along +v' = −v; green therefore maps to −B.

@@ -2,7 +2,7 @@
 //!
 //! A [`FlatScene`] is a floor rectangle (plane y = const, normal +Y, one material), lights
 //! (point, spot, directional, ambient) and one perspective camera. [`FlatScene::render`]
-//! evaluates SHADING.md at the centre of every pixel in f64: a ray from the eye through the
+//! evaluates docs/SHADING.md at the centre of every pixel in f64: a ray from the eye through the
 //! pixel centre (the same camera maths as [`shadelab_runtime::camera::View`]), its intersection with the
 //! floor, then the equation with the same guards as `shaders/lighting.inc.wgsl`. Pixels whose
 //! ray misses the floor are black (the renderers clear to black).
@@ -54,7 +54,7 @@ pub struct RefLight {
     /// Full cone angle, degrees (spot).
     pub falloff_angle: f64,
     pub falloff_exponent: f64,
-    /// Radius of the light's volume; `None`: from SHADING.md's rule ([`shading_radius`]).
+    /// Radius of the light's volume; `None`: from docs/SHADING.md's rule ([`shading_radius`]).
     pub radius: Option<f64>,
 }
 
@@ -113,7 +113,7 @@ pub struct FlatScene {
     pub znear: f64,
 }
 
-/// SHADING.md's radius: the positive root of `kq·r² + kl·r + kc = 256·max(col)`; with
+/// docs/SHADING.md's radius: the positive root of `kq·r² + kl·r + kc = 256·max(col)`; with
 /// kl = kq = 0 (no finite radius), `diagonal`.
 pub fn shading_radius(color: [f64; 3], kc: f64, kl: f64, kq: f64, diagonal: f64) -> f64 {
     let m = color.iter().cloned().fold(0.0, f64::max);
@@ -278,7 +278,7 @@ impl FlatScene {
     }
 
     /// The analytic floor lit by `n × n` small point lights on a grid 0.3 m above it (radius
-    /// 1.5 m each, kc = 1, kl = 0, kq from the radius as SHADING.md gives for generated
+    /// 1.5 m each, kc = 1, kl = 0, kq from the radius as docs/SHADING.md gives for generated
     /// lights), more than any fixed-size light array would hold for n ≥ 32.
     pub fn analytic_many_lights(n: u32) -> FlatScene {
         let mut s = FlatScene::analytic();
@@ -363,7 +363,7 @@ impl FlatScene {
         (dx * dx + dz * dz).sqrt()
     }
 
-    /// A light's radius: its own, else SHADING.md's rule.
+    /// A light's radius: its own, else docs/SHADING.md's rule.
     pub fn radius(&self, l: &RefLight) -> f64 {
         l.radius
             .unwrap_or_else(|| shading_radius(l.color, l.kc, l.kl, l.kq, self.diagonal()))

@@ -35,7 +35,7 @@ pub struct Ctx<'a, 'i> {
     pub ids: HashMap<&'a str, Node<'a, 'i>>,
     /// `<unit meter>`.
     pub unit: f32,
-    /// Rotation of the up-axis conversion (SHADING.md): Z_UP (x,y,z)→(x,z,−y),
+    /// Rotation of the up-axis conversion (docs/SHADING.md): Z_UP (x,y,z)→(x,z,−y),
     /// X_UP (x,y,z)→(−y,x,z).
     pub rotation: Mat3,
     /// `rotation` times `unit`, as a matrix: source frame → pack frame.

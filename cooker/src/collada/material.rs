@@ -10,7 +10,7 @@
 //! another document give [`Material::fallback`] under the material's id, with a warning. An
 //! effect that several materials instantiate is lowered once.
 //!
-//! # Effects (SHADING.md's table)
+//! # Effects (docs/SHADING.md's table)
 //!
 //! | technique | diffuse | specular, shininess | emission |
 //! |---|---|---|---|

@@ -41,7 +41,7 @@
 //! - `<instance_light url>` → one [`Light`] per instance, at the instancing node. COLLADA's
 //!   attenuation (kc, kl, kq) is per file unit; the pack's is per metre: `kl / unit` and
 //!   `kq / unit²`. `falloff_angle` defaults to 180°, `falloff_exponent` to 0. The radius follows
-//!   SHADING.md (see [`light_radius`]). The direction is the source −Z in the pack frame.
+//!   docs/SHADING.md (see [`light_radius`]). The direction is the source −Z in the pack frame.
 //! - `<instance_camera url>` → one [`Camera`] per instance: perspective (`xfov`, `yfov`,
 //!   `aspect_ratio` kept as written; the player derives the missing angle) or orthographic
 //!   (`xmag`, `ymag` in metres); `znear`/`zfar` in metres; forward and up are the source −Z and
@@ -68,7 +68,7 @@ pub const MAX_NODES: usize = 1 << 20;
 /// Longest chain of controllers (a skin on a morph on …) followed to the base geometry.
 pub const MAX_CONTROLLER_CHAIN: usize = 8;
 /// Radius given to a light whose attenuation is below 1/256 of its colour even at distance 0
-/// (it lights nothing visible); the same 1 cm floor SHADING.md puts under distances.
+/// (it lights nothing visible); the same 1 cm floor docs/SHADING.md puts under distances.
 pub const MIN_LIGHT_RADIUS: f32 = 0.01;
 
 /// Where animation channels land: every transform element that has a `sid`, keyed by the XML
@@ -693,7 +693,7 @@ fn unit_vector(v: [f32; 3]) -> [f32; 3] {
     glam::Vec3::from(v).normalize_or_zero().into()
 }
 
-/// The radius of a point or spot light (SHADING.md): the positive root of
+/// The radius of a point or spot light (docs/SHADING.md): the positive root of
 /// `kq·r² + kl·r + kc = 256·max(col)`, with `kl` per metre and `kq` per square metre, so the
 /// result is in metres. 0 when `kl = kq = 0` (no finite radius: the encoder uses the scene's
 /// diagonal), and also when the root is too large for an f32. [`MIN_LIGHT_RADIUS`] when the

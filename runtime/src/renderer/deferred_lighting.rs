@@ -6,13 +6,13 @@
 //! 1. **gbuffer** — the opaque draws write the shading normal (normal maps applied), the
 //!    exponent s and depth ([`super::light_prepass`], shared with inferred lighting).
 //! 2. **lights** — every light draws its volume ([`super::light_volumes`], the same draws as
-//!    deferred shading) and adds, per covered pixel, SHADING.md's two sums
+//!    deferred shading) and adds, per covered pixel, docs/SHADING.md's two sums
 //!    `D = Σ spot·att·col·max(N·L, 0)` and `S = Σ spot·att·col·[N·L > 0]·max(N·H, 0)^s` to two
 //!    light buffers (additive blending), reading the G-buffer depth as a read-only attachment.
 //! 3. **material** — the opaque draws again, depth-tested (`GreaterEqual`, no writes) against
 //!    the G-buffer's depth so that only the visible surface shades; each fragment evaluates its
 //!    material and writes `e + c_amb·m_d + m_d·D + m_s·S` (`shade` of the lighting include).
-//!    The sum is separable, so this is exact, not an approximation (SHADING.md).
+//!    The sum is separable, so this is exact, not an approximation (docs/SHADING.md).
 //! 4. **transparent** — forward shading's pipelines, back to front, when there are any
 //!    ([`super::passes::TransparentPass`]).
 //! 5. **resolve** — HDR → 8-bit sRGB.

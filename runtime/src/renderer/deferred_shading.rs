@@ -37,7 +37,7 @@
 //! volume covers (after the depth test), so many small lights are cheap and a few large ones
 //! cost full-screen passes. The G-buffer pass writes 28 bytes per pixel and every light reads
 //! 24 of them back per covered pixel: bandwidth is the price. One material model (Blinn–Phong,
-//! SHADING.md) for everything. Transparent objects are forward-shaded after the opaque image.
+//! docs/SHADING.md) for everything. Transparent objects are forward-shaded after the opaque image.
 //!
 //! Matches forward shading up to the f16 rounding of the stored material terms and the
 //! octahedral normal. Measured (lavapipe, 320 × 180, `tests/render_techniques.rs`): against

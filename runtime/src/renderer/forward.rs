@@ -5,7 +5,7 @@
 //! 1. **forward** — one geometry pass ([`SurfacePass::forward`](super::passes::SurfacePass::forward))
 //!    over the culled draw list into the HDR target: opaque
 //!    draws (grouped by pipeline and material), then transparent ones back to front with
-//!    alpha blending and no depth writes. Each fragment evaluates SHADING.md's equation with
+//!    alpha blending and no depth writes. Each fragment evaluates docs/SHADING.md's equation with
 //!    `shaders/lighting.inc.wgsl` over its draw's light list: every directional light and
 //!    every point or spot light whose sphere touches the instance's world box, read from a
 //!    storage buffer (no limit on lights per object).

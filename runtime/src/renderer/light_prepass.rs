@@ -5,7 +5,7 @@
 //!    exponent s and depth; with an id target (inferred lighting) also the draw index and the
 //!    octahedral vertex normal.
 //! 2. **lights** — every light draws its volume ([`super::light_volumes`]) and adds, per
-//!    covered pixel, SHADING.md's two sums `D = Σ spot·att·col·max(N·L, 0)` and
+//!    covered pixel, docs/SHADING.md's two sums `D = Σ spot·att·col·max(N·L, 0)` and
 //!    `S = Σ spot·att·col·[N·L > 0]·max(N·H, 0)^s` to the two light buffers (additive
 //!    blending), reading the G-buffer depth as a read-only attachment.
 //!

@@ -60,7 +60,7 @@ pub enum Technique {
 pub struct TechniqueInfo {
     /// The name on the command line (`--renderer NAME`) and in reports.
     pub name: &'static str,
-    /// True when it evaluates SHADING.md's sum at every output pixel; see
+    /// True when it evaluates docs/SHADING.md's sum at every output pixel; see
     /// [`Technique::is_exact`].
     pub exact: bool,
     /// Builds the renderer for an output of `width` × `height` with the precision settings
@@ -99,7 +99,7 @@ impl Technique {
         Self::ALL.map(Technique::name).join(sep)
     }
 
-    /// True for techniques that evaluate SHADING.md's sum at every output pixel (forward,
+    /// True for techniques that evaluate docs/SHADING.md's sum at every output pixel (forward,
     /// deferred shading, deferred lighting), which the image tests hold to the reference's
     /// strict bounds (mean ≤ 1, p99 ≤ 2 steps). Inferred lighting evaluates lighting at a
     /// fraction of the resolution and is held to the bounds its module doc states.
