@@ -253,4 +253,28 @@ mod tests {
             .to_string();
         assert!(e.contains("x.pack"), "{e}");
     }
+
+    /// `player x.dae` without a `cooker` beside it or on PATH says which command builds one,
+    /// naming the package as the workspace spells it.
+    #[test]
+    fn a_missing_cooker_names_the_command_that_builds_it() {
+        let e = CookError::NoCooker {
+            exe: "/opt/shadelab/player".into(),
+            input: "scene.dae".into(),
+        }
+        .to_string();
+        let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../cooker/Cargo.toml");
+        let manifest = std::fs::read_to_string(manifest).unwrap();
+        let package = manifest
+            .lines()
+            .find_map(|l| l.strip_prefix("name = \""))
+            .and_then(|l| l.strip_suffix('"'))
+            .unwrap();
+        assert_eq!(package, "shadelab-cooker");
+        assert!(
+            e.contains(&format!("cargo build --release -p {package}")),
+            "{e}"
+        );
+        assert!(e.contains("/opt/shadelab/player") && e.contains("cooker build scene.dae"));
+    }
 }
