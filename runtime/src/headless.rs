@@ -16,6 +16,7 @@ use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError};
 use crate::image::Image;
 use crate::pack::{PackFile, PackOpenError};
+use crate::renderer::targets::RenderTarget;
 use crate::renderer::{
     FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Renderer, Technique,
 };
@@ -271,22 +272,12 @@ pub struct Offscreen {
 
 impl Offscreen {
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Offscreen {
-        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("headless output"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OUTPUT_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        Offscreen { texture, view }
+        let target =
+            RenderTarget::new(&ctx.device, "headless output", width, height, OUTPUT_FORMAT);
+        Offscreen {
+            texture: target.texture,
+            view: target.view,
+        }
     }
 
     /// Copies the output to memory (blocking).
