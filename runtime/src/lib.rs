@@ -30,6 +30,7 @@
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
 
 pub mod app;
+pub mod bench;
 pub mod camera;
 pub mod cook;
 pub mod cull;

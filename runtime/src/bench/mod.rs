@@ -1,0 +1,4 @@
+//! `player bench`: steady-state per-pass timings over light sweeps, CSV, JSON and charts.
+
+pub mod charts;
+pub mod results;
