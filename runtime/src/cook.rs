@@ -127,6 +127,11 @@ pub fn pack_for(dae: &Path, out: &Path) -> Option<PathBuf> {
 /// Cooks `input` (a `.dae` or a folder) into `out` with the cooker executable and returns
 /// the packs, one per `.dae`, in path order.
 pub fn cook(input: &Path, out: &Path) -> Result<Vec<PathBuf>, CookError> {
+    cook_with(input, out, &[])
+}
+
+/// [`cook`] with more options for `cooker build` (`--texture-format rgba8`, say).
+pub fn cook_with(input: &Path, out: &Path, options: &[&str]) -> Result<Vec<PathBuf>, CookError> {
     if !input.exists() {
         return Err(CookError::Missing(input.to_path_buf()));
     }
@@ -151,6 +156,7 @@ pub fn cook(input: &Path, out: &Path) -> Result<Vec<PathBuf>, CookError> {
         .arg(input)
         .arg("--out")
         .arg(out)
+        .args(options)
         .status()
         .map_err(|cause| CookError::Run {
             cooker: cooker.clone(),

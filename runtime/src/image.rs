@@ -184,6 +184,30 @@ pub fn psnr(a: &Image, b: &Image) -> f64 {
     }
 }
 
+/// Mean FLIP error of `test` against `reference` (NVIDIA's perceptual metric, through
+/// `nv-flip`, as wgpu's own image tests use it): 0 for identical images, up to 1. Viewing
+/// conditions: FLIP's default (0.7 m from a 0.7 m wide 4K monitor, 67 pixels per degree).
+/// Images of different sizes score 1.
+pub fn flip_mean(test: &Image, reference: &Image) -> f64 {
+    if (test.width, test.height) != (reference.width, reference.height)
+        || test.rgba.len() != reference.rgba.len()
+        || test.width == 0
+        || test.height == 0
+    {
+        return 1.0;
+    }
+    let rgb = |img: &Image| -> Vec<u8> {
+        img.rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect()
+    };
+    let r = nv_flip::FlipImageRgb8::with_data(reference.width, reference.height, &rgb(reference));
+    let t = nv_flip::FlipImageRgb8::with_data(test.width, test.height, &rgb(test));
+    let error = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    nv_flip::FlipPool::from_image(&error).mean() as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,5 +236,31 @@ mod tests {
         };
         assert_eq!(psnr(&a, &a), f64::INFINITY);
         assert!((ssim(&a, &a) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn flip_is_zero_for_identical_images_and_grows_with_the_error() {
+        let a = Image {
+            width: 32,
+            height: 32,
+            rgba: (0..32 * 32 * 4).map(|i| (i % 251) as u8).collect(),
+        };
+        assert_eq!(flip_mean(&a, &a), 0.0);
+        let mut small = a.clone();
+        let mut large = a.clone();
+        for (i, (s, l)) in small.rgba.iter_mut().zip(large.rgba.iter_mut()).enumerate() {
+            if i % 4 != 3 {
+                *s = s.saturating_add(4);
+                *l = l.saturating_add(64);
+            }
+        }
+        let (fs, fl) = (flip_mean(&small, &a), flip_mean(&large, &a));
+        assert!(fs > 0.0 && fs < fl && fl <= 1.0, "{fs} {fl}");
+        let other = Image {
+            width: 16,
+            height: 64,
+            rgba: a.rgba.clone(),
+        };
+        assert_eq!(flip_mean(&other, &a), 1.0);
     }
 }

@@ -4,6 +4,9 @@
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
 //! player PACK --measure-load [--size WxH]    open + validate, upload, first frame, separately
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
+//! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
+//!              [--size WxH] [--frames N] [--warmup N] [--camera N] [--jitter] [--animate]
+//!              [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
 //! [--light-buffers FORMAT]
@@ -14,6 +17,7 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
+use shadelab_runtime::bench;
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::Technique;
@@ -49,6 +53,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Measure every technique in steady state over a sweep of generated light counts; write
+    /// CSV, JSON and charts (see docs/BENCHMARKS.md).
+    Bench(BenchArgs),
     /// Render one frame headless and write it as an 8-bit sRGB PNG.
     Render {
         pack: PathBuf,
@@ -68,6 +75,137 @@ enum Cmd {
         #[command(flatten)]
         settings: SettingsArgs,
     },
+}
+
+// One value each (a list in one argument): clap's derive would read a `Vec` field as many.
+type Techniques = Vec<Technique>;
+type LightCounts = Vec<u32>;
+/// `None`: `auto`.
+type Radius = Option<f64>;
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Packs, .dae files or folders (.dae input is cooked into --cache first).
+    #[arg(required = true)]
+    paths: Vec<PathBuf>,
+    /// `all` or a comma-separated list of techniques.
+    #[arg(long, default_value = "all", value_parser = bench::parse_renderers)]
+    renderers: Techniques,
+    /// Light counts: a list (1,4,16,64) or a range A..B[:STEP] (`:x2` doubles, `:4` adds 4);
+    /// default 1..256:x4 (1,4,8 with --quick).
+    #[arg(long, value_parser = bench::parse_lights)]
+    lights: Option<LightCounts>,
+    /// Radius of the generated lights in metres, or `auto` (half the grid's largest spacing).
+    #[arg(long, default_value = "auto", value_parser = bench::parse_radius)]
+    radius: Radius,
+    /// Frame size (default 640x360; 320x180 with --quick).
+    #[arg(long)]
+    size: Option<String>,
+    /// Measured frames per row (after warm-up).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    frames: u32,
+    /// Warm-up frames at least, then until the frame time settles (at most 30 frames or 20 s).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(0..=30))]
+    warmup: u32,
+    /// Scene camera, counted from 0 (default: 0, or a view framing the scene).
+    #[arg(long)]
+    camera: Option<usize>,
+    /// Move each generated light within its grid cell.
+    #[arg(long)]
+    jitter: bool,
+    /// Move the generated lights between frames.
+    #[arg(long)]
+    animate: bool,
+    /// Keep the scene's own lights beside the generated ones (default: replace them).
+    #[arg(long)]
+    keep_lights: bool,
+    /// Output folder of the CSV, JSON and chart files.
+    #[arg(long, default_value = "bench")]
+    out: PathBuf,
+    /// Also measure every precision setting's time and error against the reference.
+    #[arg(long)]
+    accuracy: bool,
+    /// A short run: 3 frames, short warm-up, 320x180 and 1,4,8 lights unless given.
+    #[arg(long)]
+    quick: bool,
+    /// An earlier bench.json: print each figure beside it, as ratios.
+    #[arg(long, value_name = "OLD.json")]
+    compare: Option<PathBuf>,
+    /// Light count of the per-pass bar chart (default: the largest swept).
+    #[arg(long)]
+    bar_lights: Option<u32>,
+    /// Folder for cooked packs.
+    #[arg(long, default_value = "cache")]
+    cache: PathBuf,
+    #[command(flatten)]
+    settings: SettingsArgs,
+}
+
+impl BenchArgs {
+    fn job(self) -> anyhow::Result<bench::Job> {
+        let size = self
+            .size
+            .unwrap_or_else(|| if self.quick { "320x180" } else { "640x360" }.to_string());
+        let (width, height) = headless::parse_size(&size)?;
+        let lights = self.lights.unwrap_or_else(|| {
+            if self.quick {
+                vec![1, 4, 8]
+            } else {
+                vec![1, 4, 16, 64, 256]
+            }
+        });
+        let mut options = bench::BenchOptions {
+            techniques: self.renderers,
+            lights,
+            radius: self.radius,
+            width,
+            height,
+            frames: self.frames,
+            warmup: self.warmup,
+            camera: self.camera,
+            jitter: self.jitter,
+            animate: self.animate,
+            keep_scene_lights: self.keep_lights,
+            settings: self.settings.settings(),
+            ..bench::BenchOptions::default()
+        };
+        if self.quick {
+            options = options.quick();
+        }
+        Ok(bench::Job {
+            paths: self.paths,
+            cache: self.cache,
+            options,
+            out: self.out,
+            accuracy: self.accuracy,
+            compare: self.compare,
+            charts: bench::charts::ChartOptions {
+                bar_lights: self.bar_lights,
+            },
+            progress: true,
+        })
+    }
+}
+
+/// `player bench`: runs the job and prints the table, the notes and the files.
+fn run_bench(args: BenchArgs) -> anyhow::Result<()> {
+    let job = args.job()?;
+    let ctx = shadelab_runtime::GpuContext::headless()?;
+    eprintln!("adapter: {}", ctx.describe());
+    let outcome = bench::run_job(&ctx, &job)?;
+    print!("{}", bench::output::table(&outcome.report));
+    for note in &outcome.report.notes {
+        println!("note: {note}");
+    }
+    if let Some(c) = &outcome.comparison {
+        print!("{c}");
+    }
+    println!(
+        "wrote {} files into {}",
+        outcome.files.len(),
+        job.out.display()
+    );
+    Ok(())
 }
 
 /// "forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
@@ -99,6 +237,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Some(Cmd::Bench(args)) => run_bench(args),
         Some(Cmd::Render {
             pack,
             renderer,

@@ -47,6 +47,9 @@ pub struct SceneLight {
     /// Radius of the light's volume in metres; 0 means unbounded (no window, never culled).
     pub radius: f32,
     pub local_direction: Vec3,
+    /// Position in its node's frame (the world's without a node). A pack's lights sit at
+    /// their node's origin; generated lights (`player bench`) have no node and a position.
+    pub position: DVec3,
 }
 
 /// A light placed in the world this frame.
@@ -402,6 +405,7 @@ fn read_light(l: &format::ArchivedLight, nodes: usize, diagonal: f32) -> SceneLi
         falloff_exponent: finite_or(l.falloff_exponent.to_native(), 0.0),
         radius,
         local_direction: Vec3::from(f3(&l.direction)),
+        position: DVec3::ZERO,
     }
 }
 
@@ -555,6 +559,13 @@ impl Scene {
             let mesh = &self.meshes[inst.mesh];
             inst.bounds = mesh.bounds.transformed(&self.world[inst.node]);
         }
+        self.place_lights();
+    }
+
+    /// Recomputes [`world_lights`](Self::world_lights) from the lights and the nodes' world
+    /// transforms of the last [`update`](Self::update) (lights moved by the caller between
+    /// updates, as `player bench --animate` moves them, need only this).
+    pub fn place_lights(&mut self) {
         self.world_lights = self
             .lights
             .iter()
@@ -567,7 +578,7 @@ impl Scene {
                 let half = (0.5 * l.falloff_angle.clamp(0.0, 360.0)).to_radians();
                 WorldLight {
                     kind: l.kind,
-                    position: m.transform_point3(DVec3::ZERO),
+                    position: m.transform_point3(l.position),
                     direction,
                     color: l.color,
                     kc: l.kc,

@@ -366,6 +366,8 @@ pub struct ShaderLibrary {
     dir: Option<PathBuf>,
     modules: HashMap<ShaderKey, wgpu::ShaderModule>,
     generation: u64,
+    /// Time spent validating and creating modules and creating pipelines from them.
+    creation: std::cell::Cell<std::time::Duration>,
 }
 
 impl Default for ShaderLibrary {
@@ -387,6 +389,7 @@ impl ShaderLibrary {
             dir,
             modules: HashMap::new(),
             generation: 0,
+            creation: Default::default(),
         };
         for (name, src) in EMBEDDED {
             lib.register(name, src);
@@ -427,6 +430,7 @@ impl ShaderLibrary {
         key: &ShaderKey,
     ) -> Result<&wgpu::ShaderModule, ShaderError> {
         if !self.modules.contains_key(key) {
+            let t0 = std::time::Instant::now();
             let source = self.expand(key)?;
             let name = key.to_string();
             validate(&name, &source)?;
@@ -435,6 +439,7 @@ impl ShaderLibrary {
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
             self.modules.insert(key.clone(), module);
+            self.record_creation(t0.elapsed());
         }
         self.modules.get(key).ok_or_else(|| ShaderError::Missing {
             file: key.file.to_string(),
@@ -468,6 +473,17 @@ impl ShaderLibrary {
     /// Incremented by every [`reload`](Self::reload).
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// Adds pipeline creation time (the renderers call it around `create_render_pipeline`).
+    pub fn record_creation(&self, time: std::time::Duration) {
+        self.creation.set(self.creation.get() + time);
+    }
+
+    /// Total time spent creating shader modules (naga validation included) and pipelines
+    /// with this library: the CPU side of compiling, timed apart from frames.
+    pub fn creation_time(&self) -> std::time::Duration {
+        self.creation.get()
     }
 
     /// Number of compiled modules held.

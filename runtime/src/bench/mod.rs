@@ -1,4 +1,279 @@
-//! `player bench`: steady-state per-pass timings over light sweeps, CSV, JSON and charts.
+//! `player bench`: steady-state per-pass timings over light sweeps, with CSV, JSON and charts.
+//!
+//! ```text
+//! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
+//!                      [--size WxH] [--frames N] [--warmup N] [--camera N] [--jitter] [--animate]
+//!                      [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
+//! ```
+//!
+//! | module | role |
+//! |---|---|
+//! | [`lights`] | the original automatic test's light grid |
+//! | [`run`] | the sweep: warm-up until settled, measured frames, rows |
+//! | [`accuracy`] | `--accuracy`: every precision setting's time beside its error |
+//! | [`results`] | the data: rows, accuracy rows, context, the report |
+//! | [`output`] | CSV and JSON files, the printed table, `--compare` |
+//! | [`charts`] | SVG and PNG charts |
 
+pub mod accuracy;
 pub mod charts;
+pub mod lights;
+pub mod output;
 pub mod results;
+pub mod run;
+
+use std::path::PathBuf;
+
+use crate::gpu::GpuContext;
+use crate::renderer::Technique;
+pub use results::BenchReport;
+pub use run::{BenchError, BenchOptions, BenchScene};
+
+/// A whole `player bench` invocation.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Packs, `.dae` files or folders.
+    pub paths: Vec<PathBuf>,
+    /// Where `.dae` input is cooked.
+    pub cache: PathBuf,
+    pub options: BenchOptions,
+    /// Where the CSV, JSON and chart files go.
+    pub out: PathBuf,
+    pub accuracy: bool,
+    /// An earlier `bench.json` to compare with.
+    pub compare: Option<PathBuf>,
+    pub charts: charts::ChartOptions,
+    /// Draw a progress bar on stderr (indicatif hides it when stderr is not a terminal).
+    pub progress: bool,
+}
+
+/// What a [`Job`] produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub report: BenchReport,
+    /// Every file written, CSV and JSON first, then the charts.
+    pub files: Vec<PathBuf>,
+    /// `--compare`'s table.
+    pub comparison: Option<String>,
+}
+
+/// The progress bar of a run of `steps` steps.
+fn progress_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:30} {pos}/{len} [{elapsed_precise}, ~{eta} left] {msg}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Runs `job`: cooks what needs it, sweeps, measures accuracy when asked, writes the files
+/// and charts into `job.out`, and compares with an earlier run when asked.
+pub fn run_job(ctx: &GpuContext, job: &Job) -> Result<Outcome, BenchError> {
+    // Read the earlier run first: a bad path fails before minutes of measuring.
+    let old = job
+        .compare
+        .as_deref()
+        .map(output::read_report)
+        .transpose()?;
+    let scenes = run::scenes_for(&job.paths, &job.cache)?;
+    if scenes.is_empty() {
+        return Err(BenchError::Invalid(format!(
+            "no scene to measure in {}",
+            job.paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    let bench = run::Bench {
+        ctx,
+        options: &job.options,
+        progress: indicatif::ProgressBar::hidden(),
+    };
+    let steps = bench.steps(scenes.len())
+        + if job.accuracy {
+            scenes.len() as u64 * accuracy::steps(&job.options)
+        } else {
+            0
+        };
+    let bench = run::Bench {
+        progress: progress_bar(steps, job.progress),
+        ..bench
+    };
+    let mut report = bench.run(&scenes)?;
+    if job.accuracy {
+        for s in &scenes {
+            let (rows, notes) = accuracy::run(ctx, s, &job.cache, &job.options, &bench.progress)?;
+            report.accuracy.extend(rows);
+            report.notes.extend(notes);
+        }
+        report.context.load_average_end = run::load_average();
+    }
+    bench.progress.finish_and_clear();
+    let mut files = output::write_files(&report, &job.out)?;
+    files.extend(
+        charts::draw(&report, &job.out, &job.charts)
+            .map_err(|e| BenchError::Invalid(e.to_string()))?,
+    );
+    let comparison = old.as_ref().map(|o| output::compare(&report, o));
+    Ok(Outcome {
+        report,
+        files,
+        comparison,
+    })
+}
+
+/// `--radius`: `auto` (half the grid's largest spacing) or metres.
+pub fn parse_radius(s: &str) -> Result<Option<f64>, String> {
+    if s.trim().eq_ignore_ascii_case("auto") {
+        return Ok(None);
+    }
+    match s.trim().parse::<f64>() {
+        Ok(r) if r.is_finite() && r > 0.0 && r <= 1e8 => Ok(Some(r)),
+        _ => Err(format!(
+            "{s:?} is not a radius: `auto` or metres, more than 0 and at most 1e8"
+        )),
+    }
+}
+
+/// Parses `--lights`: a comma-separated list (`1,4,16,64`) or a range `A..B` with a step
+/// (`1..1024:x2` multiplies by 2, `1..64:4` adds 4; no step doubles). Counts are kept in the
+/// order given, duplicates dropped; at most 4 096 steps and 1 048 576 lights.
+pub fn parse_lights(s: &str) -> Result<Vec<u32>, String> {
+    const MAX_LIGHTS: u64 = 1 << 20;
+    const MAX_STEPS: usize = 4096;
+    let s = s.trim();
+    let number = |t: &str| -> Result<u64, String> {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("{t:?} is not a light count (a whole number ≥ 0)"))
+            .and_then(|n| {
+                if n > MAX_LIGHTS {
+                    Err(format!("{n} lights is more than the limit of {MAX_LIGHTS}"))
+                } else {
+                    Ok(n)
+                }
+            })
+    };
+    let mut out: Vec<u32> = Vec::new();
+    let push = |n: u64, out: &mut Vec<u32>| -> Result<(), String> {
+        if out.len() >= MAX_STEPS {
+            return Err(format!("more than {MAX_STEPS} light counts"));
+        }
+        if !out.contains(&(n as u32)) {
+            out.push(n as u32);
+        }
+        Ok(())
+    };
+    if let Some((a, rest)) = s.split_once("..") {
+        let (b, step) = match rest.split_once(':') {
+            Some((b, step)) => (b, Some(step.trim())),
+            None => (rest, None),
+        };
+        let (a, b) = (number(a)?, number(b)?);
+        if a > b {
+            return Err(format!("{s:?}: the range's start {a} is above its end {b}"));
+        }
+        let (multiply, k) = match step {
+            None => (true, 2),
+            Some(st) => match st.strip_prefix(['x', 'X', '*']) {
+                Some(f) => (true, number(f)?),
+                None => (false, number(st)?),
+            },
+        };
+        if k == 0 || (multiply && (k < 2 || a == 0)) {
+            return Err(format!(
+                "{s:?}: the step must add at least 1 or multiply by at least 2 (from a start of 1 or more)"
+            ));
+        }
+        let mut n = a;
+        while n <= b {
+            push(n, &mut out)?;
+            n = if multiply { n * k } else { n + k };
+        }
+        if out.last().is_some_and(|l| (*l as u64) < b) && multiply {
+            // `1..1000:x2` ends at 512; the end itself is what the user asked to reach.
+            push(b, &mut out)?;
+        }
+    } else {
+        for part in s.split(',') {
+            push(number(part)?, &mut out)?;
+        }
+    }
+    if out.is_empty() {
+        return Err("no light counts".into());
+    }
+    Ok(out)
+}
+
+/// Parses `--renderers`: `all` or a comma-separated list of technique names.
+pub fn parse_renderers(s: &str) -> Result<Vec<Technique>, String> {
+    if s.trim().eq_ignore_ascii_case("all") {
+        return Ok(Technique::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for name in s.split(',') {
+        let t: Technique = name
+            .parse()
+            .map_err(|e: crate::renderer::UnknownTechnique| e.to_string())?;
+        if !out.contains(&t) {
+            out.push(t);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_lists_and_ranges_parse() {
+        assert_eq!(parse_lights("1,4,16,64").unwrap(), [1, 4, 16, 64]);
+        assert_eq!(parse_lights("0, 8").unwrap(), [0, 8]);
+        assert_eq!(
+            parse_lights("1..1024:x2").unwrap(),
+            [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
+        );
+        assert_eq!(
+            parse_lights("1..1000:x4").unwrap(),
+            [1, 4, 16, 64, 256, 1000]
+        );
+        assert_eq!(parse_lights("1..64:4").unwrap()[..4], [1, 5, 9, 13]);
+        assert_eq!(parse_lights("1..8").unwrap(), [1, 2, 4, 8]);
+        assert_eq!(parse_lights("4,4,1").unwrap(), [4, 1]);
+        for bad in [
+            "",
+            "a",
+            "8..1",
+            "1..8:0",
+            "1..8:x1",
+            "0..8:x2",
+            "-1",
+            "1..2000000",
+        ] {
+            assert!(parse_lights(bad).is_err(), "{bad:?} parsed");
+        }
+        assert!(parse_lights("0..100000:1")
+            .unwrap_err()
+            .contains("more than"));
+    }
+
+    #[test]
+    fn renderer_lists_parse() {
+        assert_eq!(parse_renderers("all").unwrap(), Technique::ALL);
+        assert_eq!(
+            parse_renderers("forward,inferred-lighting").unwrap(),
+            [Technique::Forward, Technique::InferredLighting]
+        );
+        assert!(parse_renderers("forward,plus")
+            .unwrap_err()
+            .contains("plus"));
+    }
+}

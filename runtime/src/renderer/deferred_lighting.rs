@@ -201,6 +201,10 @@ impl Renderer for DeferredLighting {
         self.prepass.targets().bytes() + self.hdr.bytes()
     }
 
+    fn profiler(&self) -> &GpuProfiler {
+        &self.profiler
+    }
+
     fn settings_used(&self) -> Option<&GBufferSettings> {
         Some(&self.settings)
     }

@@ -306,6 +306,10 @@ impl Renderer for DeferredShading {
         self.targets.bytes()
     }
 
+    fn profiler(&self) -> &GpuProfiler {
+        &self.profiler
+    }
+
     fn settings_used(&self) -> Option<&GBufferSettings> {
         Some(&self.settings)
     }

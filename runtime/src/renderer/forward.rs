@@ -122,6 +122,10 @@ impl Renderer for Forward {
         self.targets.bytes()
     }
 
+    fn profiler(&self) -> &GpuProfiler {
+        &self.profiler
+    }
+
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.color.texture)
     }

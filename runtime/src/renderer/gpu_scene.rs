@@ -722,6 +722,25 @@ impl GpuScene {
         })
     }
 
+    /// Takes the light kinds of `scene` again after its lights were replaced (`player bench`
+    /// generates point lights for scenes that have none): the shader variants follow them.
+    pub fn refresh_light_kinds(&mut self, scene: &Scene) {
+        self.light_variant = light_variant(scene);
+    }
+
+    /// Bytes held on the GPU: (buffers: meshes, materials and the per-frame buffers at their
+    /// current size; textures).
+    pub fn memory_bytes(&self) -> (u64, u64) {
+        let meshes: u64 = self.meshes.iter().flatten().map(|m| m.bytes).sum();
+        let frame = self.frame_buffer.size()
+            + self.draws.buffer.size()
+            + self.lights.buffer.size()
+            + self.light_indices.buffer.size()
+            + self.material_buffer.size();
+        let textures = self.textures.iter().map(|t| t.bytes).sum();
+        (meshes + frame, textures)
+    }
+
     /// Group 0 for this frame.
     pub fn frame_bind_group(&self) -> &wgpu::BindGroup {
         &self.frame_bind_group

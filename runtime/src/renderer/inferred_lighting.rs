@@ -250,6 +250,10 @@ impl Renderer for InferredLighting {
         self.prepass.targets().bytes() + self.output.bytes()
     }
 
+    fn profiler(&self) -> &GpuProfiler {
+        &self.profiler
+    }
+
     fn settings_used(&self) -> Option<&GBufferSettings> {
         Some(&self.settings)
     }

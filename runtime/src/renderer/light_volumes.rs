@@ -475,6 +475,7 @@ impl LightVolumes {
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &VOLUME_ATTRIBUTES,
             })];
+            let started = std::time::Instant::now();
             let p = ctx
                 .device
                 .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -505,6 +506,7 @@ impl LightVolumes {
                     multiview_mask: None,
                     cache: None,
                 });
+            shaders.record_creation(started.elapsed());
             self.pipelines.insert(d, p);
         }
         Ok(())

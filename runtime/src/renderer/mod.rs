@@ -44,7 +44,7 @@ use crate::gpu::GpuContext;
 use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary};
 pub use gpu_scene::{DrawItem, FrameData, GpuScene, PipelineKey};
 pub use settings::GBufferSettings;
-pub use timing::{PassTiming, PipelineStats};
+pub use timing::{GpuProfiler, PassTiming, PipelineStats};
 
 /// The shading techniques of the comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -199,6 +199,9 @@ pub trait Renderer {
 
     /// Bytes of the render targets this renderer holds (not counting the output).
     fn target_bytes(&self) -> u64;
+
+    /// The renderer's pass timer (when the last frame was submitted, among others).
+    fn profiler(&self) -> &GpuProfiler;
 
     /// The precision settings this renderer runs with, after clamping and fallbacks for
     /// missing features (`None` for a technique that has none).

@@ -312,6 +312,7 @@ impl SurfacePass {
                     depth.depth_write_enabled = Some(false);
                 }
             }
+            let started = std::time::Instant::now();
             let pipeline = ctx
                 .device
                 .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -335,6 +336,7 @@ impl SurfacePass {
                     multiview_mask: None,
                     cache: None,
                 });
+            shaders.record_creation(started.elapsed());
             self.pipelines.insert(key, pipeline);
         }
         Ok(())

@@ -170,6 +170,7 @@ impl ResolvePass {
         }
         if !self.pipelines.contains_key(&format) {
             let module = shaders.module(&ctx.device, &Self::shader_key(format))?;
+            let started = std::time::Instant::now();
             let p = ctx
                 .device
                 .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -197,6 +198,7 @@ impl ResolvePass {
                     multiview_mask: None,
                     cache: None,
                 });
+            shaders.record_creation(started.elapsed());
             self.pipelines.insert(format, p);
         }
         self.pipelines

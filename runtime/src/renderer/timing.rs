@@ -67,6 +67,8 @@ pub struct GpuProfiler {
     /// Frame number of `last`, increasing.
     serial: u64,
     recorded: Vec<u64>,
+    /// When the last frame was submitted (the end of its CPU work).
+    submitted: Option<std::time::Instant>,
 }
 
 impl GpuProfiler {
@@ -119,12 +121,19 @@ impl GpuProfiler {
             period_ns: ctx.caps.timestamp_period_ns as f64,
             last: Vec::new(),
             serial: 0,
+            submitted: None,
         }
     }
 
     /// True when the adapter can time passes.
     pub fn enabled(&self) -> bool {
         !self.slots.is_empty()
+    }
+
+    /// When the last frame's command buffer was submitted: the end of the frame's CPU work
+    /// (`player bench` measures CPU time up to here).
+    pub fn submitted_at(&self) -> Option<std::time::Instant> {
+        self.submitted
     }
 
     /// Starts a frame: picks a free query slot (none free: this frame is not timed).
@@ -199,6 +208,7 @@ impl GpuProfiler {
 
     /// After the frame's command buffer was submitted: maps its read-back buffer.
     pub fn after_submit(&mut self) {
+        self.submitted = Some(std::time::Instant::now());
         let Some(c) = self.current.take() else {
             return;
         };
