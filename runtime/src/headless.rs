@@ -15,6 +15,7 @@ use crate::camera::View;
 use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError};
 use crate::image::Image;
+use crate::memory::{self, MemorySample};
 use crate::pack::{PackFile, PackOpenError};
 use crate::renderer::targets::RenderTarget;
 use crate::renderer::{
@@ -105,6 +106,37 @@ pub struct LoadTimings {
     pub upload: Duration,
     /// first frame: pipelines compiled on first use, rendered and read back
     pub first_frame: Duration,
+    /// the part of `first_frame` spent creating shader modules and pipelines
+    /// ([`ShaderLibrary::creation_time`])
+    pub pipelines: Duration,
+}
+
+impl LoadTimings {
+    /// map + validate + upload + first frame.
+    pub fn total(&self) -> Duration {
+        self.map + self.validate + self.upload + self.first_frame
+    }
+}
+
+/// Resident memory around a load (`None` where `/proc/self/status` cannot be read).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LoadMemory {
+    /// Resident memory just before the pack was opened (the GPU context exists): the baseline.
+    pub before_open: Option<MemorySample>,
+    /// After the frame was read back; its `peak` is the process's peak so far (`VmHWM`).
+    pub after_frame: Option<MemorySample>,
+}
+
+impl LoadMemory {
+    /// Peak resident memory of the process, in bytes.
+    pub fn peak(&self) -> Option<u64> {
+        self.after_frame.map(|s| s.peak)
+    }
+
+    /// Resident memory before the pack was opened, in bytes.
+    pub fn baseline(&self) -> Option<u64> {
+        self.before_open.map(|s| s.rss)
+    }
 }
 
 /// The result of one headless frame.
@@ -118,6 +150,9 @@ pub struct RenderReport {
     pub target_bytes: u64,
     pub uploaded_bytes: u64,
     pub load: LoadTimings,
+    /// Resident memory before the pack was opened and the peak (filled by
+    /// [`Headless::render`]; `before_open` is `None` for [`Headless::render_pack`]).
+    pub memory: LoadMemory,
     pub image: Image,
     /// What the scene's upload warned about.
     pub warnings: Vec<String>,
@@ -161,27 +196,93 @@ impl RenderReport {
 }
 
 impl RenderReport {
-    /// `player PACK --measure-load`: the load timings of the pack at `path`, as text.
+    /// `player PACK --measure-load`: the load timings and memory of the pack at `path`, as text.
     pub fn load_text(&self, path: &Path) -> String {
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         let l = self.load;
-        format!(
-            "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}, pipelines compiled on first use)\n",
+        let mut s = format!(
+            "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}; of which shader modules and pipelines {:.3} ms)\n  total            {:>9.3} ms\n",
             self.adapter,
             path.display(),
-            bytes as f64 / (1 << 20) as f64,
+            memory::mib(bytes),
             ms(l.map + l.validate),
             ms(l.map),
             ms(l.validate),
             ms(l.upload),
-            self.uploaded_bytes as f64 / (1 << 20) as f64,
+            memory::mib(self.uploaded_bytes),
             ms(l.first_frame),
             self.image.width,
             self.image.height,
             self.technique,
-        )
+            ms(l.pipelines),
+            ms(l.total()),
+        );
+        match (self.memory.baseline(), self.memory.peak()) {
+            (Some(base), Some(peak)) => {
+                s += &format!(
+                    "  peak RSS         {:>9.1} MiB (before the pack was opened {:.1} MiB; above that {:.1} MiB",
+                    memory::mib(peak),
+                    memory::mib(base),
+                    memory::mib(peak.saturating_sub(base)),
+                );
+                if bytes > 0 {
+                    s += &format!(
+                        " = {:.2}× the pack",
+                        peak.saturating_sub(base) as f64 / bytes as f64
+                    );
+                }
+                s += ")\n";
+            }
+            _ => s += "  peak RSS         unavailable (no /proc/self/status)\n",
+        }
+        s
     }
+
+    /// `player PACK --measure-load --json`: the same as [`load_text`](Self::load_text), as
+    /// one JSON object (times in milliseconds, sizes in bytes, `null` where unavailable).
+    pub fn load_json(&self, path: &Path) -> serde_json::Value {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        let l = self.load;
+        let (base, peak) = (self.memory.baseline(), self.memory.peak());
+        let ratio = match (base, peak) {
+            (Some(b), Some(p)) if bytes > 0 => Some(p.saturating_sub(b) as f64 / bytes as f64),
+            _ => None,
+        };
+        serde_json::json!({
+            "adapter": self.adapter,
+            "pack": path.display().to_string(),
+            "pack_bytes": bytes,
+            "renderer": self.technique.name(),
+            "width": self.image.width,
+            "height": self.image.height,
+            "map_ms": ms(l.map),
+            "validate_ms": ms(l.validate),
+            "upload_ms": ms(l.upload),
+            "uploaded_bytes": self.uploaded_bytes,
+            "first_frame_ms": ms(l.first_frame),
+            "pipelines_ms": ms(l.pipelines),
+            "frame_ms": ms(l.first_frame.saturating_sub(l.pipelines)),
+            "total_ms": ms(l.total()),
+            "baseline_rss_bytes": base,
+            "peak_rss_bytes": peak,
+            "rss_above_baseline_per_pack_byte": ratio,
+            "memory_before_open": self.memory.before_open.map(sample_json),
+            "memory_after_frame": self.memory.after_frame.map(sample_json),
+        })
+    }
+}
+
+/// A memory sample as JSON (bytes).
+fn sample_json(s: MemorySample) -> serde_json::Value {
+    serde_json::json!({
+        "rss": s.rss,
+        "peak": s.peak,
+        "anon": s.anon,
+        "file": s.file,
+        "shmem": s.shmem,
+    })
 }
 
 /// Copies a whole single-mip 2D texture to memory (blocking), rows tightly packed.
@@ -331,12 +432,16 @@ struct Rendered {
     image: Image,
     /// Pipelines compiled on first use, rendered and read back.
     time: Duration,
+    /// The part of `time` spent creating shader modules and pipelines.
+    pipelines: Duration,
 }
 
 impl Headless {
     /// A session on a headless context of its own.
     pub fn new() -> Result<Headless, PlayerError> {
-        Ok(Headless::with_context(GpuContext::headless()?))
+        let ctx = GpuContext::headless()?;
+        memory::trace("gpu context");
+        Ok(Headless::with_context(ctx))
     }
 
     /// A session on `ctx`.
@@ -354,7 +459,13 @@ impl Headless {
         path: &Path,
         options: &HeadlessOptions,
     ) -> Result<RenderReport, PlayerError> {
-        self.render_pack(&PackFile::open(path)?, options)
+        memory::trace("before open");
+        let before_open = memory::sample();
+        let pack = PackFile::open(path)?;
+        memory::trace("opened");
+        let mut report = self.render_pack(&pack, options)?;
+        report.memory.before_open = before_open;
+        Ok(report)
     }
 
     /// `player render`: renders one frame of `path` and writes it to `out` as a PNG.
@@ -391,8 +502,11 @@ impl Headless {
         let t0 = Instant::now();
         let mut scene = Scene::from_pack(pack.pack());
         scene.update(time);
+        memory::trace("scene read");
         let gpu = GpuScene::new(&self.ctx, pack.pack(), &scene);
+        memory::trace("uploads submitted");
         self.ctx.wait();
+        memory::trace("uploads finished");
         self.ctx.check_errors()?;
         Ok(Uploaded {
             scene,
@@ -416,6 +530,7 @@ impl Headless {
         let mut renderer = options
             .technique
             .build(ctx, &up.gpu, w, h, &options.settings);
+        memory::trace("renderer built");
         let frame = up
             .gpu
             .prepare(ctx, &up.scene, &view, w, h, options.time as f32);
@@ -431,13 +546,17 @@ impl Headless {
                 wait_for_timings: true,
             },
         )?;
+        memory::trace("frame rendered");
         let image = out.read(ctx)?;
+        let time = t1.elapsed();
+        memory::trace("frame read back");
         Ok(Rendered {
             renderer,
             counters: frame.counters,
             passes,
             image,
-            time: t1.elapsed(),
+            time,
+            pipelines: shaders.creation_time(),
         })
     }
 
@@ -467,6 +586,11 @@ impl Headless {
                 validate: pack.timings.validate,
                 upload: up.time,
                 first_frame: frame.time,
+                pipelines: frame.pipelines,
+            },
+            memory: LoadMemory {
+                before_open: None,
+                after_frame: memory::sample(),
             },
             image: frame.image,
             warnings: up.gpu.warnings.clone(),

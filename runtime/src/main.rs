@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
-//! player PACK --measure-load [--size WxH]    open + validate, upload, first frame, separately
+//! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
@@ -37,6 +37,9 @@ struct Cli {
     /// Print the load timings of PATH (a pack) instead of opening a window.
     #[arg(long)]
     measure_load: bool,
+    /// With --measure-load: print one JSON object instead of the text.
+    #[arg(long, requires = "measure_load")]
+    json: bool,
     /// Frame size for --measure-load.
     #[arg(long, default_value = "1280x720")]
     size: String,
@@ -141,7 +144,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let report = Headless::new()?.render(&pack, &options)?;
             print_fallbacks(&report);
-            print!("{}", report.load_text(&pack));
+            if cli.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report.load_json(&pack))?
+                );
+            } else {
+                print!("{}", report.load_text(&pack));
+            }
             Ok(())
         }
         None => {

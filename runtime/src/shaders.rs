@@ -28,9 +28,11 @@
 //! kinds present in the scene. A CPU-only test validates every variant of every program with
 //! naga.
 
+use std::cell::Cell;
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use crate::scene::{material_flags, LightKind};
 
@@ -366,6 +368,10 @@ pub struct ShaderLibrary {
     dir: Option<PathBuf>,
     modules: HashMap<ShaderKey, wgpu::ShaderModule>,
     generation: u64,
+    /// Time spent compiling modules ([`module`](Self::module)) and in [`timed`](Self::timed).
+    /// A `Cell`, so that pipeline creation can be timed while a module borrowed from the
+    /// library is in use.
+    creation: Cell<Duration>,
 }
 
 impl Default for ShaderLibrary {
@@ -387,6 +393,7 @@ impl ShaderLibrary {
             dir,
             modules: HashMap::new(),
             generation: 0,
+            creation: Cell::new(Duration::ZERO),
         };
         for (name, src) in EMBEDDED {
             lib.register(name, src);
@@ -427,13 +434,15 @@ impl ShaderLibrary {
         key: &ShaderKey,
     ) -> Result<&wgpu::ShaderModule, ShaderError> {
         if !self.modules.contains_key(key) {
-            let source = self.expand(key)?;
-            let name = key.to_string();
-            validate(&name, &source)?;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&name),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            });
+            let module = self.timed(|| {
+                let source = self.expand(key)?;
+                let name = key.to_string();
+                validate(&name, &source)?;
+                Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&name),
+                    source: wgpu::ShaderSource::Wgsl(source.into()),
+                }))
+            })?;
             self.modules.insert(key.clone(), module);
         }
         self.modules.get(key).ok_or_else(|| ShaderError::Missing {
@@ -468,6 +477,23 @@ impl ShaderLibrary {
     /// Incremented by every [`reload`](Self::reload).
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// Runs `f` (a `create_render_pipeline` of a renderer), adding its wall time to
+    /// [`creation_time`](Self::creation_time).
+    pub fn timed<T>(&self, f: impl FnOnce() -> T) -> T {
+        let start = Instant::now();
+        let out = f();
+        self.creation.set(self.creation.get() + start.elapsed());
+        out
+    }
+
+    /// Wall time spent so far creating shader modules (preprocessing, naga validation,
+    /// `create_shader_module`) and pipelines (the calls wrapped in [`timed`](Self::timed)).
+    /// Lavapipe compiles at pipeline creation, so this is most of a first frame's shader cost;
+    /// what a driver defers to the first draw is not in it.
+    pub fn creation_time(&self) -> Duration {
+        self.creation.get()
     }
 
     /// Number of compiled modules held.

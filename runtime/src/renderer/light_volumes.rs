@@ -468,43 +468,45 @@ impl LightVolumes {
             if self.plan.count_of(d) == 0 || self.pipelines.contains_key(&d) {
                 continue;
             }
-            let module = shaders.module(&ctx.device, &self.shader)?;
+            // A clone (a handle), so that `shaders.timed` can borrow the library below.
+            let module = &shaders.module(&ctx.device, &self.shader)?.clone();
             let (cull, compare) = d.cull_and_compare();
             let buffers = [Some(wgpu::VertexBufferLayout {
                 array_stride: 12,
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &VOLUME_ATTRIBUTES,
             })];
-            let p = ctx
-                .device
-                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(&format!("{} light pipeline {d:?}", self.label)),
-                    layout: Some(&self.layout),
-                    vertex: wgpu::VertexState {
-                        module,
-                        entry_point: Some(d.entry_point()),
-                        compilation_options: Default::default(),
-                        buffers: if d == VolumeDraw::FullScreen {
-                            &[]
-                        } else {
-                            &buffers
+            let p = shaders.timed(|| {
+                ctx.device
+                    .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                        label: Some(&format!("{} light pipeline {d:?}", self.label)),
+                        layout: Some(&self.layout),
+                        vertex: wgpu::VertexState {
+                            module,
+                            entry_point: Some(d.entry_point()),
+                            compilation_options: Default::default(),
+                            buffers: if d == VolumeDraw::FullScreen {
+                                &[]
+                            } else {
+                                &buffers
+                            },
                         },
-                    },
-                    primitive: wgpu::PrimitiveState {
-                        cull_mode: cull,
-                        ..wgpu::PrimitiveState::default()
-                    },
-                    depth_stencil: Some(super::passes::depth_state(false, compare)),
-                    multisample: wgpu::MultisampleState::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module,
-                        entry_point: Some("fs_light"),
-                        compilation_options: Default::default(),
-                        targets: &self.targets,
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                });
+                        primitive: wgpu::PrimitiveState {
+                            cull_mode: cull,
+                            ..wgpu::PrimitiveState::default()
+                        },
+                        depth_stencil: Some(super::passes::depth_state(false, compare)),
+                        multisample: wgpu::MultisampleState::default(),
+                        fragment: Some(wgpu::FragmentState {
+                            module,
+                            entry_point: Some("fs_light"),
+                            compilation_options: Default::default(),
+                            targets: &self.targets,
+                        }),
+                        multiview_mask: None,
+                        cache: None,
+                    })
+            });
             self.pipelines.insert(d, p);
         }
         Ok(())

@@ -298,7 +298,8 @@ impl SurfacePass {
                 continue;
             }
             let shader = Self::shader_key_of(self.file, &self.defines, key.variant);
-            let module = shaders.module(&ctx.device, &shader)?;
+            // A clone (a handle), so that `shaders.timed` can borrow the library below.
+            let module = &shaders.module(&ctx.device, &shader)?.clone();
             let buffers: Vec<Option<wgpu::VertexBufferLayout<'_>>> =
                 vertex_layouts(key.variant).into_iter().map(Some).collect();
             let mut targets = self.targets.clone();
@@ -312,29 +313,30 @@ impl SurfacePass {
                     depth.depth_write_enabled = Some(false);
                 }
             }
-            let pipeline = ctx
-                .device
-                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(&format!("{} pipeline {key:?}", self.label)),
-                    layout: Some(&self.layout),
-                    vertex: wgpu::VertexState {
-                        module,
-                        entry_point: Some("vs_main"),
-                        compilation_options: Default::default(),
-                        buffers: &buffers,
-                    },
-                    primitive: key.primitive(),
-                    depth_stencil: Some(depth),
-                    multisample: wgpu::MultisampleState::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module,
-                        entry_point: Some("fs_main"),
-                        compilation_options: Default::default(),
-                        targets: &targets,
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                });
+            let pipeline = shaders.timed(|| {
+                ctx.device
+                    .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                        label: Some(&format!("{} pipeline {key:?}", self.label)),
+                        layout: Some(&self.layout),
+                        vertex: wgpu::VertexState {
+                            module,
+                            entry_point: Some("vs_main"),
+                            compilation_options: Default::default(),
+                            buffers: &buffers,
+                        },
+                        primitive: key.primitive(),
+                        depth_stencil: Some(depth),
+                        multisample: wgpu::MultisampleState::default(),
+                        fragment: Some(wgpu::FragmentState {
+                            module,
+                            entry_point: Some("fs_main"),
+                            compilation_options: Default::default(),
+                            targets: &targets,
+                        }),
+                        multiview_mask: None,
+                        cache: None,
+                    })
+            });
             self.pipelines.insert(key, pipeline);
         }
         Ok(())
