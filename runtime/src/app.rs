@@ -121,7 +121,7 @@ struct App {
 fn load(ctx: &GpuContext, path: &std::path::Path) -> Result<Loaded, String> {
     let file = PackFile::open(path).map_err(|e| e.to_string())?;
     let scene = Scene::from_pack(file.pack());
-    let gpu = GpuScene::new(ctx, file.pack(), &scene);
+    let gpu = GpuScene::from_file(ctx, &file, &scene);
     eprintln!(
         "opened {} in {:.1} ms (map {:.1} ms, validate {:.1} ms)",
         path.display(),

@@ -15,6 +15,10 @@
 //! | `FLOAT32_BLENDABLE` | `rgba32f` light buffers (deferred/inferred lighting) | `rgba16f`, with a warning |
 //! | `RG11B10UFLOAT_RENDERABLE` | `rg11b10f` light buffers | `rgba16f`, with a warning |
 //!
+//! On a CPU or integrated adapter `MAPPABLE_PRIMARY_BUFFERS` is also requested (when offered),
+//! so that the pack's vertex and index data are written into the buffers' own memory without a
+//! staging copy (see [`crate::pack`]); it is not an optional feature the report lists.
+//!
 //! Validation errors of wgpu are not panics here: they are collected ([`GpuContext::take_errors`])
 //! and turned into errors by the caller.
 
@@ -220,6 +224,17 @@ impl GpuContext {
         }
         if !features.contains(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS) {
             features.remove(wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES);
+        }
+        // Where the device's memory is the host's, a mappable vertex or index buffer costs
+        // nothing, and the pack's bulk data is written into the buffers' own memory instead
+        // of through a staging copy (`pack::buffer_from_bytes`). Not on discrete GPUs, whose
+        // host-visible memory is slower for the GPU to read.
+        if matches!(
+            info.device_type,
+            wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu
+        ) && available.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS)
+        {
+            features |= wgpu::Features::MAPPABLE_PRIMARY_BUFFERS;
         }
         let limits = adapter.limits();
         let required_limits = wgpu::Limits {

@@ -503,7 +503,7 @@ impl Headless {
         let mut scene = Scene::from_pack(pack.pack());
         scene.update(time);
         memory::trace("scene read");
-        let gpu = GpuScene::new(&self.ctx, pack.pack(), &scene);
+        let gpu = GpuScene::from_file(&self.ctx, pack, &scene);
         memory::trace("uploads submitted");
         self.ctx.wait();
         memory::trace("uploads finished");

@@ -15,7 +15,14 @@
 //!    pack's word.
 //! 4. **upload** ([`upload_mesh`], [`upload_texture`]): vertex streams, indices and texture mips
 //!    go from the map to wgpu (`ArchivedBlob::as_bytes`, borrowed from the mapped pages) with no
-//!    intermediate `Vec`; wgpu's own staging copy is the only one.
+//!    intermediate `Vec`. A buffer is created mapped and filled in [`UPLOAD_CHUNK`] pieces; on an
+//!    adapter whose memory is the host's (a CPU driver such as lavapipe, an integrated GPU) the
+//!    context requests `MAPPABLE_PRIMARY_BUFFERS` and the pieces are written into the buffer's
+//!    own memory, with no staging copy at all; elsewhere wgpu stages them. Texture mips go
+//!    through `queue.write_texture` (wgpu's staging, the one copy a tiled texture needs).
+//!    When the upload is given the [`PackFile`], every piece's pages are released from this
+//!    process after the copy ([`PackFile::release`]), so the map's resident share stays at a
+//!    chunk instead of growing to the pack's size.
 //!
 //! What the validation does not cover: the *values* inside index buffers are not compared with
 //! the vertex count (that would read the bulk data). wgpu runs Vulkan with robust buffer access,
@@ -29,7 +36,9 @@ use shadelab_format::{
     self as format, check_references, ArchivedBlob, ArchivedIndexFormat, ArchivedMesh,
     ArchivedPack, ArchivedTexture, ArchivedTextureFormat,
 };
-use wgpu::util::DeviceExt;
+
+/// The piece of a blob copied (and whose mapped pages are released) at a time during upload.
+pub const UPLOAD_CHUNK: usize = 4 << 20;
 
 /// Why a pack could not be opened. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -148,6 +157,51 @@ impl PackFile {
     pub fn bytes(&self) -> &[u8] {
         &self.map
     }
+
+    /// Releases the pages under `bytes` (a part of this map; anything else is ignored) from
+    /// this process's resident memory, once they have been copied to the GPU: an
+    /// `madvise(MADV_DONTNEED)` of the whole pages they touch. The file's pages stay in the
+    /// page cache, and a later read of them faults them back in unchanged, so borrows of the
+    /// map stay valid. A no-op where `madvise` does not exist; a failure is ignored (the pages
+    /// simply stay resident).
+    pub fn release(&self, bytes: &[u8]) {
+        #[cfg(unix)]
+        {
+            let base = self.map.as_ptr() as usize;
+            let start = bytes.as_ptr() as usize;
+            let Some(offset) = start.checked_sub(base) else {
+                return;
+            };
+            let end = offset.saturating_add(bytes.len()).min(self.map.len());
+            if offset >= end {
+                return;
+            }
+            // The map starts on a page boundary; round outwards to whole pages.
+            let page = page_size();
+            let first = offset - offset % page;
+            let len = (end - first).min(self.map.len() - first);
+            // SAFETY: the range lies inside this map. The map is a read-only shared mapping of
+            // a file that is never modified in place (see `open`): MADV_DONTNEED only drops
+            // this process's page-table entries, and the next access of those addresses
+            // reads the same bytes back from the page cache. It never zero-fills, which it
+            // would only do for private anonymous or written private pages, and this map has
+            // neither. So every `&[u8]` borrowed from the map keeps its contents.
+            let _ = unsafe {
+                self.map
+                    .unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, first, len)
+            };
+        }
+        #[cfg(not(unix))]
+        let _ = bytes;
+    }
+}
+
+/// The page size the release rounds to. 4 KiB is the base page of every target shadelab is
+/// built for; on a kernel with larger pages a 4 KiB-aligned start may be refused (`EINVAL`),
+/// and those pages simply stay resident.
+#[cfg(unix)]
+fn page_size() -> usize {
+    4096
 }
 
 /// A mesh's vertex streams and indices on the GPU. Streams stay separate, as in the pack.
@@ -165,25 +219,70 @@ pub struct GpuMesh {
     pub bytes: u64,
 }
 
+/// A GPU buffer holding `bytes` (padded to a whole word), filled while mapped at creation in
+/// [`UPLOAD_CHUNK`] pieces straight from the map. With `MAPPABLE_PRIMARY_BUFFERS` (requested on
+/// adapters whose memory is the host's) the buffer itself is mapped and there is no staging
+/// copy; otherwise wgpu stages it, as `create_buffer_init` would. Each piece's pages are
+/// released after the copy when `file` is the map they came from.
+pub fn buffer_from_bytes(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: &[u8],
+    usage: wgpu::BufferUsages,
+    file: Option<&PackFile>,
+) -> wgpu::Buffer {
+    let direct = device
+        .features()
+        .contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS);
+    let size = (bytes.len() as u64)
+        .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT)
+        .max(wgpu::COPY_BUFFER_ALIGNMENT);
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: if direct {
+            usage | wgpu::BufferUsages::MAP_WRITE
+        } else {
+            usage
+        },
+        mapped_at_creation: true,
+    });
+    // Chunk offsets are multiples of UPLOAD_CHUNK (so of wgpu::MAP_ALIGNMENT); each view is
+    // rounded up to a whole word, inside the padded buffer.
+    for (i, piece) in bytes.chunks(UPLOAD_CHUNK).enumerate() {
+        let offset = (i * UPLOAD_CHUNK) as u64;
+        let len = (piece.len() as u64).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        // Cannot fail: the range is inside the buffer, aligned, and no other view exists.
+        if let Ok(mut view) = buffer.get_mapped_range_mut(offset..offset + len) {
+            view.slice(..piece.len()).copy_from_slice(piece);
+        }
+        if let Some(f) = file {
+            f.release(piece);
+        }
+    }
+    buffer.unmap();
+    buffer
+}
+
 fn buffer_from_blob(
     device: &wgpu::Device,
     label: &str,
     blob: &ArchivedBlob,
     usage: wgpu::BufferUsages,
+    file: Option<&PackFile>,
 ) -> wgpu::Buffer {
-    // `as_bytes` borrows the mapped pages; `create_buffer_init` copies them once into the
-    // buffer's mapped-at-creation memory (and pads the size to COPY_BUFFER_ALIGNMENT; blobs are
-    // whole words already).
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: blob.as_bytes(),
-        usage,
-    })
+    // `as_bytes` borrows the mapped pages.
+    buffer_from_bytes(device, label, blob.as_bytes(), usage, file)
 }
 
 /// Uploads a mesh straight from the map. `None` for a mesh with nothing to draw (no vertices
-/// or no indices).
-pub fn upload_mesh(device: &wgpu::Device, index: usize, mesh: &ArchivedMesh) -> Option<GpuMesh> {
+/// or no indices). With `file` (the map `mesh` lies in), the pages copied are released.
+pub fn upload_mesh(
+    device: &wgpu::Device,
+    index: usize,
+    mesh: &ArchivedMesh,
+    file: Option<&PackFile>,
+) -> Option<GpuMesh> {
     let vertex_count = mesh.vertex_count.to_native();
     let index_count = mesh.index_count.to_native();
     if vertex_count == 0 || index_count == 0 {
@@ -191,22 +290,14 @@ pub fn upload_mesh(device: &wgpu::Device, index: usize, mesh: &ArchivedMesh) -> 
     }
     let vertex = wgpu::BufferUsages::VERTEX;
     let label = |stream: &str| format!("pack mesh {index} {stream}");
-    let positions = buffer_from_blob(device, &label("positions"), &mesh.positions, vertex);
-    let normals = buffer_from_blob(device, &label("normals"), &mesh.normals, vertex);
-    let tangents = mesh
-        .tangents
-        .as_ref()
-        .map(|b| buffer_from_blob(device, &label("tangents"), b, vertex));
-    let uvs = mesh
-        .uvs
-        .as_ref()
-        .map(|b| buffer_from_blob(device, &label("uvs"), b, vertex));
-    let indices = buffer_from_blob(
-        device,
-        &label("indices"),
-        &mesh.indices,
-        wgpu::BufferUsages::INDEX,
-    );
+    let blob = |stream: &str, b: &ArchivedBlob, usage| {
+        buffer_from_blob(device, &label(stream), b, usage, file)
+    };
+    let positions = blob("positions", &mesh.positions, vertex);
+    let normals = blob("normals", &mesh.normals, vertex);
+    let tangents = mesh.tangents.as_ref().map(|b| blob("tangents", b, vertex));
+    let uvs = mesh.uvs.as_ref().map(|b| blob("uvs", b, vertex));
+    let indices = blob("indices", &mesh.indices, wgpu::BufferUsages::INDEX);
     let bytes = [
         Some(&mesh.positions),
         Some(&mesh.normals),
@@ -274,14 +365,16 @@ pub struct GpuTexture {
     pub bytes: u64,
 }
 
-/// Uploads every mip of a texture straight from the map with `queue.write_texture`. Refuses
-/// BC textures when `bc_supported` is false, and sizes the adapter cannot hold.
+/// Uploads every mip of a texture straight from the map with `queue.write_texture` (which
+/// copies into wgpu's staging at once; with `file`, the mip's mapped pages are released right
+/// after). Refuses BC textures when `bc_supported` is false, and sizes the adapter cannot hold.
 pub fn upload_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     index: usize,
     tex: &ArchivedTexture,
     bc_supported: bool,
+    file: Option<&PackFile>,
 ) -> Result<GpuTexture, TextureRefusal> {
     let (width, height) = (tex.width.to_native(), tex.height.to_native());
     let name = tex.name.as_str().to_string();
@@ -368,6 +461,9 @@ pub fn upload_texture(
                 }
             },
         );
+        if let Some(f) = file {
+            f.release(data);
+        }
     }
     let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
     Ok(GpuTexture {

@@ -32,7 +32,7 @@ use shadelab_format::ArchivedPack;
 use crate::camera::View;
 use crate::cull::{Counters, Frustum};
 use crate::gpu::GpuContext;
-use crate::pack::{self, GpuMesh, GpuTexture};
+use crate::pack::{self, GpuMesh, GpuTexture, PackFile};
 use crate::scene::{GpuLight, GpuMaterial, LightKind, Scene, SceneInstance, SceneMesh, WorldLight};
 use crate::shaders::{SurfaceVariant, DRAW_NEGATIVE_DETERMINANT};
 
@@ -327,17 +327,34 @@ fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// Texture bytes written to wgpu's staging before the upload submits them (see
+/// `upload_textures`).
+const STAGING_FLUSH: u64 = 32 << 20;
+
 /// Step 2 of [`GpuScene::new`]: the pack's textures, a magenta placeholder (and a printed
 /// warning) for each one the adapter refuses.
 fn upload_textures(
     ctx: &GpuContext,
     pack: &ArchivedPack,
+    file: Option<&PackFile>,
     warnings: &mut Vec<String>,
 ) -> Vec<GpuTexture> {
     let mut textures = Vec::with_capacity(pack.textures.len());
+    let mut staged = 0;
     for (i, t) in pack.textures.iter().enumerate() {
-        match pack::upload_texture(&ctx.device, &ctx.queue, i, t, ctx.caps.bc()) {
-            Ok(t) => textures.push(t),
+        // `write_texture` stages every mip until the next submission; submitting every
+        // STAGING_FLUSH bytes lets wgpu free the staging of what the GPU has copied, so the
+        // staging never holds more than about that much.
+        if staged > STAGING_FLUSH {
+            ctx.queue.submit([]);
+            ctx.wait();
+            staged = 0;
+        }
+        match pack::upload_texture(&ctx.device, &ctx.queue, i, t, ctx.caps.bc(), file) {
+            Ok(t) => {
+                staged += t.bytes;
+                textures.push(t);
+            }
             Err(e) => {
                 let msg = format!("{e}: drawn with a magenta placeholder");
                 eprintln!("warning: {msg}");
@@ -627,16 +644,34 @@ impl GpuScene {
     /// 4. a warning for each material whose textures need streams its mesh lacks;
     /// 5. a group 1 per material (and one of placeholders for passes that bind none);
     /// 6. the material buffer and the growable per-frame buffers, and group 0 over them.
+    ///
+    /// Ends by submitting the upload (no command buffer: wgpu's pending copies), so that a
+    /// caller that waits for the GPU has the scene on it and wgpu's staging freed.
     pub fn new(ctx: &GpuContext, pack: &ArchivedPack, scene: &Scene) -> GpuScene {
+        Self::upload(ctx, pack, None, scene)
+    }
+
+    /// [`new`](Self::new) for the pack of `file`, releasing the mapped pages of every blob
+    /// from this process once they are copied ([`PackFile::release`]): what the player does.
+    pub fn from_file(ctx: &GpuContext, file: &PackFile, scene: &Scene) -> GpuScene {
+        Self::upload(ctx, file.pack(), Some(file), scene)
+    }
+
+    fn upload(
+        ctx: &GpuContext,
+        pack: &ArchivedPack,
+        file: Option<&PackFile>,
+        scene: &Scene,
+    ) -> GpuScene {
         let device = &ctx.device;
         let mut warnings = Vec::new();
         let meshes: Vec<Option<GpuMesh>> = pack
             .meshes
             .iter()
             .enumerate()
-            .map(|(i, m)| pack::upload_mesh(device, i, m))
+            .map(|(i, m)| pack::upload_mesh(device, i, m, file))
             .collect();
-        let textures = upload_textures(ctx, pack, &mut warnings);
+        let textures = upload_textures(ctx, pack, file, &mut warnings);
         let uploaded_bytes = meshes.iter().flatten().map(|m| m.bytes).sum::<u64>()
             + textures.iter().map(|t| t.bytes).sum::<u64>();
         let frame_layout = frame_layout(device);
@@ -665,6 +700,7 @@ impl GpuScene {
             &light_indices.buffer,
             &material_buffer,
         );
+        ctx.queue.submit([]);
         GpuScene {
             meshes,
             textures,
