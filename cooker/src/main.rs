@@ -1,6 +1,7 @@
 //! The `cooker` command line: `cooker build` (the [`shadelab_cooker::build`] driver) and
 //! `cooker inspect` ([`shadelab_cooker::inspect`]).
 
+use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
@@ -49,6 +50,10 @@ struct BuildArgs {
     /// Print the per-phase timing table at the end.
     #[arg(long)]
     timings: bool,
+    /// Also write the per-phase timings as JSON to FILE (every phase, in ms, and the wall
+    /// time of the build).
+    #[arg(long, value_name = "FILE")]
+    timings_json: Option<PathBuf>,
     /// Explain each decision in detail (keys, and which inputs changed).
     #[arg(long)]
     why: bool,
@@ -179,6 +184,11 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     ));
     if args.timings {
         out(&report.timings.table());
+    }
+    if let Some(path) = &args.timings_json {
+        let json = report.timings.json(start.elapsed());
+        std::fs::write(path, format!("{}\n", serde_json::to_string_pretty(&json)?))
+            .with_context(|| format!("{}: cannot write the timings", path.display()))?;
     }
     Ok(if report.success() {
         ExitCode::SUCCESS

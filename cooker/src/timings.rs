@@ -83,6 +83,31 @@ impl Timings {
         m.iter().map(|(s, (d, n))| (s.name(), *d, *n)).collect()
     }
 
+    /// The timings as JSON (`cooker build --timings-json`): every stage in pipeline order,
+    /// those that did not run with 0 ms and count 0, and `wall_ms`, the build's wall time.
+    ///
+    /// ```json
+    /// {"wall_ms": 12.5, "phase_sum_ms": 11.9,
+    ///  "phases": [{"phase": "hash", "ms": 0.4, "count": 1}, ...]}
+    /// ```
+    pub fn json(&self, wall: Duration) -> serde_json::Value {
+        let m = self.phases.lock().unwrap();
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let phases: Vec<serde_json::Value> = Stage::ALL
+            .iter()
+            .map(|s| {
+                let (d, n) = m.get(s).copied().unwrap_or_default();
+                serde_json::json!({"phase": s.name(), "ms": ms(d), "count": n})
+            })
+            .collect();
+        let sum: Duration = m.values().map(|(d, _)| *d).sum();
+        serde_json::json!({
+            "wall_ms": ms(wall),
+            "phase_sum_ms": ms(sum),
+            "phases": phases,
+        })
+    }
+
     /// The table as text.
     pub fn table(&self) -> String {
         let mut out = format!("{:<14} {:>12} {:>8}\n", "phase", "time (ms)", "count");

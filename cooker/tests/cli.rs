@@ -340,3 +340,47 @@ fn timings_table_lists_the_phases() {
         "--quiet hides the per-scene lines:\n{log}"
     );
 }
+
+#[test]
+fn timings_json_lists_every_phase_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = write(
+        &dir.path().join("s.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    let json = dir.path().join("timings.json");
+    let o = build(
+        &[&scene],
+        &dir.path().join("out"),
+        &["--timings-json", &json.display().to_string(), "--quiet"],
+        true,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let names: Vec<&str> = v["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["phase"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "hash",
+            "parse",
+            "lower",
+            "consolidate",
+            "textures",
+            "encode",
+            "write"
+        ]
+    );
+    for p in v["phases"].as_array().unwrap() {
+        let ms = p["ms"].as_f64().unwrap();
+        assert!(ms.is_finite() && ms >= 0.0, "{p}");
+        assert_eq!(p["count"].as_u64(), Some(1), "{p}");
+    }
+    let wall = v["wall_ms"].as_f64().unwrap();
+    assert!(wall.is_finite() && wall > 0.0);
+    assert!(v["phase_sum_ms"].as_f64().unwrap().is_finite());
+}
