@@ -25,6 +25,7 @@
 //! | [`shaders`] | WGSL sources, `#include`/`#ifdef`, variants, naga validation, module cache |
 //! | [`renderer`] | `Renderer` trait, `Technique` table, GPU scene, shared passes, settings, the techniques |
 //! | [`headless`] | the headless session: `player render`, `--measure-load`, the `shadelab` shots |
+//! | [`load_table`] | `player load`: cold cook and load of each scene in a child process, the per-scene table, `load.csv`, `load.json` |
 //! | [`memory`] | resident memory from `/proc/self/status`: the peak and baseline of `--measure-load`, `SHADELAB_MEMTRACE` |
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
 //! | [`app`] | the winit window |
@@ -38,6 +39,7 @@ pub mod cull;
 pub mod gpu;
 pub mod headless;
 pub mod image;
+pub mod load_table;
 pub mod memory;
 pub mod pack;
 pub mod renderer;

@@ -4,6 +4,7 @@
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
 //! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
+//! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
 //! [--light-buffers FORMAT]
@@ -71,6 +72,9 @@ enum Cmd {
         #[command(flatten)]
         settings: SettingsArgs,
     },
+    /// Cook each scene cold and measure its load in a fresh process: one table per scene
+    /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
+    Load(shadelab_runtime::load_table::LoadArgs),
 }
 
 /// "forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
@@ -130,6 +134,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
+        Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
         None if cli.measure_load => {
             let pack = cli
                 .path

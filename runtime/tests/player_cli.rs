@@ -142,6 +142,150 @@ fn measure_load_reports_the_three_steps() {
     }
 }
 
+fn positive(v: &serde_json::Value, key: &str) -> f64 {
+    let x = v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing or not a number in {v}"));
+    assert!(x.is_finite() && x > 0.0, "{key} = {x} in {v}");
+    x
+}
+
+#[test]
+fn measure_load_json_has_the_timings_and_the_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg(&pack)
+        .args(["--measure-load", "--json", "--size", "64x36"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "map_ms",
+        "validate_ms",
+        "upload_ms",
+        "pipelines_ms",
+        "first_frame_ms",
+        "total_ms",
+        "pack_bytes",
+    ] {
+        positive(&v, key);
+    }
+    let frame = v["frame_ms"].as_f64().unwrap();
+    assert!(frame.is_finite() && frame >= 0.0);
+    assert_eq!(v["renderer"], "forward");
+    assert_eq!(
+        (v["width"].as_u64(), v["height"].as_u64()),
+        (Some(64), Some(36))
+    );
+    assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+    if cfg!(target_os = "linux") {
+        let peak = positive(&v, "peak_rss_bytes");
+        let base = positive(&v, "baseline_rss_bytes");
+        assert!(peak >= base, "{v}");
+        positive(&v, "rss_above_baseline_per_pack_byte");
+        positive(&v["memory_after_frame"], "peak");
+    }
+}
+
+#[test]
+fn load_cooks_measures_and_writes_the_table_csv_and_json() {
+    // The player finds the cooker beside itself; `cargo test --workspace` builds it, a
+    // `cargo test -p shadelab-runtime` alone may not have.
+    let cooker =
+        Path::new(PLAYER).with_file_name(format!("cooker{}", std::env::consts::EXE_SUFFIX));
+    if !cooker.is_file() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "{} is missing; CI builds the workspace",
+            cooker.display()
+        );
+        eprintln!(
+            "skipped: no {} (cargo build --release -p shadelab-cooker)",
+            cooker.display()
+        );
+        return;
+    }
+    let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/light_sweep.dae");
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("bench");
+    let o = Command::new(PLAYER)
+        .arg("load")
+        .arg(&dae)
+        .arg(&pack)
+        .args(["--size", "64x36", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for needle in [
+        "scene light_sweep",
+        "scene analytic",
+        "consolidate",
+        "pipeline creation",
+        "peak RSS",
+        "pack given directly",
+    ] {
+        assert!(stdout.contains(needle), "missing {needle:?} in:\n{stdout}");
+    }
+    // CSV: the header and one row per scene (one technique), as many fields as the header.
+    let csv = std::fs::read_to_string(out.join("load.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3, "{csv}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    for col in [
+        "scene",
+        "cook_hash_ms",
+        "cook_write_ms",
+        "cook_total_ms",
+        "map_ms",
+        "upload_ms",
+        "pipelines_ms",
+        "load_total_ms",
+        "peak_rss_bytes",
+        "baseline_rss_bytes",
+        "rss_above_baseline_per_pack_byte",
+    ] {
+        assert!(header.contains(&col), "{col} missing from {}", lines[0]);
+    }
+    assert!(lines[1].starts_with("light_sweep,") && lines[2].starts_with("analytic,"));
+    // JSON: the cooked scene has every phase and a positive total; the pack has no cook.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("load.json")).unwrap()).unwrap();
+    let scenes = v["scenes"].as_array().unwrap();
+    assert_eq!(scenes.len(), 2);
+    let cook = &scenes[0]["cook"];
+    for phase in [
+        "hash",
+        "parse",
+        "lower",
+        "consolidate",
+        "textures",
+        "encode",
+        "write",
+    ] {
+        let ms = cook[format!("{phase}_ms")].as_f64().unwrap();
+        assert!(ms.is_finite() && ms >= 0.0, "{phase}: {cook}");
+    }
+    positive(cook, "total_ms");
+    assert!(scenes[1]["cook"].is_null() && scenes[1]["note"].is_string());
+    for s in scenes {
+        let load = &s["loads"][0];
+        positive(load, "total_ms");
+        if cfg!(target_os = "linux") {
+            positive(load, "peak_rss_bytes");
+            positive(load, "baseline_rss_bytes");
+        }
+    }
+}
+
 /// Kills a child process when dropped (also when the test panics).
 struct Killed(Child);
 
