@@ -2,11 +2,12 @@
 //!
 //! ```text
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
-//! player PACK --measure-load [--size WxH]    open + validate, upload, first frame, separately
+//! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
 //! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
 //! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
 //!              [--size WxH] [--frames N] [--warmup N] [--camera N] [--jitter] [--animate]
 //!              [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
+//! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
 //! [--light-buffers FORMAT]
@@ -41,6 +42,9 @@ struct Cli {
     /// Print the load timings of PATH (a pack) instead of opening a window.
     #[arg(long)]
     measure_load: bool,
+    /// With --measure-load: print one JSON object instead of the text.
+    #[arg(long, requires = "measure_load")]
+    json: bool,
     /// Frame size for --measure-load.
     #[arg(long, default_value = "1280x720")]
     size: String,
@@ -75,6 +79,9 @@ enum Cmd {
         #[command(flatten)]
         settings: SettingsArgs,
     },
+    /// Cook each scene cold and measure its load in a fresh process: one table per scene
+    /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
+    Load(shadelab_runtime::load_table::LoadArgs),
 }
 
 // One value each (a list in one argument): clap's derive would read a `Vec` field as many.
@@ -266,6 +273,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
+        Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
         None if cli.measure_load => {
             let pack = cli
                 .path
@@ -280,7 +288,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let report = Headless::new()?.render(&pack, &options)?;
             print_fallbacks(&report);
-            print!("{}", report.load_text(&pack));
+            if cli.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report.load_json(&pack))?
+                );
+            } else {
+                print!("{}", report.load_text(&pack));
+            }
             Ok(())
         }
         None => {

@@ -28,9 +28,11 @@
 //! kinds present in the scene. A CPU-only test validates every variant of every program with
 //! naga.
 
+use std::cell::Cell;
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use crate::scene::{material_flags, LightKind};
 
@@ -366,8 +368,10 @@ pub struct ShaderLibrary {
     dir: Option<PathBuf>,
     modules: HashMap<ShaderKey, wgpu::ShaderModule>,
     generation: u64,
-    /// Time spent validating and creating modules and creating pipelines from them.
-    creation: std::cell::Cell<std::time::Duration>,
+    /// Time spent compiling modules ([`module`](Self::module)) and in [`timed`](Self::timed).
+    /// A `Cell`, so that pipeline creation can be timed while a module borrowed from the
+    /// library is in use.
+    creation: Cell<Duration>,
 }
 
 impl Default for ShaderLibrary {
@@ -389,7 +393,7 @@ impl ShaderLibrary {
             dir,
             modules: HashMap::new(),
             generation: 0,
-            creation: Default::default(),
+            creation: Cell::new(Duration::ZERO),
         };
         for (name, src) in EMBEDDED {
             lib.register(name, src);
@@ -430,16 +434,16 @@ impl ShaderLibrary {
         key: &ShaderKey,
     ) -> Result<&wgpu::ShaderModule, ShaderError> {
         if !self.modules.contains_key(key) {
-            let t0 = std::time::Instant::now();
-            let source = self.expand(key)?;
-            let name = key.to_string();
-            validate(&name, &source)?;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&name),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            });
+            let module = self.timed(|| {
+                let source = self.expand(key)?;
+                let name = key.to_string();
+                validate(&name, &source)?;
+                Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&name),
+                    source: wgpu::ShaderSource::Wgsl(source.into()),
+                }))
+            })?;
             self.modules.insert(key.clone(), module);
-            self.record_creation(t0.elapsed());
         }
         self.modules.get(key).ok_or_else(|| ShaderError::Missing {
             file: key.file.to_string(),
@@ -475,14 +479,20 @@ impl ShaderLibrary {
         self.generation
     }
 
-    /// Adds pipeline creation time (the renderers call it around `create_render_pipeline`).
-    pub fn record_creation(&self, time: std::time::Duration) {
-        self.creation.set(self.creation.get() + time);
+    /// Runs `f` (a `create_render_pipeline` of a renderer), adding its wall time to
+    /// [`creation_time`](Self::creation_time).
+    pub fn timed<T>(&self, f: impl FnOnce() -> T) -> T {
+        let start = Instant::now();
+        let out = f();
+        self.creation.set(self.creation.get() + start.elapsed());
+        out
     }
 
-    /// Total time spent creating shader modules (naga validation included) and pipelines
-    /// with this library: the CPU side of compiling, timed apart from frames.
-    pub fn creation_time(&self) -> std::time::Duration {
+    /// Wall time spent so far creating shader modules (preprocessing, naga validation,
+    /// `create_shader_module`) and pipelines (the calls wrapped in [`timed`](Self::timed)).
+    /// Lavapipe compiles at pipeline creation, so this is most of a first frame's shader cost;
+    /// what a driver defers to the first draw is not in it.
+    pub fn creation_time(&self) -> Duration {
         self.creation.get()
     }
 
