@@ -188,6 +188,7 @@ impl BenchArgs {
             compare: self.compare,
             charts: bench::charts::ChartOptions {
                 bar_lights: self.bar_lights,
+                ..bench::charts::ChartOptions::default()
             },
             progress: true,
         })

@@ -19,6 +19,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::charts::file_stem;
 use super::results::{AccuracyRow, BenchReport, Context, Row};
 use super::run::BenchError;
 
@@ -98,25 +99,6 @@ fn num(v: f64) -> String {
 
 fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
-}
-
-/// A name usable in a file name: `[A-Za-z0-9._-]` kept, anything else `_`.
-pub fn file_stem(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "scene".into()
-    } else {
-        s
-    }
 }
 
 /// Pass names of `rows` in first-seen order.

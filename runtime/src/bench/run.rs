@@ -267,13 +267,22 @@ impl SceneRun {
         let gpu = GpuScene::new(ctx, pack.pack(), &scene);
         ctx.wait();
         ctx.check_errors().map_err(PlayerError::from)?;
-        let name = if scene.name.is_empty() {
-            path.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        } else {
-            scene.name.clone()
-        };
+        // The source's file stem (`boxfield` for boxfield.dae), else the pack's without its
+        // cache key.
+        let name = Path::new(&scene.name)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| {
+                let stem = path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                match stem.rsplit_once('-') {
+                    Some((s, key)) if key.chars().all(|c| c.is_ascii_hexdigit()) => s.to_string(),
+                    _ => stem,
+                }
+            });
         Ok(SceneRun {
             name,
             own_lights: scene.lights.clone(),
