@@ -6,7 +6,11 @@
 //!    switch scene, F7 next camera, Esc quits).
 //! 3. Without one (or with `--headless`), renders every scene with every technique from scene
 //!    camera 0 into `shots/<scene>-<technique>.png`, prints a table of GPU pass timings and
-//!    counters, and writes it as `shots/timings.csv`.
+//!    counters, and writes it as `shots/timings.csv`;
+//! 4. then runs the comparison in short: `player bench --quick` over the same scenes (1, 16
+//!    and 64 generated lights, 320 × 180, steady state), printing its table and writing its
+//!    CSV, JSON and charts into `shots/` beside the images (`--no-bench` skips it; `player
+//!    bench` runs the full one).
 //!
 //! The deferred techniques take the player's precision options (`--inferred-scale`,
 //! `--gbuffer-normals`, `--light-buffers`) in both modes.
@@ -18,9 +22,11 @@ use std::process::ExitCode;
 use anyhow::{Context as _, Result};
 use clap::Parser;
 use shadelab_cooker::build::{SceneReport, Status};
+use shadelab_runtime::bench::{self, BenchOptions, BenchScene};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::{GBufferSettings, Technique};
+use shadelab_runtime::GpuContext;
 
 #[derive(Parser)]
 #[command(
@@ -43,6 +49,9 @@ struct Cli {
     /// Folder for cooked packs.
     #[arg(long, default_value = "cache")]
     cache: PathBuf,
+    /// Skip the short light sweep after the headless renders.
+    #[arg(long)]
+    no_bench: bool,
     #[command(flatten)]
     settings: SettingsArgs,
 }
@@ -59,7 +68,8 @@ fn main() -> ExitCode {
 
 /// The three steps of the crate doc; fails (after showing what cooked) when a scene failed.
 fn run(cli: Cli) -> Result<ExitCode> {
-    let (packs, failed) = cook(&cli)?;
+    let (scenes, failed) = cook(&cli)?;
+    let packs: Vec<PathBuf> = scenes.iter().map(|s| s.pack.clone()).collect();
     let settings = cli.settings.settings();
     if !cli.headless && shadelab_runtime::app::has_display() {
         shadelab_runtime::app::run(packs, Technique::Forward, settings)
@@ -71,7 +81,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 cli.out.display()
             );
         }
-        render_shots(&cli, &packs, &settings)?;
+        let session = render_shots(&cli, &packs, &settings)?;
+        if !cli.no_bench {
+            short_sweep(&cli, session.context(), &scenes, &settings)?;
+        }
     }
     Ok(if failed {
         ExitCode::FAILURE
@@ -81,8 +94,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
 }
 
 /// Step 1: cooks the PATHs (default `assets/`) into the cache, logging each scene; returns
-/// the packs that cooked and whether any scene failed.
-fn cook(cli: &Cli) -> Result<(Vec<PathBuf>, bool)> {
+/// the scenes that cooked (pack and source) and whether any scene failed.
+fn cook(cli: &Cli) -> Result<(Vec<BenchScene>, bool)> {
     let paths = if cli.paths.is_empty() {
         vec![PathBuf::from("assets")]
     } else {
@@ -107,11 +120,16 @@ fn cook(cli: &Cli) -> Result<(Vec<PathBuf>, bool)> {
     };
     let report =
         shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
-    let packs: Vec<PathBuf> = report
+    let packs: Vec<BenchScene> = report
         .scenes
         .iter()
         .filter(|scene| scene.status != Status::Failed)
-        .filter_map(|scene| scene.pack.clone())
+        .filter_map(|scene| {
+            scene.pack.clone().map(|pack| BenchScene {
+                pack,
+                source: Some(scene.source.clone()),
+            })
+        })
         .collect();
     if packs.is_empty() {
         anyhow::bail!("no scene cooked");
@@ -187,8 +205,9 @@ impl Timings {
     }
 }
 
-/// Step 3: every scene with every technique into `--out`, then the table and the CSV.
-fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Result<()> {
+/// Step 3: every scene with every technique into `--out`, then the table and the CSV; returns
+/// the session for step 4.
+fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Result<Headless> {
     let (width, height) = headless::parse_size(&cli.size)?;
     std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
     let session = Headless::new().context("opening a GPU adapter")?;
@@ -230,6 +249,55 @@ fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Res
         "images and {} written to {}/ (GPU times on a software rasteriser say little about real GPUs)",
         csv_path.file_name().unwrap_or_default().to_string_lossy(),
         cli.out.display()
+    );
+    Ok(session)
+}
+
+/// Step 4: the comparison in short, into `--out`.
+fn short_sweep(
+    cli: &Cli,
+    ctx: &GpuContext,
+    scenes: &[BenchScene],
+    settings: &GBufferSettings,
+) -> Result<()> {
+    let options = BenchOptions {
+        lights: vec![1, 16, 64],
+        width: 320,
+        height: 180,
+        settings: *settings,
+        ..BenchOptions::default()
+    }
+    .quick();
+    // About a minute on a 2-core CPU rasteriser: warm-up capped at 2 s per row.
+    let options = BenchOptions {
+        max_warmup_time: std::time::Duration::from_secs(2),
+        ..options
+    };
+    let job = bench::Job {
+        paths: Vec::new(),
+        cache: cli.cache.clone(),
+        options,
+        out: cli.out.clone(),
+        accuracy: false,
+        compare: None,
+        charts: bench::charts::ChartOptions::default(),
+        progress: true,
+    };
+    eprintln!(
+        "comparison: a short light sweep (1, 16, 64 lights at 320x180, steady state; `player bench` runs the full one)"
+    );
+    let outcome = bench::run_scenes(ctx, scenes, &job).context("the light sweep")?;
+    print!("{}", bench::output::table(&outcome.report));
+    let charts: Vec<String> = outcome
+        .files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "png"))
+        .map(|f| f.display().to_string())
+        .collect();
+    println!(
+        "comparison written to {}/: bench.csv, bench.json, one CSV per technique and scene, and the charts {}",
+        cli.out.display(),
+        charts.join(", ")
     );
     Ok(())
 }

@@ -75,12 +75,24 @@ fn progress_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
 /// and charts into `job.out`, and compares with an earlier run when asked.
 pub fn run_job(ctx: &GpuContext, job: &Job) -> Result<Outcome, BenchError> {
     // Read the earlier run first: a bad path fails before minutes of measuring.
+    if let Some(old) = &job.compare {
+        output::read_report(old)?;
+    }
+    let scenes = run::scenes_for(&job.paths, &job.cache)?;
+    run_scenes(ctx, &scenes, job)
+}
+
+/// [`run_job`] on scenes already cooked (`job.paths` is not read).
+pub fn run_scenes(
+    ctx: &GpuContext,
+    scenes: &[BenchScene],
+    job: &Job,
+) -> Result<Outcome, BenchError> {
     let old = job
         .compare
         .as_deref()
         .map(output::read_report)
         .transpose()?;
-    let scenes = run::scenes_for(&job.paths, &job.cache)?;
     if scenes.is_empty() {
         return Err(BenchError::Invalid(format!(
             "no scene to measure in {}",
@@ -106,9 +118,9 @@ pub fn run_job(ctx: &GpuContext, job: &Job) -> Result<Outcome, BenchError> {
         progress: progress_bar(steps, job.progress),
         ..bench
     };
-    let mut report = bench.run(&scenes)?;
+    let mut report = bench.run(scenes)?;
     if job.accuracy {
-        for s in &scenes {
+        for s in scenes {
             let (rows, notes) = accuracy::run(ctx, s, &job.cache, &job.options, &bench.progress)?;
             report.accuracy.extend(rows);
             report.notes.extend(notes);
