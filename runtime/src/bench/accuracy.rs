@@ -21,7 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::results::{AccuracyRow, Summary};
+use super::results::{AccuracyRow, Summary, TextureQualityRow};
 use super::run::{BenchError, BenchOptions, BenchScene, Measured, SceneRun};
 use crate::cook;
 use crate::gpu::GpuContext;
@@ -196,14 +196,24 @@ pub fn steps(options: &BenchOptions) -> u64 {
         .sum::<u64>()
 }
 
-/// The accuracy rows of one scene, and the notes on what was skipped.
+/// What [`run`] measured for one scene.
+#[derive(Debug, Clone, Default)]
+pub struct SceneAccuracy {
+    pub rows: Vec<AccuracyRow>,
+    pub texture_quality: Vec<TextureQualityRow>,
+    /// What was skipped, and why.
+    pub notes: Vec<String>,
+}
+
+/// The accuracy rows of one scene, its texture quality levels, and the notes on what was
+/// skipped.
 pub fn run(
     ctx: &GpuContext,
     scene: &BenchScene,
     cache: &Path,
     options: &BenchOptions,
     progress: &indicatif::ProgressBar,
-) -> Result<(Vec<AccuracyRow>, Vec<String>), BenchError> {
+) -> Result<SceneAccuracy, BenchError> {
     let mut notes = Vec::new();
     let lights = options.lights.iter().copied().max().unwrap_or(0);
     let (uncompressed, separate) = match rgba8_pack(scene, cache) {
@@ -287,7 +297,110 @@ pub fn run(
         "{}: the depth format is not a setting (every technique renders reversed-Z Depth32Float)",
         run.name
     ));
-    Ok((rows, notes))
+    progress.set_message(format!("{} · texture quality levels (cooker)", run.name));
+    let texture_quality = match texture_quality(scene, &run.name) {
+        Ok(t) => t,
+        Err(note) => {
+            notes.push(note);
+            Vec::new()
+        }
+    };
+    Ok(SceneAccuracy {
+        rows,
+        texture_quality,
+        notes,
+    })
+}
+
+/// The cooker's texture quality levels for a scene's textures: runs `cooker textures DAE
+/// --json FILE` and sums each level over the textures. `Err` is a note on why there are none.
+pub fn texture_quality(scene: &BenchScene, name: &str) -> Result<Vec<TextureQualityRow>, String> {
+    let Some(dae) = &scene.source else {
+        return Err(format!(
+            "{name}: its .dae is not at hand, so the cooker's texture quality levels are not measured"
+        ));
+    };
+    let cooker = cook::find_cooker().ok_or_else(|| {
+        format!("{name}: no cooker executable, so texture quality is not measured")
+    })?;
+    let dir = tempfile::tempdir().map_err(|e| format!("{name}: a temporary folder: {e}"))?;
+    let json = dir.path().join("textures.json");
+    let out = std::process::Command::new(&cooker)
+        .arg("textures")
+        .arg(dae)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .map_err(|e| format!("running {}: {e}", cooker.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "{name}: `cooker textures` failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let text = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+    parse_texture_report(&text, name)
+}
+
+/// Sums `cooker textures --json` output per quality level.
+pub fn parse_texture_report(text: &str, name: &str) -> Result<Vec<TextureQualityRow>, String> {
+    let v: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| format!("{name}: `cooker textures --json` wrote no JSON: {e}"))?;
+    let textures = v["textures"].as_array().cloned().unwrap_or_default();
+    if textures.is_empty() {
+        return Err(format!(
+            "{name}: no textures, so texture quality is not measured"
+        ));
+    }
+    let mut rows: Vec<TextureQualityRow> = Vec::new();
+    let mut megapixels: Vec<f64> = Vec::new();
+    let mut psnr_sum: Vec<f64> = Vec::new();
+    for t in &textures {
+        for level in t["levels"].as_array().into_iter().flatten() {
+            let quality = level["quality"].as_str().unwrap_or("?").to_string();
+            let seconds = level["seconds"].as_f64().unwrap_or(0.0);
+            let mps = level["megapixels_per_second"].as_f64().unwrap_or(0.0);
+            let psnr = level["psnr_db"].as_f64().unwrap_or(f64::NAN);
+            let i = match rows.iter().position(|r| r.quality == quality) {
+                Some(i) => i,
+                None => {
+                    rows.push(TextureQualityRow {
+                        scene: name.to_string(),
+                        quality,
+                        textures: 0,
+                        seconds: 0.0,
+                        megapixels_per_second: 0.0,
+                        psnr_db_mean: 0.0,
+                        psnr_db_min: f64::INFINITY,
+                    });
+                    megapixels.push(0.0);
+                    psnr_sum.push(0.0);
+                    rows.len() - 1
+                }
+            };
+            let r = &mut rows[i];
+            r.textures += 1;
+            r.seconds += seconds;
+            megapixels[i] += mps * seconds;
+            if psnr.is_finite() {
+                psnr_sum[i] += psnr;
+                r.psnr_db_min = r.psnr_db_min.min(psnr);
+            }
+        }
+    }
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.megapixels_per_second = if r.seconds > 0.0 {
+            megapixels[i] / r.seconds
+        } else {
+            0.0
+        };
+        r.psnr_db_mean = psnr_sum[i] / r.textures.max(1) as f64;
+        if !r.psnr_db_min.is_finite() {
+            r.psnr_db_min = r.psnr_db_mean;
+        }
+    }
+    Ok(rows)
 }
 
 #[cfg(test)]
@@ -312,5 +425,30 @@ mod tests {
                 assert_eq!(changed, 1, "{t} {}", x.setting);
             }
         }
+    }
+
+    #[test]
+    fn texture_reports_sum_per_level() {
+        let text = r#"{"schema_version": 1, "textures": [
+            {"file": "a.png", "width": 4, "height": 4, "kind": "colour", "levels": [
+                {"quality": "fast", "seconds": 1.0, "megapixels_per_second": 2.0, "psnr_db": 40.0},
+                {"quality": "best", "seconds": 3.0, "megapixels_per_second": 1.0, "psnr_db": 44.0}]},
+            {"file": "b.png", "width": 4, "height": 4, "kind": "normal", "levels": [
+                {"quality": "fast", "seconds": 3.0, "megapixels_per_second": 4.0, "psnr_db": 30.0},
+                {"quality": "best", "seconds": 1.0, "megapixels_per_second": 1.0, "psnr_db": 36.0}]}]}"#;
+        let rows = parse_texture_report(text, "s").unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0].quality, "fast");
+        assert_eq!(rows[0].textures, 2);
+        assert_eq!(rows[0].seconds, 4.0);
+        // (2·1 + 4·3) megapixels over 4 s.
+        assert_eq!(rows[0].megapixels_per_second, 3.5);
+        assert_eq!(rows[0].psnr_db_mean, 35.0);
+        assert_eq!(rows[0].psnr_db_min, 30.0);
+        assert_eq!(rows[1].psnr_db_mean, 40.0);
+        assert!(parse_texture_report(r#"{"textures": []}"#, "s")
+            .unwrap_err()
+            .contains("no textures"));
+        assert!(parse_texture_report("nope", "s").is_err());
     }
 }

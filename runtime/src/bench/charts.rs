@@ -191,8 +191,41 @@ pub fn draw(
                 written.extend(write_figure(&path, options.size, &figure)?);
             }
         }
+        // The cooker's texture quality levels: encode time against PSNR (higher is better).
+        let points: Vec<ParetoPoint> = report
+            .texture_quality
+            .iter()
+            .filter(|t| t.scene == scene && t.seconds.is_finite() && t.psnr_db_mean.is_finite())
+            .map(|t| ParetoPoint {
+                label: t.quality.clone(),
+                group: format!("{} textures (BC7 / BC5)", t.textures),
+                x: t.seconds,
+                y: t.psnr_db_mean,
+            })
+            .collect();
+        if !points.is_empty() {
+            written.extend(pareto_chart(
+                &dir.join(format!("texture_quality_{stem}")),
+                &format!(
+                    "Texture encoding: quality level against encode time — {scene}\n{}",
+                    cpu_line(&report.context)
+                ),
+                "encode time of every texture's mip chain, s",
+                "mean PSNR against the source, dB",
+                &points,
+                Better::Higher,
+            )?);
+        }
     }
     Ok(written)
+}
+
+/// "cooker on N CPU threads" (the texture chart's machine line: encoding runs on the CPU).
+fn cpu_line(c: &Context) -> String {
+    format!(
+        "cooker on {} CPU threads (intel_tex_2 / ISPC)",
+        c.cpu_threads
+    )
 }
 
 /// Draws `points` as an error-or-quality (`y`) against cost (`x`) scatter with its Pareto front
@@ -1757,6 +1790,7 @@ mod tests {
             settings: serde_json::Value::Null,
             rows,
             accuracy,
+            texture_quality: Vec::new(),
             notes: Vec::new(),
         }
     }

@@ -121,9 +121,10 @@ pub fn run_scenes(
     let mut report = bench.run(scenes)?;
     if job.accuracy {
         for s in scenes {
-            let (rows, notes) = accuracy::run(ctx, s, &job.cache, &job.options, &bench.progress)?;
-            report.accuracy.extend(rows);
-            report.notes.extend(notes);
+            let a = accuracy::run(ctx, s, &job.cache, &job.options, &bench.progress)?;
+            report.accuracy.extend(a.rows);
+            report.texture_quality.extend(a.texture_quality);
+            report.notes.extend(a.notes);
         }
         report.context.load_average_end = run::load_average();
     }

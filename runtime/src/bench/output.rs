@@ -5,6 +5,8 @@
 //! - `<technique>_<scene>.csv`: one row per light count, as the original engine wrote them;
 //! - `bench.csv`: every row of every scene and technique;
 //! - `accuracy.csv` (with `--accuracy`): one row per technique and precision setting;
+//! - `texture_quality.csv` (with `--accuracy`, for scenes cooked from a `.dae` at hand): the
+//!   cooker's texture quality levels, encode time against PSNR;
 //! - `bench.json`: the [`BenchReport`] (schema version, settings, context, rows, accuracy
 //!   rows, notes), which `--compare` reads back.
 //!
@@ -240,6 +242,25 @@ pub fn write_files(report: &BenchReport, dir: &Path) -> Result<Vec<PathBuf>, Ben
             &dir.join("accuracy.csv"),
             &accuracy_csv(&report.accuracy, &report.context),
         )?);
+    }
+    if !report.texture_quality.is_empty() {
+        let mut s = String::from(
+            "scene,quality,textures,seconds,megapixels_per_second,psnr_db_mean,psnr_db_min\n",
+        );
+        for t in &report.texture_quality {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{}",
+                field(&t.scene),
+                field(&t.quality),
+                t.textures,
+                num(t.seconds),
+                num(t.megapixels_per_second),
+                num(t.psnr_db_mean),
+                num(t.psnr_db_min)
+            );
+        }
+        written.push(write(&dir.join("texture_quality.csv"), &s)?);
     }
     let json = serde_json::to_string_pretty(report)
         .map_err(|e| BenchError::Invalid(format!("bench.json: {e}")))?;
@@ -540,6 +561,7 @@ mod tests {
                 row("forward", 4, &[("surface", 2.0)]),
             ],
             accuracy: vec![],
+            texture_quality: vec![],
             notes: vec!["note".into()],
         };
         let files = write_files(&report, dir.path()).unwrap();

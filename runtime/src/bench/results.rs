@@ -95,6 +95,23 @@ pub struct AccuracyRow {
     pub flip_mean: f64,
 }
 
+/// One texture quality level of the cooker's encoder over a scene's textures (`cooker
+/// textures --json`, run by `--accuracy` when the scene's `.dae` is at hand).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TextureQualityRow {
+    pub scene: String,
+    /// `fast`, `balanced` or `best`.
+    pub quality: String,
+    pub textures: u32,
+    /// Encode time of every texture's mip chain at this level, summed.
+    pub seconds: f64,
+    pub megapixels_per_second: f64,
+    /// Mean PSNR of the decoded textures against their sources (dB).
+    pub psnr_db_mean: f64,
+    /// The worst texture's PSNR (dB).
+    pub psnr_db_min: f64,
+}
+
 /// Where and how the run was made.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Context {
@@ -124,6 +141,9 @@ pub struct BenchReport {
     pub rows: Vec<Row>,
     #[serde(default)]
     pub accuracy: Vec<AccuracyRow>,
+    /// The cooker's texture quality levels, encode time against PSNR (`--accuracy`).
+    #[serde(default)]
+    pub texture_quality: Vec<TextureQualityRow>,
     /// What the run decided on the user's behalf (lights kept or replaced, rows skipped).
     #[serde(default)]
     pub notes: Vec<String>,

@@ -561,6 +561,7 @@ impl Bench<'_> {
             settings: o.to_json(),
             rows: Vec::new(),
             accuracy: Vec::new(),
+            texture_quality: Vec::new(),
             notes: Vec::new(),
         };
         report.notes.push(if o.keep_scene_lights {
