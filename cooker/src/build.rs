@@ -312,7 +312,7 @@ fn front(
     drop(bytes);
     let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
     let textures = timings.time(Stage::Textures, || {
-        textures::cook(&scene, &consolidated.materials, settings.texture_quality)
+        textures::cook(&scene, &consolidated.materials, settings)
     });
     Ok((scene, consolidated, textures))
 }

@@ -23,7 +23,8 @@
 //! time never leaves a partial pack under a pack's name.
 //!
 //! Next to the packs, `<stem>.manifest.json` remembers, per source file (by canonical path,
-//! since two folders may hold scenes of the same stem), the key, pack name and per-input hashes
+//! since two folders may hold scenes of the same stem) and cache variant
+//! ([`Settings::variant`]: BC or RGBA8 textures), the key, pack name and per-input hashes
 //! of its last cook. It serves the log only: it lets [`Entry::decide`] say *which* input changed, and
 //! lets the cooker remove the pack that a re-cook replaces (the previous pack of the same
 //! source, unless another source's entry names it). Packs of other sources are never touched.
@@ -428,10 +429,23 @@ fn read_manifest(path: &Path) -> Map<String, Value> {
         .unwrap_or_default()
 }
 
-/// The last cook of `dae` recorded in `out`, if any.
-fn previous(out: &Path, dae: &Path) -> Option<Record> {
+/// The manifest's name for a source's variant: [`source_id`], followed by ` [VARIANT]` for a
+/// variant other than the default ([`Settings::variant`]).
+fn record_id(dae: &Path, settings: &Settings) -> String {
+    match settings.variant() {
+        None => source_id(dae),
+        Some(v) => format!("{} [{v}]", source_id(dae)),
+    }
+}
+
+/// The last cook of `dae` with the variant of `settings` recorded in `out`, else (to explain a
+/// first cook of a variant) the last cook of its default variant.
+fn previous(out: &Path, dae: &Path, settings: &Settings) -> Option<Record> {
     let scenes = read_manifest(&manifest_path(out, dae));
-    Record::from_json(scenes.get(&source_id(dae))?)
+    scenes
+        .get(&record_id(dae, settings))
+        .or_else(|| scenes.get(&source_id(dae)))
+        .and_then(Record::from_json)
 }
 
 /// Serialises read-modify-write of manifests within this process (scenes of the same stem can
@@ -439,13 +453,20 @@ fn previous(out: &Path, dae: &Path) -> Option<Record> {
 /// detail.
 static MANIFEST_LOCK: Mutex<()> = Mutex::new(());
 
-/// Records a finished cook in the manifest and removes the pack it replaces (see the module
-/// doc). Errors here are returned for the log; the pack itself is already in place.
-fn record(out: &Path, dae: &Path, key: &Key, pack: &Path) -> std::io::Result<()> {
+/// Records a finished cook in the manifest and removes the pack it replaces, the previous pack
+/// of the same source and variant (see the module doc). Errors here are returned for the log;
+/// the pack itself is already in place.
+fn record(
+    out: &Path,
+    dae: &Path,
+    settings: &Settings,
+    key: &Key,
+    pack: &Path,
+) -> std::io::Result<()> {
     let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let path = manifest_path(out, dae);
     let mut scenes = read_manifest(&path);
-    let id = source_id(dae);
+    let id = record_id(dae, settings);
     let new = Record::new(key, pack);
     let old = scenes.get(&id).and_then(Record::from_json);
     scenes.insert(id.clone(), new.to_json());
@@ -517,7 +538,7 @@ impl Entry {
             PackState::Missing => {}
         }
         let key = self.key.short();
-        let Some(prev) = previous(&self.out, &self.dae) else {
+        let Some(prev) = previous(&self.out, &self.dae, &self.settings) else {
             return Decision::Cook(Reason::FirstCook { key });
         };
         if prev.key == self.key.hex() {
@@ -565,14 +586,16 @@ impl Entry {
             file: self.pack.clone(),
             message: e.to_string(),
         })?;
-        Ok(record(&self.out, &self.dae, &self.key, &self.pack)
-            .err()
-            .map(|e| {
-                format!(
-                    "{}: cannot update the cache manifest: {e}",
-                    self.out.display()
-                )
-            }))
+        Ok(
+            record(&self.out, &self.dae, &self.settings, &self.key, &self.pack)
+                .err()
+                .map(|e| {
+                    format!(
+                        "{}: cannot update the cache manifest: {e}",
+                        self.out.display()
+                    )
+                }),
+        )
     }
 }
 
@@ -753,7 +776,7 @@ fn changes(prev: &Record, key: &Key) -> Vec<Change> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::settings::TextureQuality;
+    use crate::settings::{TextureEncoding, TextureQuality};
 
     fn dae(dir: &Path, texture: &str) -> (PathBuf, Vec<u8>) {
         let path = dir.join("s.dae");
@@ -788,9 +811,20 @@ mod tests {
             &bytes,
             &Settings {
                 texture_quality: TextureQuality::Best,
+                ..Settings::default()
             },
         );
         assert_ne!(best.hash, two.hash);
+        let rgba8 = key(
+            &path,
+            &bytes,
+            &Settings {
+                texture_format: TextureEncoding::Rgba8,
+                ..Settings::default()
+            },
+        );
+        assert_ne!(rgba8.hash, two.hash);
+        assert_ne!(rgba8.hash, best.hash);
         let mut other = bytes.clone();
         other.push(b' ');
         assert_ne!(key(&path, &other, &Settings::default()).hash, two.hash);
@@ -927,6 +961,28 @@ mod tests {
         // Recording the new cook removes the pack it replaces.
         e2.commit(b"x").unwrap();
         assert!(!p1.exists() && p2.exists());
-        assert_eq!(previous(&out, &path).unwrap().key, k2.hex());
+        assert_eq!(previous(&out, &path, &s).unwrap().key, k2.hex());
+
+        // Another variant (RGBA8 textures): its first cook is explained by the settings, and its
+        // pack lives beside the BC one instead of replacing it.
+        let rgba8 = Settings {
+            texture_format: TextureEncoding::Rgba8,
+            ..s
+        };
+        let e3 = Entry::open(&out, &path, &rgba8).unwrap();
+        let d = e3.decide(false);
+        assert_eq!(
+            d.to_string(),
+            format!("inputs changed: cook settings (was key {})", k2.short())
+        );
+        e3.commit(b"y").unwrap();
+        assert!(p2.exists() && e3.pack().exists() && e3.pack() != p2);
+        assert_eq!(previous(&out, &path, &s).unwrap().key, k2.hex());
+        assert_eq!(previous(&out, &path, &rgba8).unwrap().key, e3.key().hex());
+        // A changed input re-cooks each variant, each replacing only its own pack.
+        std::fs::write(dir.path().join("t.png"), b"v3").unwrap();
+        let e4 = Entry::open(&out, &path, &rgba8).unwrap();
+        e4.commit(b"z").unwrap();
+        assert!(p2.exists() && !e3.pack().exists() && e4.pack().exists());
     }
 }

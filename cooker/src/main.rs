@@ -4,7 +4,7 @@
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
-use shadelab_cooker::settings::{Settings, TextureQuality};
+use shadelab_cooker::settings::{Settings, TextureEncoding, TextureQuality};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -46,6 +46,10 @@ struct BuildArgs {
     /// BC7 encoder effort.
     #[arg(long, value_name = "QUALITY", default_value = "balanced", value_parser = parse_quality)]
     texture_quality: TextureQuality,
+    /// Texture storage: `bc` (BC7 colour, BC5 normal maps) or `rgba8` (uncompressed). The packs
+    /// of the two live side by side in the cache.
+    #[arg(long, value_name = "FORMAT", default_value = "bc", value_parser = parse_texture_format)]
+    texture_format: TextureEncoding,
     /// Print the per-phase timing table at the end.
     #[arg(long)]
     timings: bool,
@@ -70,6 +74,10 @@ struct InspectArgs {
 }
 
 fn parse_quality(s: &str) -> Result<TextureQuality, String> {
+    s.parse()
+}
+
+fn parse_texture_format(s: &str) -> Result<TextureEncoding, String> {
     s.parse()
 }
 
@@ -138,6 +146,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         jobs: args.jobs.unwrap_or(0),
         settings: Settings {
             texture_quality: args.texture_quality,
+            texture_format: args.texture_format,
         },
     };
     let scenes = build::find_scenes(&args.paths)?;

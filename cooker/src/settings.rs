@@ -67,20 +67,92 @@ impl FromStr for TextureQuality {
     }
 }
 
+/// How textures are stored in the pack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+pub enum TextureEncoding {
+    /// Block-compressed: colour as BC7 (sRGB), normal maps as BC5 (X and Y). Textures whose
+    /// level 0 is not a multiple of 4 on both sides are stored as RGBA8 anyway.
+    #[default]
+    Bc,
+    /// Every texture uncompressed: colour as `Rgba8Srgb`, normal maps as `Rgba8Unorm` (the
+    /// renormalised X, Y, Z; the player reads X and Y and rebuilds Z, as for BC5). Same mip
+    /// chain as [`TextureEncoding::Bc`]; four times the bytes of BC7 and BC5.
+    Rgba8,
+}
+
+impl TextureEncoding {
+    /// Every value, in the order of the command-line help.
+    pub const ALL: [TextureEncoding; 2] = [TextureEncoding::Bc, TextureEncoding::Rgba8];
+
+    /// The command-line name (`bc`, `rgba8`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TextureEncoding::Bc => "bc",
+            TextureEncoding::Rgba8 => "rgba8",
+        }
+    }
+
+    /// The byte this value has in [`Settings::to_bytes`]. Never renumber.
+    fn code(self) -> u8 {
+        match self {
+            TextureEncoding::Bc => 1,
+            TextureEncoding::Rgba8 => 2,
+        }
+    }
+}
+
+impl fmt::Display for TextureEncoding {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for TextureEncoding {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        TextureEncoding::ALL
+            .into_iter()
+            .find(|q| q.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown texture format \"{s}\" (expected bc or rgba8)"))
+    }
+}
+
 /// The settings of one cook.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct Settings {
     pub texture_quality: TextureQuality,
+    /// BC7/BC5 or uncompressed RGBA8 (`--texture-format`).
+    pub texture_format: TextureEncoding,
 }
 
 impl Settings {
-    /// Version of the encoding below; bump when a field is added or its meaning changes.
+    /// Version of the encoding below; bump when a field's meaning changes.
     const ENCODING: u8 = 1;
 
-    /// Stable encoding for the cache key: a version byte, then one byte per field in declaration
-    /// order. Independent of platform, Rust version and `Debug` output.
+    /// Stable encoding for the cache key: a version byte, the texture quality's byte, then the
+    /// texture format's byte only when it is not the default [`TextureEncoding::Bc`]. The
+    /// format was added after the first packs were cooked; leaving the default out keeps their
+    /// keys (a BC cook is not re-cooked for the new field), and the lengths differ, so the two
+    /// formats never share a key. Independent of platform, Rust version and `Debug` output.
     pub fn to_bytes(&self) -> Vec<u8> {
-        vec![Self::ENCODING, self.texture_quality.code()]
+        let mut out = vec![Self::ENCODING, self.texture_quality.code()];
+        if self.texture_format != TextureEncoding::Bc {
+            out.push(self.texture_format.code());
+        }
+        out
+    }
+
+    /// The cache variant these settings cook: packs of one source with different variants
+    /// coexist in a cache folder (each has its own manifest record, and a re-cook replaces only
+    /// the pack of its own variant). `None` for BC textures (the records written before the
+    /// variant existed), `Some("rgba8")` for uncompressed ones. The texture quality is not a
+    /// variant: cooking with another quality replaces the pack.
+    pub fn variant(&self) -> Option<&'static str> {
+        match self.texture_format {
+            TextureEncoding::Bc => None,
+            f => Some(f.name()),
+        }
     }
 }
 
@@ -93,13 +165,25 @@ mod tests {
         // These bytes are part of every cache key: changing them re-cooks every scene.
         let bytes: Vec<Vec<u8>> = TextureQuality::ALL
             .iter()
-            .map(|&q| Settings { texture_quality: q }.to_bytes())
+            .map(|&q| {
+                Settings {
+                    texture_quality: q,
+                    ..Settings::default()
+                }
+                .to_bytes()
+            })
             .collect();
         assert_eq!(bytes, vec![vec![1, 1], vec![1, 2], vec![1, 3]]);
         assert_eq!(
             Settings::default().texture_quality,
             TextureQuality::Balanced
         );
+        assert_eq!(Settings::default().texture_format, TextureEncoding::Bc);
+        let rgba8 = Settings {
+            texture_format: TextureEncoding::Rgba8,
+            ..Settings::default()
+        };
+        assert_eq!(rgba8.to_bytes(), vec![1, 2, 2]);
     }
 
     #[test]
@@ -112,5 +196,9 @@ mod tests {
             TextureQuality::Best
         );
         assert!("ultra".parse::<TextureQuality>().is_err());
+        for f in TextureEncoding::ALL {
+            assert_eq!(f.name().parse::<TextureEncoding>().unwrap(), f);
+        }
+        assert!("bc1".parse::<TextureEncoding>().is_err());
     }
 }

@@ -17,6 +17,11 @@
 //!    slow profile per [`TextureQuality`] (alpha profiles when any texel is not opaque);
 //!    normal maps → BC5 from the X and Y channels (the player rebuilds Z).
 //!
+//! **Uncompressed packs.** With [`TextureEncoding::Rgba8`] (`--texture-format rgba8`) step 4
+//! is skipped for every texture: colour is stored as `Rgba8Srgb`, normal maps as `Rgba8Unorm`
+//! (the renormalised X, Y and Z; the player reads X and Y and rebuilds Z exactly as for BC5),
+//! with the same mip chain.
+//!
 //! **Sizes.** BC formats need a level 0 whose sides are multiples of 4 (wgpu refuses others),
 //! so a texture whose base is not (a 13×7 image, a 1×1 colour swatch) is stored uncompressed,
 //! as `Rgba8Srgb` or `Rgba8Unorm`: the `format` field always tells the truth. In a BC texture,
@@ -29,7 +34,7 @@
 //! parallel strips; the bytes do not depend on the schedule.
 
 use crate::scene::{Image, Scene};
-use crate::settings::TextureQuality;
+use crate::settings::{Settings, TextureEncoding, TextureQuality};
 use rayon::prelude::*;
 use shadelab_format::{self as format, Blob, Mip, TextureFormat};
 use std::collections::BTreeMap;
@@ -73,13 +78,14 @@ pub fn requests(scene: &Scene, materials: &[usize]) -> Vec<(usize, Usage)> {
     out
 }
 
-/// Cooks the textures the given materials use, in parallel.
-pub fn cook(scene: &Scene, materials: &[usize], quality: TextureQuality) -> Cooked {
+/// Cooks the textures the given materials use, in parallel, with the texture settings of
+/// `settings` (quality and format).
+pub fn cook(scene: &Scene, materials: &[usize], settings: &Settings) -> Cooked {
     let requests = requests(scene, materials);
     let dir = scene.source.parent().unwrap_or(Path::new(""));
     let results: Vec<(format::Texture, Option<String>)> = requests
         .par_iter()
-        .map(|&(image, usage)| cook_texture(&scene.images[image], usage, quality, dir))
+        .map(|&(image, usage)| cook_texture(&scene.images[image], usage, settings, dir))
         .collect();
     let mut out = Cooked::default();
     for (i, ((texture, warning), request)) in results.into_iter().zip(&requests).enumerate() {
@@ -101,7 +107,7 @@ pub fn cook(scene: &Scene, materials: &[usize], quality: TextureQuality) -> Cook
 pub fn cook_texture(
     image: &Image,
     usage: Usage,
-    quality: TextureQuality,
+    settings: &Settings,
     dir: &Path,
 ) -> (format::Texture, Option<String>) {
     let texture = |width, height, format, mips, placeholder| format::Texture {
@@ -116,7 +122,7 @@ pub fn cook_texture(
     match decode(image, dir) {
         Ok(rgba) => {
             let (w, h) = rgba.dimensions();
-            let (format, mips) = build(rgba.as_raw(), w, h, usage, quality);
+            let (format, mips) = build(rgba.as_raw(), w, h, usage, settings);
             (texture(w, h, format, mips, false), None)
         }
         Err(reason) => {
@@ -204,13 +210,12 @@ pub fn build(
     w: u32,
     h: u32,
     usage: Usage,
-    quality: TextureQuality,
+    settings: &Settings,
 ) -> (TextureFormat, Vec<Mip>) {
-    let levels = match usage {
-        Usage::Color => color_mips(rgba, w, h),
-        Usage::Normal => normal_mips(rgba, w, h),
-    };
-    let block_aligned = w.is_multiple_of(4) && h.is_multiple_of(4);
+    let levels = mips(rgba, w, h, usage);
+    let block_aligned = w.is_multiple_of(4)
+        && h.is_multiple_of(4)
+        && settings.texture_format == TextureEncoding::Bc;
     let format = match (usage, block_aligned) {
         (Usage::Color, true) => TextureFormat::Bc7Srgb,
         (Usage::Normal, true) => TextureFormat::Bc5Unorm,
@@ -226,10 +231,18 @@ pub fn build(
         .map(|l| Mip {
             width: l.width,
             height: l.height,
-            data: Blob::from_bytes(&compress(l, format, quality, alpha)),
+            data: Blob::from_bytes(&compress(l, format, settings.texture_quality, alpha)),
         })
         .collect();
     (format, mips)
+}
+
+/// The full mip chain of decoded RGBA8 texels for a usage: [`color_mips`] or [`normal_mips`].
+pub fn mips(rgba: &[u8], w: u32, h: u32, usage: Usage) -> Vec<Level> {
+    match usage {
+        Usage::Color => color_mips(rgba, w, h),
+        Usage::Normal => normal_mips(rgba, w, h),
+    }
 }
 
 /// One mip level as RGBA8 texels.
@@ -508,6 +521,13 @@ mod tests {
     use crate::scene::{Material, Slot, TextureRef};
     use std::path::PathBuf;
 
+    fn fast() -> Settings {
+        Settings {
+            texture_quality: TextureQuality::Fast,
+            ..Settings::default()
+        }
+    }
+
     fn solid(w: u32, h: u32, t: [u8; 4]) -> Vec<u8> {
         t.repeat((w * h) as usize)
     }
@@ -529,13 +549,7 @@ mod tests {
             );
         }
         // Not block aligned: stored uncompressed, and the format says so.
-        let (format, mips) = build(
-            &solid(13, 7, [1, 2, 3, 255]),
-            13,
-            7,
-            Usage::Color,
-            TextureQuality::Fast,
-        );
+        let (format, mips) = build(&solid(13, 7, [1, 2, 3, 255]), 13, 7, Usage::Color, &fast());
         assert_eq!(format, TextureFormat::Rgba8Srgb);
         assert_eq!(mips.len(), 4);
         assert_eq!(mips[1].data.len, 6 * 3 * 4);
@@ -600,7 +614,7 @@ mod tests {
     #[test]
     fn bc7_and_bc5_sizes() {
         let img = solid(20, 8, [200, 100, 50, 255]);
-        let (format, mips) = build(&img, 20, 8, Usage::Color, TextureQuality::Fast);
+        let (format, mips) = build(&img, 20, 8, Usage::Color, &fast());
         assert_eq!(format, TextureFormat::Bc7Srgb);
         let sizes: Vec<(u32, u32, u32)> = mips
             .iter()
@@ -622,11 +636,39 @@ mod tests {
             8,
             8,
             Usage::Normal,
-            TextureQuality::Best,
+            &Settings {
+                texture_quality: TextureQuality::Best,
+                ..Settings::default()
+            },
         );
         assert_eq!(format, TextureFormat::Bc5Unorm);
         let sizes: Vec<u32> = mips.iter().map(|m| m.data.len).collect();
         assert_eq!(sizes, vec![64, 16, 16, 16]);
+    }
+
+    #[test]
+    fn rgba8_format_stores_the_same_chain_uncompressed() {
+        let rgba8 = Settings {
+            texture_format: TextureEncoding::Rgba8,
+            ..Settings::default()
+        };
+        let mut img = Vec::new();
+        for i in 0..(16 * 8u32) {
+            img.extend_from_slice(&[(i * 2) as u8, (i * 5 % 256) as u8, 77, 255]);
+        }
+        let (bc_format, bc) = build(&img, 16, 8, Usage::Color, &fast());
+        let (format, mips) = build(&img, 16, 8, Usage::Color, &rgba8);
+        assert_eq!(bc_format, TextureFormat::Bc7Srgb);
+        assert_eq!(format, TextureFormat::Rgba8Srgb);
+        assert_eq!(mips.len(), bc.len());
+        let levels = color_mips(&img, 16, 8);
+        for ((m, b), l) in mips.iter().zip(&bc).zip(&levels) {
+            assert_eq!((m.width, m.height), (b.width, b.height));
+            assert_eq!(m.data.to_bytes(), l.rgba);
+        }
+        let (format, mips) = build(&img, 16, 8, Usage::Normal, &rgba8);
+        assert_eq!(format, TextureFormat::Rgba8Unorm);
+        assert_eq!(mips[0].data.to_bytes(), normal_mips(&img, 16, 8)[0].rgba);
     }
 
     /// Decodes one BC4 block (half of a BC5 block) to its 16 values.
@@ -753,7 +795,7 @@ mod tests {
             uri: "gone.png".into(),
             path: Some(PathBuf::from("/nonexistent/gone.png")),
         };
-        let (t, w) = cook_texture(&missing, Usage::Color, TextureQuality::Fast, Path::new(""));
+        let (t, w) = cook_texture(&missing, Usage::Color, &fast(), Path::new(""));
         assert!(t.placeholder);
         assert_eq!(
             (t.width, t.height, t.format),
@@ -762,7 +804,7 @@ mod tests {
         assert_eq!(t.mips.len(), 5);
         let w = w.unwrap();
         assert!(w.contains("gone") && w.contains("not found"), "{w}");
-        let (n, _) = cook_texture(&missing, Usage::Normal, TextureQuality::Fast, Path::new(""));
+        let (n, _) = cook_texture(&missing, Usage::Normal, &fast(), Path::new(""));
         assert_eq!(n.format, TextureFormat::Rgba8Unorm);
         assert_eq!(n.mips[0].data.to_bytes()[..4], [128, 128, 255, 255]);
     }
@@ -777,7 +819,7 @@ mod tests {
             uri: "bad.png".into(),
             path: Some(path),
         };
-        let (t, w) = cook_texture(&img, Usage::Color, TextureQuality::Fast, dir.path());
+        let (t, w) = cook_texture(&img, Usage::Color, &fast(), dir.path());
         assert!(t.placeholder);
         let w = w.unwrap();
         assert!(w.contains("cannot decode bad.png:"), "{w}");
@@ -807,7 +849,7 @@ mod tests {
             vec![(0, Usage::Color), (0, Usage::Normal), (1, Usage::Color)]
         );
         assert_eq!(requests(&scene, &[1]), vec![(1, Usage::Color)]);
-        let cooked = cook(&scene, &[0, 1], TextureQuality::Fast);
+        let cooked = cook(&scene, &[0, 1], &fast());
         assert_eq!(cooked.textures.len(), 3);
         assert_eq!(cooked.textures[0].format, TextureFormat::Bc7Srgb);
         assert_eq!(cooked.textures[1].format, TextureFormat::Bc5Unorm);
