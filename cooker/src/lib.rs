@@ -27,7 +27,8 @@
 //! is deterministic: the same inputs give the same bytes.
 //!
 //! [`build`] drives the list for `cooker build` (and for anything else that cooks: tests, the
-//! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`.
+//! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`, and
+//! [`texture_report`] is `cooker textures` (encode time against PSNR per BC7 quality level).
 
 pub mod build;
 pub mod cache;
@@ -38,6 +39,7 @@ pub mod error;
 pub mod inspect;
 pub mod scene;
 pub mod settings;
+pub mod texture_report;
 pub mod textures;
 pub mod timings;
 

@@ -1,5 +1,6 @@
-//! The `cooker` command line: `cooker build` (the [`shadelab_cooker::build`] driver) and
-//! `cooker inspect` ([`shadelab_cooker::inspect`]).
+//! The `cooker` command line: `cooker build` (the [`shadelab_cooker::build`] driver),
+//! `cooker inspect` ([`shadelab_cooker::inspect`]) and `cooker textures`
+//! ([`shadelab_cooker::texture_report`]).
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -27,6 +28,8 @@ enum Command {
     Build(BuildArgs),
     /// Print what a pack holds.
     Inspect(InspectArgs),
+    /// Measure BC7/BC5 encode time and PSNR at every quality level on the scenes' textures.
+    Textures(TexturesArgs),
 }
 
 #[derive(clap::Args)]
@@ -73,6 +76,28 @@ struct InspectArgs {
     json: bool,
 }
 
+/// `cooker textures`: for every texture the scenes' materials reference (each file and usage
+/// once), the mip chain is built as the cook builds it and compressed at each quality level
+/// (fast, balanced, best): the seconds to compress the chain (fastest of up to 10 runs, repeated
+/// while under 0.25 s in all), megapixels per second (texels of the whole chain) and the PSNR
+/// in dB of level 0 decoded against the texels compressed (RGB for colour, X and Y for
+/// normal maps; BC5 has no quality knob). A texture that cannot be read is an error.
+///
+/// JSON (--json FILE), schema version 1:
+/// {"schema_version": 1, "textures": [{"file": "...", "width": W, "height": H, "mips": N,
+/// "kind": "colour"|"normal", "levels": [{"quality": "fast"|"balanced"|"best", "seconds": S,
+/// "megapixels_per_second": M, "psnr_db": P (null when exact)}, ...]}, ...]}
+#[derive(clap::Args)]
+#[command(verbatim_doc_comment)]
+struct TexturesArgs {
+    /// .dae files or folders.
+    #[arg(required = true, value_name = "PATH")]
+    paths: Vec<PathBuf>,
+    /// Also write the report as JSON to FILE (see above).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+}
+
 fn parse_quality(s: &str) -> Result<TextureQuality, String> {
     s.parse()
 }
@@ -86,6 +111,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Build(args) => run_build(args),
         Command::Inspect(args) => run_inspect(args),
+        Command::Textures(args) => run_textures(args),
     };
     match result {
         Ok(code) => code,
@@ -205,6 +231,46 @@ fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
             &summary,
             &args.pack.display().to_string(),
         ));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {
+    use shadelab_cooker::texture_report;
+    let sources = match texture_report::sources(&args.paths) {
+        Ok(s) => s,
+        Err(e) => {
+            for line in &e.0 {
+                eprintln!("error: {line}");
+            }
+            return Ok(ExitCode::FAILURE);
+        }
+    };
+    let levels = TextureQuality::ALL.len() as u64;
+    let bar = ProgressBar::with_draw_target(
+        Some(sources.len() as u64 * levels),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:30} {pos}/{len} encodes {elapsed} {wide_msg}")
+    {
+        bar.set_style(style);
+    }
+    let report = texture_report::report(&sources, &|done, file, quality| {
+        bar.set_position(done as u64);
+        bar.set_message(format!("{} {quality}", file.display()));
+    });
+    bar.finish_and_clear();
+    out(&report.table());
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report.to_json())? + "\n";
+        std::fs::write(path, text).map_err(|e| {
+            anyhow::anyhow!("{}: cannot write the JSON report: {e}", path.display())
+        })?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -515,6 +515,44 @@ pub fn compress(
     out
 }
 
+/// Decodes BC7 or BC5 blocks as [`compress`] lays them out (`ceil(w/4)·ceil(h/4)` blocks, rows
+/// of blocks top to bottom) back to `w × h` RGBA8 texels, dropping the padding. BC5 gives
+/// (X, Y, 0, 255). With the `bcdec_rs` decoder; for the quality report and the tests.
+///
+/// # Panics
+/// When `format` is not BC7 or BC5, or `data` is shorter than the blocks of `w × h`.
+pub fn decompress(data: &[u8], w: u32, h: u32, format: TextureFormat) -> Vec<u8> {
+    let (w, h) = (w as usize, h as usize);
+    let blocks_x = w.div_ceil(4);
+    let mut out = vec![0u8; w * h * 4];
+    let mut block = [0u8; 64];
+    let mut rg = [0u8; 32];
+    for (i, src) in data
+        .chunks_exact(16)
+        .take(blocks_x * h.div_ceil(4))
+        .enumerate()
+    {
+        let (bx, by) = (i % blocks_x * 4, i / blocks_x * 4);
+        match format {
+            TextureFormat::Bc7Srgb => bcdec_rs::bc7(src, &mut block, 16),
+            TextureFormat::Bc5Unorm => {
+                bcdec_rs::bc5(src, &mut rg, 8, false);
+                for (t, v) in block.chunks_exact_mut(4).zip(rg.chunks_exact(2)) {
+                    t.copy_from_slice(&[v[0], v[1], 0, 255]);
+                }
+            }
+            other => panic!("decompress: {other:?} is not a BC format"),
+        }
+        for y in 0..4.min(h - by) {
+            for x in 0..4.min(w - bx) {
+                let dst = ((by + y) * w + bx + x) * 4;
+                out[dst..dst + 4].copy_from_slice(&block[(y * 4 + x) * 4..][..4]);
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -732,6 +770,51 @@ mod tests {
                 (y[t] as i32 - rgba[t * 4 + 1] as i32).abs() <= 1,
                 "y {t}: {y:?}"
             );
+        }
+    }
+
+    #[test]
+    fn decompress_undoes_compress_closely() {
+        // A 6×5 level (padded to 8×8): BC7 of a smooth ramp comes back within a few steps, and
+        // BC5's two channels exactly where they take only their endpoint values.
+        let (w, h) = (6u32, 5u32);
+        let mut rgba = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                rgba.extend_from_slice(&[(x * 40) as u8, (y * 50) as u8, 90, 255]);
+            }
+        }
+        let level = Level {
+            width: w,
+            height: h,
+            rgba: rgba.clone(),
+        };
+        let bc7 = compress(&level, TextureFormat::Bc7Srgb, TextureQuality::Best, false);
+        let back = decompress(&bc7, w, h, TextureFormat::Bc7Srgb);
+        assert_eq!(back.len(), rgba.len());
+        for (a, b) in back.iter().zip(&rgba) {
+            assert!(a.abs_diff(*b) <= 8, "{back:?} vs {rgba:?}");
+        }
+        let two: Vec<u8> = (0..w * h)
+            .flat_map(|i| [if i % 2 == 0 { 30 } else { 220 }, 100, 0, 255])
+            .collect();
+        let bc5 = compress(
+            &Level {
+                width: w,
+                height: h,
+                rgba: two.clone(),
+            },
+            TextureFormat::Bc5Unorm,
+            TextureQuality::Fast,
+            false,
+        );
+        let back = decompress(&bc5, w, h, TextureFormat::Bc5Unorm);
+        for (a, b) in back.chunks_exact(4).zip(two.chunks_exact(4)) {
+            assert!(
+                a[0].abs_diff(b[0]) <= 1 && a[1].abs_diff(b[1]) <= 1,
+                "{a:?} {b:?}"
+            );
+            assert_eq!(a[2..], [0, 255]);
         }
     }
 
