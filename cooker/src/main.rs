@@ -81,7 +81,8 @@ struct InspectArgs {
 /// (fast, balanced, best): the seconds to compress the chain (fastest of up to 10 runs, repeated
 /// while under 0.25 s in all), megapixels per second (texels of the whole chain) and the PSNR
 /// in dB of level 0 decoded against the texels compressed (RGB for colour, X and Y for
-/// normal maps; BC5 has no quality knob). A texture that cannot be read is an error.
+/// normal maps; BC5 has no quality knob). A texture that cannot be read is an error
+/// (--skip-missing: a warning, and the texture is left out).
 ///
 /// JSON (--json FILE), schema version 1:
 /// {"schema_version": 1, "textures": [{"file": "...", "width": W, "height": H, "mips": N,
@@ -96,6 +97,9 @@ struct TexturesArgs {
     /// Also write the report as JSON to FILE (see above).
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// Leave out (with a warning) the textures that cannot be read, instead of failing.
+    #[arg(long)]
+    skip_missing: bool,
 }
 
 fn parse_quality(s: &str) -> Result<TextureQuality, String> {
@@ -237,8 +241,13 @@ fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
 
 fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {
     use shadelab_cooker::texture_report;
-    let sources = match texture_report::sources(&args.paths) {
-        Ok(s) => s,
+    let sources = match texture_report::sources(&args.paths, args.skip_missing) {
+        Ok((sources, skipped)) => {
+            for line in &skipped {
+                eprintln!("warning: {line}: left out");
+            }
+            sources
+        }
         Err(e) => {
             for line in &e.0 {
                 eprintln!("error: {line}");

@@ -141,8 +141,13 @@ fn clean(path: &Path) -> PathBuf {
 /// searched as `cooker build` does) reference, each (file, usage) once, decoded and with their
 /// mip chains, in order of first use. Every scene that cannot be loaded and every texture that
 /// cannot be read or decoded is an error line naming the file (the cook would use a
-/// placeholder; a report about nothing would mislead).
-pub fn sources(paths: &[PathBuf]) -> Result<Vec<Source>, ReportError> {
+/// placeholder; a report about nothing would mislead). With `skip_missing`, textures that cannot
+/// be read or decoded are left out instead, and their lines come back beside the sources
+/// (scenes that cannot be loaded are still errors).
+pub fn sources(
+    paths: &[PathBuf],
+    skip_missing: bool,
+) -> Result<(Vec<Source>, Vec<String>), ReportError> {
     let scenes = crate::build::find_scenes(paths).map_err(|e| ReportError(vec![e.to_string()]))?;
     let mut errors = Vec::new();
     let mut wanted: Vec<(PathBuf, Usage, Image, PathBuf)> = Vec::new();
@@ -177,6 +182,7 @@ pub fn sources(paths: &[PathBuf]) -> Result<Vec<Source>, ReportError> {
         // The scene (its geometry) is dropped here, before the next one loads.
     }
     let mut out = Vec::new();
+    let mut skipped = Vec::new();
     for (file, usage, image, dir) in wanted {
         match textures::decode(&image, &dir) {
             Ok(rgba) => {
@@ -189,16 +195,23 @@ pub fn sources(paths: &[PathBuf]) -> Result<Vec<Source>, ReportError> {
                     alpha,
                 });
             }
-            Err(reason) => errors.push(format!(
-                "{}: image \"{}\" ({}): {reason}",
-                file.display(),
-                image.id,
-                image.uri
-            )),
+            Err(reason) => {
+                let line = format!(
+                    "{}: image \"{}\" ({}): {reason}",
+                    file.display(),
+                    image.id,
+                    image.uri
+                );
+                if skip_missing {
+                    skipped.push(line);
+                } else {
+                    errors.push(line);
+                }
+            }
         }
     }
     if errors.is_empty() {
-        Ok(out)
+        Ok((out, skipped))
     } else {
         Err(ReportError(errors))
     }

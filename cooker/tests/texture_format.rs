@@ -190,4 +190,9 @@ fn texture_report_names_a_missing_texture() {
         err.contains("gone.png") && err.contains("file not found") && !err.contains("panicked"),
         "{err}"
     );
+    // --skip-missing: a warning naming it, and a report without it.
+    let o = cooker(&["textures", &dae.display().to_string(), "--skip-missing"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("gone.png") && stderr(&o).contains("left out"));
+    assert!(stdout(&o).contains("total (0 textures)"), "{}", stdout(&o));
 }
