@@ -28,7 +28,21 @@ enum Command {
     Build(BuildArgs),
     /// Print what a pack holds.
     Inspect(InspectArgs),
-    /// Measure BC7/BC5 encode time and PSNR at every quality level on the scenes' textures.
+    /// Measure BC7/BC5 encode time and PSNR at every quality level on the scenes' textures
+    ///
+    /// For every texture the scenes' materials reference (each file and usage
+    /// once), the mip chain is built as the cook builds it and compressed at each quality level
+    /// (fast, balanced, best): the seconds to compress the chain (fastest of up to 10 runs, repeated
+    /// while under 0.25 s in all), megapixels per second (texels of the whole chain) and the PSNR
+    /// in dB of level 0 decoded against the texels compressed (RGB for colour, X and Y for
+    /// normal maps; BC5 has no quality knob). A texture that cannot be read is an error
+    /// (--skip-missing: a warning, and the texture is left out).
+    ///
+    /// JSON (--json FILE), schema version 1:
+    /// {"schema_version": 1, "textures": [{"file": "...", "width": W, "height": H, "mips": N,
+    /// "kind": "colour"|"normal", "levels": [{"quality": "fast"|"balanced"|"best", "seconds": S,
+    /// "megapixels_per_second": M, "psnr_db": P (null when exact)}, ...]}, ...]}
+    #[command(verbatim_doc_comment)]
     Textures(TexturesArgs),
 }
 
@@ -76,20 +90,8 @@ struct InspectArgs {
     json: bool,
 }
 
-/// `cooker textures`: for every texture the scenes' materials reference (each file and usage
-/// once), the mip chain is built as the cook builds it and compressed at each quality level
-/// (fast, balanced, best): the seconds to compress the chain (fastest of up to 10 runs, repeated
-/// while under 0.25 s in all), megapixels per second (texels of the whole chain) and the PSNR
-/// in dB of level 0 decoded against the texels compressed (RGB for colour, X and Y for
-/// normal maps; BC5 has no quality knob). A texture that cannot be read is an error
-/// (--skip-missing: a warning, and the texture is left out).
-///
-/// JSON (--json FILE), schema version 1:
-/// {"schema_version": 1, "textures": [{"file": "...", "width": W, "height": H, "mips": N,
-/// "kind": "colour"|"normal", "levels": [{"quality": "fast"|"balanced"|"best", "seconds": S,
-/// "megapixels_per_second": M, "psnr_db": P (null when exact)}, ...]}, ...]}
+/// The options of `cooker textures` (the command's help is on [`Command::Textures`]).
 #[derive(clap::Args)]
-#[command(verbatim_doc_comment)]
 struct TexturesArgs {
     /// .dae files or folders.
     #[arg(required = true, value_name = "PATH")]

@@ -27,13 +27,13 @@
 //!   "schema_version": 1,
 //!   "textures": [
 //!     {
-//!       "file": "assets/textures/tiles_diffuse.png",
-//!       "width": 512, "height": 512, "mips": 10,
+//!       "file": "assets/textures/bricks_diffuse.png",
+//!       "width": 256, "height": 256, "mips": 9,
 //!       "kind": "colour",
 //!       "levels": [
-//!         { "quality": "fast", "seconds": 0.012, "megapixels_per_second": 29.1, "psnr_db": 41.2 },
-//!         { "quality": "balanced", "seconds": 0.051, "megapixels_per_second": 6.8, "psnr_db": 42.0 },
-//!         { "quality": "best", "seconds": 0.103, "megapixels_per_second": 3.4, "psnr_db": 42.1 }
+//!         { "quality": "fast", "seconds": 0.044, "megapixels_per_second": 1.98, "psnr_db": 58.48 },
+//!         { "quality": "balanced", "seconds": 0.142, "megapixels_per_second": 0.61, "psnr_db": 60.79 },
+//!         { "quality": "best", "seconds": 0.644, "megapixels_per_second": 0.14, "psnr_db": 64.56 }
 //!       ]
 //!     }
 //!   ]
