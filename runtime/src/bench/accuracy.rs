@@ -355,7 +355,8 @@ pub fn parse_texture_report(text: &str, name: &str) -> Result<Vec<TextureQuality
     }
     let mut rows: Vec<TextureQualityRow> = Vec::new();
     let mut megapixels: Vec<f64> = Vec::new();
-    let mut psnr_sum: Vec<f64> = Vec::new();
+    // PSNR over the textures with an error (`null`: decoded exactly, infinite PSNR).
+    let mut psnr_sum: Vec<(f64, u32)> = Vec::new();
     for t in &textures {
         for level in t["levels"].as_array().into_iter().flatten() {
             let quality = level["quality"].as_str().unwrap_or("?").to_string();
@@ -375,7 +376,7 @@ pub fn parse_texture_report(text: &str, name: &str) -> Result<Vec<TextureQuality
                         psnr_db_min: f64::INFINITY,
                     });
                     megapixels.push(0.0);
-                    psnr_sum.push(0.0);
+                    psnr_sum.push((0.0, 0));
                     rows.len() - 1
                 }
             };
@@ -384,7 +385,8 @@ pub fn parse_texture_report(text: &str, name: &str) -> Result<Vec<TextureQuality
             r.seconds += seconds;
             megapixels[i] += mps * seconds;
             if psnr.is_finite() {
-                psnr_sum[i] += psnr;
+                psnr_sum[i].0 += psnr;
+                psnr_sum[i].1 += 1;
                 r.psnr_db_min = r.psnr_db_min.min(psnr);
             }
         }
@@ -395,7 +397,7 @@ pub fn parse_texture_report(text: &str, name: &str) -> Result<Vec<TextureQuality
         } else {
             0.0
         };
-        r.psnr_db_mean = psnr_sum[i] / r.textures.max(1) as f64;
+        r.psnr_db_mean = psnr_sum[i].0 / psnr_sum[i].1.max(1) as f64;
         if !r.psnr_db_min.is_finite() {
             r.psnr_db_min = r.psnr_db_mean;
         }
@@ -435,11 +437,14 @@ mod tests {
                 {"quality": "best", "seconds": 3.0, "megapixels_per_second": 1.0, "psnr_db": 44.0}]},
             {"file": "b.png", "width": 4, "height": 4, "kind": "normal", "levels": [
                 {"quality": "fast", "seconds": 3.0, "megapixels_per_second": 4.0, "psnr_db": 30.0},
-                {"quality": "best", "seconds": 1.0, "megapixels_per_second": 1.0, "psnr_db": 36.0}]}]}"#;
+                {"quality": "best", "seconds": 1.0, "megapixels_per_second": 1.0, "psnr_db": 36.0}]},
+            {"file": "c.png", "width": 4, "height": 4, "kind": "colour", "levels": [
+                {"quality": "fast", "seconds": 0.0, "megapixels_per_second": 0.0, "psnr_db": null}]}]}"#;
         let rows = parse_texture_report(text, "s").unwrap();
         assert_eq!(rows.len(), 2);
         assert_eq!(rows[0].quality, "fast");
-        assert_eq!(rows[0].textures, 2);
+        // c.png decoded exactly: counted, but not in the mean PSNR.
+        assert_eq!(rows[0].textures, 3);
         assert_eq!(rows[0].seconds, 4.0);
         // (2·1 + 4·3) megapixels over 4 s.
         assert_eq!(rows[0].megapixels_per_second, 3.5);

@@ -106,7 +106,8 @@ pub struct TextureQualityRow {
     /// Encode time of every texture's mip chain at this level, summed.
     pub seconds: f64,
     pub megapixels_per_second: f64,
-    /// Mean PSNR of the decoded textures against their sources (dB).
+    /// Mean PSNR of the decoded textures against their sources (dB), over those not decoded
+    /// exactly.
     pub psnr_db_mean: f64,
     /// The worst texture's PSNR (dB).
     pub psnr_db_min: f64,
