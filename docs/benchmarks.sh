@@ -28,7 +28,8 @@ common=(--cache "$OUT/cache")
 "$P" bench "$OUT/boxfield.dae" assets --lights 64 --size 320x180 --frames 5 --accuracy --out "$OUT/accuracy" "${common[@]}" | tee "$OUT/accuracy.txt"
 "$P" load assets "$OUT/boxfield.dae" --size 640x360 --out "$OUT/load" | tee "$OUT/load.txt"
 mkdir -p docs/bench
-for d in boxfield assets accuracy; do
-    cp "$OUT/$d"/*.png docs/bench/
-done
+rm -f docs/bench/*.png
+cp "$OUT"/boxfield/*.png "$OUT"/assets/*.png docs/bench/
+# The accuracy run's own frame-time charts (one light count) would overwrite the sweeps'.
+cp "$OUT"/accuracy/accuracy_*.png "$OUT"/accuracy/texture_quality_*.png docs/bench/
 echo "charts copied into docs/bench/; tables in $OUT/*.txt"

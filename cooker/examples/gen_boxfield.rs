@@ -152,7 +152,7 @@ fn boxfield(n: usize) -> String {
         zfar: 1000.0,
     });
     d.end().visual_scene("field");
-    d.node("floor").instance_geometry(
+    d.node("floor_node").instance_geometry(
         "floor-mesh",
         &[Binding {
             symbol: "surface",

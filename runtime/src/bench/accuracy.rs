@@ -1,6 +1,8 @@
 //! `player bench --accuracy`: what each precision setting costs in time and in error.
 //!
-//! For each scene, at one light count (the largest of `--lights`):
+//! For each scene, at one light count (the largest of `--lights`), with lights of a radius of
+//! four grid spacings (or `--radius`) so that surfaces are lit (a light of the contract's
+//! falloff is brighter than 1/16 of its colour only within a quarter of its radius):
 //!
 //! 1. the **reference**: forward shading at full precision with uncompressed textures (the
 //!    scene cooked again with `cooker build --texture-format rgba8` into `cache/rgba8/`; a
@@ -29,6 +31,9 @@ use crate::image::{self, Image};
 use crate::renderer::settings::{LightFormat, NormalEncoding};
 use crate::renderer::{GBufferSettings, Technique};
 use crate::shaders::ShaderLibrary;
+
+/// The generated lights' radius for `--accuracy`, in largest grid spacings.
+pub const ACCURACY_RADIUS_PER_SPACING: f64 = 4.0;
 
 /// One configuration to measure: a technique, its settings, and which pack's textures.
 #[derive(Debug, Clone, PartialEq)]
@@ -201,6 +206,8 @@ pub fn steps(options: &BenchOptions) -> u64 {
 pub struct SceneAccuracy {
     pub rows: Vec<AccuracyRow>,
     pub texture_quality: Vec<TextureQualityRow>,
+    /// The reference frame (`reference_<scene>.png` in the output).
+    pub reference: Option<Image>,
     /// What was skipped, and why.
     pub notes: Vec<String>,
 }
@@ -216,6 +223,19 @@ pub fn run(
 ) -> Result<SceneAccuracy, BenchError> {
     let mut notes = Vec::new();
     let lights = options.lights.iter().copied().max().unwrap_or(0);
+    // Lit enough to compare: with the contract's falloff a generated light is brighter than
+    // 1/16 of its colour only within a quarter of its radius, so the sweep's radius (half a
+    // spacing) leaves most surfaces near black and every error near zero.
+    let options = &BenchOptions {
+        radius_per_spacing: ACCURACY_RADIUS_PER_SPACING,
+        ..options.clone()
+    };
+    if options.radius.is_none() {
+        notes.push(format!(
+            "{}: accuracy lights have a radius of {ACCURACY_RADIUS_PER_SPACING} grid spacings (the sweep's ½ leaves most surfaces near black); --radius sets it",
+            scene.pack.display()
+        ));
+    }
     let (uncompressed, separate) = match rgba8_pack(scene, cache) {
         Ok(p) => (p, true),
         Err(note) => {
@@ -308,6 +328,7 @@ pub fn run(
     Ok(SceneAccuracy {
         rows,
         texture_quality,
+        reference: Some(reference),
         notes,
     })
 }

@@ -35,12 +35,25 @@ pub struct LightGrid {
 }
 
 /// How the lights are placed.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridOptions {
-    /// Radius instead of half the largest spacing.
+    /// Radius instead of [`radius_per_spacing`](Self::radius_per_spacing) × the largest
+    /// spacing.
     pub radius: Option<f64>,
+    /// The radius without `radius`, in largest spacings: ½ (the original engine's rule).
+    pub radius_per_spacing: f64,
     /// Move each light within its cell (up to ±¼ spacing per axis).
     pub jitter: bool,
+}
+
+impl Default for GridOptions {
+    fn default() -> Self {
+        GridOptions {
+            radius: None,
+            radius_per_spacing: 0.5,
+            jitter: false,
+        }
+    }
 }
 
 /// Counts per axis in proportion to `extent`, each ≥ 1, product ≥ `n`.
@@ -120,7 +133,7 @@ impl LightGrid {
         let radius = options
             .radius
             .filter(|r| r.is_finite() && *r > 0.0)
-            .unwrap_or(0.5 * largest);
+            .unwrap_or(options.radius_per_spacing.max(1e-3) * largest);
         let mut lights = Vec::with_capacity(n as usize);
         let mut centres = Vec::with_capacity(n as usize);
         for index in 0..n {
@@ -248,6 +261,7 @@ mod tests {
             GridOptions {
                 radius: Some(7.5),
                 jitter: true,
+                ..GridOptions::default()
             },
         );
         assert!(fixed.lights.iter().all(|l| l.radius == 7.5));

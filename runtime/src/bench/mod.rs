@@ -119,9 +119,13 @@ pub fn run_scenes(
         ..bench
     };
     let mut report = bench.run(scenes)?;
+    let mut references = Vec::new();
     if job.accuracy {
         for s in scenes {
             let a = accuracy::run(ctx, s, &job.cache, &job.options, &bench.progress)?;
+            if let (Some(image), Some(row)) = (&a.reference, a.rows.first()) {
+                references.push((row.scene.clone(), image.clone()));
+            }
             report.accuracy.extend(a.rows);
             report.texture_quality.extend(a.texture_quality);
             report.notes.extend(a.notes);
@@ -130,6 +134,15 @@ pub fn run_scenes(
     }
     bench.progress.finish_and_clear();
     let mut files = output::write_files(&report, &job.out)?;
+    for (scene, image) in references {
+        let path = job
+            .out
+            .join(format!("reference_{}.png", charts::file_stem(&scene)));
+        image
+            .save_png(&path)
+            .map_err(|e| BenchError::Invalid(format!("{}: {e}", path.display())))?;
+        files.push(path);
+    }
     files.extend(
         charts::draw(&report, &job.out, &job.charts)
             .map_err(|e| BenchError::Invalid(e.to_string()))?,

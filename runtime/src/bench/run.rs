@@ -58,8 +58,11 @@ pub struct BenchOptions {
     pub techniques: Vec<Technique>,
     /// Generated light counts, in the order swept (0: the scene's own lights only).
     pub lights: Vec<u32>,
-    /// Radius of the generated lights; `None`: half the grid's largest spacing.
+    /// Radius of the generated lights; `None`: `radius_per_spacing` × the grid's largest
+    /// spacing.
     pub radius: Option<f64>,
+    /// ½ for the sweep (the original engine's rule); `--accuracy` uses 4 (see its module doc).
+    pub radius_per_spacing: f64,
     pub width: u32,
     pub height: u32,
     /// Measured frames per row.
@@ -87,6 +90,7 @@ impl Default for BenchOptions {
             techniques: Technique::ALL.to_vec(),
             lights: vec![1, 4, 16, 64, 256],
             radius: None,
+            radius_per_spacing: 0.5,
             width: 640,
             height: 360,
             frames: 10,
@@ -120,6 +124,7 @@ impl BenchOptions {
             "techniques": self.techniques.iter().map(|t| t.name()).collect::<Vec<_>>(),
             "lights": self.lights,
             "radius_m": self.radius,
+            "radius_per_spacing": self.radius_per_spacing,
             "size": format!("{}x{}", self.width, self.height),
             "frames": self.frames,
             "warmup": self.warmup,
@@ -303,6 +308,7 @@ impl SceneRun {
                 n,
                 GridOptions {
                     radius: options.radius,
+                    radius_per_spacing: options.radius_per_spacing,
                     jitter: options.jitter,
                 },
             )
