@@ -25,7 +25,7 @@
 //! | [`shaders`] | WGSL sources, `#include`/`#ifdef`, variants, naga validation, module cache |
 //! | [`renderer`] | `Renderer` trait, `Technique` table, GPU scene, shared passes, settings, the techniques |
 //! | [`headless`] | the headless session: `player render`, `--measure-load`, the `shadelab` shots |
-//! | [`bench`] | `player bench`: light sweeps in steady state, `--accuracy`, CSV, JSON and charts |
+//! | [`bench`](mod@bench) | `player bench`: light sweeps in steady state, `--accuracy`, CSV, JSON and charts |
 //! | [`load_table`] | `player load`: cold cook and load of each scene in a child process, the per-scene table, `load.csv`, `load.json` |
 //! | [`memory`] | resident memory from `/proc/self/status`: the peak and baseline of `--measure-load`, `SHADELAB_MEMTRACE` |
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |

@@ -98,7 +98,7 @@ struct BenchArgs {
     /// `all` or a comma-separated list of techniques.
     #[arg(long, default_value = "all", value_parser = bench::parse_renderers)]
     renderers: Techniques,
-    /// Light counts: a list (1,4,16,64) or a range A..B[:STEP] (`:x2` doubles, `:4` adds 4);
+    /// Light counts: a list (1,4,16,64) or a range `A..B[:STEP]` (`:x2` doubles, `:4` adds 4);
     /// default 1..256:x4 (1,4,8 with --quick).
     #[arg(long, value_parser = bench::parse_lights)]
     lights: Option<LightCounts>,

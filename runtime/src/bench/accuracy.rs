@@ -16,7 +16,7 @@
 //! 3. every technique with its default settings on the pack as cooked (BC7 and BC5
 //!    textures), when the scene has textures.
 //!
-//! Each row is measured in steady state as the sweep measures ([`SceneRun::measure`]) and its
+//! Each row is measured in steady state as the sweep measures (`SceneRun::measure`) and its
 //! last frame is compared with the reference: PSNR, mean and 99th-percentile absolute error in
 //! 8-bit steps, and mean FLIP. The depth format is not a setting: every technique uses one
 //! reversed-Z `Depth32Float` target (the run notes it).
