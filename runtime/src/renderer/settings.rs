@@ -35,14 +35,33 @@ use crate::gpu::Capabilities;
 #[derive(Debug, Clone, clap::Args)]
 pub struct SettingsArgs {
     /// Inferred lighting's G-buffer and light-buffer resolution per axis (0.1–1).
-    #[arg(long, default_value_t = GBufferSettings::DEFAULT_INFERRED_SCALE)]
+    #[arg(
+        long,
+        default_value_t = GBufferSettings::DEFAULT_INFERRED_SCALE,
+        value_parser = parse_inferred_scale
+    )]
     pub inferred_scale: f32,
-    /// G-buffer normals of the deferred techniques: octahedral16, rgba8 or rgba16f.
-    #[arg(long, default_value = "octahedral16")]
+    /// G-buffer normals of the deferred techniques.
+    #[arg(long, default_value = "octahedral16", ignore_case = true)]
     pub gbuffer_normals: NormalEncoding,
-    /// Light buffers of deferred and inferred lighting: rgba16f, rgba32f or rg11b10f.
-    #[arg(long, default_value = "rgba16f")]
+    /// Light buffers of deferred and inferred lighting.
+    #[arg(long, default_value = "rgba16f", ignore_case = true)]
     pub light_buffers: LightFormat,
+}
+
+/// `--inferred-scale`: a finite number within
+/// [`MIN_INFERRED_SCALE`](GBufferSettings::MIN_INFERRED_SCALE)..=1 (clap names the option).
+pub fn parse_inferred_scale(s: &str) -> Result<f32, String> {
+    let range = format!("{}..=1", GBufferSettings::MIN_INFERRED_SCALE);
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number; expected one within {range}"))?;
+    if v.is_finite() && (GBufferSettings::MIN_INFERRED_SCALE..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("out of range; expected a number within {range}"))
+    }
 }
 
 impl SettingsArgs {
@@ -167,6 +186,25 @@ impl fmt::Display for NormalEncoding {
 impl fmt::Display for LightFormat {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+// The options list these values in `--help` and in their errors.
+impl clap::ValueEnum for NormalEncoding {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
+
+impl clap::ValueEnum for LightFormat {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
     }
 }
 
@@ -304,6 +342,17 @@ mod tests {
         s.inferred_scale = 0.0;
         assert_eq!(s.scaled_size(320, 180), (32, 18));
         assert_eq!(s.scaled_size(1, 1), (1, 1));
+    }
+
+    #[test]
+    fn the_inferred_scale_option_takes_0_1_to_1_only() {
+        for ok in ["0.1", "0.7", "1"] {
+            assert!(parse_inferred_scale(ok).is_ok(), "{ok}");
+        }
+        for bad in ["5", "0.01", "0", "-1", "nan", "inf", "x"] {
+            let e = parse_inferred_scale(bad).unwrap_err();
+            assert!(e.contains("0.1..=1"), "{bad}: {e}");
+        }
     }
 
     #[test]
