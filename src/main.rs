@@ -57,6 +57,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
+    // First, while single-threaded: default SIGPIPE, a private XDG_RUNTIME_DIR when unset.
+    shadelab_runtime::startup::init();
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {

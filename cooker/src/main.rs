@@ -117,7 +117,21 @@ fn parse_texture_format(s: &str) -> Result<TextureEncoding, String> {
     s.parse()
 }
 
+/// Restores the default `SIGPIPE` disposition, so that a closed output pipe (`cooker inspect
+/// PACK | head -1`) ends the process quietly instead of a panic in `print!`.
+#[cfg(unix)]
+fn restore_default_sigpipe() {
+    // SAFETY: `SIG_DFL` installs no handler; called first in `main`, before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn restore_default_sigpipe() {}
+
 fn main() -> ExitCode {
+    restore_default_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Build(args) => run_build(args),

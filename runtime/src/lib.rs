@@ -31,6 +31,7 @@
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
+//! | [`startup`] | what every binary does first: default `SIGPIPE`, a private `XDG_RUNTIME_DIR` when unset |
 
 pub mod app;
 pub mod bench;
@@ -46,6 +47,7 @@ pub mod pack;
 pub mod renderer;
 pub mod scene;
 pub mod shaders;
+pub mod startup;
 
 // The unit tests use three files of shadelab-testkit compiled into this crate: as a
 // dev-dependency the test kit would link a second copy of this crate, whose `image::Image` is
