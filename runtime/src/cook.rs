@@ -124,6 +124,39 @@ pub fn pack_for(dae: &Path, out: &Path) -> Option<PathBuf> {
         .map(|(_, p)| p)
 }
 
+/// The scene a pack holds, from its name: `showroom` for `showroom-0123abcd.pack` (the
+/// cooker's `<stem>-<key>.pack`), the file stem otherwise.
+pub fn scene_name(pack: &Path) -> String {
+    let stem = pack
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match stem.rsplit_once('-') {
+        Some((scene, key))
+            if !scene.is_empty()
+                && !key.is_empty()
+                && key.chars().all(|c| c.is_ascii_hexdigit()) =>
+        {
+            scene.to_string()
+        }
+        _ => stem,
+    }
+}
+
+/// `out` with the scene of `pack` inserted before the extension: `shot.png` and
+/// `showroom-0123abcd.pack` give `shot-showroom.png` (`player render` of several scenes).
+pub fn out_for_scene(out: &Path, pack: &Path) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match out.extension() {
+        Some(ext) => format!("{stem}-{}.{}", scene_name(pack), ext.to_string_lossy()),
+        None => format!("{stem}-{}", scene_name(pack)),
+    };
+    out.with_file_name(name)
+}
+
 /// Cooks `input` (a `.dae` or a folder) into `out` with the cooker executable and returns
 /// the packs, one per `.dae`, in path order.
 pub fn cook(input: &Path, out: &Path) -> Result<Vec<PathBuf>, CookError> {
@@ -243,6 +276,23 @@ mod tests {
             out.join("a-0123abcd.pack")
         );
         assert!(pack_for(&sub.join("C.DAE"), &out).is_none());
+    }
+
+    #[test]
+    fn scene_names_and_their_images() {
+        assert_eq!(
+            scene_name(Path::new("c/show-room-0123abcd.pack")),
+            "show-room"
+        );
+        assert_eq!(scene_name(Path::new("c/analytic.pack")), "analytic");
+        assert_eq!(
+            out_for_scene(Path::new("shots/x.png"), Path::new("c/a-b-0123.pack")),
+            Path::new("shots/x-a-b.png")
+        );
+        assert_eq!(
+            out_for_scene(Path::new("x"), Path::new("c/a-01.pack")),
+            Path::new("x-a")
+        );
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! ```text
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
 //! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
-//! player render PACK --renderer NAME [--camera N] [--size WxH] [--time T] --out FILE.png
+//! player render PATH [--renderer NAME] [--camera N] [--size WxH] [--time T] --out FILE.png
+//!               [--cache DIR]   PATH = pack, .dae or folder (one image per scene)
 //! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
 //!              [--size WxH] [--frames N] [--warmup N] [--camera N] [--jitter] [--animate]
 //!              [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
@@ -60,9 +61,11 @@ enum Cmd {
     /// Measure every technique in steady state over a sweep of generated light counts; write
     /// CSV, JSON and charts (see docs/BENCHMARKS.md).
     Bench(BenchArgs),
-    /// Render one frame headless and write it as an 8-bit sRGB PNG.
+    /// Render one frame headless and write it as an 8-bit sRGB PNG; a folder of several scenes
+    /// writes one image per scene, OUT with the scene name inserted (shot.png: shot-SCENE.png).
     Render {
-        pack: PathBuf,
+        /// A pack, a .dae or a folder of them (.dae files are cooked into --cache first).
+        path: PathBuf,
         #[arg(long, default_value = "forward", help = technique_list())]
         renderer: Technique,
         /// Scene camera, counted from 0 in document order (default: 0, or a view framing the
@@ -76,6 +79,9 @@ enum Cmd {
         time: f64,
         #[arg(long)]
         out: PathBuf,
+        /// Folder for cooked packs.
+        #[arg(long, default_value = "cache")]
+        cache: PathBuf,
         #[command(flatten)]
         settings: SettingsArgs,
     },
@@ -233,6 +239,8 @@ fn print_fallbacks(report: &RenderReport) {
 }
 
 fn main() -> ExitCode {
+    // First, while single-threaded: default SIGPIPE, a private XDG_RUNTIME_DIR when unset.
+    shadelab_runtime::startup::init();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -247,12 +255,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Some(Cmd::Bench(args)) => run_bench(args),
         Some(Cmd::Render {
-            pack,
+            path,
             renderer,
             camera,
             size,
             time,
             out,
+            cache,
             settings,
         }) => {
             let (width, height) = headless::parse_size(&size)?;
@@ -265,13 +274,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 check_finite: false,
                 settings: settings.settings(),
             };
-            let report = Headless::new()?.render_to_file(&pack, &options, &out)?;
-            print_fallbacks(&report);
-            print!("{}", report.text());
-            if let Some(used) = &report.settings_used {
-                println!("deferred settings: {}", used.line());
+            let packs = shadelab_runtime::cook::packs_for(Some(&path), &cache)?;
+            let several = packs.len() > 1;
+            let session = Headless::new()?;
+            for pack in &packs {
+                let out = if several {
+                    shadelab_runtime::cook::out_for_scene(&out, pack)
+                } else {
+                    out.clone()
+                };
+                if several {
+                    println!("scene {}", shadelab_runtime::cook::scene_name(pack));
+                }
+                let report = session.render_to_file(pack, &options, &out)?;
+                print_fallbacks(&report);
+                print!("{}", report.text());
+                if let Some(used) = &report.settings_used {
+                    println!("deferred settings: {}", used.line());
+                }
+                println!("wrote {}", out.display());
             }
-            println!("wrote {}", out.display());
             Ok(())
         }
         Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),

@@ -416,3 +416,192 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         "F4 did not reload:\n{out}"
     );
 }
+
+/// The `cooker` beside the player, or `None` (with a message) outside CI when it is not built.
+fn cooker_beside_player() -> Option<PathBuf> {
+    let cooker =
+        Path::new(PLAYER).with_file_name(format!("cooker{}", std::env::consts::EXE_SUFFIX));
+    if cooker.is_file() {
+        return Some(cooker);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{} is missing; CI builds the workspace",
+        cooker.display()
+    );
+    eprintln!(
+        "skipped: no {} (cargo build --release -p shadelab-cooker)",
+        cooker.display()
+    );
+    None
+}
+
+#[test]
+fn render_without_xdg_runtime_dir_prints_no_wsi_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("frame.png");
+    let not_a_dir = dir.path().join("not-a-dir");
+    std::fs::write(&not_a_dir, "").unwrap();
+    for runtime_dir in [None, Some(not_a_dir.as_os_str())] {
+        let mut cmd = Command::new(PLAYER);
+        cmd.arg("render")
+            .arg(&pack)
+            .args(["--size", "32x18", "--out"])
+            .arg(&out);
+        match runtime_dir {
+            None => cmd.env_remove("XDG_RUNTIME_DIR"),
+            Some(d) => cmd.env("XDG_RUNTIME_DIR", d),
+        };
+        let o = cmd.output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{stderr}");
+        assert!(
+            !stderr.contains("XDG_RUNTIME_DIR"),
+            "{runtime_dir:?}:\n{stderr}"
+        );
+        assert!(image::open(&out).is_ok());
+    }
+}
+
+#[test]
+fn render_into_a_closed_pipe_ends_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("frame.png");
+    let mut child = Command::new(PLAYER)
+        .arg("render")
+        .arg(&pack)
+        .args(["--size", "32x18", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the player prints anything (`player render … | head -0`).
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(o.status.code(), Some(101), "{stderr}");
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt as _;
+        // Killed by SIGPIPE (13) at the first write, like other Unix tools.
+        assert_eq!(o.status.signal(), Some(13), "{:?}: {stderr}", o.status);
+    }
+}
+
+#[test]
+fn render_takes_a_dae_and_cooks_it_through_the_cache() {
+    if cooker_beside_player().is_none() {
+        return;
+    }
+    let dae = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/light_sweep.dae");
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let out = dir.path().join("sweep.png");
+    let o = Command::new(PLAYER)
+        .arg("render")
+        .arg(&dae)
+        .args(["--size", "64x36", "--cache"])
+        .arg(&cache)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 36));
+    assert!(
+        std::fs::read_dir(&cache)
+            .unwrap()
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("light_sweep-")),
+        "no light_sweep pack in {}",
+        cache.display()
+    );
+}
+
+#[test]
+fn render_of_a_folder_writes_one_image_per_scene() {
+    if cooker_beside_player().is_none() {
+        return;
+    }
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    let src = tempfile::tempdir().unwrap();
+    for scene in ["light_sweep.dae", "showroom.dae"] {
+        std::fs::copy(assets.join(scene), src.path().join(scene)).unwrap();
+    }
+    // showroom's textures, where its .dae references them.
+    let textures = assets.join("textures");
+    if textures.is_dir() {
+        let to = src.path().join("textures");
+        std::fs::create_dir(&to).unwrap();
+        for e in std::fs::read_dir(&textures).unwrap().flatten() {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("shot.png");
+    let o = Command::new(PLAYER)
+        .arg("render")
+        .arg(src.path())
+        .args(["--size", "32x18", "--cache"])
+        .arg(dir.path().join("cache"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    for scene in ["light_sweep", "showroom"] {
+        let img = image::open(dir.path().join(format!("shot-{scene}.png"))).unwrap();
+        assert_eq!((img.width(), img.height()), (32, 18), "{scene}");
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn out_of_range_settings_are_errors_naming_the_option_and_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("x.png");
+    for bad in ["5", "nan", "0.01"] {
+        let o = Command::new(PLAYER)
+            .arg("render")
+            .arg(&pack)
+            .args(["--inferred-scale", bad, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{bad} was accepted");
+        assert!(
+            stderr.contains("--inferred-scale") && stderr.contains("0.1..=1"),
+            "{bad}: {stderr}"
+        );
+        assert!(!out.exists(), "{bad}: an image was written");
+    }
+    let help = Command::new(PLAYER)
+        .args(["render", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    for listed in ["octahedral16", "rgba8", "rgba16f", "rgba32f", "rg11b10f"] {
+        assert!(help.contains(listed), "{listed} not in:\n{help}");
+    }
+    let o = Command::new(PLAYER)
+        .arg("render")
+        .arg(&pack)
+        .args(["--light-buffers", "rgb8", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("--light-buffers") && stderr.contains("rg11b10f"),
+        "{stderr}"
+    );
+}
