@@ -276,7 +276,10 @@ pub fn human(s: &Value, name: &str) -> String {
     line("cameras", n("cameras").to_string());
     line("nodes", n("nodes").to_string());
     line("instances", n("mesh_instances").to_string());
-    line("animation", format!("{} channels", n("animation_channels")));
+    line(
+        "animation",
+        shadelab_format::count(n("animation_channels"), "channel", "channels"),
+    );
     let features = joined(&s["features"], ", ");
     line(
         "features",

@@ -233,8 +233,8 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         report.count(Status::Failed),
     );
     out(&format!(
-        "{} scenes: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)\n",
-        report.scenes.len(),
+        "{}: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)\n",
+        shadelab_format::count(report.scenes.len() as u64, "scene", "scenes"),
         start.elapsed().as_secs_f64()
     ));
     if args.timings {

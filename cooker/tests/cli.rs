@@ -23,7 +23,7 @@ fn second_build_skips_and_writes_nothing() {
     write(&src.join("b.dae"), &cube_dae(false, false, Look::default()));
     let first = build(&[&src], &out, &[], true);
     assert!(
-        stdout(&first).contains("2 cooked, 0 up to date, 0 failed"),
+        stdout(&first).contains("2 scenes: 2 cooked, 0 up to date, 0 failed"),
         "{}",
         stdout(&first)
     );
@@ -95,6 +95,8 @@ fn force_recooks_the_same_bytes() {
         "{}",
         stdout(&o)
     );
+    // One scene is "1 scene", not "1 scenes".
+    assert!(stdout(&o).contains("\n1 scene: "), "{}", stdout(&o));
     assert_eq!(std::fs::read(&pack).unwrap(), first, "deterministic");
     assert!(pack
         .file_name()

@@ -588,8 +588,23 @@ pub struct AnimationChannel {
     pub step: bool,
 }
 
+/// `n` and the noun, singular for 1 and plural otherwise: `count(1, "scene", "scenes")` is
+/// "1 scene". For the binaries' messages.
+pub fn count(n: impl Into<u64>, singular: &str, plural: &str) -> String {
+    let n = n.into();
+    format!("{n} {}", if n == 1 { singular } else { plural })
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn counts_are_singular_for_one() {
+        assert_eq!(count(1u32, "scene", "scenes"), "1 scene");
+        assert_eq!(count(0u32, "scene", "scenes"), "0 scenes");
+        assert_eq!(count(2u64, "channel", "channels"), "2 channels");
+    }
+
     use super::*;
 
     fn sample() -> Pack {

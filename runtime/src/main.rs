@@ -215,8 +215,8 @@ fn run_bench(args: BenchArgs) -> anyhow::Result<()> {
         print!("{c}");
     }
     println!(
-        "wrote {} files into {}",
-        outcome.files.len(),
+        "wrote {} into {}",
+        shadelab_format::count(outcome.files.len() as u64, "file", "files"),
         job.out.display()
     );
     Ok(())
