@@ -156,11 +156,7 @@ pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Val
 }
 
 fn size(b: u64) -> String {
-    match b {
-        b if b >= 10 << 20 => format!("{:.1} MiB", b as f64 / (1u64 << 20) as f64),
-        b if b >= 10 << 10 => format!("{:.1} KiB", b as f64 / 1024.0),
-        b => format!("{b} B"),
-    }
+    shadelab_format::size(b)
 }
 
 fn vec3(v: &Value) -> String {

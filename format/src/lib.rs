@@ -588,6 +588,21 @@ pub struct AnimationChannel {
     pub step: bool,
 }
 
+/// A byte count for people: "812 B", "24.6 KiB", "53.4 MiB", "1.25 GiB" (never "0.00 MiB").
+pub fn size(bytes: u64) -> String {
+    const KIB: f64 = 1024.0;
+    let b = bytes as f64;
+    if bytes < 1024 {
+        format!("{bytes} B")
+    } else if b < KIB * KIB {
+        format!("{:.1} KiB", b / KIB)
+    } else if b < KIB * KIB * KIB {
+        format!("{:.1} MiB", b / (KIB * KIB))
+    } else {
+        format!("{:.2} GiB", b / (KIB * KIB * KIB))
+    }
+}
+
 /// `n` and the noun, singular for 1 and plural otherwise: `count(1, "scene", "scenes")` is
 /// "1 scene". For the binaries' messages.
 pub fn count(n: impl Into<u64>, singular: &str, plural: &str) -> String {
@@ -597,6 +612,14 @@ pub fn count(n: impl Into<u64>, singular: &str, plural: &str) -> String {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn sizes_pick_their_unit() {
+        assert_eq!(size(812), "812 B");
+        assert_eq!(size(25_190), "24.6 KiB");
+        assert_eq!(size(56_039_912), "53.4 MiB");
+        assert_eq!(size(3 << 30), "3.00 GiB");
+    }
 
     #[test]
     fn counts_are_singular_for_one() {

@@ -172,9 +172,9 @@ impl RenderReport {
         s += &format!("renderer: {}\n", self.technique);
         s += &format!("counters: {}\n", self.counters.line());
         s += &format!(
-            "render targets: {:.2} MiB; uploaded from the pack: {:.2} MiB\n",
-            self.target_bytes as f64 / (1 << 20) as f64,
-            self.uploaded_bytes as f64 / (1 << 20) as f64
+            "render targets: {}; uploaded from the pack: {}\n",
+            shadelab_format::size(self.target_bytes),
+            shadelab_format::size(self.uploaded_bytes)
         );
         if self.passes.is_empty() {
             s += "GPU pass timings: unavailable (no TIMESTAMP_QUERY)\n";
@@ -202,15 +202,15 @@ impl RenderReport {
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         let l = self.load;
         let mut s = format!(
-            "adapter: {}\npack: {} ({:.2} MiB)\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({:.2} MiB to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}; of which shader modules and pipelines {:.3} ms)\n  total            {:>9.3} ms\n",
+            "adapter: {}\npack: {} ({})\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({} to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}; of which shader modules and pipelines {:.3} ms)\n  total            {:>9.3} ms\n",
             self.adapter,
             path.display(),
-            memory::mib(bytes),
+            shadelab_format::size(bytes),
             ms(l.map + l.validate),
             ms(l.map),
             ms(l.validate),
             ms(l.upload),
-            memory::mib(self.uploaded_bytes),
+            shadelab_format::size(self.uploaded_bytes),
             ms(l.first_frame),
             self.image.width,
             self.image.height,

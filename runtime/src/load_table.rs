@@ -287,13 +287,9 @@ fn f(v: &serde_json::Value, key: &str) -> Option<f64> {
     v[key].as_f64()
 }
 
-/// "53.4 MiB", or "24.6 KiB" under a MiB.
+/// "53.4 MiB", "24.6 KiB".
 fn size_text(bytes: u64) -> String {
-    if bytes < 1 << 20 {
-        format!("{:.1} KiB", bytes as f64 / 1024.0)
-    } else {
-        format!("{:.1} MiB", mib(bytes))
-    }
+    shadelab_format::size(bytes)
 }
 
 /// The text table of one scene.
