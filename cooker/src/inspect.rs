@@ -159,12 +159,22 @@ fn size(b: u64) -> String {
     shadelab_format::size(b)
 }
 
+/// `f` with three decimals, never "-0.000" (a tiny negative rounds to 0.000).
+fn fixed3(f: f64) -> String {
+    let s = format!("{f:.3}");
+    if s == "-0.000" {
+        "0.000".into()
+    } else {
+        s
+    }
+}
+
 fn vec3(v: &Value) -> String {
     match v.as_array() {
         Some(a) => {
             let parts: Vec<String> = a
                 .iter()
-                .map(|x| x.as_f64().map_or("-".into(), |f| format!("{f:.3}")))
+                .map(|x| x.as_f64().map_or("-".into(), fixed3))
                 .collect();
             format!("({})", parts.join(", "))
         }
@@ -302,4 +312,14 @@ pub fn human(s: &Value, name: &str) -> String {
         line("", format!("- {}", w.as_str().unwrap_or("")));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn no_negative_zero_in_the_text() {
+        assert_eq!(super::fixed3(-0.0), "0.000");
+        assert_eq!(super::fixed3(-0.0001), "0.000");
+        assert_eq!(super::fixed3(-0.25), "-0.250");
+    }
 }
