@@ -13,7 +13,8 @@
 //!    bench` runs the full one).
 //!
 //! The deferred techniques take the player's precision options (`--inferred-scale`,
-//! `--gbuffer-normals`, `--light-buffers`) in both modes.
+//! `--gbuffer-normals`, `--light-buffers`) in both modes, and `--backend vulkan|gl` and
+//! `--adapter NAME` choose what renders, as they do for the player.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -26,7 +27,7 @@ use shadelab_runtime::bench::{self, BenchOptions, BenchScene};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::{GBufferSettings, Technique};
-use shadelab_runtime::GpuContext;
+use shadelab_runtime::{GpuContext, GpuOptions};
 
 #[derive(Parser)]
 #[command(
@@ -54,6 +55,8 @@ struct Cli {
     no_bench: bool,
     #[command(flatten)]
     settings: SettingsArgs,
+    #[command(flatten)]
+    gpu: GpuOptions,
 }
 
 fn main() -> ExitCode {
@@ -74,7 +77,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
     let packs: Vec<PathBuf> = scenes.iter().map(|s| s.pack.clone()).collect();
     let settings = cli.settings.settings();
     if !cli.headless && shadelab_runtime::app::has_display() {
-        shadelab_runtime::app::run(packs, Technique::Forward, settings)
+        shadelab_runtime::app::run(packs, Technique::Forward, settings, cli.gpu.clone())
             .context("running the player window")?;
     } else {
         if !cli.headless {
@@ -212,7 +215,7 @@ impl Timings {
 fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Result<Headless> {
     let (width, height) = headless::parse_size(&cli.size)?;
     std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
-    let session = Headless::new().context("opening a GPU adapter")?;
+    let session = Headless::new_with(&cli.gpu).context("opening a GPU adapter")?;
     eprintln!("adapter: {}", session.context().describe());
     let mut timings = Timings::new();
     for pack in packs {

@@ -25,7 +25,7 @@ use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::camera::{FlyCamera, FlyInput};
-use crate::gpu::{self, GpuContext};
+use crate::gpu::{self, GpuContext, GpuOptions};
 use crate::pack::PackFile;
 use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
 use crate::scene::Scene;
@@ -54,11 +54,13 @@ pub enum AppError {
 }
 
 /// Opens a window on the packs and runs until it is closed; the deferred techniques use
-/// `settings` (the fallbacks a renderer makes are printed as warnings).
+/// `settings` (the fallbacks a renderer makes are printed as warnings), on the backend and
+/// adapter `gpu` choose.
 pub fn run(
     packs: Vec<PathBuf>,
     technique: Technique,
     settings: GBufferSettings,
+    gpu: GpuOptions,
 ) -> Result<(), AppError> {
     if !has_display() {
         return Err(AppError::NoDisplay(NO_DISPLAY));
@@ -72,6 +74,7 @@ pub fn run(
         packs,
         technique,
         settings,
+        gpu,
         state: None,
         error: None,
     };
@@ -114,6 +117,7 @@ struct App {
     packs: Vec<PathBuf>,
     technique: Technique,
     settings: GBufferSettings,
+    gpu: GpuOptions,
     state: Option<State>,
     error: Option<String>,
 }
@@ -159,6 +163,7 @@ impl State {
         packs: &[PathBuf],
         technique: Technique,
         settings: GBufferSettings,
+        choice: &GpuOptions,
     ) -> Result<State, String> {
         let window = Arc::new(
             event_loop
@@ -171,7 +176,8 @@ impl State {
         );
         let mut last_err = String::from("no backend");
         let mut made = None;
-        for backends in gpu::backend_candidates() {
+        let mut errors = Vec::new();
+        for backends in choice.candidates() {
             let instance = gpu::new_instance(backends);
             let surface = match instance.create_surface(window.clone()) {
                 Ok(s) => s,
@@ -180,13 +186,21 @@ impl State {
                     continue;
                 }
             };
-            match GpuContext::with_instance(instance, backends, Some(&surface)) {
+            match GpuContext::with_instance_for(
+                instance,
+                backends,
+                Some(&surface),
+                choice.adapter.as_deref(),
+            ) {
                 Ok(ctx) => {
                     made = Some((ctx, surface));
                     break;
                 }
-                Err(e) => last_err = e.to_string(),
+                Err(e) => errors.push(e),
             }
+        }
+        if made.is_none() && !errors.is_empty() {
+            last_err = gpu::merge_errors(errors).to_string();
         }
         let (ctx, surface) = made.ok_or(last_err)?;
         println!("adapter: {}\n{}", ctx.describe(), ctx.caps.report());
@@ -376,7 +390,13 @@ impl ApplicationHandler for App {
         if self.state.is_some() {
             return;
         }
-        match State::new(event_loop, &self.packs, self.technique, self.settings) {
+        match State::new(
+            event_loop,
+            &self.packs,
+            self.technique,
+            self.settings,
+            &self.gpu,
+        ) {
             Ok(s) => self.state = Some(s),
             Err(e) => {
                 self.error = Some(e);

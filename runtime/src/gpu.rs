@@ -1,7 +1,9 @@
 //! The wgpu context: instance, adapter, device and queue, headless or for a window's surface.
 //!
 //! The adapter is chosen in this order: Vulkan before other backends, then discrete, integrated,
-//! virtual, CPU (lavapipe) and other devices. `WGPU_BACKEND` (e.g. `gl`) narrows the backends.
+//! virtual, CPU (lavapipe) and other devices. `WGPU_BACKEND` (e.g. `gl`) narrows the backends;
+//! [`GpuOptions`] (`--backend vulkan|gl`, `--adapter NAME` on every command) choose explicitly,
+//! `--backend` overriding `WGPU_BACKEND`.
 //! Optional features are requested when the adapter has them, and every one that is missing is
 //! listed by [`Capabilities::report`], together with what the player does instead:
 //!
@@ -122,12 +124,95 @@ impl Capabilities {
 pub enum GpuError {
     #[error("no GPU adapter found (backends tried: {backends}). On Linux without a GPU install Mesa's lavapipe: apt-get install -y mesa-vulkan-drivers")]
     NoAdapter { backends: String },
+    #[error("--adapter {wanted:?} matches no adapter (backends tried: {backends}); adapters found: {}", adapter_list(.found))]
+    NoMatchingAdapter {
+        wanted: String,
+        backends: String,
+        /// "name (backend, device type)" of every adapter seen.
+        found: Vec<String>,
+    },
     #[error("the adapter refused a device: {0}")]
     Device(String),
     #[error("GPU error: {0}")]
     Validation(String),
     #[error("cannot create a surface for the window: {0}")]
     Surface(String),
+}
+
+fn adapter_list(found: &[String]) -> String {
+    if found.is_empty() {
+        "none".into()
+    } else {
+        found.join("; ")
+    }
+}
+
+/// A graphics API `--backend` can name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// Vulkan (lavapipe on a machine without a GPU).
+    Vulkan,
+    /// OpenGL / OpenGL ES through EGL (llvmpipe on a machine without a GPU).
+    Gl,
+}
+
+impl Backend {
+    /// The wgpu backend set of this API.
+    pub fn backends(self) -> wgpu::Backends {
+        match self {
+            Backend::Vulkan => wgpu::Backends::VULKAN,
+            Backend::Gl => wgpu::Backends::GL,
+        }
+    }
+
+    /// The name `--backend` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Vulkan => "vulkan",
+            Backend::Gl => "gl",
+        }
+    }
+}
+
+/// `--backend` and `--adapter`: what renders. Flattened into every command of `player` and
+/// into `shadelab`.
+#[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
+pub struct GpuOptions {
+    /// Graphics API: vulkan or gl (default: Vulkan, else any other; overrides WGPU_BACKEND).
+    #[arg(long, value_enum, value_name = "API")]
+    pub backend: Option<Backend>,
+    /// Adapter whose name contains NAME, case-insensitively (default: the first of discrete,
+    /// integrated, virtual, CPU).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+}
+
+impl GpuOptions {
+    /// The backend sets to try, in order: `--backend` alone when given, else
+    /// [`backend_candidates`].
+    pub fn candidates(&self) -> Vec<wgpu::Backends> {
+        match self.backend {
+            Some(b) => vec![b.backends()],
+            None => backend_candidates(),
+        }
+    }
+
+    /// The same options as command-line arguments, for a child process.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut args = Vec::new();
+        if let Some(b) = self.backend {
+            args.extend(["--backend".to_string(), b.name().to_string()]);
+        }
+        if let Some(a) = &self.adapter {
+            args.extend(["--adapter".to_string(), a.clone()]);
+        }
+        args
+    }
+}
+
+/// "name (backend, device type)".
+fn adapter_line(info: &wgpu::AdapterInfo) -> String {
+    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
 }
 
 /// Instance, adapter, device, queue and what they can do.
@@ -171,18 +256,26 @@ pub fn new_instance(backends: wgpu::Backends) -> wgpu::Instance {
 }
 
 impl GpuContext {
-    /// A context without a window.
+    /// A context without a window, on the default backend and adapter.
     pub fn headless() -> Result<GpuContext, GpuError> {
-        let mut last = None;
-        for backends in backend_candidates() {
-            match Self::with_instance(new_instance(backends), backends, None) {
+        Self::headless_with(&GpuOptions::default())
+    }
+
+    /// A context without a window, on the backend and adapter `options` choose.
+    pub fn headless_with(options: &GpuOptions) -> Result<GpuContext, GpuError> {
+        let mut errors = Vec::new();
+        for backends in options.candidates() {
+            match Self::with_instance_for(
+                new_instance(backends),
+                backends,
+                None,
+                options.adapter.as_deref(),
+            ) {
                 Ok(ctx) => return Ok(ctx),
-                Err(e) => last = Some(e),
+                Err(e) => errors.push(e),
             }
         }
-        Err(last.unwrap_or(GpuError::NoAdapter {
-            backends: "none".into(),
-        }))
+        Err(merge_errors(errors))
     }
 
     /// A context whose adapter can present to `surface` (when given), made from `instance`
@@ -192,9 +285,35 @@ impl GpuContext {
         backends: wgpu::Backends,
         surface: Option<&wgpu::Surface<'_>>,
     ) -> Result<GpuContext, GpuError> {
+        Self::with_instance_for(instance, backends, surface, None)
+    }
+
+    /// [`GpuContext::with_instance`] on an adapter whose name contains `adapter`
+    /// (case-insensitively), when given.
+    pub fn with_instance_for(
+        instance: wgpu::Instance,
+        backends: wgpu::Backends,
+        surface: Option<&wgpu::Surface<'_>>,
+        adapter: Option<&str>,
+    ) -> Result<GpuContext, GpuError> {
         let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
         if let Some(s) = surface {
             adapters.retain(|a| a.is_surface_supported(s));
+        }
+        if let Some(wanted) = adapter {
+            let found: Vec<String> = adapters
+                .iter()
+                .map(|a| adapter_line(&a.get_info()))
+                .collect();
+            let needle = wanted.to_lowercase();
+            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&needle));
+            if adapters.is_empty() {
+                return Err(GpuError::NoMatchingAdapter {
+                    wanted: wanted.to_string(),
+                    backends: format!("{backends:?}"),
+                    found,
+                });
+            }
         }
         adapters.sort_by_key(|a| {
             let info = a.get_info();
@@ -313,6 +432,41 @@ impl GpuContext {
     }
 }
 
+/// One error for a failed search over several backend sets: the adapters no `--adapter`
+/// matched, merged, when every set failed that way; else the last error.
+pub fn merge_errors(errors: Vec<GpuError>) -> GpuError {
+    let all_unmatched = !errors.is_empty()
+        && errors
+            .iter()
+            .all(|e| matches!(e, GpuError::NoMatchingAdapter { .. }));
+    if all_unmatched {
+        let (mut wanted, mut backends, mut found) = (String::new(), Vec::new(), Vec::new());
+        for e in errors {
+            if let GpuError::NoMatchingAdapter {
+                wanted: w,
+                backends: b,
+                found: f,
+            } = e
+            {
+                wanted = w;
+                backends.push(b);
+                found.extend(f);
+            }
+        }
+        return GpuError::NoMatchingAdapter {
+            wanted,
+            backends: backends.join(", "),
+            found,
+        };
+    }
+    errors
+        .into_iter()
+        .next_back()
+        .unwrap_or(GpuError::NoAdapter {
+            backends: "none".into(),
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,5 +479,29 @@ mod tests {
         println!("adapter: {}\n{report}", ctx.describe());
         assert_eq!(report.lines().count(), WANTED.len());
         assert!(ctx.take_errors().is_empty());
+    }
+
+    #[test]
+    fn gpu_options_pass_on_as_arguments() {
+        let o = GpuOptions {
+            backend: Some(Backend::Gl),
+            adapter: Some("llvm pipe".into()),
+        };
+        assert_eq!(o.to_args(), ["--backend", "gl", "--adapter", "llvm pipe"]);
+        assert_eq!(o.candidates(), vec![wgpu::Backends::GL]);
+        assert!(GpuOptions::default().to_args().is_empty());
+    }
+
+    #[test]
+    fn an_unmatched_adapter_lists_the_adapters_found() {
+        let e = GpuContext::headless_with(&GpuOptions {
+            backend: Some(Backend::Vulkan),
+            adapter: Some("no-such-gpu".into()),
+        })
+        .err()
+        .expect("no adapter is called no-such-gpu");
+        let msg = e.to_string();
+        assert!(msg.contains("--adapter \"no-such-gpu\""), "{msg}");
+        assert!(msg.contains("(Vulkan, "), "{msg}");
     }
 }

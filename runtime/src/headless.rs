@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use crate::camera::View;
 use crate::cull::Counters;
-use crate::gpu::{GpuContext, GpuError};
+use crate::gpu::{GpuContext, GpuError, GpuOptions};
 use crate::image::Image;
 use crate::memory::{self, MemorySample};
 use crate::pack::{PackFile, PackOpenError};
@@ -439,7 +439,12 @@ struct Rendered {
 impl Headless {
     /// A session on a headless context of its own.
     pub fn new() -> Result<Headless, PlayerError> {
-        let ctx = GpuContext::headless()?;
+        Headless::new_with(&GpuOptions::default())
+    }
+
+    /// A session on a headless context of its own, on the backend and adapter `gpu` choose.
+    pub fn new_with(gpu: &GpuOptions) -> Result<Headless, PlayerError> {
+        let ctx = GpuContext::headless_with(gpu)?;
         memory::trace("gpu context");
         Ok(Headless::with_context(ctx))
     }

@@ -72,6 +72,6 @@ mod test_output;
 #[path = "../../testkit/src/packs.rs"]
 mod testing;
 
-pub use gpu::{Capabilities, GpuContext};
+pub use gpu::{Capabilities, GpuContext, GpuOptions};
 pub use pack::PackFile;
 pub use renderer::{Renderer, Technique};

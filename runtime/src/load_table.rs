@@ -54,6 +54,9 @@ pub struct LoadArgs {
     /// Print the JSON document instead of the tables.
     #[arg(long)]
     pub json: bool,
+    /// Passed on to each measuring child process.
+    #[command(flatten)]
+    pub gpu: crate::gpu::GpuOptions,
 }
 
 /// One scene to measure.
@@ -187,17 +190,20 @@ pub fn cook_cold(dae: &Path, dir: &Path) -> anyhow::Result<(PathBuf, CookTimings
     Ok((pack, cook))
 }
 
-/// Runs `exe PACK --measure-load --json --size SIZE --renderer NAME` in a child process.
+/// Runs `exe PACK --measure-load --json --size SIZE --renderer NAME [--backend API]
+/// [--adapter NAME]` in a child process.
 pub fn measure_in_child(
     exe: &Path,
     pack: &Path,
     size: &str,
     technique: Technique,
+    gpu: &crate::gpu::GpuOptions,
 ) -> anyhow::Result<serde_json::Value> {
     let o = Command::new(exe)
         .arg(pack)
         .args(["--measure-load", "--json", "--size", size, "--renderer"])
         .arg(technique.name())
+        .args(gpu.to_args())
         .output()
         .with_context(|| format!("{}: running {}", pack.display(), exe.display()))?;
     if !o.status.success() {
@@ -246,6 +252,7 @@ pub fn measure_scene(
     input: &Input,
     size: &str,
     techniques: &[Technique],
+    gpu: &crate::gpu::GpuOptions,
 ) -> anyhow::Result<SceneLoad> {
     let scene = scene_name(input);
     // The cooked pack lives in `_tmp` until the scene is measured.
@@ -271,7 +278,7 @@ pub fn measure_scene(
         .len();
     let loads = techniques
         .iter()
-        .map(|&t| measure_in_child(exe, &pack, size, t))
+        .map(|&t| measure_in_child(exe, &pack, size, t, gpu))
         .collect::<anyhow::Result<Vec<_>>>()?;
     Ok(SceneLoad {
         scene,
@@ -496,7 +503,7 @@ pub fn run(args: &LoadArgs) -> anyhow::Result<()> {
     let mut scenes = Vec::new();
     let mut failed = 0;
     for input in &inputs {
-        match measure_scene(&exe, input, &args.size, &techniques) {
+        match measure_scene(&exe, input, &args.size, &techniques, &args.gpu) {
             Ok(s) => {
                 if !args.json {
                     println!("{}", table(&s));

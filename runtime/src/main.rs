@@ -11,7 +11,7 @@
 //! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
-//! [--light-buffers FORMAT]
+//! [--light-buffers FORMAT], and what renders: [--backend vulkan|gl] [--adapter NAME]
 //! ```
 
 use std::path::PathBuf;
@@ -23,6 +23,7 @@ use shadelab_runtime::bench;
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::Technique;
+use shadelab_runtime::GpuOptions;
 
 #[derive(Parser)]
 #[command(
@@ -54,6 +55,8 @@ struct Cli {
     cache: PathBuf,
     #[command(flatten)]
     settings: SettingsArgs,
+    #[command(flatten)]
+    gpu: GpuOptions,
 }
 
 #[derive(Subcommand)]
@@ -84,6 +87,8 @@ enum Cmd {
         cache: PathBuf,
         #[command(flatten)]
         settings: SettingsArgs,
+        #[command(flatten)]
+        gpu: GpuOptions,
     },
     /// Cook each scene cold and measure its load in a fresh process: one table per scene
     /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
@@ -152,6 +157,8 @@ struct BenchArgs {
     cache: PathBuf,
     #[command(flatten)]
     settings: SettingsArgs,
+    #[command(flatten)]
+    gpu: GpuOptions,
 }
 
 impl BenchArgs {
@@ -203,8 +210,9 @@ impl BenchArgs {
 
 /// `player bench`: runs the job and prints the table, the notes and the files.
 fn run_bench(args: BenchArgs) -> anyhow::Result<()> {
+    let gpu = args.gpu.clone();
     let job = args.job()?;
-    let ctx = shadelab_runtime::GpuContext::headless()?;
+    let ctx = shadelab_runtime::GpuContext::headless_with(&gpu)?;
     eprintln!("adapter: {}", ctx.describe());
     let outcome = bench::run_job(&ctx, &job)?;
     print!("{}", bench::output::table(&outcome.report));
@@ -263,6 +271,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             out,
             cache,
             settings,
+            gpu,
         }) => {
             let (width, height) = headless::parse_size(&size)?;
             let options = HeadlessOptions {
@@ -276,7 +285,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let packs = shadelab_runtime::cook::packs_for(Some(&path), &cache)?;
             let several = packs.len() > 1;
-            let session = Headless::new()?;
+            let session = Headless::new_with(&gpu)?;
             for pack in &packs {
                 let out = if several {
                     shadelab_runtime::cook::out_for_scene(&out, pack)
@@ -309,7 +318,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 settings: cli.settings.settings(),
                 ..HeadlessOptions::default()
             };
-            let report = Headless::new()?.render(&pack, &options)?;
+            let report = Headless::new_with(&cli.gpu)?.render(&pack, &options)?;
             print_fallbacks(&report);
             if cli.json {
                 println!(
@@ -327,7 +336,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
-            shadelab_runtime::app::run(packs, cli.renderer, cli.settings.settings())?;
+            shadelab_runtime::app::run(packs, cli.renderer, cli.settings.settings(), cli.gpu)?;
             Ok(())
         }
     }

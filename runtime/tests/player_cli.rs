@@ -605,3 +605,121 @@ fn out_of_range_settings_are_errors_naming_the_option_and_the_range() {
         "{stderr}"
     );
 }
+
+/// `player render PACK --size 96x54 --out OUT ARGS...`: (success, stdout, stderr).
+fn render_with(args: &[&str]) -> (bool, String, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let out = dir.path().join("frame.png");
+    let o = Command::new(PLAYER)
+        .arg("render")
+        .arg(&pack)
+        .args(["--size", "96x54", "--out"])
+        .arg(&out)
+        .args(args)
+        .output()
+        .unwrap();
+    let ok = o.status.success();
+    if ok {
+        assert!(out.is_file(), "no image written");
+    }
+    (
+        ok,
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+#[test]
+fn backend_vulkan_renders_and_the_report_names_it() {
+    let (ok, stdout, stderr) = render_with(&["--backend", "vulkan"]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let adapter = stdout.lines().find(|l| l.starts_with("adapter:")).unwrap();
+    assert!(adapter.contains("(Vulkan, "), "{adapter}");
+}
+
+/// The GL backend works headless here (EGL on llvmpipe, no display needed): it renders, and
+/// the report names the GL adapter.
+#[test]
+fn backend_gl_renders_headless_and_the_report_names_it() {
+    let (ok, stdout, stderr) = render_with(&["--backend", "gl"]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let adapter = stdout.lines().find(|l| l.starts_with("adapter:")).unwrap();
+    assert!(adapter.contains("(Gl, "), "{adapter}");
+}
+
+#[test]
+fn adapter_picks_by_a_part_of_the_name_and_an_unknown_one_lists_the_adapters() {
+    // Part of the name, in another case: the adapter lavapipe and llvmpipe GL share.
+    let (ok, stdout, stderr) = render_with(&["--backend", "vulkan", "--adapter", "LLVMPIPE"]);
+    assert!(ok, "{stdout}\n{stderr}");
+    assert!(stdout.contains("adapter: llvmpipe"), "{stdout}");
+    let (ok, _, stderr) = render_with(&["--adapter", "no-such-gpu"]);
+    assert!(!ok, "{stderr}");
+    assert!(
+        stderr.contains("--adapter \"no-such-gpu\" matches no adapter")
+            && stderr.contains("adapters found: ")
+            && stderr.contains("(Vulkan, Cpu)"),
+        "{stderr}"
+    );
+    let o = Command::new(PLAYER)
+        .args(["render", "x.pack", "--backend", "metal", "--out", "x.png"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("--backend") && stderr.contains("metal"),
+        "{stderr}"
+    );
+}
+
+/// `--backend` / `--adapter` reach `--measure-load`, `bench` and `load`'s child processes.
+#[test]
+fn measure_load_bench_and_load_take_the_gpu_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg(&pack)
+        .args(["--measure-load", "--size", "64x36", "--backend", "vulkan"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && stdout.contains("(Vulkan, "),
+        "{stdout}"
+    );
+    let bench_out = dir.path().join("bench");
+    let o = Command::new(PLAYER)
+        .arg("bench")
+        .arg(&pack)
+        .args([
+            "--quick",
+            "--lights",
+            "1",
+            "--renderers",
+            "forward",
+            "--frames",
+            "1",
+        ])
+        .args(["--warmup", "0", "--adapter", "no-such-gpu", "--out"])
+        .arg(&bench_out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("adapters found: "),
+        "{stderr}"
+    );
+    let o = Command::new(PLAYER)
+        .arg("load")
+        .arg(&pack)
+        .args(["--size", "64x36", "--adapter", "no-such-gpu", "--out"])
+        .arg(dir.path().join("load"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("adapters found: "),
+        "{stderr}"
+    );
+}
