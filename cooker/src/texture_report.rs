@@ -217,25 +217,6 @@ pub fn sources(
     }
 }
 
-/// PSNR in dB of the first `channels` channels of two RGBA8 buffers of the same size
-/// (infinite when they are equal).
-pub fn psnr(a: &[u8], b: &[u8], channels: usize) -> f64 {
-    let (mut se, mut n) = (0f64, 0usize);
-    for (p, q) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
-        for k in 0..channels {
-            let d = p[k] as f64 - q[k] as f64;
-            se += d * d;
-            n += 1;
-        }
-    }
-    let mse = se / n.max(1) as f64;
-    if mse == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0 * 255.0 / mse).log10()
-    }
-}
-
 /// Compresses `source`'s chain at `quality` (timed as the module doc says) and measures level
 /// 0's PSNR.
 pub fn measure(source: &Source, quality: TextureQuality) -> LevelResult {
@@ -273,7 +254,7 @@ pub fn measure(source: &Source, quality: TextureQuality) -> LevelResult {
         quality,
         seconds: best,
         megapixels_per_second: texels as f64 / 1e6 / best.max(1e-9),
-        psnr_db: psnr(&l0.rgba, &decoded, channels),
+        psnr_db: shadelab_format::psnr_rgba8(&l0.rgba, &decoded, channels),
     }
 }
 
@@ -426,15 +407,15 @@ mod tests {
     #[test]
     fn psnr_of_known_errors() {
         let a = [10u8, 20, 30, 255, 40, 50, 60, 255];
-        assert!(psnr(&a, &a, 3).is_infinite());
+        assert!(shadelab_format::psnr_rgba8(&a, &a, 3).is_infinite());
         let mut b = a;
         b[0] = 11; // one step on one of six samples: MSE 1/6
         let expected = 10.0 * (255.0f64 * 255.0 * 6.0).log10();
-        assert!((psnr(&a, &b, 3) - expected).abs() < 1e-9);
+        assert!((shadelab_format::psnr_rgba8(&a, &b, 3) - expected).abs() < 1e-9);
         // Channels past `channels` do not count.
         b[0] = 10;
         b[2] = 99;
-        assert!(psnr(&a, &b, 2).is_infinite());
+        assert!(shadelab_format::psnr_rgba8(&a, &b, 2).is_infinite());
     }
 
     #[test]

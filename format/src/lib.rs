@@ -588,6 +588,26 @@ pub struct AnimationChannel {
     pub step: bool,
 }
 
+/// PSNR in dB of the first `channels` channels of two RGBA8 buffers of the same size
+/// (infinite when they are equal): the player's image comparison and the cooker's texture
+/// report share it.
+pub fn psnr_rgba8(a: &[u8], b: &[u8], channels: usize) -> f64 {
+    let (mut se, mut n) = (0f64, 0usize);
+    for (p, q) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for k in 0..channels.min(4) {
+            let d = p[k] as f64 - q[k] as f64;
+            se += d * d;
+            n += 1;
+        }
+    }
+    let mse = se / n.max(1) as f64;
+    if mse == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0 * 255.0 / mse).log10()
+    }
+}
+
 /// A byte count for people: "812 B", "24.6 KiB", "53.4 MiB", "1.25 GiB" (never "0.00 MiB").
 pub fn size(bytes: u64) -> String {
     const KIB: f64 = 1024.0;

@@ -168,20 +168,7 @@ pub fn ssim(a: &Image, b: &Image) -> f64 {
 
 /// PSNR of the RGB channels in dB (infinite for identical images).
 pub fn psnr(a: &Image, b: &Image) -> f64 {
-    let (mut se, mut n) = (0.0, 0usize);
-    for (p, q) in a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)) {
-        for k in 0..3 {
-            let d = p[k] as f64 - q[k] as f64;
-            se += d * d;
-            n += 1;
-        }
-    }
-    let mse = se / n.max(1) as f64;
-    if mse == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0 * 255.0 / mse).log10()
-    }
+    shadelab_format::psnr_rgba8(&a.rgba, &b.rgba, 3)
 }
 
 /// Mean FLIP error of `test` against `reference` (NVIDIA's perceptual metric, through

@@ -23,7 +23,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::results::{AccuracyRow, Summary, TextureQualityRow};
+use super::results::{AccuracyRow, TextureQualityRow};
 use super::run::{BenchError, BenchOptions, BenchScene, Measured, SceneRun};
 use crate::cook;
 use crate::gpu::GpuContext;
@@ -172,17 +172,14 @@ fn measure_variant(
         Some(r) => errors(&image, r),
         None => (None, 0.0, 0.0, 0.0),
     };
-    let summary = |f: fn(&super::run::Sample) -> f64| {
-        Summary::of(&m.samples.iter().map(f).collect::<Vec<_>>())
-    };
     Ok((
         AccuracyRow {
             scene: run.name.clone(),
             technique: variant.technique.name().to_string(),
             setting: variant.setting.clone(),
             lights,
-            gpu_ms: summary(|s| s.gpu_ms),
-            frame_ms: summary(|s| s.wall_ms),
+            gpu_ms: m.summary(|s| s.gpu_ms),
+            frame_ms: m.summary(|s| s.wall_ms),
             psnr_db,
             mean_abs,
             p99_abs,

@@ -74,12 +74,15 @@ fn progress_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
 /// Runs `job`: cooks what needs it, sweeps, measures accuracy when asked, writes the files
 /// and charts into `job.out`, and compares with an earlier run when asked.
 pub fn run_job(ctx: &GpuContext, job: &Job) -> Result<Outcome, BenchError> {
-    // Read the earlier run first: a bad path fails before minutes of measuring.
-    if let Some(old) = &job.compare {
-        output::read_report(old)?;
-    }
+    // Read the earlier run first: a bad path fails before minutes of cooking and measuring.
+    let old = read_old(job)?;
     let scenes = run::scenes_for(&job.paths, &job.cache)?;
-    run_scenes(ctx, &scenes, job)
+    run_with(ctx, &scenes, job, old)
+}
+
+/// `job.compare`'s report, when given.
+fn read_old(job: &Job) -> Result<Option<BenchReport>, BenchError> {
+    job.compare.as_deref().map(output::read_report).transpose()
 }
 
 /// [`run_job`] on scenes already cooked (`job.paths` is not read).
@@ -88,11 +91,15 @@ pub fn run_scenes(
     scenes: &[BenchScene],
     job: &Job,
 ) -> Result<Outcome, BenchError> {
-    let old = job
-        .compare
-        .as_deref()
-        .map(output::read_report)
-        .transpose()?;
+    run_with(ctx, scenes, job, read_old(job)?)
+}
+
+fn run_with(
+    ctx: &GpuContext,
+    scenes: &[BenchScene],
+    job: &Job,
+    old: Option<BenchReport>,
+) -> Result<Outcome, BenchError> {
     if scenes.is_empty() {
         return Err(BenchError::Invalid(format!(
             "no scene to measure in {}",
@@ -103,20 +110,16 @@ pub fn run_scenes(
                 .join(", ")
         )));
     }
-    let bench = run::Bench {
-        ctx,
-        options: &job.options,
-        progress: indicatif::ProgressBar::hidden(),
-    };
-    let steps = bench.steps(scenes.len())
+    let steps = run::Bench::steps(&job.options, scenes.len())
         + if job.accuracy {
             scenes.len() as u64 * accuracy::steps(&job.options)
         } else {
             0
         };
     let bench = run::Bench {
+        ctx,
+        options: &job.options,
         progress: progress_bar(steps, job.progress),
-        ..bench
     };
     let mut report = bench.run(scenes)?;
     let mut references = Vec::new();

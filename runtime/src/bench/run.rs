@@ -200,7 +200,7 @@ pub(crate) struct Measured {
 }
 
 impl Measured {
-    fn summary(&self, f: impl Fn(&Sample) -> f64) -> Summary {
+    pub fn summary(&self, f: impl Fn(&Sample) -> f64) -> Summary {
         Summary::of(&self.samples.iter().map(f).collect::<Vec<_>>())
     }
 
@@ -549,8 +549,8 @@ pub struct Bench<'a> {
 
 impl Bench<'_> {
     /// Steps of [`run`](Self::run) for `scenes`: one per scene × technique × light count.
-    pub fn steps(&self, scenes: usize) -> u64 {
-        (scenes * self.options.techniques.len() * self.options.lights.len()) as u64
+    pub fn steps(options: &BenchOptions, scenes: usize) -> u64 {
+        (scenes * options.techniques.len() * options.lights.len()) as u64
     }
 
     /// Measures every scene × technique × light count.
