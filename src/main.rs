@@ -77,8 +77,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
     let packs: Vec<PathBuf> = scenes.iter().map(|s| s.pack.clone()).collect();
     let settings = cli.settings.settings();
     if !cli.headless && shadelab_runtime::app::has_display() {
-        shadelab_runtime::app::run(packs, Technique::Forward, settings, cli.gpu.clone())
-            .context("running the player window")?;
+        shadelab_runtime::app::run(
+            packs,
+            Technique::Forward,
+            settings,
+            cli.settings.headlight(),
+            cli.gpu.clone(),
+        )
+        .context("running the player window")?;
     } else {
         if !cli.headless {
             eprintln!(
@@ -226,6 +232,7 @@ fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Res
                 width,
                 height,
                 settings: *settings,
+                headlight: cli.settings.headlight(),
                 ..Default::default()
             };
             let report = match session.render(pack, &options) {

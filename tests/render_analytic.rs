@@ -63,8 +63,18 @@ fn check(name: &str, scene: &FlatScene) {
             ) {
                 continue;
             }
-            let expected = shading_radius(l.color, l.kc, l.kl, l.kq, rounded.diagonal());
+            let expected = shading_radius(l.color, l.kc, l.kl, l.kq);
             let r = cooked.radius.to_native() as f64;
+            if expected.is_infinite() {
+                // No falloff: the pack's word for "no finite radius" is 0.
+                assert_eq!(
+                    r,
+                    0.0,
+                    "{name}: light {:?} has no falloff",
+                    cooked.name.as_str()
+                );
+                continue;
+            }
             assert!(
                 (r - expected).abs() <= 1e-4 * expected.max(1.0),
                 "{name}: light {:?} radius {r}, docs/SHADING.md gives {expected}",
@@ -83,6 +93,7 @@ fn check(name: &str, scene: &FlatScene) {
             height: H,
             time: 0.0,
             check_finite: true,
+            headlight: scene.headlight,
             ..HeadlessOptions::default()
         };
         let report = session
@@ -93,6 +104,11 @@ fn check(name: &str, scene: &FlatScene) {
             report.nonfinite,
             Some(0),
             "{name} {technique}: NaN or infinity in the HDR target"
+        );
+        assert_eq!(
+            report.headlight,
+            scene.has_headlight(),
+            "{name} {technique}: the headlight shines exactly when the scene has no light"
         );
         assert_eq!(report.counters.instances_visible, 1);
         assert_eq!(report.counters.draw_calls, 1);
@@ -150,5 +166,84 @@ fn a_normal_mapped_floor_matches_the_float64_reference() {
     check(
         "analytic_normal_mapped",
         &FlatScene::analytic_normal_mapped(),
+    );
+}
+
+/// docs/SHADING.md's headlight: a scene with no point, spot or directional light is lit by a
+/// white directional light along the view, with an ambient of 0.1 when its own is black.
+#[test]
+fn a_scene_without_lights_gets_the_headlight() {
+    let mut s = FlatScene::analytic();
+    s.lights.clear();
+    assert!(s.has_headlight());
+    check("headlight_no_lights", &s);
+    // A black ambient is replaced by 0.1; a coloured one is kept.
+    s.lights = vec![RefLight::ambient([0.0; 3])];
+    check("headlight_black_ambient", &s);
+    s.lights = vec![RefLight::ambient([0.05, 0.02, 0.01])];
+    check("headlight_own_ambient", &s);
+    // The reference differs: the headlight is really part of the picture.
+    let lit = s.render(W, H);
+    let mut off = s.clone();
+    off.headlight = false;
+    let unlit = off.render(W, H);
+    assert_ne!(lit.rgba, unlit.rgba);
+}
+
+/// `--no-headlight`: the scene keeps only its own ambient (no headlight, no extra ambient).
+#[test]
+fn the_headlight_can_be_turned_off() {
+    let mut s = FlatScene::analytic();
+    s.lights = vec![RefLight::ambient([0.2, 0.15, 0.1])];
+    s.headlight = false;
+    assert!(!s.has_headlight());
+    check("headlight_off", &s);
+}
+
+/// docs/SHADING.md: a light without falloff has no finite radius: it lights the scene fully
+/// however far it stands (here 3–6 scene diagonals away), never culled, in every technique;
+/// beside it a directional light, and a light with falloff that far away, which is culled and
+/// adds nothing.
+#[test]
+fn lights_far_from_the_scene_light_it_by_their_kind() {
+    let mut s = FlatScene::analytic();
+    let diagonal = s.diagonal();
+    let far_point = DVec3::new(-60.0, 300.0, -6.0);
+    let far_spot = DVec3::new(240.0, 360.0, -150.0);
+    assert!(far_point.length() > 3.0 * diagonal && far_spot.length() > 5.0 * diagonal);
+    s.lights = vec![
+        RefLight::ambient([0.01, 0.012, 0.015]),
+        // No falloff: att = 1/kc at any distance.
+        RefLight::point(far_point, [0.5, 0.45, 0.4], 1.0, 0.0, 0.0),
+        RefLight {
+            kind: shadelab_format::LightKind::Spot,
+            direction: DVec3::new(0.0, 0.0, -6.0) - far_spot,
+            falloff_angle: 20.0,
+            falloff_exponent: 1.0,
+            ..RefLight::point(far_spot, [0.3, 0.35, 0.45], 2.0, 0.0, 0.0)
+        },
+        RefLight {
+            kind: shadelab_format::LightKind::Directional,
+            direction: DVec3::new(0.3, -1.0, 0.2),
+            ..RefLight::point(DVec3::ZERO, [0.1, 0.08, 0.06], 1.0, 0.0, 0.0)
+        },
+        // With falloff, radius ≈ 32 m, 300 m away: nothing reaches the floor.
+        RefLight::point(DVec3::new(60.0, 300.0, 0.0), [4.0, 4.0, 4.0], 1.0, 0.0, 1.0),
+    ];
+    check("far_lights", &s);
+    // The far lights really light it: brighter than with the ambient alone.
+    let lit = s.render(W, H);
+    let mut dark = s.clone();
+    dark.lights.truncate(1);
+    dark.headlight = false;
+    let dark = dark.render(W, H);
+    let mean = |img: &shadelab_runtime::image::Image| {
+        img.rgba.iter().map(|&v| v as f64).sum::<f64>() / img.rgba.len() as f64
+    };
+    assert!(
+        mean(&lit) > mean(&dark) + 40.0,
+        "{} vs {}",
+        mean(&lit),
+        mean(&dark)
     );
 }

@@ -12,8 +12,8 @@
 //!    [`shadelab_format::local_matrix`] along the parent chain, with the pack's axis) applied to
 //!    the mesh box by Arvo's method, which gives the exact bounds of the transformed box.
 //! 4. **scene bounds, lights**: `world_aabb` is the union of the instance bounds; a point or
-//!    spot light without a finite radius (0, see docs/SHADING.md) gets the diagonal of that box, or
-//!    1 m when the box is empty or a point.
+//!    spot light without falloff keeps radius 0, the pack's word for "no finite radius"
+//!    (docs/SHADING.md: window 1, never culled, however far it stands from the scene).
 //! 5. **features**: the [`format::features`] bits the materials and lights call for.
 //!
 //! Everything here is sequential and ordered by the scene, so the pack is deterministic.
@@ -145,7 +145,7 @@ pub fn encode(
     let world_aabb = mesh_instances
         .iter()
         .fold(Aabb::EMPTY, |b, i| b.union(&i.world_aabb));
-    let lights = lights(scene, &world_aabb, nodes.len(), &mut warnings);
+    let lights = lights(scene, nodes.len(), &mut warnings);
     let cameras = cameras(scene, nodes.len(), &mut warnings);
     let animations = animations(scene, &nodes, &mut warnings);
     let mut pack = format::Pack {
@@ -321,30 +321,17 @@ fn node_ok(n: u32, nodes: usize, what: &str, name: &str, warnings: &mut Warnings
     ok
 }
 
-/// Step 4 of the module doc: the lights at existing nodes; a point or spot light without a finite
-/// radius gets the diagonal of the scene bounds (1 m when they are empty or a point).
-fn lights(
-    scene: &Scene,
-    world_aabb: &Aabb,
-    nodes: usize,
-    warnings: &mut Warnings,
-) -> Vec<format::Light> {
-    let diagonal = world_aabb.diagonal();
-    let fallback_radius = if diagonal.is_finite() && diagonal > 0.0 {
-        diagonal
-    } else {
-        1.0
-    };
+/// Step 4 of the module doc: the lights at existing nodes; a radius that is not finite and
+/// positive becomes 0 (no finite radius).
+fn lights(scene: &Scene, nodes: usize, warnings: &mut Warnings) -> Vec<format::Light> {
     let mut out = Vec::with_capacity(scene.lights.len());
     for l in &scene.lights {
         if !node_ok(l.node, nodes, "light", &l.name, warnings) {
             continue;
         }
         let mut l = l.clone();
-        if matches!(l.kind, LightKind::Point | LightKind::Spot)
-            && !(l.radius.is_finite() && l.radius > 0.0)
-        {
-            l.radius = fallback_radius;
+        if !(l.radius.is_finite() && l.radius > 0.0) {
+            l.radius = 0.0;
         }
         out.push(l);
     }
@@ -598,17 +585,19 @@ mod tests {
     }
 
     #[test]
-    fn lights_without_radius_get_the_scene_diagonal() {
+    fn lights_without_falloff_keep_no_finite_radius() {
         let p = pack_of(&scene());
-        let d = p.world_aabb.diagonal();
-        assert!(d > 2.0);
-        assert_eq!(p.lights[0].radius, d);
+        assert!(p.world_aabb.diagonal() > 2.0);
+        assert_eq!(
+            p.lights[0].radius, 0.0,
+            "no falloff: no finite radius, not the diagonal"
+        );
         assert_eq!(p.lights[1].radius, 3.0);
         assert_eq!(p.lights[2].radius, 0.0, "ambient lights have no volume");
-        // An empty scene: 1 m.
+        // A radius that is not finite is written as 0 too.
         let mut s = scene();
-        s.instances.clear();
-        assert_eq!(pack_of(&s).lights[0].radius, 1.0);
+        s.lights[1].radius = f32::INFINITY;
+        assert_eq!(pack_of(&s).lights[1].radius, 0.0);
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub struct Scene {
     pub nodes: Vec<format::Node>,
     pub instances: Vec<Instance>,
     /// Instantiated lights. `radius` is 0 where the light has no finite radius
-    /// (kl = kq = 0); the encoder then sets it to the diagonal of the scene's bounds.
+    /// (kl = kq = 0), as in the pack.
     pub lights: Vec<format::Light>,
     /// Instantiated cameras in document order.
     pub cameras: Vec<format::Camera>,

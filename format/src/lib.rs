@@ -533,7 +533,8 @@ pub struct Light {
     /// Full cone angle θ in degrees (spot lights).
     pub falloff_angle: f32,
     pub falloff_exponent: f32,
-    /// Radius of the light's bounded volume in metres (docs/SHADING.md).
+    /// Radius of the light's bounded volume in metres (docs/SHADING.md); 0 for a light
+    /// without falloff, which has no finite radius (window 1, never culled).
     pub radius: f32,
     /// Direction the light shines in node-local (converted) space: the source −Z.
     pub direction: [f32; 3],

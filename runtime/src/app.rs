@@ -55,11 +55,13 @@ pub enum AppError {
 
 /// Opens a window on the packs and runs until it is closed; the deferred techniques use
 /// `settings` (the fallbacks a renderer makes are printed as warnings), on the backend and
-/// adapter `gpu` choose.
+/// adapter `gpu` choose; `headlight` allows docs/SHADING.md's headlight for scenes without
+/// point, spot or directional light.
 pub fn run(
     packs: Vec<PathBuf>,
     technique: Technique,
     settings: GBufferSettings,
+    headlight: bool,
     gpu: GpuOptions,
 ) -> Result<(), AppError> {
     if !has_display() {
@@ -74,6 +76,7 @@ pub fn run(
         packs,
         technique,
         settings,
+        headlight,
         gpu,
         state: None,
         error: None,
@@ -102,6 +105,7 @@ struct State {
     scene_index: usize,
     renderer: Box<dyn Renderer>,
     settings: GBufferSettings,
+    headlight: bool,
     fly: FlyCamera,
     input: FlyInput,
     modifiers: ModifiersState,
@@ -117,14 +121,19 @@ struct App {
     packs: Vec<PathBuf>,
     technique: Technique,
     settings: GBufferSettings,
+    headlight: bool,
     gpu: GpuOptions,
     state: Option<State>,
     error: Option<String>,
 }
 
-fn load(ctx: &GpuContext, path: &std::path::Path) -> Result<Loaded, String> {
+fn load(ctx: &GpuContext, path: &std::path::Path, headlight: bool) -> Result<Loaded, String> {
     let file = PackFile::open(path).map_err(|e| e.to_string())?;
-    let scene = Scene::from_pack(file.pack());
+    let mut scene = Scene::from_pack(file.pack());
+    scene.headlight = headlight;
+    if scene.has_headlight() {
+        eprintln!("{}: {}", path.display(), crate::headless::HEADLIGHT_NOTE);
+    }
     let gpu = GpuScene::from_file(ctx, &file, &scene);
     eprintln!(
         "opened {} in {:.1} ms (map {:.1} ms, validate {:.1} ms)",
@@ -163,6 +172,7 @@ impl State {
         packs: &[PathBuf],
         technique: Technique,
         settings: GBufferSettings,
+        headlight: bool,
         choice: &GpuOptions,
     ) -> Result<State, String> {
         let window = Arc::new(
@@ -210,7 +220,7 @@ impl State {
             .ok_or("the adapter cannot present to this window")?;
         surface.configure(&ctx.device, &config);
         let path = packs.first().ok_or("no packs")?;
-        let loaded = load(&ctx, path)?;
+        let loaded = load(&ctx, path, headlight)?;
         let shaders = ShaderLibrary::new();
         if let Some(d) = shaders.dir() {
             println!("shaders: {} (F4 reloads)", d.display());
@@ -229,6 +239,7 @@ impl State {
             scene_index: 0,
             renderer,
             settings,
+            headlight,
             fly,
             input: FlyInput::default(),
             modifiers: ModifiersState::empty(),
@@ -272,7 +283,7 @@ impl State {
             return;
         }
         let i = (self.scene_index as i32 + step).rem_euclid(packs.len() as i32) as usize;
-        match load(&self.ctx, &packs[i]) {
+        match load(&self.ctx, &packs[i], self.headlight) {
             Ok(l) => {
                 let t = self.renderer.technique();
                 self.renderer = build(&self.ctx, &l.gpu, t, &self.config, &self.settings);
@@ -395,6 +406,7 @@ impl ApplicationHandler for App {
             &self.packs,
             self.technique,
             self.settings,
+            self.headlight,
             &self.gpu,
         ) {
             Ok(s) => self.state = Some(s),

@@ -79,6 +79,9 @@ pub struct HeadlessOptions {
     pub check_finite: bool,
     /// The deferred techniques' precision settings (forward shading ignores them).
     pub settings: GBufferSettings,
+    /// docs/SHADING.md's headlight for a scene without point, spot or directional light
+    /// (`--no-headlight` sets `false`).
+    pub headlight: bool,
 }
 
 impl Default for HeadlessOptions {
@@ -91,6 +94,7 @@ impl Default for HeadlessOptions {
             time: 0.0,
             check_finite: false,
             settings: GBufferSettings::default(),
+            headlight: true,
         }
     }
 }
@@ -163,13 +167,21 @@ pub struct RenderReport {
     pub fallbacks: Vec<String>,
     /// NaN or infinite HDR channels, when `HeadlessOptions::check_finite` asked.
     pub nonfinite: Option<usize>,
+    /// The scene was lit by docs/SHADING.md's headlight (it has no light of its own).
+    pub headlight: bool,
 }
+
+/// How the player announces the headlight, in every command and the window.
+pub const HEADLIGHT_NOTE: &str = "the scene has no point, spot or directional light: lit by a headlight along the view (--no-headlight turns it off)";
 
 impl RenderReport {
     /// The report as `player render` prints it.
     pub fn text(&self) -> String {
         let mut s = format!("adapter: {}\n{}", self.adapter, self.capabilities);
         s += &format!("renderer: {}\n", self.technique);
+        if self.headlight {
+            s += &format!("lighting: {HEADLIGHT_NOTE}\n");
+        }
         s += &format!("counters: {}\n", self.counters.line());
         s += &format!(
             "render targets: {}; uploaded from the pack: {}\n",
@@ -497,15 +509,16 @@ impl Headless {
         pack: &PackFile,
         options: &HeadlessOptions,
     ) -> Result<RenderReport, PlayerError> {
-        let mut uploaded = self.upload(pack, options.time)?;
+        let mut uploaded = self.upload(pack, options.time, options.headlight)?;
         let frame = self.render_frame(pack, &mut uploaded, options)?;
         self.report(pack, &uploaded, frame, options)
     }
 
     /// Reads the scene, animates it to `time` and uploads it (waiting for the GPU).
-    fn upload(&self, pack: &PackFile, time: f64) -> Result<Uploaded, PlayerError> {
+    fn upload(&self, pack: &PackFile, time: f64, headlight: bool) -> Result<Uploaded, PlayerError> {
         let t0 = Instant::now();
         let mut scene = Scene::from_pack(pack.pack());
+        scene.headlight = headlight;
         scene.update(time);
         memory::trace("scene read");
         let gpu = GpuScene::from_file(&self.ctx, pack, &scene);
@@ -599,6 +612,7 @@ impl Headless {
             },
             image: frame.image,
             warnings: up.gpu.warnings.clone(),
+            headlight: up.scene.has_headlight(),
             settings_used: frame.renderer.settings_used().copied(),
             fallbacks: frame.renderer.fallbacks().to_vec(),
             nonfinite,

@@ -282,6 +282,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 time,
                 check_finite: false,
                 settings: settings.settings(),
+                headlight: settings.headlight(),
             };
             let packs = shadelab_runtime::cook::packs_for(Some(&path), &cache)?;
             let several = packs.len() > 1;
@@ -316,6 +317,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 width,
                 height,
                 settings: cli.settings.settings(),
+                headlight: cli.settings.headlight(),
                 ..HeadlessOptions::default()
             };
             let report = Headless::new_with(&cli.gpu)?.render(&pack, &options)?;
@@ -336,7 +338,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
-            shadelab_runtime::app::run(packs, cli.renderer, cli.settings.settings(), cli.gpu)?;
+            shadelab_runtime::app::run(
+                packs,
+                cli.renderer,
+                cli.settings.settings(),
+                cli.settings.headlight(),
+                cli.gpu,
+            )?;
             Ok(())
         }
     }

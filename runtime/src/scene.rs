@@ -184,7 +184,13 @@ pub struct Scene {
     pub bounds: Bounds,
     /// `shadelab_format::features` bits.
     pub features: u32,
+    /// Whether a scene without point, spot or directional light gets docs/SHADING.md's
+    /// headlight (on by default; `--no-headlight` turns it off). See [`Scene::has_headlight`].
+    pub headlight: bool,
 }
+
+/// The headlight's ambient when the scene's own is black (docs/SHADING.md).
+pub const HEADLIGHT_AMBIENT: f32 = 0.1;
 
 fn f3(a: &[rkyv::rend::f32_le; 3]) -> [f32; 3] {
     a.map(|v| v.to_native())
@@ -374,7 +380,7 @@ fn read_material(m: &format::ArchivedMaterial) -> SceneMaterial {
 }
 
 /// Step 5 of [`Scene::from_pack`]: a light, non-finite values replaced by their defaults.
-fn read_light(l: &format::ArchivedLight, nodes: usize, diagonal: f32) -> SceneLight {
+fn read_light(l: &format::ArchivedLight, nodes: usize) -> SceneLight {
     let kind = match l.kind {
         ArchivedLightKind::Ambient => LightKind::Ambient,
         ArchivedLightKind::Directional => LightKind::Directional,
@@ -383,13 +389,11 @@ fn read_light(l: &format::ArchivedLight, nodes: usize, diagonal: f32) -> SceneLi
     };
     let color = Vec3::from(f3(&l.color));
     let color = if color.is_finite() { color } else { Vec3::ZERO };
+    // docs/SHADING.md: a light without falloff (kl = kq = 0) has no finite radius; the pack
+    // writes 0 for it (+∞ is read the same way). 0 leaves it unbounded: window 1, never culled.
     let radius = l.radius.to_native();
-    // docs/SHADING.md: a light without a finite radius gets the scene's diagonal. 0 (an
-    // empty scene) leaves it unbounded.
     let radius = if radius.is_finite() && radius > 0.0 {
         radius
-    } else if diagonal.is_finite() {
-        diagonal
     } else {
         0.0
     };
@@ -460,11 +464,10 @@ impl Scene {
             pack.world_aabb.min.map(|v| v.to_native()),
             pack.world_aabb.max.map(|v| v.to_native()),
         );
-        let diagonal = bounds.diagonal() as f32;
         let lights: Vec<SceneLight> = pack
             .lights
             .iter()
-            .map(|l| read_light(l, nodes.len(), diagonal))
+            .map(|l| read_light(l, nodes.len()))
             .collect();
         let ambient = lights
             .iter()
@@ -491,9 +494,44 @@ impl Scene {
             ambient,
             bounds,
             features: pack.features.to_native(),
+            headlight: true,
         };
         scene.update(0.0);
         scene
+    }
+
+    /// True when the headlight is on: [`headlight`](Self::headlight) is allowed and the scene
+    /// has no point, spot or directional light of its own (docs/SHADING.md, "The headlight").
+    pub fn has_headlight(&self) -> bool {
+        self.headlight && !self.lights.iter().any(|l| l.kind != LightKind::Ambient)
+    }
+
+    /// The ambient the shaders use: the scene's, or [`HEADLIGHT_AMBIENT`] in every channel when
+    /// the headlight is on and the scene's ambient is black.
+    pub fn shading_ambient(&self) -> Vec3 {
+        if self.has_headlight() && self.ambient.max_element() <= 0.0 {
+            Vec3::splat(HEADLIGHT_AMBIENT)
+        } else {
+            self.ambient
+        }
+    }
+
+    /// The headlight of `view` when it is on: a white directional light shining along the
+    /// view direction.
+    pub fn headlight_for(&self, view: &View) -> Option<WorldLight> {
+        self.has_headlight().then(|| WorldLight {
+            kind: LightKind::Directional,
+            position: view.eye,
+            direction: view.forward(),
+            color: Vec3::ONE,
+            kc: 1.0,
+            kl: 0.0,
+            kq: 0.0,
+            radius: 0.0,
+            cos_outer: -1.0,
+            cos_inner: -1.0,
+            falloff_exponent: 0.0,
+        })
     }
 
     /// True when the scene has animation channels.

@@ -111,11 +111,17 @@ pub struct FlatScene {
     pub target: DVec3,
     pub yfov_deg: f64,
     pub znear: f64,
+    /// docs/SHADING.md's headlight is allowed (the player's default; `--no-headlight` is
+    /// `false`). It shines only when the scene has no point, spot or directional light.
+    pub headlight: bool,
 }
 
+/// The headlight's ambient when the scene's ambient is black (docs/SHADING.md).
+pub const HEADLIGHT_AMBIENT: f64 = 0.1;
+
 /// docs/SHADING.md's radius: the positive root of `kq·r² + kl·r + kc = 256·max(col)`; with
-/// kl = kq = 0 (no finite radius), `diagonal`.
-pub fn shading_radius(color: [f64; 3], kc: f64, kl: f64, kq: f64, diagonal: f64) -> f64 {
+/// kl = kq = 0 the light has no falloff and no finite radius: +∞ (window 1 everywhere).
+pub fn shading_radius(color: [f64; 3], kc: f64, kl: f64, kq: f64) -> f64 {
     let m = color.iter().cloned().fold(0.0, f64::max);
     let c = kc - 256.0 * m;
     if kq > 0.0 {
@@ -123,7 +129,7 @@ pub fn shading_radius(color: [f64; 3], kc: f64, kl: f64, kq: f64, diagonal: f64)
     } else if kl > 0.0 {
         -c / kl
     } else {
-        diagonal
+        f64::INFINITY
     }
 }
 
@@ -202,7 +208,7 @@ pub fn srgb8(linear: f64) -> u8 {
 impl FlatScene {
     /// The analytic scene of the image tests: a 60 × 60 m phong floor, a dim ambient light,
     /// four point lights with COLLADA attenuation (linear + quadratic, quadratic twice, and
-    /// constant only, whose radius is the scene's diagonal), one camera looking down at the floor so that it
+    /// constant only, which has no finite radius), one camera looking down at the floor so that it
     /// fills the view. Every coordinate is exact in f32 even 100 km from the origin.
     pub fn analytic() -> FlatScene {
         FlatScene {
@@ -229,7 +235,7 @@ impl FlatScene {
                     0.0,
                     1.0,
                 ),
-                // Constant attenuation only: no finite radius, so r is the scene's diagonal.
+                // Constant attenuation only: no falloff, no finite radius (window 1).
                 RefLight::point(
                     DVec3::new(0.0, 4.0, -20.0),
                     [0.012, 0.012, 0.01],
@@ -242,6 +248,7 @@ impl FlatScene {
             target: DVec3::new(0.0, 0.0, -4.0),
             yfov_deg: 40.0,
             znear: 0.05,
+            headlight: true,
         }
     }
 
@@ -363,10 +370,40 @@ impl FlatScene {
         (dx * dx + dz * dz).sqrt()
     }
 
-    /// A light's radius: its own, else docs/SHADING.md's rule.
+    /// A light's radius: its own, else docs/SHADING.md's rule (+∞ without falloff).
     pub fn radius(&self, l: &RefLight) -> f64 {
         l.radius
-            .unwrap_or_else(|| shading_radius(l.color, l.kc, l.kl, l.kq, self.diagonal()))
+            .unwrap_or_else(|| shading_radius(l.color, l.kc, l.kl, l.kq))
+    }
+
+    /// True when docs/SHADING.md's headlight shines: it is allowed and the scene has no point,
+    /// spot or directional light.
+    pub fn has_headlight(&self) -> bool {
+        self.headlight && self.lights.iter().all(|l| l.kind == LightKind::Ambient)
+    }
+
+    /// The lights the picture is made of: the scene's, plus the headlight when it shines (a
+    /// white directional light along the view direction), and the ambient sum (0.1 in every
+    /// channel when the headlight shines and the scene's ambient is black).
+    pub fn shading_lights(&self) -> (Vec<RefLight>, [f64; 3]) {
+        let mut lights = self.lights.clone();
+        let mut ambient = lights
+            .iter()
+            .filter(|l| l.kind == LightKind::Ambient)
+            .fold([0.0; 3], |a, l| {
+                [a[0] + l.color[0], a[1] + l.color[1], a[2] + l.color[2]]
+            });
+        if self.has_headlight() {
+            lights.push(RefLight {
+                kind: LightKind::Directional,
+                direction: safe_normalize(self.target - self.eye, DVec3::NEG_Z),
+                ..RefLight::point(DVec3::ZERO, [1.0; 3], 1.0, 0.0, 0.0)
+            });
+            if ambient.iter().all(|&a| a <= 0.0) {
+                ambient = [HEADLIGHT_AMBIENT; 3];
+            }
+        }
+        (lights, ambient)
     }
 
     /// Linear colour at every pixel centre, row-major, top row first.
@@ -376,26 +413,26 @@ impl FlatScene {
         let to_view = look_rotation(s.target - s.eye, DVec3::Y);
         let to_world = to_view.transpose();
         let t = (0.5 * s.yfov_deg.to_radians()).tan();
-        let ambient = s
-            .lights
-            .iter()
-            .filter(|l| l.kind == LightKind::Ambient)
-            .fold([0.0; 3], |a, l| {
-                [a[0] + l.color[0], a[1] + l.color[1], a[2] + l.color[2]]
-            });
+        let (lights, ambient) = s.shading_lights();
         let mut out = Vec::with_capacity(width as usize * height as usize);
         for j in 0..height {
             for i in 0..width {
                 let x = (2.0 * (i as f64 + 0.5) / width as f64 - 1.0) * t * aspect;
                 let y = (1.0 - 2.0 * (j as f64 + 0.5) / height as f64) * t;
                 let dir = to_world * DVec3::new(x, y, -1.0);
-                out.push(s.shade_ray(s.eye, dir, ambient));
+                out.push(s.shade_ray(s.eye, dir, &lights, ambient));
             }
         }
         out
     }
 
-    fn shade_ray(&self, eye: DVec3, dir: DVec3, ambient: [f64; 3]) -> [f64; 3] {
+    fn shade_ray(
+        &self,
+        eye: DVec3,
+        dir: DVec3,
+        lights: &[RefLight],
+        ambient: [f64; 3],
+    ) -> [f64; 3] {
         if dir.y.abs() < 1e-300 {
             return [0.0; 3];
         }
@@ -423,7 +460,7 @@ impl FlatScene {
         let m = &self.material;
         let mut diffuse = [0.0; 3];
         let mut specular = [0.0; 3];
-        for l in &self.lights {
+        for l in lights {
             let (ldir, scale) = match l.kind {
                 LightKind::Ambient => continue,
                 LightKind::Directional => (safe_normalize(-l.direction, n), 1.0),
@@ -643,7 +680,8 @@ impl FlatScene {
                 quadratic_attenuation: l.kq as f32,
                 falloff_angle: l.falloff_angle as f32,
                 falloff_exponent: l.falloff_exponent as f32,
-                radius: s.radius(l) as f32,
+                // The pack's word for "no finite radius" is 0.
+                radius: Some(s.radius(l)).filter(|r| r.is_finite()).unwrap_or(0.0) as f32,
                 direction: [0.0, 0.0, -1.0],
             });
         }
@@ -732,15 +770,15 @@ mod tests {
     #[test]
     fn radius_rule() {
         // kq r² + kl r + kc = 256 max(col): 1·r² + 0 + 1 = 256 → r = √255
-        let r = shading_radius([1.0, 0.5, 0.2], 1.0, 0.0, 1.0, 99.0);
+        let r = shading_radius([1.0, 0.5, 0.2], 1.0, 0.0, 1.0);
         assert!((r - 255f64.sqrt()).abs() < 1e-12);
-        let r = shading_radius([1.0; 3], 1.0, 0.5, 0.0, 99.0);
+        let r = shading_radius([1.0; 3], 1.0, 0.5, 0.0);
         assert!((r - 510.0).abs() < 1e-12);
-        assert_eq!(shading_radius([1.0; 3], 1.0, 0.0, 0.0, 99.0), 99.0);
+        assert_eq!(shading_radius([1.0; 3], 1.0, 0.0, 0.0), f64::INFINITY);
         // The generated-light rule read backwards gives r back.
         let r0 = 7.5;
         let kq = (256.0 * 0.8 - 1.0) / (r0 * r0);
-        assert!((shading_radius([0.8, 0.1, 0.1], 1.0, 0.0, kq, 1.0) - r0).abs() < 1e-9);
+        assert!((shading_radius([0.8, 0.1, 0.1], 1.0, 0.0, kq) - r0).abs() < 1e-9);
     }
 
     #[test]

@@ -695,8 +695,8 @@ fn unit_vector(v: [f32; 3]) -> [f32; 3] {
 
 /// The radius of a point or spot light (docs/SHADING.md): the positive root of
 /// `kq·r² + kl·r + kc = 256·max(col)`, with `kl` per metre and `kq` per square metre, so the
-/// result is in metres. 0 when `kl = kq = 0` (no finite radius: the encoder uses the scene's
-/// diagonal), and also when the root is too large for an f32. [`MIN_LIGHT_RADIUS`] when the
+/// result is in metres. 0 when `kl = kq = 0` (no finite radius: window 1, never culled), and
+/// also when the root is too large for an f32. [`MIN_LIGHT_RADIUS`] when the
 /// light is below the threshold everywhere (`kc ≥ 256·max(col)`).
 pub fn light_radius(color: [f32; 3], kc: f32, kl: f32, kq: f32) -> f32 {
     let (kc, kl, kq) = (kc as f64, kl.max(0.0) as f64, kq.max(0.0) as f64);
@@ -1147,7 +1147,7 @@ mod tests {
         assert!((lamp.linear_attenuation - 50.0).abs() < 1e-4);
         assert!((lamp.radius - 10.22).abs() < 1e-5, "{}", lamp.radius);
         assert_eq!((lamp.falloff_angle, lamp.falloff_exponent), (40.0, 2.0));
-        // No distance attenuation: no finite radius (the encoder uses the scene's diagonal).
+        // No distance attenuation: no finite radius (0 in the pack).
         assert_eq!(l[3].radius, 0.0);
         // Z_UP: the source −Z is the pack's −Y.
         for light in l {

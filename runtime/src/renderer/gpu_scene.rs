@@ -549,9 +549,13 @@ fn material_buffer(device: &wgpu::Device, materials: &[GpuMaterial]) -> wgpu::Bu
     })
 }
 
-/// The light-kind bits of the scene's lights.
+/// The light-kind bits of the scene's lights (directional for the headlight).
 fn light_variant(scene: &Scene) -> SurfaceVariant {
-    let mut bits = 0;
+    let mut bits = if scene.has_headlight() {
+        SurfaceVariant::DIRECTIONAL_LIGHTS
+    } else {
+        0
+    };
     for l in &scene.lights {
         bits |= match l.kind {
             LightKind::Ambient => 0,
@@ -592,16 +596,18 @@ impl DrawList {
 }
 
 /// Step 1 for lights: those that reach the view (counted), in upload order, as the GPU sees
-/// them and as the world has them (ambient light is counted but not uploaded).
+/// them and as the world has them (ambient light is counted but not uploaded), then the
+/// scene's headlight for this view when it has one (`headlight`, counted as a light).
 fn cull_lights<'a>(
     scene: &'a Scene,
     view: &View,
     frustum: &Frustum,
+    headlight: Option<&'a WorldLight>,
     counters: &mut Counters,
 ) -> (Vec<GpuLight>, Vec<&'a WorldLight>) {
     let mut lights = Vec::new();
     let mut light_world = Vec::new();
-    for l in &scene.world_lights {
+    for l in scene.world_lights.iter().chain(headlight) {
         let reaches = match l.kind {
             LightKind::Ambient | LightKind::Directional => true,
             LightKind::Point | LightKind::Spot => {
@@ -829,12 +835,14 @@ impl GpuScene {
         let aspect = width as f32 / height as f32;
         let view_proj = view.view_projection(aspect);
         let frustum = Frustum::of_view(view, aspect);
+        let headlight = scene.headlight_for(view);
         let mut counters = Counters {
             instances_total: scene.instances.len() as u32,
-            lights_total: scene.lights.len() as u32,
+            lights_total: scene.lights.len() as u32 + u32::from(headlight.is_some()),
             ..Default::default()
         };
-        let (lights, light_world) = cull_lights(scene, view, &frustum, &mut counters);
+        let (lights, light_world) =
+            cull_lights(scene, view, &frustum, headlight.as_ref(), &mut counters);
         let mut list = DrawList::default();
         for inst in &scene.instances {
             // Step 1: instances outside the frustum (or without a mesh) are skipped.
@@ -863,7 +871,7 @@ impl GpuScene {
         let opaque_count = sort_items(&mut list.items);
         let frame = GpuFrame {
             view_proj: view_proj.to_cols_array(),
-            ambient: scene.ambient.extend(0.0).to_array(),
+            ambient: scene.shading_ambient().extend(0.0).to_array(),
             viewport: [
                 width as f32,
                 height as f32,

@@ -47,6 +47,10 @@ pub struct SettingsArgs {
     /// Light buffers of deferred and inferred lighting.
     #[arg(long, default_value = "rgba16f", ignore_case = true)]
     pub light_buffers: LightFormat,
+    /// Leave a scene without point, spot or directional light unlit (by default it gets a
+    /// headlight along the view, and an ambient of 0.1 when its own is black).
+    #[arg(long)]
+    pub no_headlight: bool,
 }
 
 /// `--inferred-scale`: a finite number within
@@ -65,6 +69,11 @@ pub fn parse_inferred_scale(s: &str) -> Result<f32, String> {
 }
 
 impl SettingsArgs {
+    /// Whether docs/SHADING.md's headlight is allowed (`--no-headlight` not given).
+    pub fn headlight(&self) -> bool {
+        !self.no_headlight
+    }
+
     /// The settings the options ask for (renderers clamp and fall back from there).
     pub fn settings(&self) -> GBufferSettings {
         GBufferSettings {
