@@ -178,8 +178,7 @@ fn a_scene_without_lights_gets_the_headlight() {
     assert!(s.has_headlight());
     check("headlight_no_lights", &s);
     // A black ambient is replaced by 0.1; a coloured one is kept.
-    s.lights = vec![RefLight::ambient([0.0; 3])];
-    check("headlight_black_ambient", &s);
+    check("headlight_black_ambient", &FlatScene::analytic_unlit());
     s.lights = vec![RefLight::ambient([0.05, 0.02, 0.01])];
     check("headlight_own_ambient", &s);
     // The reference differs: the headlight is really part of the picture.
@@ -201,35 +200,13 @@ fn the_headlight_can_be_turned_off() {
 }
 
 /// docs/SHADING.md: a light without falloff has no finite radius: it lights the scene fully
-/// however far it stands (here 3–6 scene diagonals away), never culled, in every technique;
-/// beside it a directional light, and a light with falloff that far away, which is culled and
-/// adds nothing.
+/// however far it stands, never culled, in every technique
+/// ([`FlatScene::analytic_far_lights`]).
 #[test]
 fn lights_far_from_the_scene_light_it_by_their_kind() {
-    let mut s = FlatScene::analytic();
-    let diagonal = s.diagonal();
-    let far_point = DVec3::new(-60.0, 300.0, -6.0);
-    let far_spot = DVec3::new(240.0, 360.0, -150.0);
-    assert!(far_point.length() > 3.0 * diagonal && far_spot.length() > 5.0 * diagonal);
-    s.lights = vec![
-        RefLight::ambient([0.01, 0.012, 0.015]),
-        // No falloff: att = 1/kc at any distance.
-        RefLight::point(far_point, [0.5, 0.45, 0.4], 1.0, 0.0, 0.0),
-        RefLight {
-            kind: shadelab_format::LightKind::Spot,
-            direction: DVec3::new(0.0, 0.0, -6.0) - far_spot,
-            falloff_angle: 20.0,
-            falloff_exponent: 1.0,
-            ..RefLight::point(far_spot, [0.3, 0.35, 0.45], 2.0, 0.0, 0.0)
-        },
-        RefLight {
-            kind: shadelab_format::LightKind::Directional,
-            direction: DVec3::new(0.3, -1.0, 0.2),
-            ..RefLight::point(DVec3::ZERO, [0.1, 0.08, 0.06], 1.0, 0.0, 0.0)
-        },
-        // With falloff, radius ≈ 32 m, 300 m away: nothing reaches the floor.
-        RefLight::point(DVec3::new(60.0, 300.0, 0.0), [4.0, 4.0, 4.0], 1.0, 0.0, 1.0),
-    ];
+    let s = FlatScene::analytic_far_lights();
+    let far = s.lights[1..3].iter().map(|l| l.position.length());
+    assert!(far.into_iter().all(|d| d > 3.0 * s.diagonal()));
     check("far_lights", &s);
     // The far lights really light it: brighter than with the ambient alone.
     let lit = s.render(W, H);
@@ -240,10 +217,5 @@ fn lights_far_from_the_scene_light_it_by_their_kind() {
     let mean = |img: &shadelab_runtime::image::Image| {
         img.rgba.iter().map(|&v| v as f64).sum::<f64>() / img.rgba.len() as f64
     };
-    assert!(
-        mean(&lit) > mean(&dark) + 40.0,
-        "{} vs {}",
-        mean(&lit),
-        mean(&dark)
-    );
+    assert!(mean(&lit) > mean(&dark) + 40.0, "{} vs {}", mean(&lit), mean(&dark));
 }

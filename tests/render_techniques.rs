@@ -213,12 +213,12 @@ fn the_mixed_scene_draws_every_kind_of_light_volume() {
     let plan = LightPlan::new(&frame.lights, &frame.view);
     assert_eq!(plan.count(), frame.lights.len());
     let counts: Vec<u32> = VolumeDraw::ALL.iter().map(|d| plan.count_of(*d)).collect();
-    // Sphere front: the small point light; sphere back: the four issue 3 lights, the wide
+    // Sphere front: the small point light; sphere back: three issue 3 lights, the wide
     // spot, the light around the camera and the 1.5 km one (scene cameras have an infinite
     // far plane, so no bounded light needs the full-screen fallback here; see the unit tests
     // of light_volumes::classify); cone front and back: the two narrow spots; full screen:
-    // the directional light.
-    assert_eq!(counts, [1, 7, 1, 1, 1], "{:?}", VolumeDraw::ALL);
+    // the directional light and issue 3's light without falloff (no finite radius).
+    assert_eq!(counts, [1, 6, 1, 1, 2], "{:?}", VolumeDraw::ALL);
 }
 
 /// Every technique on `scene` against the float64 reference, with the technique's bounds.
@@ -258,6 +258,8 @@ fn every_technique_matches_the_reference_on_the_analytic_scenes() {
         ("mixed", mixed_lights()),
         ("mixed_100km", mixed_lights().moved(offset)),
         ("mixed_1mm", touching),
+        ("far_lights", FlatScene::analytic_far_lights()),
+        ("headlight", FlatScene::analytic_unlit()),
     ] {
         check_against_reference(dir.path(), name, &scene);
     }

@@ -284,6 +284,42 @@ impl FlatScene {
         s
     }
 
+    /// The analytic floor lit only by lights far from it, by kind: a point and a spot light
+    /// without falloff (no finite radius, so they light it fully 3–6 scene diagonals away), a
+    /// directional light, and a light with falloff that far away (radius ≈ 32 m, 300 m off),
+    /// which adds nothing.
+    pub fn analytic_far_lights() -> FlatScene {
+        let mut s = FlatScene::analytic();
+        let far_point = DVec3::new(-60.0, 300.0, -6.0);
+        let far_spot = DVec3::new(240.0, 360.0, -150.0);
+        s.lights = vec![
+            RefLight::ambient([0.01, 0.012, 0.015]),
+            RefLight::point(far_point, [0.5, 0.45, 0.4], 1.0, 0.0, 0.0),
+            RefLight {
+                kind: LightKind::Spot,
+                direction: DVec3::new(0.0, 0.0, -6.0) - far_spot,
+                falloff_angle: 20.0,
+                falloff_exponent: 1.0,
+                ..RefLight::point(far_spot, [0.3, 0.35, 0.45], 2.0, 0.0, 0.0)
+            },
+            RefLight {
+                kind: LightKind::Directional,
+                direction: DVec3::new(0.3, -1.0, 0.2),
+                ..RefLight::point(DVec3::ZERO, [0.1, 0.08, 0.06], 1.0, 0.0, 0.0)
+            },
+            RefLight::point(DVec3::new(60.0, 300.0, 0.0), [4.0, 4.0, 4.0], 1.0, 0.0, 1.0),
+        ];
+        s
+    }
+
+    /// The analytic floor with no light but a black ambient: lit by docs/SHADING.md's
+    /// headlight (and its ambient of 0.1) unless [`headlight`](Self::headlight) is turned off.
+    pub fn analytic_unlit() -> FlatScene {
+        let mut s = FlatScene::analytic();
+        s.lights = vec![RefLight::ambient([0.0; 3])];
+        s
+    }
+
     /// The analytic floor lit by `n × n` small point lights on a grid 0.3 m above it (radius
     /// 1.5 m each, kc = 1, kl = 0, kq from the radius as docs/SHADING.md gives for generated
     /// lights), more than any fixed-size light array would hold for n ≥ 32.
