@@ -21,6 +21,16 @@ use shadelab_runtime::{PackFile, Technique};
 const W: u32 = 160;
 const H: u32 = 90;
 
+/// Files that cook and draw but render all one colour from camera 0 for a reason in the file,
+/// each with that reason. The test fails when one of them starts to render something, so the
+/// list cannot go stale.
+const ONE_COLOUR_EXPECTED: &[(&str, &str)] = &[(
+    "pycollada/collada/tests/data/trifans.dae",
+    "its only polygon (a fan in z = 0, normal +z) winds clockwise seen from +z, so from the \
+     framing camera in front of it it is a back face, culled as docs/SHADING.md says (front \
+     faces wind counter-clockwise) and as the file's own normal contradicts",
+)];
+
 fn corpus_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus")
 }
@@ -159,8 +169,14 @@ fn every_corpus_file_that_cooks_renders_something() {
             Outcome::Rendered { colours, headlight } => {
                 rendered += 1;
                 headlit += usize::from(*headlight);
-                if *colours < 2 {
-                    failures.push(format!("{rel}: rendered all one colour"));
+                let key = rel.to_string().replace('\\', "/");
+                let expected = ONE_COLOUR_EXPECTED.iter().find(|(f, _)| *f == key);
+                match (expected, *colours < 2) {
+                    (None, true) => failures.push(format!("{rel}: rendered all one colour")),
+                    (Some(_), false) => failures.push(format!(
+                        "{rel}: renders {colours} colours now; remove it from ONE_COLOUR_EXPECTED"
+                    )),
+                    _ => {}
                 }
                 format!(
                     "{colours} colours{}",
