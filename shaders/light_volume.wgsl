@@ -62,8 +62,10 @@ fn vs_cone(@builtin(instance_index) instance: u32, @location(0) local: vec3<f32>
     let up = select(vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(1.0, 0.0, 0.0), abs(d.y) > 0.9);
     let t1 = safe_normalize(cross(up, d), vec3<f32>(1.0, 0.0, 0.0));
     let t2 = cross(d, t1);
-    let c = clamp(light.spot.x, 1e-3, 1.0);
-    let tan_half = sqrt(max(1.0 - c * c, 0.0)) / c;
+    // tan(θ/2) from a = 1 − cos(θ/2): sin² = a·(2 − a), accurate for the narrowest cones.
+    let a = light.spot.z;
+    let c = clamp(1.0 - a, 1e-3, 1.0);
+    let tan_half = sqrt(max(a * (2.0 - a), 0.0)) / c;
     let radial = light.radius * tan_half;
     let p = light.position + (t1 * local.x + t2 * local.y) * radial + d * (local.z * light.radius);
     var out: VolumeOut;
@@ -108,7 +110,7 @@ fn fs_light(in: VolumeOut) -> LightOut {
         if (light.radius > 0.0 && length(to_light) >= light.radius) {
             discard;
         }
-        if (light.kind == LIGHT_SPOT && dot(-safe_normalize(to_light, n), light.direction) < light.spot.x) {
+        if (light.kind == LIGHT_SPOT && spot_versine(safe_normalize(to_light, n), light.direction) > light.spot.z) {
             discard;
         }
     }

@@ -15,7 +15,7 @@ struct Light {
     color: vec3<f32>,
     falloff_exponent: f32,
     attenuation: vec4<f32>, // kc, kl, kq, -
-    spot: vec4<f32>,        // cos_outer, cos_inner, -, -
+    spot: vec4<f32>,        // cos_outer, cos_inner, 1 − cos_outer, 1 − cos_inner
 }
 
 // The two sums of docs/SHADING.md's equation, kept apart so deferred lighting can store them:
@@ -64,15 +64,26 @@ fn light_attenuation(d: f32, k: vec3<f32>, r: f32) -> f32 {
     return light_window(d, r) / max(den, 1e-6);
 }
 
-// smoothstep(cos_o, cos_i, x) · x^exponent, x = dot(−L, D). A zero-width cone is a step.
-fn spot_factor(x: f32, cos_outer: f32, cos_inner: f32, exponent: f32) -> f32 {
+// 1 − dot(−L, D) for unit L and D, as |−L − D|²/2: accurate where the dot product is near 1
+// (docs/SHADING.md, "Spot lights").
+fn spot_versine(l: vec3<f32>, d: vec3<f32>) -> f32 {
+    let w = -l - d;
+    return 0.5 * dot(w, w);
+}
+
+// smoothstep(cos_o, cos_i, x) · x^exponent, x = dot(−L, D), evaluated on 1 − cos so that cones
+// down to 0.001° keep their edges in f32: with u = 1 − x, a_o = 1 − cos_o and a_i = 1 − cos_i
+// (from half-angle sines on the CPU), the smoothstep's t is (a_o − u) / (a_o − a_i). A
+// zero-width cone (a_o ≤ a_i) is a step at a_o.
+fn spot_factor(u: f32, vers_outer: f32, vers_inner: f32, exponent: f32) -> f32 {
     var s: f32;
-    if (cos_inner - cos_outer > 1e-6) {
-        s = smoothstep(cos_outer, cos_inner, x);
+    if (vers_outer - vers_inner > 0.0) {
+        let t = clamp((vers_outer - u) / (vers_outer - vers_inner), 0.0, 1.0);
+        s = t * t * (3.0 - 2.0 * t);
     } else {
-        s = select(0.0, 1.0, x >= cos_outer);
+        s = select(0.0, 1.0, u <= vers_outer);
     }
-    return s * safe_pow(x, exponent);
+    return s * safe_pow(1.0 - u, exponent);
 }
 
 // One light's terms at p (eye-relative) with unit normal n, unit view vector v, exponent s.
@@ -101,7 +112,7 @@ fn light_terms(light: Light, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, s: f32) -
             let d = length(to_light);
             l = safe_normalize(to_light, n);
             scale = light_attenuation(d, light.attenuation.xyz, light.radius)
-                * spot_factor(dot(-l, light.direction), light.spot.x, light.spot.y,
+                * spot_factor(spot_versine(l, light.direction), light.spot.z, light.spot.w,
                               light.falloff_exponent);
         }
 #endif

@@ -43,10 +43,7 @@ fn find_dae(dir: &Path, out: &mut Vec<PathBuf>) {
         let p = e.path();
         if p.is_dir() {
             find_dae(&p, out);
-        } else if p
-            .extension()
-            .is_some_and(|x| x.eq_ignore_ascii_case("dae"))
-        {
+        } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("dae")) {
             out.push(p);
         }
     }

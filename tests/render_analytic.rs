@@ -217,5 +217,10 @@ fn lights_far_from_the_scene_light_it_by_their_kind() {
     let mean = |img: &shadelab_runtime::image::Image| {
         img.rgba.iter().map(|&v| v as f64).sum::<f64>() / img.rgba.len() as f64
     };
-    assert!(mean(&lit) > mean(&dark) + 40.0, "{} vs {}", mean(&lit), mean(&dark));
+    assert!(
+        mean(&lit) > mean(&dark) + 40.0,
+        "{} vs {}",
+        mean(&lit),
+        mean(&dark)
+    );
 }

@@ -265,6 +265,71 @@ fn every_technique_matches_the_reference_on_the_analytic_scenes() {
     }
 }
 
+/// Issue 10, "Numerically stable at the extremes": spot cones from 0.001° to 179.9°
+/// ([`FlatScene::spot_cone`]), each framed so that its edge covers thousands of pixels. Every
+/// technique within its bounds against the float64 reference over the whole image, and the
+/// exact ones also at every pixel the spot lights: at most [`CONE_MAX_STEPS`] off (before the
+/// shaders evaluated the cone on 1 − cos, 0.02° drew a square in forward shading and nothing
+/// in the deferred techniques).
+#[test]
+fn spot_cones_from_0_001_to_179_9_degrees_match_the_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    for angle in [0.001, 0.02, 0.05, 1.0, 35.0, 120.0, 179.9] {
+        let scene = FlatScene::spot_cone(angle);
+        let name = format!("spot_cone_{angle}");
+        let pack = open(dir.path(), &name, &scene.to_pack());
+        let expected = scene.render(W, H);
+        let mut dark = scene.clone();
+        dark.lights.truncate(1);
+        dark.headlight = false;
+        let ambient_only = dark.render(W, H);
+        // The pixels the spot lights (differs from the ambient alone by more than 2 steps).
+        let region: Vec<usize> = (0..(W * H) as usize)
+            .filter(|&i| {
+                (0..3).any(|k| expected.rgba[4 * i + k].abs_diff(ambient_only.rgba[4 * i + k]) > 2)
+            })
+            .collect();
+        assert!(
+            region.len() >= 2000 && region.len() < (W * H) as usize,
+            "{name}: the spot lights {} pixels; the framing is off",
+            region.len()
+        );
+        for t in Technique::ALL {
+            let r = render(&pack, t, &GBufferSettings::default(), 0, 0.0);
+            assert_eq!(r.nonfinite, 0, "{name} {t}: NaN or infinity");
+            let label = format!("techniques_{name}_{t}");
+            let bounds = if t.is_exact() {
+                reference_bounds(t)
+            } else {
+                INFERRED_CONE
+            };
+            assert_within(&label, &r.image, &expected, bounds);
+            if t.is_exact() {
+                let worst = region
+                    .iter()
+                    .flat_map(|&i| (0..3).map(move |k| 4 * i + k))
+                    .map(|j| r.image.rgba[j].abs_diff(expected.rgba[j]))
+                    .max()
+                    .unwrap_or(0);
+                if worst > CONE_MAX_STEPS {
+                    let where_ = write_failure_images(&label, &r.image, &expected);
+                    panic!(
+                        "{name} {t}: {worst} steps off inside the cone (allowed {CONE_MAX_STEPS}); {where_}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Inferred lighting on the cone scenes: its light buffer (0.7 scale) softens the cone's edge,
+/// a ring a few pixels wide, so the whole-image p99 goes past its analytic-floor bound there.
+const INFERRED_CONE: (f64, u8) = (0.5, 8);
+
+/// Largest 8-bit error of an exact technique at a pixel lit by a spot light in
+/// [`spot_cones_from_0_001_to_179_9_degrees_match_the_reference`].
+const CONE_MAX_STEPS: u8 = 3;
+
 #[test]
 fn every_technique_matches_the_reference_with_a_normal_map() {
     let dir = tempfile::tempdir().unwrap();

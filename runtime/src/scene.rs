@@ -68,6 +68,10 @@ pub struct WorldLight {
     /// cos(θ/2) and cos(0.9·θ/2) (docs/SHADING.md).
     pub cos_outer: f32,
     pub cos_inner: f32,
+    /// 1 − cos(θ/2) and 1 − cos(0.9·θ/2), from half-angle sines (2·sin²(θ/4)) in f64, so that
+    /// the narrowest cones keep their edges in f32.
+    pub vers_outer: f32,
+    pub vers_inner: f32,
     pub falloff_exponent: f32,
 }
 
@@ -530,6 +534,8 @@ impl Scene {
             radius: 0.0,
             cos_outer: -1.0,
             cos_inner: -1.0,
+            vers_outer: 2.0,
+            vers_inner: 2.0,
             falloff_exponent: 0.0,
         })
     }
@@ -613,7 +619,8 @@ impl Scene {
                     .transform_vector3(l.local_direction.as_dvec3())
                     .try_normalize()
                     .unwrap_or(DVec3::NEG_Z);
-                let half = (0.5 * l.falloff_angle.clamp(0.0, 360.0)).to_radians();
+                let half = (0.5 * l.falloff_angle.clamp(0.0, 360.0) as f64).to_radians();
+                let vers = |a: f64| (2.0 * (0.5 * a).sin().powi(2)) as f32;
                 WorldLight {
                     kind: l.kind,
                     position: m.transform_point3(l.position),
@@ -623,8 +630,10 @@ impl Scene {
                     kl: l.kl,
                     kq: l.kq,
                     radius: l.radius,
-                    cos_outer: half.cos(),
-                    cos_inner: (0.9 * half).cos(),
+                    cos_outer: half.cos() as f32,
+                    cos_inner: (0.9 * half).cos() as f32,
+                    vers_outer: vers(half),
+                    vers_inner: vers(0.9 * half),
                     falloff_exponent: l.falloff_exponent,
                 }
             })
@@ -817,7 +826,7 @@ pub struct GpuLight {
     pub falloff_exponent: f32,
     /// kc, kl, kq, unused.
     pub attenuation: [f32; 4],
-    /// cos_outer, cos_inner, unused, unused.
+    /// cos_outer, cos_inner, 1 − cos_outer, 1 − cos_inner.
     pub spot: [f32; 4],
 }
 const _: () = assert!(size_of::<GpuLight>() == 80);
@@ -832,7 +841,7 @@ impl GpuLight {
             color: l.color.to_array(),
             falloff_exponent: l.falloff_exponent,
             attenuation: [l.kc, l.kl, l.kq, 0.0],
-            spot: [l.cos_outer, l.cos_inner, 0.0, 0.0],
+            spot: [l.cos_outer, l.cos_inner, l.vers_outer, l.vers_inner],
         }
     }
 }

@@ -723,3 +723,51 @@ fn measure_load_bench_and_load_take_the_gpu_options() {
         "{stderr}"
     );
 }
+
+/// docs/SHADING.md's headlight, from the command line: a scene without point, spot or
+/// directional light is lit and says so; `--no-headlight` leaves it dark and silent.
+#[test]
+fn render_announces_the_headlight_and_no_headlight_turns_it_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = dir.path().join("unlit.pack");
+    std::fs::write(
+        &pack,
+        shadelab_format::to_bytes(&FlatScene::analytic_unlit().to_pack()).unwrap(),
+    )
+    .unwrap();
+    let render = |extra: &[&str], out: &Path| {
+        let o = Command::new(PLAYER)
+            .arg("render")
+            .arg(&pack)
+            .args(["--size", "64x36", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        let img = image::open(out).unwrap().to_rgba8();
+        let mean = img.as_raw().iter().map(|&v| v as f64).sum::<f64>() / img.as_raw().len() as f64;
+        (text, mean)
+    };
+    let (lit_text, lit) = render(&[], &dir.path().join("lit.png"));
+    assert!(
+        lit_text.contains("lighting:") && lit_text.contains("headlight"),
+        "{lit_text}"
+    );
+    let (dark_text, dark) = render(&["--no-headlight"], &dir.path().join("dark.png"));
+    assert!(!dark_text.contains("headlight"), "{dark_text}");
+    // Black ambient and no light: only the (alpha 255) background and black floor remain.
+    assert!(lit > dark + 30.0, "lit mean {lit}, unlit mean {dark}");
+    // A scene with lights of its own gets none.
+    let own = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg("render")
+        .arg(&own)
+        .args(["--size", "64x36", "--out"])
+        .arg(dir.path().join("own.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("headlight"));
+}

@@ -174,20 +174,29 @@ fn attenuation(d: f64, kc: f64, kl: f64, kq: f64, r: f64) -> f64 {
     window(d, r) / (kc + kl * dp + kq * dp * dp).max(1e-6)
 }
 
-fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
-    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
+/// 1 − dot(−L, D) as |−L − D|²/2, as the shaders compute it.
+fn spot_versine(l: DVec3, d: DVec3) -> f64 {
+    let w = -l - d;
+    0.5 * w.dot(w)
 }
 
-fn spot_factor(x: f64, cos_outer: f64, cos_inner: f64, exponent: f64) -> f64 {
-    let s = if cos_inner - cos_outer > 1e-6 {
-        smoothstep(cos_outer, cos_inner, x)
-    } else if x >= cos_outer {
+/// 1 − cos(a) as 2·sin²(a/2).
+fn versine(a: f64) -> f64 {
+    2.0 * (0.5 * a).sin().powi(2)
+}
+
+/// The shaders' spot term on 1 − cos: u = 1 − dot(−L, D), a_o = 1 − cos_o, a_i = 1 − cos_i;
+/// smoothstep on (a_o − u)/(a_o − a_i), a step for a zero-width cone, times (1 − u)^exponent.
+fn spot_factor(u: f64, vers_outer: f64, vers_inner: f64, exponent: f64) -> f64 {
+    let s = if vers_outer - vers_inner > 0.0 {
+        let t = ((vers_outer - u) / (vers_outer - vers_inner)).clamp(0.0, 1.0);
+        t * t * (3.0 - 2.0 * t)
+    } else if u <= vers_outer {
         1.0
     } else {
         0.0
     };
-    s * safe_pow(x, exponent)
+    s * safe_pow(1.0 - u, exponent)
 }
 
 /// Linear [0, 1] → 8-bit sRGB (exact formula, rounded to nearest).
@@ -309,6 +318,45 @@ impl FlatScene {
             },
             RefLight::point(DVec3::new(60.0, 300.0, 0.0), [4.0, 4.0, 4.0], 1.0, 0.0, 1.0),
         ];
+        s
+    }
+
+    /// A hard case (issue 10): one spot light of full cone angle `angle_deg` without falloff
+    /// (radius ∞, so only the cone bounds it) over a floor at least 2 × 2 m, framed so that the cone's
+    /// edge covers thousands of pixels at 320 × 180. A narrow cone (< 90°) hangs 10 m up and
+    /// shines straight down, the camera as close above its footprint as it must be (0.5 mm
+    /// for 0.001°, 1 cm for 0.02°); a wide one hangs 1 m up and shines along +x, so its edge
+    /// crosses the floor near x = 0 under the camera.
+    pub fn spot_cone(angle_deg: f64) -> FlatScene {
+        let mut s = FlatScene::analytic();
+        s.floor_min = [-1.0, -1.0];
+        s.floor_max = [1.0, 1.0];
+        s.lights = vec![RefLight::ambient([0.01, 0.012, 0.015])];
+        let spot = |position: DVec3, direction: DVec3| RefLight {
+            kind: LightKind::Spot,
+            direction,
+            falloff_angle: angle_deg,
+            falloff_exponent: 1.0,
+            ..RefLight::point(position, [0.9, 0.8, 0.7], 1.0, 0.0, 0.0)
+        };
+        if angle_deg < 90.0 {
+            let h = 10.0;
+            let footprint = h * (0.5 * angle_deg).to_radians().tan();
+            // The footprint's radius is 45 % of the view's half-height (yfov 40°).
+            let d = footprint / (0.45 * 20f64.to_radians().tan());
+            s.lights.push(spot(DVec3::new(0.0, h, 0.0), DVec3::NEG_Y));
+            let half = (4.0 * footprint).max(1.0);
+            s.floor_min = [-half, -half];
+            s.floor_max = [half, half];
+            s.eye = DVec3::new(0.0, 0.95 * d, 0.3 * d);
+            s.target = DVec3::ZERO;
+            s.znear = 1e-3 * d;
+        } else {
+            s.lights.push(spot(DVec3::new(0.0, 1.0, 0.0), DVec3::X));
+            s.eye = DVec3::new(0.1, 1.5, 0.4);
+            s.target = DVec3::new(0.1, 0.0, 0.0);
+            s.znear = 0.01;
+        }
         s
     }
 
@@ -509,9 +557,9 @@ impl FlatScene {
                         let half = (0.5 * l.falloff_angle.clamp(0.0, 360.0)).to_radians();
                         let dir = safe_normalize(l.direction, DVec3::NEG_Z);
                         s *= spot_factor(
-                            (-ld).dot(dir),
-                            half.cos(),
-                            (0.9 * half).cos(),
+                            spot_versine(ld, dir),
+                            versine(half),
+                            versine(0.9 * half),
                             l.falloff_exponent,
                         );
                     }
@@ -831,7 +879,9 @@ mod tests {
         assert!(attenuation(0.0, 0.0, 0.0, 0.0, 1.0).is_finite());
         assert_eq!(window(2.0, 1.0), 0.0);
         assert_eq!(window(5.0, 0.0), 1.0);
-        assert_eq!(spot_factor(0.5, 0.7, 0.7, 0.0), 0.0);
+        // A zero-width cone is a step at its edge.
+        assert_eq!(spot_factor(0.5, 0.3, 0.3, 0.0), 0.0);
+        assert_eq!(spot_factor(0.2, 0.3, 0.3, 0.0), 1.0);
         let mut s = FlatScene::analytic();
         s.lights = vec![RefLight::point(
             DVec3::new(0.0, 0.0, -4.0),

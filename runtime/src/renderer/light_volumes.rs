@@ -616,7 +616,7 @@ mod tests {
             color: [1.0; 3],
             falloff_exponent: 0.0,
             attenuation: [1.0, 0.0, 1.0, 0.0],
-            spot: [cos_outer, 1.0, 0.0, 0.0],
+            spot: [cos_outer, 1.0, 1.0 - cos_outer, 0.0],
         }
     }
 
