@@ -86,6 +86,12 @@ fn spot_factor(u: f32, vers_outer: f32, vers_inner: f32, exponent: f32) -> f32 {
     return s * safe_pow(1.0 - u, exponent);
 }
 
+// The specular gate [N·L > 0] compares with this instead of 0: a light lying on the surface
+// has N·L = 0 there, and rounding of positions and stored normals (up to about 2e-5 in a
+// 16-bit octahedral G-buffer) must not switch a full-strength specular term on
+// (docs/SHADING.md, "Finite results").
+const SPECULAR_GATE: f32 = 1e-4;
+
 // One light's terms at p (eye-relative) with unit normal n, unit view vector v, exponent s.
 fn light_terms(light: Light, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, s: f32) -> LightSum {
     var out = LightSum(vec3<f32>(0.0), vec3<f32>(0.0));
@@ -123,7 +129,7 @@ fn light_terms(light: Light, p: vec3<f32>, n: vec3<f32>, v: vec3<f32>, s: f32) -
     let ndl = dot(n, l);
     let c = light.color * scale;
     out.diffuse = c * max(ndl, 0.0);
-    if (ndl > 0.0) {
+    if (ndl > SPECULAR_GATE) {
         let h = safe_normalize(l + v, n);
         out.specular = c * safe_pow(max(dot(n, h), 0.0), s);
     }

@@ -322,6 +322,60 @@ fn spot_cones_from_0_001_to_179_9_degrees_match_the_reference() {
     }
 }
 
+/// Issue 10: a bright light on the floor, 1 µm and 1 mm above it
+/// ([`FlatScene::light_on_floor`]): near-zero N·L times a large attenuation must not amplify
+/// rounding. Every technique within its bounds over the whole image, and the exact ones at most
+/// [`ON_SURFACE_MAX_STEPS`] off at every pixel within the light's neighbourhood (the pixels a
+/// copy of it 0.3 m up lights).
+#[test]
+fn a_light_on_the_floor_and_just_above_it_matches_the_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let probe = FlatScene::light_on_floor(0.3).render(W, H);
+    let mut dark = FlatScene::light_on_floor(0.3);
+    dark.lights.truncate(1);
+    dark.headlight = false;
+    let ambient_only = dark.render(W, H);
+    let region: Vec<usize> = (0..(W * H) as usize)
+        .filter(|&i| {
+            (0..3).any(|k| probe.rgba[4 * i + k].abs_diff(ambient_only.rgba[4 * i + k]) > 8)
+        })
+        .collect();
+    assert!(
+        region.len() >= 2000,
+        "the light's neighbourhood is {} pixels",
+        region.len()
+    );
+    for height in [0.0, 1e-6, 1e-3] {
+        let scene = FlatScene::light_on_floor(height);
+        let name = format!("light_on_floor_{height}");
+        let pack = open(dir.path(), &name, &scene.to_pack());
+        let expected = scene.render(W, H);
+        for t in Technique::ALL {
+            let r = render(&pack, t, &GBufferSettings::default(), 0, 0.0);
+            assert_eq!(r.nonfinite, 0, "{name} {t}: NaN or infinity");
+            let label = format!("techniques_{name}_{t}");
+            assert_within(&label, &r.image, &expected, reference_bounds(t));
+            let worst = region
+                .iter()
+                .flat_map(|&i| (0..3).map(move |k| 4 * i + k))
+                .map(|j| r.image.rgba[j].abs_diff(expected.rgba[j]))
+                .max()
+                .unwrap_or(0);
+            println!("{label}: worst {worst} steps in the light's neighbourhood");
+            if t.is_exact() && worst > ON_SURFACE_MAX_STEPS {
+                let where_ = write_failure_images(&label, &r.image, &expected);
+                panic!(
+                    "{name} {t}: {worst} steps off near the light (allowed {ON_SURFACE_MAX_STEPS}); {where_}"
+                );
+            }
+        }
+    }
+}
+
+/// Largest 8-bit error of an exact technique near the light in
+/// [`a_light_on_the_floor_and_just_above_it_matches_the_reference`].
+const ON_SURFACE_MAX_STEPS: u8 = 3;
+
 /// Inferred lighting on the cone scenes: its light buffer (0.7 scale) softens the cone's edge,
 /// a ring a few pixels wide, so the whole-image p99 goes past its analytic-floor bound there.
 const INFERRED_CONE: (f64, u8) = (0.5, 8);

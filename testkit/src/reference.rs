@@ -116,6 +116,9 @@ pub struct FlatScene {
     pub headlight: bool,
 }
 
+/// The specular gate of `shaders/lighting.inc.wgsl`: [N·L > 0] is evaluated as N·L > 10⁻⁴.
+pub const SPECULAR_GATE: f64 = 1e-4;
+
 /// The headlight's ambient when the scene's ambient is black (docs/SHADING.md).
 pub const HEADLIGHT_AMBIENT: f64 = 0.1;
 
@@ -360,6 +363,25 @@ impl FlatScene {
         s
     }
 
+    /// A hard case (issue 10): a bright point light `height` metres above the analytic floor,
+    /// in the middle of the view (kc = 0.05, kq = 1: attenuation up to 20 where it touches the
+    /// floor, radius 16 m). At height 0 it lies on the floor and N·L = 0 there: the floor gets
+    /// its ambient only.
+    pub fn light_on_floor(height: f64) -> FlatScene {
+        let mut s = FlatScene::analytic();
+        s.lights = vec![
+            RefLight::ambient([0.01, 0.012, 0.015]),
+            RefLight::point(
+                DVec3::new(0.3, height, -4.0),
+                [1.0, 0.9, 0.8],
+                0.05,
+                0.0,
+                1.0,
+            ),
+        ];
+        s
+    }
+
     /// The analytic floor with no light but a black ambient: lit by docs/SHADING.md's
     /// headlight (and its ambient of 0.1) unless [`headlight`](Self::headlight) is turned off.
     pub fn analytic_unlit() -> FlatScene {
@@ -567,7 +589,8 @@ impl FlatScene {
                 }
             };
             let ndl = n.dot(ldir);
-            let spec = if ndl > 0.0 {
+            // The shaders' SPECULAR_GATE (docs/SHADING.md, "Finite results").
+            let spec = if ndl > SPECULAR_GATE {
                 let h = safe_normalize(ldir + v, n);
                 safe_pow(n.dot(h).max(0.0), m.shininess)
             } else {
