@@ -77,8 +77,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
     let packs: Vec<PathBuf> = scenes.iter().map(|s| s.pack.clone()).collect();
     let settings = cli.settings.settings();
     if !cli.headless && shadelab_runtime::app::has_display() {
-        shadelab_runtime::app::run(packs, Technique::Forward, settings, cli.gpu.clone())
-            .context("running the player window")?;
+        shadelab_runtime::app::run(
+            packs,
+            shadelab_runtime::app::WindowOptions {
+                technique: Technique::Forward,
+                settings,
+                gpu: cli.gpu.clone(),
+                ..Default::default()
+            },
+        )
+        .context("running the player window")?;
     } else {
         if !cli.headless {
             eprintln!(

@@ -78,7 +78,7 @@ fn check(name: &str, scene: &FlatScene) {
         let out = dir.path().join(format!("{name}-{technique}.png"));
         let options = HeadlessOptions {
             technique,
-            camera: Some(0),
+            camera: Some(0).into(),
             width: W,
             height: H,
             time: 0.0,

@@ -33,7 +33,7 @@ fn bundled_scene_renders_finite_and_non_trivial_images() {
         for camera in 0..cameras {
             let options = HeadlessOptions {
                 technique,
-                camera: Some(camera),
+                camera: Some(camera).into(),
                 width: 320,
                 height: 180,
                 time: 0.75,

@@ -74,7 +74,7 @@ fn rgba8_textures_render_like_bc() {
     for camera in 0..2 {
         let options = HeadlessOptions {
             technique: Technique::Forward,
-            camera: Some(camera),
+            camera: Some(camera).into(),
             width: 320,
             height: 180,
             ..HeadlessOptions::default()

@@ -25,6 +25,7 @@ use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::camera::{FlyCamera, FlyInput};
+use crate::cli::CameraChoice;
 use crate::gpu::{self, GpuContext, GpuOptions};
 use crate::pack::PackFile;
 use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
@@ -53,15 +54,36 @@ pub enum AppError {
     Startup(String),
 }
 
-/// Opens a window on the packs and runs until it is closed; the deferred techniques use
-/// `settings` (the fallbacks a renderer makes are printed as warnings), on the backend and
-/// adapter `gpu` choose.
-pub fn run(
-    packs: Vec<PathBuf>,
-    technique: Technique,
-    settings: GBufferSettings,
-    gpu: GpuOptions,
-) -> Result<(), AppError> {
+/// What the window starts with.
+#[derive(Debug, Clone)]
+pub struct WindowOptions {
+    pub technique: Technique,
+    /// The first scene's first view (`--camera`); later scenes start from their default.
+    pub camera: CameraChoice,
+    /// The deferred techniques' settings (the fallbacks a renderer makes are printed as
+    /// warnings).
+    pub settings: GBufferSettings,
+    /// The backend and adapter.
+    pub gpu: GpuOptions,
+    /// List every optional GPU feature (otherwise only the missing ones).
+    pub verbose: bool,
+}
+
+impl Default for WindowOptions {
+    /// Forward shading from the default camera, default settings, backend and adapter.
+    fn default() -> Self {
+        WindowOptions {
+            technique: Technique::Forward,
+            camera: CameraChoice::Default,
+            settings: GBufferSettings::default(),
+            gpu: GpuOptions::default(),
+            verbose: false,
+        }
+    }
+}
+
+/// Opens a window on the packs and runs until it is closed.
+pub fn run(packs: Vec<PathBuf>, options: WindowOptions) -> Result<(), AppError> {
     if !has_display() {
         return Err(AppError::NoDisplay(NO_DISPLAY));
     }
@@ -72,9 +94,7 @@ pub fn run(
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
         packs,
-        technique,
-        settings,
-        gpu,
+        options,
         state: None,
         error: None,
     };
@@ -115,9 +135,7 @@ struct State {
 
 struct App {
     packs: Vec<PathBuf>,
-    technique: Technique,
-    settings: GBufferSettings,
-    gpu: GpuOptions,
+    options: WindowOptions,
     state: Option<State>,
     error: Option<String>,
 }
@@ -153,18 +171,21 @@ fn build(
 
 fn fly_for(scene: &Scene, aspect: f32, camera: Option<usize>) -> FlyCamera {
     let view = scene.view_or_default(camera.unwrap_or(0), aspect);
-    let speed = (scene.instance_bounds().diagonal() / 10.0).max(0.5);
-    FlyCamera::from_view(&view, speed)
+    FlyCamera::from_view(&view, fly_speed(scene))
+}
+
+/// The fly camera's first speed: a tenth of the scene's diagonal per second, at least 0.5.
+fn fly_speed(scene: &Scene) -> f64 {
+    (scene.instance_bounds().diagonal() / 10.0).max(0.5)
 }
 
 impl State {
     fn new(
         event_loop: &ActiveEventLoop,
         packs: &[PathBuf],
-        technique: Technique,
-        settings: GBufferSettings,
-        choice: &GpuOptions,
+        options: &WindowOptions,
     ) -> Result<State, String> {
+        let (technique, settings, choice) = (options.technique, options.settings, &options.gpu);
         let window = Arc::new(
             event_loop
                 .create_window(
@@ -203,7 +224,14 @@ impl State {
             last_err = gpu::merge_errors(errors).to_string();
         }
         let (ctx, surface) = made.ok_or(last_err)?;
-        println!("adapter: {}\n{}", ctx.describe(), ctx.caps.report());
+        println!("adapter: {}", ctx.describe());
+        if options.verbose {
+            print!("{}", ctx.caps.report());
+        } else {
+            for (name, _, without) in ctx.caps.optional().into_iter().filter(|f| !f.1) {
+                println!("  feature {name} missing: {without}");
+            }
+        }
         let size = window.inner_size();
         let config = surface
             .get_default_config(&ctx.adapter, size.width.max(1), size.height.max(1))
@@ -217,7 +245,15 @@ impl State {
         }
         let renderer = build(&ctx, &loaded.gpu, technique, &config, &settings);
         let aspect = config.width as f32 / config.height.max(1) as f32;
-        let fly = fly_for(&loaded.scene, aspect, None);
+        let view = options
+            .camera
+            .view(path, &loaded.scene, aspect)
+            .map_err(|e| e.to_string())?;
+        let camera_index = options
+            .camera
+            .index(path, &loaded.scene)
+            .map_err(|e| e.to_string())?;
+        let fly = FlyCamera::from_view(&view, fly_speed(&loaded.scene));
         let now = Instant::now();
         Ok(State {
             window,
@@ -232,7 +268,7 @@ impl State {
             fly,
             input: FlyInput::default(),
             modifiers: ModifiersState::empty(),
-            camera_index: None,
+            camera_index,
             start: now,
             last: now,
             frame_ms: 0.0,
@@ -390,13 +426,7 @@ impl ApplicationHandler for App {
         if self.state.is_some() {
             return;
         }
-        match State::new(
-            event_loop,
-            &self.packs,
-            self.technique,
-            self.settings,
-            &self.gpu,
-        ) {
+        match State::new(event_loop, &self.packs, &self.options) {
             Ok(s) => self.state = Some(s),
             Err(e) => {
                 self.error = Some(e);

@@ -190,6 +190,9 @@ pub fn cook_with(input: &Path, out: &Path, options: &[&str]) -> Result<Vec<PathB
         .arg("--out")
         .arg(out)
         .args(options)
+        // The cooker's report is progress here: stderr, so that stdout holds only the
+        // player's own output (`player render --json`).
+        .stdout(std::io::stderr())
         .status()
         .map_err(|cause| CookError::Run {
             cooker: cooker.clone(),

@@ -105,6 +105,14 @@ impl Capabilities {
         self.features.contains(wgpu::Features::POLYGON_MODE_LINE)
     }
 
+    /// Every optional feature the player asks for: (name, granted, what it does without).
+    pub fn optional(&self) -> Vec<(&'static str, bool, &'static str)> {
+        WANTED
+            .iter()
+            .map(|w| (w.name, self.features.contains(w.feature), w.fallback))
+            .collect()
+    }
+
     /// One line per optional feature: granted, or missing and what the player does instead.
     pub fn report(&self) -> String {
         let mut out = String::new();

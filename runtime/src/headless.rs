@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::camera::View;
+use crate::cli::{CameraChoice, NoSuchCamera, SettingsUse};
 use crate::cull::Counters;
 use crate::gpu::{GpuContext, GpuError, GpuOptions};
 use crate::image::Image;
@@ -36,12 +37,8 @@ pub enum PlayerError {
     Gpu(#[from] GpuError),
     #[error(transparent)]
     Render(#[from] RenderError),
-    #[error("{path}: the scene has {count} cameras; camera {index} does not exist (cameras count from 0)")]
-    NoSuchCamera {
-        path: PathBuf,
-        index: usize,
-        count: usize,
-    },
+    #[error(transparent)]
+    Camera(#[from] NoSuchCamera),
     #[error("invalid size {0:?}: expected WIDTHxHEIGHT, e.g. 320x180, each 1..=16384")]
     BadSize(String),
     #[error("{path}: cannot write the image: {cause}")]
@@ -69,8 +66,9 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), PlayerError> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeadlessOptions {
     pub technique: Technique,
-    /// Scene camera index; `None`: camera 0, or a view framing the scene when it has none.
-    pub camera: Option<usize>,
+    /// The view: a scene camera by index or name, the framing camera, or the default (camera
+    /// 0, or the framing camera when the scene has none).
+    pub camera: CameraChoice,
     pub width: u32,
     pub height: u32,
     /// Animation time, seconds.
@@ -85,7 +83,7 @@ impl Default for HeadlessOptions {
     fn default() -> Self {
         HeadlessOptions {
             technique: Technique::Forward,
-            camera: None,
+            camera: CameraChoice::Default,
             width: 320,
             height: 180,
             time: 0.0,
@@ -142,8 +140,18 @@ impl LoadMemory {
 /// The result of one headless frame.
 #[derive(Debug, Clone)]
 pub struct RenderReport {
+    /// "name (backend, device type, driver …)".
     pub adapter: String,
+    /// The adapter as wgpu describes it (name, backend, device type, driver).
+    pub adapter_info: wgpu::AdapterInfo,
+    /// One line per optional feature ([`Capabilities::report`](crate::Capabilities::report)).
     pub capabilities: String,
+    /// Every optional feature: (name, granted, what the player does without it).
+    pub features: Vec<(&'static str, bool, &'static str)>,
+    /// The pack's cache key (the blake3 hash that names `<scene>-<key>.pack`), hex.
+    pub cache_key: String,
+    /// The scene camera rendered from (index, name); `None`: the framing camera.
+    pub camera: Option<(usize, String)>,
     pub technique: Technique,
     pub counters: Counters,
     pub passes: Vec<PassTiming>,
@@ -166,10 +174,27 @@ pub struct RenderReport {
 }
 
 impl RenderReport {
-    /// The report as `player render` prints it.
-    pub fn text(&self) -> String {
-        let mut s = format!("adapter: {}\n{}", self.adapter, self.capabilities);
+    /// The report as `player render` prints it: the adapter (and, when `verbose`, every
+    /// optional feature; otherwise only the missing ones), the renderer, camera and the
+    /// precision settings it used (only those the technique uses), the counters, memory and
+    /// GPU pass timings.
+    pub fn text(&self, verbose: bool) -> String {
+        let mut s = format!("adapter: {}\n", self.adapter);
+        if verbose {
+            s += &self.capabilities;
+        } else {
+            for (name, _, without) in self.features.iter().filter(|f| !f.1) {
+                s += &format!("  feature {name} missing: {without}\n");
+            }
+        }
         s += &format!("renderer: {}\n", self.technique);
+        s += &match &self.camera {
+            Some((i, name)) => format!("camera: {i} {name:?}\n"),
+            None => "camera: framing the scene\n".to_string(),
+        };
+        if let Some(line) = self.settings_line() {
+            s += &format!("settings: {line}\n");
+        }
         s += &format!("counters: {}\n", self.counters.line());
         s += &format!(
             "render targets: {}; uploaded from the pack: {}\n",
@@ -196,6 +221,86 @@ impl RenderReport {
 }
 
 impl RenderReport {
+    /// The precision settings used, only those the technique uses; `None` for a technique
+    /// that uses none.
+    pub fn settings_line(&self) -> Option<String> {
+        let used = self.settings_used?;
+        SettingsUse::of(self.technique).line(&used)
+    }
+
+    /// `player render --json`: the report as one object. `scene` names the scene, `pack` and
+    /// `cache_key` the pack it came from, `image` the file written (`null` when none);
+    /// `settings` holds only the settings the technique uses, as used (after fallbacks);
+    /// times in milliseconds, sizes in bytes.
+    pub fn to_json(
+        &self,
+        pack: &Path,
+        image: Option<&Path>,
+        options: &HeadlessOptions,
+    ) -> serde_json::Value {
+        let i = &self.adapter_info;
+        let c = &self.counters;
+        let passes: Vec<serde_json::Value> = self
+            .passes
+            .iter()
+            .map(|p| {
+                let mut v = serde_json::json!({ "name": p.name, "gpu_ms": p.gpu_ms });
+                if let Some(st) = p.stats {
+                    v["vertex_invocations"] = st.vertex_invocations.into();
+                    v["primitives"] = st.clipper_primitives_out.into();
+                    v["fragment_invocations"] = st.fragment_invocations.into();
+                }
+                v
+            })
+            .collect();
+        let settings = match &self.settings_used {
+            Some(used) => SettingsUse::of(self.technique).to_json(used),
+            None => serde_json::json!({}),
+        };
+        serde_json::json!({
+            "scene": crate::cook::scene_name(pack),
+            "pack": pack.display().to_string(),
+            "cache_key": self.cache_key,
+            "adapter": {
+                "name": i.name,
+                "backend": format!("{:?}", i.backend),
+                "device_type": format!("{:?}", i.device_type),
+                "driver": i.driver,
+                "driver_info": i.driver_info,
+            },
+            "features": self.features.iter().map(|(name, granted, without)| serde_json::json!({
+                "name": name,
+                "available": granted,
+                "without_it": without,
+            })).collect::<Vec<_>>(),
+            "renderer": self.technique.name(),
+            "camera": match &self.camera {
+                Some((index, name)) => serde_json::json!({ "index": index, "name": name }),
+                None => serde_json::json!("frame"),
+            },
+            "width": self.image.width,
+            "height": self.image.height,
+            "time_s": options.time,
+            "settings": settings,
+            "counters": {
+                "instances_total": c.instances_total,
+                "instances_visible": c.instances_visible,
+                "draw_calls": c.draw_calls,
+                "triangles": c.triangles,
+                "vertices": c.vertices,
+                "lights_total": c.lights_total,
+                "lights_in_view": c.lights_in_view,
+            },
+            "passes": passes,
+            "gpu_ms_total": self.passes.iter().map(|p| p.gpu_ms).sum::<f64>(),
+            "render_target_bytes": self.target_bytes,
+            "uploaded_bytes": self.uploaded_bytes,
+            "image": image.map(|p| p.display().to_string()),
+            "warnings": self.warnings,
+            "fallbacks": self.fallbacks,
+        })
+    }
+
     /// `player PACK --measure-load`: the load timings and memory of the pack at `path`, as text.
     pub fn load_text(&self, path: &Path) -> String {
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
@@ -391,24 +496,15 @@ impl Offscreen {
     }
 }
 
-/// The view of `options.camera` for `scene`, or an error naming the file when the index does
-/// not exist.
+/// The view `camera` chooses of `scene` (an index, as `Some(0)`, or a [`CameraChoice`]), or
+/// an error naming the file and listing the scene's cameras when it names none of them.
 pub fn select_view(
     path: &Path,
     scene: &Scene,
-    camera: Option<usize>,
+    camera: impl Into<CameraChoice>,
     aspect: f32,
 ) -> Result<View, PlayerError> {
-    match camera {
-        None => Ok(scene.view_or_default(0, aspect)),
-        Some(i) => scene
-            .camera_view(i, aspect)
-            .ok_or(PlayerError::NoSuchCamera {
-                path: path.to_path_buf(),
-                index: i,
-                count: scene.cameras.len(),
-            }),
-    }
+    Ok(camera.into().view(path, scene, aspect)?)
 }
 
 /// A headless rendering session: one GPU context, any number of packs and frames.
@@ -427,6 +523,8 @@ struct Uploaded {
 /// One rendered frame, before it becomes a report.
 struct Rendered {
     renderer: Box<dyn Renderer>,
+    /// The scene camera (index, name); `None`: the framing camera.
+    camera: Option<(usize, String)>,
     counters: Counters,
     passes: Vec<PassTiming>,
     image: Image,
@@ -530,7 +628,13 @@ impl Headless {
         let ctx = &self.ctx;
         let (w, h) = (options.width.max(1), options.height.max(1));
         let t1 = Instant::now();
-        let view = select_view(pack.path(), &up.scene, options.camera, w as f32 / h as f32)?;
+        let view = options
+            .camera
+            .view(pack.path(), &up.scene, w as f32 / h as f32)?;
+        let camera = options
+            .camera
+            .index(pack.path(), &up.scene)?
+            .map(|i| (i, up.scene.cameras[i].name.clone()));
         let mut shaders = ShaderLibrary::new();
         let mut renderer = options
             .technique
@@ -557,6 +661,7 @@ impl Headless {
         memory::trace("frame read back");
         Ok(Rendered {
             renderer,
+            camera,
             counters: frame.counters,
             passes,
             image,
@@ -580,7 +685,16 @@ impl Headless {
         };
         Ok(RenderReport {
             adapter: ctx.describe(),
+            adapter_info: ctx.info.clone(),
             capabilities: ctx.caps.report(),
+            features: ctx.caps.optional(),
+            cache_key: pack
+                .pack()
+                .source_hash
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+            camera: frame.camera,
             technique: options.technique,
             counters: frame.counters,
             passes: frame.passes,

@@ -31,11 +31,13 @@
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
+//! | [`cli`] | what the command lines share: `--camera` by index, name or `frame`, the `--out` check, the settings each technique uses |
 //! | [`startup`] | what every binary does first: default `SIGPIPE`, a private `XDG_RUNTIME_DIR` when unset |
 
 pub mod app;
 pub mod bench;
 pub mod camera;
+pub mod cli;
 pub mod cook;
 pub mod cull;
 pub mod gpu;

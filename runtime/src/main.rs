@@ -18,8 +18,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 use shadelab_runtime::bench;
+use shadelab_runtime::cli::{self as shared, CameraChoice};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::Technique;
@@ -47,12 +48,17 @@ struct Cli {
     /// With --measure-load: print one JSON object instead of the text.
     #[arg(long, requires = "measure_load")]
     json: bool,
-    /// Frame size for --measure-load.
-    #[arg(long, default_value = "1280x720")]
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
+    /// Frame size for --measure-load, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
     /// Folder for cooked packs.
-    #[arg(long, default_value = "cache")]
+    #[arg(long, default_value = "cache", value_name = "DIR")]
     cache: PathBuf,
+    /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
+    #[arg(short, long)]
+    verbose: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -64,36 +70,51 @@ enum Cmd {
     /// Measure every technique in steady state over a sweep of generated light counts; write
     /// CSV, JSON and charts (see docs/BENCHMARKS.md).
     Bench(BenchArgs),
-    /// Render one frame headless and write it as an 8-bit sRGB PNG; a folder of several scenes
-    /// writes one image per scene, OUT with the scene name inserted (shot.png: shot-SCENE.png).
-    Render {
-        /// A pack, a .dae or a folder of them (.dae files are cooked into --cache first).
-        path: PathBuf,
-        #[arg(long, default_value = "forward", help = technique_list())]
-        renderer: Technique,
-        /// Scene camera, counted from 0 in document order (default: 0, or a view framing the
-        /// scene when it has none).
-        #[arg(long)]
-        camera: Option<usize>,
-        #[arg(long, default_value = "1280x720")]
-        size: String,
-        /// Animation time in seconds.
-        #[arg(long, default_value_t = 0.0)]
-        time: f64,
-        #[arg(long)]
-        out: PathBuf,
-        /// Folder for cooked packs.
-        #[arg(long, default_value = "cache")]
-        cache: PathBuf,
-        #[command(flatten)]
-        settings: SettingsArgs,
-        #[command(flatten)]
-        gpu: GpuOptions,
-    },
+    /// Render one frame headless and write it as an 8-bit sRGB PNG; several scenes write one
+    /// image per scene, OUT with the scene name inserted (shot.png: shot-SCENE.png).
+    Render(RenderArgs),
     /// Cook each scene cold and measure its load in a fresh process: one table per scene
     /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
     Load(shadelab_runtime::load_table::LoadArgs),
 }
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Packs, .dae files or folders of them (.dae files are cooked into --cache first).
+    #[arg(required = true, value_name = "PATH")]
+    paths: Vec<PathBuf>,
+    #[arg(long, default_value = "forward", help = technique_list())]
+    renderer: Technique,
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
+    /// Image size, WIDTHxHEIGHT, each 1..=16384.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    size: String,
+    /// Animation time in seconds.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    time: f64,
+    /// The PNG to write (its folder is created; checked before anything renders).
+    #[arg(long, value_name = "FILE.png")]
+    out: PathBuf,
+    /// Folder for cooked packs.
+    #[arg(long, default_value = "cache", value_name = "DIR")]
+    cache: PathBuf,
+    /// Print the report as one JSON object per scene on stdout instead of the text.
+    #[arg(long)]
+    json: bool,
+    /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
+    #[arg(short, long)]
+    verbose: bool,
+    #[command(flatten)]
+    settings: SettingsArgs,
+    #[command(flatten)]
+    gpu: GpuOptions,
+}
+
+/// `--camera`'s help, the same on every command that takes it.
+const CAMERA_HELP: &str = "Scene camera: its index (from 0, in document order), its name, or \
+`frame` for a view framing the scene's bounds (default: camera 0, or the framing view when the \
+scene has none); an unknown name is an error listing the scene's cameras";
 
 // One value each (a list in one argument): clap's derive would read a `Vec` field as many.
 type Techniques = Vec<Technique>;
@@ -125,9 +146,8 @@ struct BenchArgs {
     /// Warm-up frames at least, then until the frame time settles (at most 30 frames or 20 s).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(0..=30))]
     warmup: u32,
-    /// Scene camera, counted from 0 (default: 0, or a view framing the scene).
-    #[arg(long)]
-    camera: Option<usize>,
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
     /// Move each generated light within its grid cell.
     #[arg(long)]
     jitter: bool,
@@ -182,7 +202,7 @@ impl BenchArgs {
             height,
             frames: self.frames,
             warmup: self.warmup,
-            camera: self.camera,
+            camera: self.camera.unwrap_or_default(),
             jitter: self.jitter,
             animate: self.animate,
             keep_scene_lights: self.keep_lights,
@@ -249,8 +269,15 @@ fn print_fallbacks(report: &RenderReport) {
 fn main() -> ExitCode {
     // First, while single-threaded: default SIGPIPE, a private XDG_RUNTIME_DIR when unset.
     shadelab_runtime::startup::init();
-    let cli = Cli::parse();
-    match run(cli) {
+    let matches = Cli::command().get_matches();
+    // The precision options given on the command line (a warning when none of the chosen
+    // techniques uses one).
+    let given = match matches.subcommand() {
+        Some((_, sub)) => shared::given_settings(sub),
+        None => shared::given_settings(&matches),
+    };
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match run(cli, &given) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -259,60 +286,91 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
-        Some(Cmd::Bench(args)) => run_bench(args),
-        Some(Cmd::Render {
-            path,
-            renderer,
-            camera,
-            size,
-            time,
-            out,
-            cache,
-            settings,
-            gpu,
-        }) => {
-            let (width, height) = headless::parse_size(&size)?;
-            let options = HeadlessOptions {
-                technique: renderer,
-                camera,
-                width,
-                height,
-                time,
-                check_finite: false,
-                settings: settings.settings(),
-            };
-            let packs = shadelab_runtime::cook::packs_for(Some(&path), &cache)?;
-            let several = packs.len() > 1;
-            let session = Headless::new_with(&gpu)?;
-            for pack in &packs {
-                let out = if several {
-                    shadelab_runtime::cook::out_for_scene(&out, pack)
-                } else {
-                    out.clone()
-                };
-                if several {
-                    println!("scene {}", shadelab_runtime::cook::scene_name(pack));
-                }
-                let report = session.render_to_file(pack, &options, &out)?;
-                print_fallbacks(&report);
-                print!("{}", report.text());
-                if let Some(used) = &report.settings_used {
-                    println!("deferred settings: {}", used.line());
-                }
-                println!("wrote {}", out.display());
+/// Prints a warning for each precision option in `given` that none of `techniques` uses.
+fn warn_inapplicable(given: &[&str], techniques: &[Technique]) {
+    for w in shared::inapplicable(given, techniques) {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// The packs of every path, in order, each once.
+fn packs_of(paths: &[PathBuf], cache: &std::path::Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut packs: Vec<PathBuf> = Vec::new();
+    for p in paths {
+        for pack in shadelab_runtime::cook::packs_for(Some(p), cache)? {
+            if !packs.contains(&pack) {
+                packs.push(pack);
             }
-            Ok(())
         }
+    }
+    Ok(packs)
+}
+
+/// `player render`: checks every output path, then renders each scene and prints its report.
+fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
+    let (width, height) = headless::parse_size(&args.size)?;
+    warn_inapplicable(given, &[args.renderer]);
+    let options = HeadlessOptions {
+        technique: args.renderer,
+        camera: args.camera.unwrap_or_default(),
+        width,
+        height,
+        time: args.time,
+        check_finite: false,
+        settings: args.settings.settings(),
+    };
+    // Before cooking or rendering anything: can the images be written?
+    shared::check_png_out(&args.out)?;
+    let packs = packs_of(&args.paths, &args.cache)?;
+    let several = packs.len() > 1;
+    let outs: Vec<PathBuf> = packs
+        .iter()
+        .map(|pack| {
+            if several {
+                shadelab_runtime::cook::out_for_scene(&args.out, pack)
+            } else {
+                args.out.clone()
+            }
+        })
+        .collect();
+    for out in &outs {
+        shared::check_png_out(out)?;
+    }
+    let session = Headless::new_with(&args.gpu)?;
+    for (pack, out) in packs.iter().zip(&outs) {
+        if several && !args.json {
+            println!("scene {}", shadelab_runtime::cook::scene_name(pack));
+        }
+        let report = session.render_to_file(pack, &options, out)?;
+        print_fallbacks(&report);
+        if args.json {
+            let json = report.to_json(pack, Some(out), &options);
+            println!("{}", serde_json::to_string(&json)?);
+        } else {
+            print!("{}", report.text(args.verbose));
+            println!("wrote {} (PNG)", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
+    match cli.command {
+        Some(Cmd::Bench(args)) => {
+            warn_inapplicable(given, &args.renderers);
+            run_bench(args)
+        }
+        Some(Cmd::Render(args)) => run_render(args, given),
         Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
         None if cli.measure_load => {
             let pack = cli
                 .path
                 .context("--measure-load needs a pack: player PACK --measure-load")?;
+            warn_inapplicable(given, &[cli.renderer]);
             let (width, height) = headless::parse_size(&cli.size)?;
             let options = HeadlessOptions {
                 technique: cli.renderer,
+                camera: cli.camera.clone().unwrap_or_default(),
                 width,
                 height,
                 settings: cli.settings.settings(),
@@ -336,7 +394,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
-            shadelab_runtime::app::run(packs, cli.renderer, cli.settings.settings(), cli.gpu)?;
+            shadelab_runtime::app::run(
+                packs,
+                shadelab_runtime::app::WindowOptions {
+                    technique: cli.renderer,
+                    camera: cli.camera.unwrap_or_default(),
+                    settings: cli.settings.settings(),
+                    gpu: cli.gpu,
+                    verbose: cli.verbose,
+                },
+            )?;
             Ok(())
         }
     }

@@ -723,3 +723,248 @@ fn measure_load_bench_and_load_take_the_gpu_options() {
         "{stderr}"
     );
 }
+
+/// `player render ARGS...` (no pack added): (success, stdout, stderr).
+fn player(args: &[&std::ffi::OsStr]) -> (bool, String, String) {
+    let o = Command::new(PLAYER).args(args).output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+/// Issue 9: `--camera` takes an index, a camera's name (any case) or `frame`, on `render`
+/// and `--measure-load`; an unknown name lists the scene's cameras.
+#[test]
+fn camera_takes_an_index_a_name_or_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let image = |camera: &str| {
+        let out = dir.path().join(format!("cam-{camera}.png"));
+        let (ok, stdout, stderr) = player(&[
+            "render".as_ref(),
+            pack.as_os_str(),
+            "--size".as_ref(),
+            "64x36".as_ref(),
+            "--camera".as_ref(),
+            camera.as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(ok, "--camera {camera}: {stderr}");
+        (std::fs::read(&out).unwrap(), stdout)
+    };
+    let (by_index, stdout) = image("0");
+    assert!(stdout.contains("camera: 0 \"camera\""), "{stdout}");
+    let (by_name, _) = image("CAMERA");
+    assert_eq!(by_index, by_name, "camera 0 is the one named \"camera\"");
+    let (framing, stdout) = image("frame");
+    assert!(stdout.contains("camera: framing the scene"), "{stdout}");
+    assert_ne!(by_index, framing, "the framing view is another view");
+    let (ok, _, stderr) = player(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        "--camera".as_ref(),
+        "top".as_ref(),
+        "--out".as_ref(),
+        dir.path().join("x.png").as_os_str(),
+    ]);
+    assert!(
+        !ok && stderr.contains("no camera is named \"top\"")
+            && stderr.contains("cameras: 0 \"camera\"")
+            && stderr.contains("frame"),
+        "{stderr}"
+    );
+    let (ok, stdout, stderr) = player(&[
+        pack.as_os_str(),
+        "--measure-load".as_ref(),
+        "--size".as_ref(),
+        "32x18".as_ref(),
+        "--camera".as_ref(),
+        "frame".as_ref(),
+    ]);
+    assert!(ok && stdout.contains("first frame"), "{stderr}");
+}
+
+/// Issue 9: `player render` takes several packs in one call, one image per scene.
+#[test]
+fn render_takes_several_packs() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let other = dir.path().join("other.pack");
+    std::fs::copy(&pack, &other).unwrap();
+    let out = dir.path().join("shots/shot.png");
+    let (ok, stdout, stderr) = player(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        other.as_os_str(),
+        "--size".as_ref(),
+        "32x18".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(ok, "{stderr}");
+    for scene in ["analytic", "other"] {
+        assert!(stdout.contains(&format!("scene {scene}")), "{stdout}");
+        let img = image::open(dir.path().join(format!("shots/shot-{scene}.png"))).unwrap();
+        assert_eq!((img.width(), img.height()), (32, 18));
+    }
+    assert!(!out.exists());
+}
+
+/// Issue 9: `player render --json` prints one JSON object: adapter, features, counters,
+/// passes with GPU times, the settings the technique used (only those), image and scene.
+#[test]
+fn render_json_is_one_object_with_the_report() {
+    for (technique, settings) in [
+        ("forward", &[][..]),
+        ("deferred-shading", &["gbuffer_normals"][..]),
+        (
+            "inferred-lighting",
+            &["gbuffer_normals", "light_buffers", "inferred_scale"][..],
+        ),
+    ] {
+        let (ok, stdout, stderr) = render_with(&["--json", "--renderer", technique]);
+        assert!(ok, "{stderr}");
+        let v: serde_json::Value = serde_json::from_str(&stdout)
+            .unwrap_or_else(|e| panic!("{technique}: not one JSON object ({e}):\n{stdout}"));
+        for key in ["name", "backend", "device_type", "driver"] {
+            assert!(v["adapter"][key].is_string(), "adapter.{key}: {v}");
+        }
+        let features = v["features"].as_array().unwrap();
+        assert!(
+            features
+                .iter()
+                .any(|f| f["name"] == "TIMESTAMP_QUERY" && f["available"].is_boolean()),
+            "{v}"
+        );
+        assert_eq!(v["counters"]["instances_total"], 1, "{v}");
+        assert!(v["counters"]["triangles"].as_u64().unwrap() > 0);
+        let passes = v["passes"].as_array().unwrap();
+        assert!(!passes.is_empty(), "{v}");
+        for p in passes {
+            assert!(
+                p["name"].is_string() && p["gpu_ms"].as_f64().is_some(),
+                "{p}"
+            );
+        }
+        assert_eq!(v["renderer"], technique);
+        let mut keys: Vec<&str> = v["settings"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        keys.sort_unstable();
+        let mut want = settings.to_vec();
+        want.sort_unstable();
+        assert_eq!(keys, want, "{technique}: {}", v["settings"]);
+        if technique == "inferred-lighting" {
+            assert_eq!(v["settings"]["inferred_scale"], 0.7);
+        }
+        assert!(v["image"].as_str().unwrap().ends_with("frame.png"), "{v}");
+        assert_eq!(v["scene"], "analytic");
+        assert_eq!(v["cache_key"].as_str().map(str::len), Some(64), "{v}");
+        assert_eq!(
+            (v["width"].as_u64(), v["height"].as_u64()),
+            (Some(96), Some(54))
+        );
+    }
+}
+
+/// Issue 9: an `--out` that cannot be written is an error naming it before anything
+/// renders (no adapter line), and says that images are PNG.
+#[test]
+fn unwritable_out_is_an_error_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let mut cases = vec![
+        (dir.path().to_path_buf(), "is a folder"),
+        (dir.path().join("x.jpg"), "PNG only"),
+        (file.join("sub/x.png"), "cannot create the folder"),
+    ];
+    // Not writable even by root.
+    if cfg!(target_os = "linux") {
+        cases.push(("/proc/shadelab-test.png".into(), "cannot write into /proc"));
+    }
+    for (out, needle) in cases {
+        let (ok, stdout, stderr) = player(&[
+            "render".as_ref(),
+            pack.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert!(!ok, "{}: accepted", out.display());
+        assert!(
+            stderr.contains(needle) && stderr.contains(&*out.to_string_lossy()),
+            "{}: {stderr}",
+            out.display()
+        );
+        assert!(
+            !stdout.contains("adapter:"),
+            "{}: rendered first:\n{stdout}",
+            out.display()
+        );
+    }
+    let (_, _, stderr) = player(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    assert!(stderr.contains("PNG"), "{stderr}");
+    // A missing folder is created.
+    let (ok, stdout, stderr) = player(&[
+        "render".as_ref(),
+        pack.as_os_str(),
+        "--size".as_ref(),
+        "16x9".as_ref(),
+        "--out".as_ref(),
+        dir.path().join("new/deeper/x.png").as_os_str(),
+    ]);
+    assert!(ok && stdout.contains("(PNG)"), "{stderr}");
+    assert!(dir.path().join("new/deeper/x.png").is_file());
+}
+
+/// Issue 9: settings are printed only for the techniques that use them; an option no chosen
+/// technique uses is a warning; the feature list only with `--verbose`.
+#[test]
+fn reports_show_only_what_applies() {
+    let (ok, stdout, stderr) = render_with(&["--light-buffers", "rgba32f"]);
+    assert!(ok, "{stderr}");
+    assert!(
+        !stdout.contains("settings:"),
+        "forward has no settings:\n{stdout}"
+    );
+    assert!(
+        stderr.contains("warning: --light-buffers does not apply to forward"),
+        "{stderr}"
+    );
+    assert!(!stdout.contains("feature TIMESTAMP_QUERY "), "{stdout}");
+    let (ok, stdout, _) = render_with(&["--verbose"]);
+    assert!(
+        ok && stdout.contains("feature TIMESTAMP_QUERY "),
+        "{stdout}"
+    );
+    let (ok, stdout, stderr) = render_with(&["--renderer", "deferred-shading"]);
+    assert!(ok, "{stderr}");
+    let line = stdout.lines().find(|l| l.starts_with("settings:")).unwrap();
+    assert_eq!(line, "settings: normals octahedral16");
+    let (ok, stdout, stderr) =
+        render_with(&["--renderer", "deferred-lighting", "--inferred-scale", "0.5"]);
+    assert!(ok, "{stderr}");
+    let line = stdout.lines().find(|l| l.starts_with("settings:")).unwrap();
+    assert_eq!(
+        line,
+        "settings: normals octahedral16, light buffers rgba16f"
+    );
+    assert!(
+        stderr.contains("--inferred-scale does not apply to deferred-lighting"),
+        "{stderr}"
+    );
+    let (ok, stdout, _) = render_with(&["--renderer", "inferred-lighting"]);
+    assert!(ok && stdout.contains("inferred scale 0.7"), "{stdout}");
+}

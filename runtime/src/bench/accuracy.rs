@@ -243,7 +243,7 @@ pub fn run(
     let mut run = SceneRun::open(
         ctx,
         &uncompressed,
-        options.camera,
+        &options.camera,
         options.width,
         options.height,
     )?;
@@ -282,7 +282,7 @@ pub fn run(
         let mut compressed = SceneRun::open(
             ctx,
             &scene.pack,
-            options.camera,
+            &options.camera,
             options.width,
             options.height,
         )?;

@@ -74,7 +74,7 @@ pub struct BenchOptions {
     /// The warm-up's caps.
     pub max_warmup_frames: u32,
     pub max_warmup_time: Duration,
-    pub camera: Option<usize>,
+    pub camera: crate::cli::CameraChoice,
     pub jitter: bool,
     pub animate: bool,
     /// Keep the scene's own point, spot and directional lights beside the generated ones
@@ -98,7 +98,7 @@ impl Default for BenchOptions {
             settle_window: 5,
             max_warmup_frames: 30,
             max_warmup_time: Duration::from_secs(20),
-            camera: None,
+            camera: crate::cli::CameraChoice::Default,
             jitter: false,
             animate: false,
             keep_scene_lights: false,
@@ -131,7 +131,7 @@ impl BenchOptions {
             "settle_window": self.settle_window,
             "max_warmup_frames": self.max_warmup_frames,
             "max_warmup_s": self.max_warmup_time.as_secs_f64(),
-            "camera": self.camera,
+            "camera": self.camera.to_json(),
             "jitter": self.jitter,
             "animate": self.animate,
             "scene_lights": if self.keep_scene_lights { "kept" } else { "replaced" },
@@ -261,14 +261,14 @@ impl SceneRun {
     pub fn open(
         ctx: &GpuContext,
         path: &Path,
-        camera: Option<usize>,
+        camera: &crate::cli::CameraChoice,
         width: u32,
         height: u32,
     ) -> Result<SceneRun, BenchError> {
         let pack = PackFile::open(path).map_err(PlayerError::from)?;
         let mut scene = Scene::from_pack(pack.pack());
         scene.update(0.0);
-        let view = select_view(path, &scene, camera, width as f32 / height as f32)?;
+        let view = select_view(path, &scene, camera.clone(), width as f32 / height as f32)?;
         let gpu = GpuScene::new(ctx, pack.pack(), &scene);
         ctx.wait();
         ctx.check_errors().map_err(PlayerError::from)?;
@@ -582,7 +582,7 @@ impl Bench<'_> {
             );
         }
         for s in scenes {
-            let mut run = SceneRun::open(self.ctx, &s.pack, o.camera, o.width, o.height)?;
+            let mut run = SceneRun::open(self.ctx, &s.pack, &o.camera, o.width, o.height)?;
             for &technique in &o.techniques {
                 let mut shaders = ShaderLibrary::new();
                 let mut renderer =
