@@ -1,7 +1,8 @@
 //! `shadelab`: the one-command demo of the whole pipeline.
 //!
-//! 1. Cooks the scenes under `assets/` (or the PATHs given) into `cache/`, through the cooker
-//!    library and its cache (an unchanged scene only hashes).
+//! 1. Cooks the PATHs given, else the default scenes (`assets/` in the current folder, else
+//!    the bundled scenes of the build: [`shadelab_runtime::cook::default_scenes`]), into
+//!    `cache/`, through the cooker library and its cache (an unchanged scene only hashes).
 //! 2. With a display, opens them in the player's window (F5 / Shift+F5 switch technique, E/Q
 //!    switch scene, F7 next camera, Esc quits).
 //! 3. Without one (or with `--headless`), renders every scene with every technique from scene
@@ -25,6 +26,7 @@ use clap::Parser;
 use shadelab_cooker::build::{SceneReport, Status};
 use shadelab_runtime::bench::{self, BenchOptions, BenchScene};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
+use shadelab_runtime::progress::Progress;
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::{GBufferSettings, Technique};
 use shadelab_runtime::{GpuContext, GpuOptions};
@@ -36,7 +38,9 @@ use shadelab_runtime::{GpuContext, GpuOptions};
     about = "Cook the bundled scenes and show them with every shading technique"
 )]
 struct Cli {
-    /// Scenes to cook and show (`.dae` files or folders); default: assets/.
+    /// Scenes to cook and show (`.dae` files or folders); default: assets/ of the current
+    /// folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
     /// Render images and print timings even when a display is available.
     #[arg(long)]
@@ -109,27 +113,35 @@ fn run(cli: Cli) -> Result<ExitCode> {
 /// Step 1: cooks the PATHs (default `assets/`) into the cache, logging each scene; returns
 /// the scenes that cooked (pack and source) and whether any scene failed.
 fn cook(cli: &Cli) -> Result<(Vec<BenchScene>, bool)> {
-    let paths = if cli.paths.is_empty() {
-        vec![PathBuf::from("assets")]
-    } else {
-        cli.paths.clone()
-    };
+    // The same default as the player's: assets/ here, else the bundled scenes of the build.
+    let paths = shadelab_runtime::cook::scene_paths(&cli.paths)?;
     let options = shadelab_cooker::build::Options {
         out_dir: cli.cache.clone(),
         ..Default::default()
     };
-    let log = |scene: &SceneReport| {
-        let what = match scene.status {
-            Status::Cooked => "cooked",
-            Status::Skipped => "cached",
-            Status::Failed => "FAILED",
-        };
-        eprintln!(
-            "{what} {} ({}, {:.2} s)",
+    eprintln!(
+        "cooking {} into {}",
+        paths
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        cli.cache.display()
+    );
+    // "up to date", as the cooker says.
+    let log = |scene: &SceneReport| match scene.status {
+        Status::Skipped => eprintln!("up to date {}", scene.source.display()),
+        Status::Cooked | Status::Failed => eprintln!(
+            "{} {} ({}, {:.2} s)",
+            if scene.status == Status::Cooked {
+                "cooked"
+            } else {
+                "FAILED"
+            },
             scene.source.display(),
             scene.reason,
             scene.seconds
-        );
+        ),
     };
     let report =
         shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
@@ -192,14 +204,14 @@ impl Timings {
             .collect();
         let _ = writeln!(
             self.table,
-            "{:<20} {:<18} {:>10.3} {:>7} {:>10} {:>7} {:>8.1}M  {}",
+            "{:<20} {:<18} {:>10.3} {:>7} {:>10} {:>7} {:>9}  {}",
             scene,
             technique.name(),
             total,
             c.draw_calls,
             c.triangles,
             c.lights_in_view,
-            report.target_bytes as f64 / (1 << 20) as f64,
+            shadelab_format::size(report.target_bytes),
             passes.join(", ")
         );
         for p in &report.passes {
@@ -226,9 +238,12 @@ fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Res
     let session = Headless::new_with(&cli.gpu).context("opening a GPU adapter")?;
     eprintln!("adapter: {}", session.context().describe());
     let mut timings = Timings::new();
+    let progress = Progress::auto("shots", (packs.len() * Technique::ALL.len()) as u64);
     for pack in packs {
         let scene = scene_name(pack);
         for technique in Technique::ALL {
+            progress.item();
+            progress.step(format!("{scene} {technique}"));
             let options = HeadlessOptions {
                 technique,
                 width,
@@ -239,12 +254,12 @@ fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Res
             let report = match session.render(pack, &options) {
                 Ok(r) => r,
                 Err(e) => {
-                    eprintln!("{scene} {technique}: {e}");
+                    progress.println(format!("{scene} {technique}: {e}"));
                     continue;
                 }
             };
             for w in &report.fallbacks {
-                eprintln!("warning: {w}");
+                progress.println(format!("warning: {w}"));
             }
             let out = cli.out.join(format!("{scene}-{technique}.png"));
             report
@@ -254,6 +269,7 @@ fn render_shots(cli: &Cli, packs: &[PathBuf], settings: &GBufferSettings) -> Res
             timings.add(&scene, technique, &report);
         }
     }
+    progress.finish();
     println!("{}", timings.table);
     let csv_path = cli.out.join("timings.csv");
     std::fs::write(&csv_path, timings.csv)

@@ -62,3 +62,54 @@ fn headless_main_command_writes_shots_and_the_comparison() {
         assert!(stdout.contains(needle), "missing {needle:?} in:\n{stdout}");
     }
 }
+
+/// Issue 9: run from another folder, `shadelab` finds the bundled scenes of the build (the
+/// same resolver as the player's) and says which it took; with stderr not a terminal, it
+/// shows a plain progress line per scene and technique.
+#[test]
+fn from_another_folder_it_finds_the_bundled_scenes_and_shows_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_shadelab"))
+        .args(["--headless", "--no-bench", "--size", "16x9"])
+        .current_dir(dir.path())
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let scenes = stderr
+        .lines()
+        .find(|l| l.starts_with("scenes: "))
+        .unwrap_or_else(|| panic!("no scenes line:\n{stderr}"));
+    assert!(
+        scenes.ends_with("(the bundled scenes of the build)"),
+        "{scenes}"
+    );
+    let bundled = std::fs::canonicalize(concat!(env!("CARGO_MANIFEST_DIR"), "/assets")).unwrap();
+    assert!(scenes.contains(&*bundled.to_string_lossy()), "{scenes}");
+    let shots: Vec<&str> = stderr.lines().filter(|l| l.starts_with("shots ")).collect();
+    let n = 2 * Technique::ALL.len();
+    assert_eq!(shots.len(), n, "{stderr}");
+    assert_eq!(shots[0], format!("shots 1/{n}: light_sweep forward"));
+    for t in Technique::ALL {
+        assert!(dir.path().join(format!("shots/showroom-{t}.png")).is_file());
+    }
+    // A second run: both packs are up to date, in the cooker's words.
+    let o = Command::new(env!("CARGO_BIN_EXE_shadelab"))
+        .args(["--headless", "--no-bench", "--size", "16x9"])
+        .current_dir(dir.path())
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        stderr
+            .lines()
+            .filter(|l| l.starts_with("up to date "))
+            .count(),
+        2,
+        "{stderr}"
+    );
+}

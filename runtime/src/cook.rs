@@ -28,6 +28,8 @@ pub enum CookError {
         out: String,
         status: std::process::ExitStatus,
     },
+    #[error("no scenes given, and neither assets/ in the current folder nor the bundled {built} exists; name a pack, a .dae or a folder")]
+    NoDefaultScenes { built: PathBuf },
     #[error("{0}: no .dae files found")]
     NothingToCook(PathBuf),
     #[error("the cooker wrote no pack for {dae} in {out}")]
@@ -216,26 +218,41 @@ pub fn cook_with(input: &Path, out: &Path, options: &[&str]) -> Result<Vec<PathB
     Ok(packs)
 }
 
-/// The bundled scenes: `assets/` in the current folder, else in the workspace the executable
-/// was built in.
-pub fn find_assets() -> Option<PathBuf> {
-    let has = |d: &Path| d.is_dir();
-    if let Ok(cwd) = std::env::current_dir() {
-        let d = cwd.join("assets");
-        if has(&d) {
-            return Some(d);
-        }
+/// The bundled scenes of the build: the workspace's `assets/` folder, where this crate was
+/// compiled (the last choice of [`default_scenes`]).
+pub const BUILD_ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets");
+
+/// The scenes every binary opens when given none (`player`, `player render`, `player bench`,
+/// `shadelab`), and why: `assets/` in the current folder when there is one, else the bundled
+/// scenes of the build ([`BUILD_ASSETS`]).
+pub fn default_scenes() -> Result<(PathBuf, &'static str), CookError> {
+    let here = Path::new("assets");
+    if here.is_dir() {
+        return Ok((here.to_path_buf(), "assets/ of the current folder"));
     }
-    let exe = std::env::current_exe().ok()?;
-    exe.ancestors()
-        .skip(1)
-        .take(5)
-        .map(|a| a.join("assets"))
-        .find(|d| has(d))
+    let built = Path::new(BUILD_ASSETS);
+    if built.is_dir() {
+        let shown = std::fs::canonicalize(built).unwrap_or_else(|_| built.to_path_buf());
+        return Ok((shown, "the bundled scenes of the build"));
+    }
+    Err(CookError::NoDefaultScenes {
+        built: built.to_path_buf(),
+    })
+}
+
+/// The scenes to open: `given` when not empty, else [`default_scenes`], said on stderr
+/// ("scenes: /src/shadelab/assets (the bundled scenes of the build)").
+pub fn scene_paths(given: &[PathBuf]) -> Result<Vec<PathBuf>, CookError> {
+    if !given.is_empty() {
+        return Ok(given.to_vec());
+    }
+    let (path, why) = default_scenes()?;
+    eprintln!("scenes: {} ({why})", path.display());
+    Ok(vec![path])
 }
 
 /// The packs `player [PATH]` opens: PATH itself when it is a pack, the cooked packs of a
-/// `.dae` or folder, or those of the bundled `assets/` without PATH.
+/// `.dae` or folder, or those of the [`default_scenes`] without PATH.
 pub fn packs_for(path: Option<&Path>, cache: &Path) -> Result<Vec<PathBuf>, CookError> {
     match path {
         Some(p) if is_pack(p) => {
@@ -247,9 +264,11 @@ pub fn packs_for(path: Option<&Path>, cache: &Path) -> Result<Vec<PathBuf>, Cook
         }
         Some(p) => cook(p, cache),
         None => {
-            let assets =
-                find_assets().ok_or_else(|| CookError::Missing(PathBuf::from("assets")))?;
-            cook(&assets, cache)
+            let mut packs = Vec::new();
+            for p in scene_paths(&[])? {
+                packs.extend(packs_for(Some(&p), cache)?);
+            }
+            Ok(packs)
         }
     }
 }

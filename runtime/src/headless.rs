@@ -562,11 +562,25 @@ impl Headless {
         path: &Path,
         options: &HeadlessOptions,
     ) -> Result<RenderReport, PlayerError> {
+        self.render_steps(path, options, &|_| {})
+    }
+
+    /// [`render`](Self::render), calling `step` as each step begins ("open and upload",
+    /// "frame 1280x720, forward", "read back"), for progress.
+    pub fn render_steps(
+        &self,
+        path: &Path,
+        options: &HeadlessOptions,
+        step: &dyn Fn(&str),
+    ) -> Result<RenderReport, PlayerError> {
         memory::trace("before open");
         let before_open = memory::sample();
+        step("open and upload");
         let pack = PackFile::open(path)?;
         memory::trace("opened");
-        let mut report = self.render_pack(&pack, options)?;
+        let mut uploaded = self.upload(&pack, options.time)?;
+        let frame = self.render_frame(&pack, &mut uploaded, options, step)?;
+        let mut report = self.report(&pack, &uploaded, frame, options)?;
         report.memory.before_open = before_open;
         Ok(report)
     }
@@ -578,7 +592,20 @@ impl Headless {
         options: &HeadlessOptions,
         out: &Path,
     ) -> Result<RenderReport, PlayerError> {
-        let report = self.render(path, options)?;
+        self.render_to_file_steps(path, options, out, &|_| {})
+    }
+
+    /// [`render_to_file`](Self::render_to_file) with the steps of
+    /// [`render_steps`](Self::render_steps), then "write PNG".
+    pub fn render_to_file_steps(
+        &self,
+        path: &Path,
+        options: &HeadlessOptions,
+        out: &Path,
+        step: &dyn Fn(&str),
+    ) -> Result<RenderReport, PlayerError> {
+        let report = self.render_steps(path, options, step)?;
+        step("write PNG");
         report
             .image
             .save_png(out)
@@ -596,7 +623,7 @@ impl Headless {
         options: &HeadlessOptions,
     ) -> Result<RenderReport, PlayerError> {
         let mut uploaded = self.upload(pack, options.time)?;
-        let frame = self.render_frame(pack, &mut uploaded, options)?;
+        let frame = self.render_frame(pack, &mut uploaded, options, &|_| {})?;
         self.report(pack, &uploaded, frame, options)
     }
 
@@ -624,6 +651,7 @@ impl Headless {
         pack: &PackFile,
         up: &mut Uploaded,
         options: &HeadlessOptions,
+        step: &dyn Fn(&str),
     ) -> Result<Rendered, PlayerError> {
         let ctx = &self.ctx;
         let (w, h) = (options.width.max(1), options.height.max(1));
@@ -635,6 +663,7 @@ impl Headless {
             .camera
             .index(pack.path(), &up.scene)?
             .map(|i| (i, up.scene.cameras[i].name.clone()));
+        step(&format!("frame {w}x{h}, {}", options.technique));
         let mut shaders = ShaderLibrary::new();
         let mut renderer = options
             .technique
@@ -656,6 +685,7 @@ impl Headless {
             },
         )?;
         memory::trace("frame rendered");
+        step("read back");
         let image = out.read(ctx)?;
         let time = t1.elapsed();
         memory::trace("frame read back");

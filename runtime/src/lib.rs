@@ -32,6 +32,7 @@
 //! | [`app`] | the winit window |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
 //! | [`cli`] | what the command lines share: `--camera` by index, name or `frame`, the `--out` check, the settings each technique uses |
+//! | [`progress`] | progress of long work on stderr: a bar on a terminal, plain lines otherwise |
 //! | [`startup`] | what every binary does first: default `SIGPIPE`, a private `XDG_RUNTIME_DIR` when unset |
 
 pub mod app;
@@ -46,6 +47,7 @@ pub mod image;
 pub mod load_table;
 pub mod memory;
 pub mod pack;
+pub mod progress;
 pub mod renderer;
 pub mod scene;
 pub mod shaders;

@@ -22,6 +22,7 @@ use clap::{CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 use shadelab_runtime::bench;
 use shadelab_runtime::cli::{self as shared, CameraChoice};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
+use shadelab_runtime::progress::Progress;
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::Technique;
 use shadelab_runtime::GpuOptions;
@@ -36,8 +37,8 @@ use shadelab_runtime::GpuOptions;
 struct Cli {
     #[command(subcommand)]
     command: Option<Cmd>,
-    /// A pack, a .dae or a folder of them (cooked into cache/ first); default: the bundled
-    /// scenes of assets/.
+    /// A pack, a .dae or a folder of them (cooked into --cache first); default: assets/ of
+    /// the current folder, else the bundled scenes of the build.
     path: Option<PathBuf>,
     /// Technique to start with.
     #[arg(long, default_value = "forward")]
@@ -80,8 +81,9 @@ enum Cmd {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Packs, .dae files or folders of them (.dae files are cooked into --cache first).
-    #[arg(required = true, value_name = "PATH")]
+    /// Packs, .dae files or folders of them (.dae files are cooked into --cache first);
+    /// default: assets/ of the current folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
     #[arg(long, default_value = "forward", help = technique_list())]
     renderer: Technique,
@@ -124,8 +126,9 @@ type Radius = Option<f64>;
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// Packs, .dae files or folders (.dae input is cooked into --cache first).
-    #[arg(required = true)]
+    /// Packs, .dae files or folders (.dae input is cooked into --cache first); default:
+    /// assets/ of the current folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
     /// `all` or a comma-separated list of techniques.
     #[arg(long, default_value = "all", value_parser = bench::parse_renderers)]
@@ -213,7 +216,7 @@ impl BenchArgs {
             options = options.quick();
         }
         Ok(bench::Job {
-            paths: self.paths,
+            paths: shadelab_runtime::cook::scene_paths(&self.paths)?,
             cache: self.cache,
             options,
             out: self.out,
@@ -321,7 +324,8 @@ fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
     };
     // Before cooking or rendering anything: can the images be written?
     shared::check_png_out(&args.out)?;
-    let packs = packs_of(&args.paths, &args.cache)?;
+    let paths = shadelab_runtime::cook::scene_paths(&args.paths)?;
+    let packs = packs_of(&paths, &args.cache)?;
     let several = packs.len() > 1;
     let outs: Vec<PathBuf> = packs
         .iter()
@@ -337,20 +341,33 @@ fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
         shared::check_png_out(out)?;
     }
     let session = Headless::new_with(&args.gpu)?;
+    let progress = Progress::auto("render", packs.len() as u64);
     for (pack, out) in packs.iter().zip(&outs) {
-        if several && !args.json {
-            println!("scene {}", shadelab_runtime::cook::scene_name(pack));
+        let scene = shadelab_runtime::cook::scene_name(pack);
+        progress.item();
+        let step = |what: &str| progress.step(format!("{scene}: {what}"));
+        let report = session.render_to_file_steps(pack, &options, out, &step)?;
+        for w in &report.fallbacks {
+            progress.println(format!("warning: {w}"));
         }
-        let report = session.render_to_file(pack, &options, out)?;
-        print_fallbacks(&report);
-        if args.json {
+        let text = if args.json {
             let json = report.to_json(pack, Some(out), &options);
-            println!("{}", serde_json::to_string(&json)?);
+            format!("{}\n", serde_json::to_string(&json)?)
         } else {
-            print!("{}", report.text(args.verbose));
-            println!("wrote {} (PNG)", out.display());
-        }
+            let scene_line = if several {
+                format!("scene {scene}\n")
+            } else {
+                String::new()
+            };
+            format!(
+                "{scene_line}{}wrote {} (PNG)\n",
+                report.text(args.verbose),
+                out.display()
+            )
+        };
+        progress.suspend(|| print!("{text}"));
     }
+    progress.finish();
     Ok(())
 }
 

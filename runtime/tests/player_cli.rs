@@ -968,3 +968,63 @@ fn reports_show_only_what_applies() {
     let (ok, stdout, _) = render_with(&["--renderer", "inferred-lighting"]);
     assert!(ok && stdout.contains("inferred scale 0.7"), "{stdout}");
 }
+
+/// Issue 9: without a PATH, `player render` takes `assets/` of the current folder, else the
+/// bundled scenes of the build, and says which; piped, its stderr has a line per step.
+#[test]
+fn render_without_a_path_takes_the_default_scenes_and_shows_progress() {
+    if cooker_beside_player().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = |cwd: &Path| {
+        let o = Command::new(PLAYER)
+            .args(["render", "--size", "16x9", "--out", "shot.png"])
+            .current_dir(cwd)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{stderr}");
+        stderr
+    };
+    let stderr = run(dir.path());
+    assert!(
+        stderr
+            .lines()
+            .any(|l| l.starts_with("scenes: ") && l.ends_with("(the bundled scenes of the build)")),
+        "{stderr}"
+    );
+    for line in [
+        "render 1/2: light_sweep: open and upload",
+        "render 1/2: light_sweep: frame 16x9, forward",
+        "render 2/2: showroom: read back",
+        "render 2/2: showroom: write PNG",
+    ] {
+        assert!(
+            stderr.lines().any(|l| l == line),
+            "no {line:?} in:\n{stderr}"
+        );
+    }
+    for scene in ["light_sweep", "showroom"] {
+        assert!(dir.path().join(format!("shot-{scene}.png")).is_file());
+    }
+    // assets/ of the current folder comes first.
+    let here = tempfile::tempdir().unwrap();
+    std::fs::create_dir(here.path().join("assets")).unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/light_sweep.dae"),
+        here.path().join("assets/light_sweep.dae"),
+    )
+    .unwrap();
+    let stderr = run(here.path());
+    assert!(
+        stderr
+            .lines()
+            .any(|l| l == "scenes: assets (assets/ of the current folder)"),
+        "{stderr}"
+    );
+    assert!(
+        here.path().join("shot.png").is_file(),
+        "one scene: --out itself"
+    );
+}
