@@ -45,14 +45,14 @@ struct Cli {
     /// Render images and print timings even when a display is available.
     #[arg(long)]
     headless: bool,
-    /// Image size of the headless renders.
-    #[arg(long, default_value = "640x360")]
+    /// Image size of the headless renders, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x360", value_name = "WxH")]
     size: String,
-    /// Folder of the headless renders and the timing CSV.
-    #[arg(long, default_value = "shots")]
+    /// Folder of the headless renders, the timing CSV and the comparison's files.
+    #[arg(long, default_value = "shots", value_name = "DIR")]
     out: PathBuf,
     /// Folder for cooked packs.
-    #[arg(long, default_value = "cache")]
+    #[arg(long, default_value = "cache", value_name = "DIR")]
     cache: PathBuf,
     /// Skip the short light sweep after the headless renders.
     #[arg(long)]

@@ -32,6 +32,18 @@ use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Render
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
 
+/// The keys of the window, for `player --help` (the same as the module doc's table).
+pub const WINDOW_KEYS: &str = "\
+Window keys:
+  W / A / S / D           move forward / left / back / right along the view
+  mouse, with Shift held  look around (rotation is locked otherwise)
+  mouse wheel             movement speed
+  F5 / Shift+F5           next / previous technique
+  F7                      next scene camera
+  F4                      reload shaders from shaders/
+  E / Q                   next / previous scene (when several are open)
+  Esc                     quit";
+
 /// True when a display server is reachable through the environment.
 pub fn has_display() -> bool {
     let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());

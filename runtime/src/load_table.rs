@@ -42,14 +42,14 @@ pub struct LoadArgs {
     /// Packs, .dae files or folders (a folder's .dae files, or its packs when it has none).
     #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,
-    /// Frame size of the first frame.
-    #[arg(long, default_value = "640x360")]
+    /// Frame size of the first frame, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x360", value_name = "WxH")]
     pub size: String,
     /// Technique to load with, or `all` (one child process each).
-    #[arg(long, default_value = "forward")]
+    #[arg(long, default_value = "forward", value_name = "NAME|all")]
     pub renderer: String,
     /// Folder for load.csv and load.json.
-    #[arg(long, default_value = "bench")]
+    #[arg(long, default_value = "bench", value_name = "DIR")]
     pub out: PathBuf,
     /// Print the JSON document instead of the tables.
     #[arg(long)]

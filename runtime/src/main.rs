@@ -32,7 +32,8 @@ use shadelab_runtime::GpuOptions;
     name = "player",
     version,
     about = "shadelab's player: renders cooked packs with four shading techniques",
-    args_conflicts_with_subcommands = true
+    args_conflicts_with_subcommands = true,
+    after_help = shadelab_runtime::app::WINDOW_KEYS
 )]
 struct Cli {
     #[command(subcommand)]
@@ -40,8 +41,7 @@ struct Cli {
     /// A pack, a .dae or a folder of them (cooked into --cache first); default: assets/ of
     /// the current folder, else the bundled scenes of the build.
     path: Option<PathBuf>,
-    /// Technique to start with.
-    #[arg(long, default_value = "forward")]
+    #[arg(long, default_value = "forward", value_name = "NAME", help = technique_help())]
     renderer: Technique,
     /// Print the load timings of PATH (a pack) instead of opening a window.
     #[arg(long)]
@@ -85,7 +85,7 @@ struct RenderArgs {
     /// default: assets/ of the current folder, else the bundled scenes of the build.
     #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
-    #[arg(long, default_value = "forward", help = technique_list())]
+    #[arg(long, default_value = "forward", value_name = "NAME", help = technique_help())]
     renderer: Technique,
     #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
     camera: Option<CameraChoice>,
@@ -130,24 +130,24 @@ struct BenchArgs {
     /// assets/ of the current folder, else the bundled scenes of the build.
     #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
-    /// `all` or a comma-separated list of techniques.
-    #[arg(long, default_value = "all", value_parser = bench::parse_renderers)]
+    /// `all` or a comma-separated list of techniques (forward, deferred-shading, …).
+    #[arg(long, default_value = "all", value_name = "all|NAME,...", value_parser = bench::parse_renderers)]
     renderers: Techniques,
     /// Light counts: a list (1,4,16,64) or a range `A..B[:STEP]` (`:x2` doubles, `:4` adds 4);
     /// default 1..256:x4 (1,4,8 with --quick).
-    #[arg(long, value_parser = bench::parse_lights)]
+    #[arg(long, value_name = "LIST|A..B[:STEP]", value_parser = bench::parse_lights)]
     lights: Option<LightCounts>,
     /// Radius of the generated lights in metres, or `auto` (half the grid's largest spacing).
-    #[arg(long, default_value = "auto", value_parser = bench::parse_radius)]
+    #[arg(long, default_value = "auto", value_name = "R|auto", value_parser = bench::parse_radius)]
     radius: Radius,
-    /// Frame size (default 640x360; 320x180 with --quick).
-    #[arg(long)]
+    /// Frame size, WIDTHxHEIGHT (default 640x360; 320x180 with --quick).
+    #[arg(long, value_name = "WxH")]
     size: Option<String>,
     /// Measured frames per row (after warm-up).
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
     frames: u32,
     /// Warm-up frames at least, then until the frame time settles (at most 30 frames or 20 s).
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(0..=30))]
+    #[arg(long, default_value_t = 3, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=30))]
     warmup: u32,
     #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
     camera: Option<CameraChoice>,
@@ -161,7 +161,7 @@ struct BenchArgs {
     #[arg(long)]
     keep_lights: bool,
     /// Output folder of the CSV, JSON and chart files.
-    #[arg(long, default_value = "bench")]
+    #[arg(long, default_value = "bench", value_name = "DIR")]
     out: PathBuf,
     /// Also measure every precision setting's time and error against the reference.
     #[arg(long)]
@@ -173,10 +173,10 @@ struct BenchArgs {
     #[arg(long, value_name = "OLD.json")]
     compare: Option<PathBuf>,
     /// Light count of the per-pass bar chart (default: the largest swept).
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     bar_lights: Option<u32>,
     /// Folder for cooked packs.
-    #[arg(long, default_value = "cache")]
+    #[arg(long, default_value = "cache", value_name = "DIR")]
     cache: PathBuf,
     #[command(flatten)]
     settings: SettingsArgs,
@@ -253,13 +253,14 @@ fn run_bench(args: BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// "forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
-fn technique_list() -> String {
+/// "Technique: forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
+fn technique_help() -> String {
     let names = Technique::ALL.map(Technique::name);
-    match names.split_last() {
+    let list = match names.split_last() {
         Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
         _ => names.join(""),
-    }
+    };
+    format!("Technique: {list}")
 }
 
 /// Prints the fallbacks the renderer made (to stderr, as warnings).
