@@ -116,7 +116,7 @@ fn every_corpus_file_that_cooks_renders_something() {
     let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
     let options = HeadlessOptions {
         technique: Technique::Forward,
-        camera: None,
+        camera: shadelab_runtime::cli::CameraChoice::Default,
         width: W,
         height: H,
         ..HeadlessOptions::default()

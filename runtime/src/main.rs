@@ -18,9 +18,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 use shadelab_runtime::bench;
+use shadelab_runtime::cli::{self as shared, CameraChoice};
 use shadelab_runtime::headless::{self, Headless, HeadlessOptions, RenderReport};
+use shadelab_runtime::progress::Progress;
 use shadelab_runtime::renderer::settings::SettingsArgs;
 use shadelab_runtime::renderer::Technique;
 use shadelab_runtime::GpuOptions;
@@ -30,16 +32,16 @@ use shadelab_runtime::GpuOptions;
     name = "player",
     version,
     about = "shadelab's player: renders cooked packs with four shading techniques",
-    args_conflicts_with_subcommands = true
+    args_conflicts_with_subcommands = true,
+    after_help = shadelab_runtime::app::WINDOW_KEYS
 )]
 struct Cli {
     #[command(subcommand)]
     command: Option<Cmd>,
-    /// A pack, a .dae or a folder of them (cooked into cache/ first); default: the bundled
-    /// scenes of assets/.
+    /// A pack, a .dae or a folder of them (cooked into --cache first); default: assets/ of
+    /// the current folder, else the bundled scenes of the build.
     path: Option<PathBuf>,
-    /// Technique to start with.
-    #[arg(long, default_value = "forward")]
+    #[arg(long, default_value = "forward", value_name = "NAME", help = technique_help())]
     renderer: Technique,
     /// Print the load timings of PATH (a pack) instead of opening a window.
     #[arg(long)]
@@ -47,12 +49,17 @@ struct Cli {
     /// With --measure-load: print one JSON object instead of the text.
     #[arg(long, requires = "measure_load")]
     json: bool,
-    /// Frame size for --measure-load.
-    #[arg(long, default_value = "1280x720")]
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
+    /// Frame size for --measure-load, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
     /// Folder for cooked packs.
-    #[arg(long, default_value = "cache")]
+    #[arg(long, default_value = "cache", value_name = "DIR")]
     cache: PathBuf,
+    /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
+    #[arg(short, long)]
+    verbose: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -64,36 +71,52 @@ enum Cmd {
     /// Measure every technique in steady state over a sweep of generated light counts; write
     /// CSV, JSON and charts (see docs/BENCHMARKS.md).
     Bench(BenchArgs),
-    /// Render one frame headless and write it as an 8-bit sRGB PNG; a folder of several scenes
-    /// writes one image per scene, OUT with the scene name inserted (shot.png: shot-SCENE.png).
-    Render {
-        /// A pack, a .dae or a folder of them (.dae files are cooked into --cache first).
-        path: PathBuf,
-        #[arg(long, default_value = "forward", help = technique_list())]
-        renderer: Technique,
-        /// Scene camera, counted from 0 in document order (default: 0, or a view framing the
-        /// scene when it has none).
-        #[arg(long)]
-        camera: Option<usize>,
-        #[arg(long, default_value = "1280x720")]
-        size: String,
-        /// Animation time in seconds.
-        #[arg(long, default_value_t = 0.0)]
-        time: f64,
-        #[arg(long)]
-        out: PathBuf,
-        /// Folder for cooked packs.
-        #[arg(long, default_value = "cache")]
-        cache: PathBuf,
-        #[command(flatten)]
-        settings: SettingsArgs,
-        #[command(flatten)]
-        gpu: GpuOptions,
-    },
+    /// Render one frame headless and write it as an 8-bit sRGB PNG; several scenes write one
+    /// image per scene, OUT with the scene name inserted (shot.png: shot-SCENE.png).
+    Render(RenderArgs),
     /// Cook each scene cold and measure its load in a fresh process: one table per scene
     /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
     Load(shadelab_runtime::load_table::LoadArgs),
 }
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Packs, .dae files or folders of them (.dae files are cooked into --cache first);
+    /// default: assets/ of the current folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
+    paths: Vec<PathBuf>,
+    #[arg(long, default_value = "forward", value_name = "NAME", help = technique_help())]
+    renderer: Technique,
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
+    /// Image size, WIDTHxHEIGHT, each 1..=16384.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    size: String,
+    /// Animation time in seconds.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    time: f64,
+    /// The PNG to write (its folder is created; checked before anything renders).
+    #[arg(long, value_name = "FILE.png")]
+    out: PathBuf,
+    /// Folder for cooked packs.
+    #[arg(long, default_value = "cache", value_name = "DIR")]
+    cache: PathBuf,
+    /// Print the report as one JSON object per scene on stdout instead of the text.
+    #[arg(long)]
+    json: bool,
+    /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
+    #[arg(short, long)]
+    verbose: bool,
+    #[command(flatten)]
+    settings: SettingsArgs,
+    #[command(flatten)]
+    gpu: GpuOptions,
+}
+
+/// `--camera`'s help, the same on every command that takes it.
+const CAMERA_HELP: &str = "Scene camera: its index (from 0, in document order), its name, or \
+`frame` for a view framing the scene's bounds (default: camera 0, or the framing view when the \
+scene has none); an unknown name is an error listing the scene's cameras";
 
 // One value each (a list in one argument): clap's derive would read a `Vec` field as many.
 type Techniques = Vec<Technique>;
@@ -103,31 +126,31 @@ type Radius = Option<f64>;
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// Packs, .dae files or folders (.dae input is cooked into --cache first).
-    #[arg(required = true)]
+    /// Packs, .dae files or folders (.dae input is cooked into --cache first); default:
+    /// assets/ of the current folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
     paths: Vec<PathBuf>,
-    /// `all` or a comma-separated list of techniques.
-    #[arg(long, default_value = "all", value_parser = bench::parse_renderers)]
+    /// `all` or a comma-separated list of techniques (forward, deferred-shading, …).
+    #[arg(long, default_value = "all", value_name = "all|NAME,...", value_parser = bench::parse_renderers)]
     renderers: Techniques,
     /// Light counts: a list (1,4,16,64) or a range `A..B[:STEP]` (`:x2` doubles, `:4` adds 4);
     /// default 1..256:x4 (1,4,8 with --quick).
-    #[arg(long, value_parser = bench::parse_lights)]
+    #[arg(long, value_name = "LIST|A..B[:STEP]", value_parser = bench::parse_lights)]
     lights: Option<LightCounts>,
     /// Radius of the generated lights in metres, or `auto` (half the grid's largest spacing).
-    #[arg(long, default_value = "auto", value_parser = bench::parse_radius)]
+    #[arg(long, default_value = "auto", value_name = "R|auto", value_parser = bench::parse_radius)]
     radius: Radius,
-    /// Frame size (default 640x360; 320x180 with --quick).
-    #[arg(long)]
+    /// Frame size, WIDTHxHEIGHT (default 640x360; 320x180 with --quick).
+    #[arg(long, value_name = "WxH")]
     size: Option<String>,
     /// Measured frames per row (after warm-up).
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
     frames: u32,
     /// Warm-up frames at least, then until the frame time settles (at most 30 frames or 20 s).
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(0..=30))]
+    #[arg(long, default_value_t = 3, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=30))]
     warmup: u32,
-    /// Scene camera, counted from 0 (default: 0, or a view framing the scene).
-    #[arg(long)]
-    camera: Option<usize>,
+    #[arg(long, value_name = "N|NAME|frame", help = CAMERA_HELP)]
+    camera: Option<CameraChoice>,
     /// Move each generated light within its grid cell.
     #[arg(long)]
     jitter: bool,
@@ -138,7 +161,7 @@ struct BenchArgs {
     #[arg(long)]
     keep_lights: bool,
     /// Output folder of the CSV, JSON and chart files.
-    #[arg(long, default_value = "bench")]
+    #[arg(long, default_value = "bench", value_name = "DIR")]
     out: PathBuf,
     /// Also measure every precision setting's time and error against the reference.
     #[arg(long)]
@@ -150,10 +173,10 @@ struct BenchArgs {
     #[arg(long, value_name = "OLD.json")]
     compare: Option<PathBuf>,
     /// Light count of the per-pass bar chart (default: the largest swept).
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     bar_lights: Option<u32>,
     /// Folder for cooked packs.
-    #[arg(long, default_value = "cache")]
+    #[arg(long, default_value = "cache", value_name = "DIR")]
     cache: PathBuf,
     #[command(flatten)]
     settings: SettingsArgs,
@@ -182,7 +205,7 @@ impl BenchArgs {
             height,
             frames: self.frames,
             warmup: self.warmup,
-            camera: self.camera,
+            camera: self.camera.unwrap_or_default(),
             jitter: self.jitter,
             animate: self.animate,
             keep_scene_lights: self.keep_lights,
@@ -193,7 +216,7 @@ impl BenchArgs {
             options = options.quick();
         }
         Ok(bench::Job {
-            paths: self.paths,
+            paths: shadelab_runtime::cook::scene_paths(&self.paths)?,
             cache: self.cache,
             options,
             out: self.out,
@@ -230,13 +253,14 @@ fn run_bench(args: BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// "forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
-fn technique_list() -> String {
+/// "Technique: forward, deferred-shading, … or inferred-lighting", from [`Technique::ALL`].
+fn technique_help() -> String {
     let names = Technique::ALL.map(Technique::name);
-    match names.split_last() {
+    let list = match names.split_last() {
         Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
         _ => names.join(""),
-    }
+    };
+    format!("Technique: {list}")
 }
 
 /// Prints the fallbacks the renderer made (to stderr, as warnings).
@@ -249,8 +273,15 @@ fn print_fallbacks(report: &RenderReport) {
 fn main() -> ExitCode {
     // First, while single-threaded: default SIGPIPE, a private XDG_RUNTIME_DIR when unset.
     shadelab_runtime::startup::init();
-    let cli = Cli::parse();
-    match run(cli) {
+    let matches = Cli::command().get_matches();
+    // The precision options given on the command line (a warning when none of the chosen
+    // techniques uses one).
+    let given = match matches.subcommand() {
+        Some((_, sub)) => shared::given_settings(sub),
+        None => shared::given_settings(&matches),
+    };
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match run(cli, &given) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -259,61 +290,106 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
-        Some(Cmd::Bench(args)) => run_bench(args),
-        Some(Cmd::Render {
-            path,
-            renderer,
-            camera,
-            size,
-            time,
-            out,
-            cache,
-            settings,
-            gpu,
-        }) => {
-            let (width, height) = headless::parse_size(&size)?;
-            let options = HeadlessOptions {
-                technique: renderer,
-                camera,
-                width,
-                height,
-                time,
-                check_finite: false,
-                settings: settings.settings(),
-                headlight: settings.headlight(),
-            };
-            let packs = shadelab_runtime::cook::packs_for(Some(&path), &cache)?;
-            let several = packs.len() > 1;
-            let session = Headless::new_with(&gpu)?;
-            for pack in &packs {
-                let out = if several {
-                    shadelab_runtime::cook::out_for_scene(&out, pack)
-                } else {
-                    out.clone()
-                };
-                if several {
-                    println!("scene {}", shadelab_runtime::cook::scene_name(pack));
-                }
-                let report = session.render_to_file(pack, &options, &out)?;
-                print_fallbacks(&report);
-                print!("{}", report.text());
-                if let Some(used) = &report.settings_used {
-                    println!("deferred settings: {}", used.line());
-                }
-                println!("wrote {}", out.display());
+/// Prints a warning for each precision option in `given` that none of `techniques` uses.
+fn warn_inapplicable(given: &[&str], techniques: &[Technique]) {
+    for w in shared::inapplicable(given, techniques) {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// The packs of every path, in order, each once.
+fn packs_of(paths: &[PathBuf], cache: &std::path::Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut packs: Vec<PathBuf> = Vec::new();
+    for p in paths {
+        for pack in shadelab_runtime::cook::packs_for(Some(p), cache)? {
+            if !packs.contains(&pack) {
+                packs.push(pack);
             }
-            Ok(())
         }
+    }
+    Ok(packs)
+}
+
+/// `player render`: checks every output path, then renders each scene and prints its report.
+fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
+    let (width, height) = headless::parse_size(&args.size)?;
+    warn_inapplicable(given, &[args.renderer]);
+    let options = HeadlessOptions {
+        technique: args.renderer,
+        camera: args.camera.unwrap_or_default(),
+        width,
+        height,
+        time: args.time,
+        check_finite: false,
+        settings: args.settings.settings(),
+        headlight: args.settings.headlight(),
+    };
+    // Before cooking or rendering anything: can the images be written?
+    shared::check_png_out(&args.out)?;
+    let paths = shadelab_runtime::cook::scene_paths(&args.paths)?;
+    let packs = packs_of(&paths, &args.cache)?;
+    let several = packs.len() > 1;
+    let outs: Vec<PathBuf> = packs
+        .iter()
+        .map(|pack| {
+            if several {
+                shadelab_runtime::cook::out_for_scene(&args.out, pack)
+            } else {
+                args.out.clone()
+            }
+        })
+        .collect();
+    for out in &outs {
+        shared::check_png_out(out)?;
+    }
+    let session = Headless::new_with(&args.gpu)?;
+    let progress = Progress::auto("render", packs.len() as u64);
+    for (pack, out) in packs.iter().zip(&outs) {
+        let scene = shadelab_runtime::cook::scene_name(pack);
+        progress.item();
+        let step = |what: &str| progress.step(format!("{scene}: {what}"));
+        let report = session.render_to_file_steps(pack, &options, out, &step)?;
+        for w in &report.fallbacks {
+            progress.println(format!("warning: {w}"));
+        }
+        let text = if args.json {
+            let json = report.to_json(pack, Some(out), &options);
+            format!("{}\n", serde_json::to_string(&json)?)
+        } else {
+            let scene_line = if several {
+                format!("scene {scene}\n")
+            } else {
+                String::new()
+            };
+            format!(
+                "{scene_line}{}wrote {} (PNG)\n",
+                report.text(args.verbose),
+                out.display()
+            )
+        };
+        progress.suspend(|| print!("{text}"));
+    }
+    progress.finish();
+    Ok(())
+}
+
+fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
+    match cli.command {
+        Some(Cmd::Bench(args)) => {
+            warn_inapplicable(given, &args.renderers);
+            run_bench(args)
+        }
+        Some(Cmd::Render(args)) => run_render(args, given),
         Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
         None if cli.measure_load => {
             let pack = cli
                 .path
                 .context("--measure-load needs a pack: player PACK --measure-load")?;
+            warn_inapplicable(given, &[cli.renderer]);
             let (width, height) = headless::parse_size(&cli.size)?;
             let options = HeadlessOptions {
                 technique: cli.renderer,
+                camera: cli.camera.clone().unwrap_or_default(),
                 width,
                 height,
                 settings: cli.settings.settings(),
@@ -340,10 +416,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
             shadelab_runtime::app::run(
                 packs,
-                cli.renderer,
-                cli.settings.settings(),
-                cli.settings.headlight(),
-                cli.gpu,
+                shadelab_runtime::app::WindowOptions {
+                    technique: cli.renderer,
+                    camera: cli.camera.unwrap_or_default(),
+                    settings: cli.settings.settings(),
+                    gpu: cli.gpu,
+                    verbose: cli.verbose,
+                    headlight: cli.settings.headlight(),
+                },
             )?;
             Ok(())
         }
