@@ -265,6 +265,10 @@ impl State {
             .camera
             .index(path, &loaded.scene)
             .map_err(|e| e.to_string())?;
+        match camera_index {
+            Some(i) => println!("camera: {i} {:?}", loaded.scene.cameras[i].name),
+            None => println!("camera: framing the scene"),
+        }
         let fly = FlyCamera::from_view(&view, fly_speed(&loaded.scene));
         let now = Instant::now();
         Ok(State {
@@ -326,8 +330,9 @@ impl State {
                 self.renderer = build(&self.ctx, &l.gpu, t, &self.config, &self.settings);
                 self.loaded = l;
                 self.scene_index = i;
-                self.camera_index = None;
-                self.fly = fly_for(&self.loaded.scene, self.aspect(), None);
+                // The default view: camera 0 (so F7 goes on to camera 1), or the framing one.
+                self.camera_index = (!self.loaded.scene.cameras.is_empty()).then_some(0);
+                self.fly = fly_for(&self.loaded.scene, self.aspect(), self.camera_index);
             }
             Err(e) => eprintln!("{e}"),
         }

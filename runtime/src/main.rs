@@ -1,17 +1,20 @@
 //! `player`: open cooked packs in a window, or render them headless.
 //!
 //! ```text
-//! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
+//! player [PATH] [--renderer NAME] [--camera N|NAME|frame] [--verbose]   window
 //! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
-//! player render PATH [--renderer NAME] [--camera N] [--size WxH] [--time T] --out FILE.png
-//!               [--cache DIR]   PATH = pack, .dae or folder (one image per scene)
-//! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
-//!              [--size WxH] [--frames N] [--warmup N] [--camera N] [--jitter] [--animate]
-//!              [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
+//! player render [PATH...] --out FILE.png [--renderer NAME] [--camera N|NAME|frame] [--size WxH]
+//!               [--time T] [--cache DIR] [--json] [--verbose]   one PNG per scene
+//! player bench [PATH...] [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
+//!              [--size WxH] [--frames N] [--warmup N] [--camera N|NAME|frame] [--jitter]
+//!              [--animate] [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
 //! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
 //!
-//! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
-//! [--light-buffers FORMAT], and what renders: [--backend vulkan|gl] [--adapter NAME]
+//! PATH: packs, .dae files or folders (cooked into --cache first); none: the default scenes
+//! (assets/ here, else the build's, `cook::default_scenes`). Each also takes the precision
+//! settings: [--inferred-scale S] [--gbuffer-normals ENC] [--light-buffers FORMAT] (a warning
+//! when none of the chosen techniques uses one), and what renders: [--backend vulkan|gl]
+//! [--adapter NAME]. The README's option tables agree with `--help` (tests/readme_options.rs).
 //! ```
 
 use std::path::PathBuf;

@@ -220,7 +220,6 @@ fn bench_writes_csv_json_and_charts_and_accuracy_has_a_zero_error_reference() {
 #[test]
 fn bad_bench_arguments_are_errors_that_say_what() {
     for (args, needle) in [
-        (vec!["bench"], "PATHS"),
         (vec!["bench", "x.pack", "--lights", "8..1"], "above its end"),
         (
             vec!["bench", "x.pack", "--lights", "many"],

@@ -371,6 +371,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     let log_file = std::fs::File::create(&log).unwrap();
     let player = Command::new(PLAYER)
         .arg(&pack)
+        // The first view by name, in another case (issue 9).
+        .args(["--camera", "CAMERA"])
         .env("DISPLAY", &display)
         .env_remove("WAYLAND_DISPLAY")
         .stdout(log_file.try_clone().unwrap())
@@ -407,6 +409,7 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     let status = status.unwrap_or_else(|| panic!("the player did not quit on Escape:\n{out}"));
     assert!(status.success(), "{status}\n{out}");
     assert!(out.contains("adapter:"), "{out}");
+    assert!(out.contains("camera: 0 \"camera\""), "{out}");
     assert!(
         out.contains("camera 0: camera"),
         "F7 did not select camera 0:\n{out}"
