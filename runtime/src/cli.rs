@@ -308,7 +308,12 @@ impl SettingsUse {
 pub fn given_settings(matches: &clap::ArgMatches) -> Vec<&'static str> {
     ["gbuffer_normals", "light_buffers", "inferred_scale"]
         .into_iter()
-        .filter(|id| matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+        // Only ids the matches hold (asking for an unknown one panics in debug builds:
+        // `player load` has no settings).
+        .filter(|id| {
+            matches.ids().any(|i| i.as_str() == *id)
+                && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+        })
         .collect()
 }
 
@@ -397,6 +402,22 @@ mod tests {
             inapplicable(&["inferred_scale"], &[Technique::DeferredShading]).len(),
             1
         );
+    }
+
+    #[test]
+    fn given_settings_are_those_on_the_command_line() {
+        use clap::{Args as _, Command};
+        let cmd = crate::renderer::settings::SettingsArgs::augment_args(Command::new("t"));
+        let m = cmd
+            .clone()
+            .try_get_matches_from(["t", "--light-buffers", "rgba32f"])
+            .unwrap();
+        assert_eq!(given_settings(&m), ["light_buffers"]);
+        let m = cmd.try_get_matches_from(["t"]).unwrap();
+        assert!(given_settings(&m).is_empty());
+        // A command without the settings (`player load`).
+        let m = Command::new("u").try_get_matches_from(["u"]).unwrap();
+        assert!(given_settings(&m).is_empty());
     }
 
     #[test]
