@@ -242,3 +242,41 @@ fn bad_bench_arguments_are_errors_that_say_what() {
         );
     }
 }
+
+/// Issue 9, "Long work shows progress": with stderr not a terminal (here a pipe), the sweep
+/// prints one line per measured row, `bench N/M: SCENE · TECHNIQUE · K lights`.
+#[test]
+fn a_piped_bench_prints_a_progress_line_per_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = analytic_pack(dir.path());
+    let o = Command::new(PLAYER)
+        .arg("bench")
+        .arg(&pack)
+        .args([
+            "--quick",
+            "--renderers",
+            "forward,deferred-shading",
+            "--lights",
+            "1,2",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("bench ")).collect();
+    assert_eq!(
+        lines.len(),
+        4,
+        "one line per row (2 techniques × 2 counts):\n{stderr}"
+    );
+    assert!(
+        lines[0].starts_with("bench 1/4: ") && lines[0].contains("forward · 1 lights"),
+        "{stderr}"
+    );
+    assert!(
+        lines[3].starts_with("bench 4/4: ") && lines[3].contains("deferred-shading · 2 lights"),
+        "{stderr}"
+    );
+}

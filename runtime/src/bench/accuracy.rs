@@ -255,7 +255,7 @@ pub fn run(
         settings: GBufferSettings::default(),
         compressed_textures: false,
     };
-    progress.set_message(format!("{} · accuracy · reference", run.name));
+    super::step(&progress, format!("{} · accuracy · reference", run.name));
     let (_, reference) = measure_variant(ctx, &mut run, &reference_variant, options, lights, None)?;
     progress.inc(1);
     let mut rows = Vec::new();
@@ -272,7 +272,10 @@ pub fn run(
     progress.inc(1);
     for &t in &options.techniques {
         for v in variants(t) {
-            progress.set_message(format!("{} · accuracy · {t} {}", run.name, v.setting));
+            super::step(
+                &progress,
+                format!("{} · accuracy · {t} {}", run.name, v.setting),
+            );
             let (row, _) = measure_variant(ctx, &mut run, &v, options, lights, Some(&reference))?;
             rows.push(row);
             progress.inc(1);
@@ -288,7 +291,10 @@ pub fn run(
         )?;
         compressed.set_lights(options.lights.iter().copied().max().unwrap_or(0), options);
         for &t in &options.techniques {
-            progress.set_message(format!("{} · accuracy · {t} BC textures", run.name));
+            super::step(
+                &progress,
+                format!("{} · accuracy · {t} BC textures", run.name),
+            );
             let v = Variant {
                 technique: t,
                 setting: "textures=bc".into(),
@@ -314,7 +320,10 @@ pub fn run(
         "{}: the depth format is not a setting (every technique renders reversed-Z Depth32Float)",
         run.name
     ));
-    progress.set_message(format!("{} · texture quality levels (cooker)", run.name));
+    super::step(
+        &progress,
+        format!("{} · texture quality levels (cooker)", run.name),
+    );
     let texture_quality = match texture_quality(scene, &run.name) {
         Ok(t) => t,
         Err(note) => {

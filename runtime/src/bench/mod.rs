@@ -57,10 +57,24 @@ pub struct Outcome {
     pub comparison: Option<String>,
 }
 
-/// The progress bar of a run of `steps` steps.
+/// True while a shown run's progress goes to stderr as lines (stderr is not a terminal).
+static PROGRESS_LINES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The progress bar of a run of `steps` steps: a bar on a terminal; when stderr is not one (a
+/// log, a pipe, CI), hidden, and [`step`] prints each step as a line instead.
 fn progress_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
+    use std::io::IsTerminal as _;
+    let lines = show && !std::io::stderr().is_terminal();
+    PROGRESS_LINES.store(lines, std::sync::atomic::Ordering::Relaxed);
     if !show {
         return indicatif::ProgressBar::hidden();
+    }
+    if lines {
+        // Hidden, but counting: `step` prints position and length.
+        return indicatif::ProgressBar::with_draw_target(
+            Some(steps),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
     }
     let bar = indicatif::ProgressBar::new(steps);
     if let Ok(style) = indicatif::ProgressStyle::with_template(
@@ -69,6 +83,19 @@ fn progress_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
+}
+
+/// Shows the step `msg` of the run: the bar's message, or a line `bench N/M: msg` on stderr
+/// when stderr is not a terminal.
+pub(crate) fn step(bar: &indicatif::ProgressBar, msg: String) {
+    if PROGRESS_LINES.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "bench {}/{}: {msg}",
+            bar.position() + 1,
+            bar.length().unwrap_or(0)
+        );
+    }
+    bar.set_message(msg);
 }
 
 /// Runs `job`: cooks what needs it, sweeps, measures accuracy when asked, writes the files

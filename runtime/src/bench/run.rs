@@ -591,8 +591,10 @@ impl Bench<'_> {
                     report.notes.push(format!("{}: {fallback}", run.name));
                 }
                 for &n in &o.lights {
-                    self.progress
-                        .set_message(format!("{} · {technique} · {n} lights", run.name));
+                    super::step(
+                        &self.progress,
+                        format!("{} · {technique} · {n} lights", run.name),
+                    );
                     let lights = run.set_lights(n, o);
                     let m = run.measure(self.ctx, renderer.as_mut(), &mut shaders, o, false)?;
                     report
