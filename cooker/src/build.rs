@@ -102,6 +102,18 @@ pub enum BuildError {
     NoScenes(PathBuf),
     #[error("cannot start {jobs} worker threads: {message}")]
     Pool { jobs: usize, message: String },
+    /// `--out` names something that exists and is not a folder.
+    #[error("{}: --out must be a folder for the packs, but this is not a directory", .0.display())]
+    OutNotDir(PathBuf),
+}
+
+/// Checks that the output folder can be one: missing (it is created on the first write) or a
+/// folder. Anything else (a file, a link to one) is refused before any scene cooks.
+pub fn check_out_dir(out: &Path) -> std::result::Result<(), BuildError> {
+    match std::fs::metadata(out) {
+        Ok(meta) if !meta.is_dir() => Err(BuildError::OutNotDir(out.to_path_buf())),
+        _ => Ok(()),
+    }
 }
 
 fn is_dae(path: &Path) -> bool {
@@ -176,6 +188,7 @@ pub fn build_scenes(
     options: &Options,
     on_scene: &(dyn Fn(&SceneReport) + Sync),
 ) -> std::result::Result<Report, BuildError> {
+    check_out_dir(&options.out_dir)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs)
         .thread_name(|i| format!("cooker-{i}"))

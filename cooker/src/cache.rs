@@ -260,8 +260,8 @@ pub fn pack_path(out: &Path, dae: &Path, key: &Key) -> PathBuf {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PackState {
     Missing,
-    /// Present, but its header is not a valid header of this format version, or its length
-    /// disagrees with the header.
+    /// Present, but its header is not a valid header of this format version (magic, version,
+    /// reserved bytes), or its length disagrees with the header.
     Damaged,
     Valid,
 }
@@ -283,8 +283,12 @@ pub fn pack_state(path: &Path) -> PackState {
     let mut archive_len = [0u8; 8];
     archive_len.copy_from_slice(&header[16..24]);
     let archive_len = u64::from_le_bytes(archive_len);
+    let reserved_zero = shadelab_format::RESERVED
+        .iter()
+        .all(|&(start, end)| header[start..end].iter().all(|&b| b == 0));
     let ok = header[..8] == shadelab_format::MAGIC
         && version == shadelab_format::FORMAT_VERSION
+        && reserved_zero
         && archive_len.checked_add(shadelab_format::HEADER_LEN as u64) == Some(len);
     if ok {
         PackState::Valid

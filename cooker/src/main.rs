@@ -52,7 +52,7 @@ struct BuildArgs {
     /// .dae files or folders.
     #[arg(required = true, value_name = "PATH")]
     paths: Vec<PathBuf>,
-    /// Output folder for the packs.
+    /// Output folder for the packs (created when missing; an existing file is refused).
     #[arg(long, value_name = "DIR", default_value = "cache")]
     out: PathBuf,
     /// Cook even the scenes whose pack is up to date.
@@ -200,6 +200,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             texture_format: args.texture_format,
         },
     };
+    build::check_out_dir(&args.out)?;
     let scenes = build::find_scenes(&args.paths)?;
     let bar = ProgressBar::with_draw_target(
         Some(scenes.len() as u64),

@@ -175,6 +175,32 @@ fn bad_arguments_fail_clearly() {
     assert!(stderr(&o).contains("ultra"));
 }
 
+// Issue 9: `cooker build --out FILE` says it is not a directory, before cooking anything.
+#[test]
+fn out_that_is_a_file_is_refused_before_cooking() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = write(
+        &dir.path().join("s.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    let file = dir.path().join("packs.txt");
+    std::fs::write(&file, b"not a folder").unwrap();
+    let o = cooker(&[
+        "build",
+        &scene.display().to_string(),
+        "--out",
+        &file.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains(&file.display().to_string()) && err.contains("not a directory"),
+        "{err}"
+    );
+    assert!(!stdout(&o).contains("cooked"), "{}", stdout(&o));
+    assert_eq!(std::fs::read(&file).unwrap(), b"not a folder");
+}
+
 #[test]
 fn inspect_json_has_the_promised_keys() {
     let dir = tempfile::tempdir().unwrap();
@@ -304,6 +330,79 @@ fn inspect_refuses_damaged_packs() {
     assert_eq!(o.status.code(), Some(1));
     // A damaged pack in the cache is re-cooked, not trusted.
     std::fs::write(&packs(&out)[0], &good[..100]).unwrap();
+    let o = build(&[&scene], &out, &[], true);
+    assert!(stdout(&o).contains("damaged"), "{}", stdout(&o));
+    assert_eq!(std::fs::read(&packs(&out)[0]).unwrap(), good);
+}
+
+// Issue 9/10: every refusal names the file and says what is wrong in words; bytecheck's failures
+// never read "failed without error information"; the reserved header bytes are checked.
+#[test]
+fn inspect_describes_structural_damage_and_reserved_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(
+        &dir.path().join("s.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    build(&[&scene], &out, &[], true);
+    let good = std::fs::read(&packs(&out)[0]).unwrap();
+    let header = shadelab_format::HEADER_LEN;
+    // A pack whose hash is right but whose structure is not: flip bytes of the archive's
+    // object graph and write the matching hash, so that only bytecheck can refuse it.
+    let with_hash = |mut b: Vec<u8>| {
+        let hash = *blake3::hash(&b[header..]).as_bytes();
+        b[24..56].copy_from_slice(&hash);
+        b
+    };
+    let mut refused = 0;
+    for at in (good.len() - 64..good.len()).step_by(4) {
+        let mut b = good.clone();
+        b[at] ^= 0xff;
+        let path = dir.path().join("structure.pack");
+        std::fs::write(&path, with_hash(b)).unwrap();
+        let o = cooker(&["inspect", &path.display().to_string()]);
+        let err = stderr(&o);
+        assert!(!err.contains("without error information"), "{err}");
+        if !o.status.success() {
+            assert!(
+                err.contains("structure.pack") && err.contains("damaged"),
+                "{err}"
+            );
+            refused += 1;
+        }
+    }
+    assert!(
+        refused > 0,
+        "flipping the archive's tail must break its structure"
+    );
+    let mut truncated = good[..good.len() / 2].to_vec();
+    let len = (truncated.len() - header) as u64;
+    truncated[16..24].copy_from_slice(&len.to_le_bytes());
+    let reserved = {
+        let mut b = good.clone();
+        b[60] = 7;
+        b
+    };
+    for (name, bytes, expect) in [
+        ("cut.pack", with_hash(truncated), "damaged pack"),
+        ("reserved.pack", reserved, "reserved bytes 56..64"),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let o = cooker(&["inspect", &path.display().to_string()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let err = stderr(&o);
+        assert!(err.contains(name) && err.contains(expect), "{name}: {err}");
+        assert!(!err.contains("without error information"), "{err}");
+    }
+    // A pack in the cache with a changed reserved byte is damaged: re-cooked, not trusted.
+    std::fs::write(&packs(&out)[0], {
+        let mut b = good.clone();
+        b[13] = 1;
+        b
+    })
+    .unwrap();
     let o = build(&[&scene], &out, &[], true);
     assert!(stdout(&o).contains("damaged"), "{}", stdout(&o));
     assert_eq!(std::fs::read(&packs(&out)[0]).unwrap(), good);

@@ -48,6 +48,9 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Size of the fixed header in front of the archive. A multiple of 16, so the archive is aligned
 /// wherever the file is (memory maps are page aligned).
 pub const HEADER_LEN: usize = 64;
+/// The header's reserved byte ranges (flags, and the tail after the hash): zero in this format
+/// version, checked by [`Header::read`], so a damaged or foreign header is refused.
+pub const RESERVED: [(usize, usize); 2] = [(12, 16), (56, 64)];
 /// Index meaning "none" in `u32` index fields (`Node::parent`, material bindings…).
 pub const NONE: u32 = u32::MAX;
 
@@ -68,8 +71,27 @@ pub enum PackError {
     Misaligned,
     #[error("pack archive hash does not match its header: the file is damaged")]
     HashMismatch,
-    #[error("pack archive is invalid: {0}")]
+    /// Header bytes that this format version reserves (flags at 12..16, 56..64) are not zero.
+    #[error(
+        "damaged pack header: reserved bytes {start}..{end} must be zero in format version \
+         {FORMAT_VERSION} but hold {found}; re-cook the scene"
+    )]
+    Reserved {
+        start: usize,
+        end: usize,
+        /// The bytes found, as hex.
+        found: String,
+    },
+    /// bytecheck refused the archive: its structure is damaged. The message is bytecheck's
+    /// account of where (which field of which object), never rkyv's "without error information".
+    #[error(
+        "damaged pack: the archive's structure is invalid ({0}); the file is corrupt or was not \
+         written by the cooker, re-cook the scene"
+    )]
     Invalid(String),
+    /// [`to_bytes`] could not serialise a pack.
+    #[error("cannot serialise the pack: {0}")]
+    Serialize(String),
 }
 
 /// The fixed header in front of the archive.
@@ -81,7 +103,8 @@ pub struct Header {
 }
 
 impl Header {
-    /// Reads and checks the header: magic, version, and that the archive fits in `bytes`.
+    /// Reads and checks the header: magic, version, the reserved bytes ([`RESERVED`], zero), and
+    /// that the archive fits in `bytes`.
     pub fn read(bytes: &[u8]) -> Result<Header, PackError> {
         if bytes.len() < HEADER_LEN {
             return Err(PackError::TooShort { len: bytes.len() });
@@ -93,6 +116,16 @@ impl Header {
         let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
         if version != FORMAT_VERSION {
             return Err(PackError::Version { found: version });
+        }
+        for (start, end) in RESERVED {
+            let field = &bytes[start..end];
+            if field.iter().any(|&b| b != 0) {
+                return Err(PackError::Reserved {
+                    start,
+                    end,
+                    found: field.iter().map(|b| format!("{b:02x}")).collect(),
+                });
+            }
         }
         let archive_len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
         let found = (bytes.len() - HEADER_LEN) as u64;
@@ -123,8 +156,8 @@ impl Header {
 /// Serialises a pack: header followed by the archive. Deterministic: the same pack gives the
 /// same bytes.
 pub fn to_bytes(pack: &Pack) -> Result<Vec<u8>, PackError> {
-    let archive = rkyv::to_bytes::<rkyv::rancor::Error>(pack)
-        .map_err(|e| PackError::Invalid(e.to_string()))?;
+    let archive = rkyv::to_bytes::<rkyv::rancor::BoxedError>(pack)
+        .map_err(|e| PackError::Serialize(e.to_string()))?;
     let header = Header {
         version: FORMAT_VERSION,
         archive_len: archive.len() as u64,
@@ -149,7 +182,10 @@ fn archive_slice(bytes: &[u8]) -> Result<&[u8], PackError> {
 /// in the pack, not with its bulk data: blobs are validated as plain word arrays.
 pub fn access(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
     let archive = archive_slice(bytes)?;
-    rkyv::access::<ArchivedPack, rkyv::rancor::Error>(archive)
+    // `BoxedError`, not `rancor::Error`: in release builds the latter keeps no information
+    // ("failed without error information"); the boxed error says which check failed where, and
+    // costs an allocation only when the archive is refused.
+    rkyv::access::<ArchivedPack, rkyv::rancor::BoxedError>(archive)
         .map_err(|e| PackError::Invalid(e.to_string()))
 }
 
@@ -739,6 +775,42 @@ mod tests {
             verify_hash(&aligned(&damaged)),
             Err(PackError::HashMismatch)
         ));
+    }
+
+    // Issue 10: the reserved header bytes are checked.
+    #[test]
+    fn reserved_header_bytes_must_be_zero() {
+        let good = to_bytes(&sample()).unwrap();
+        for at in [12, 15, 56, 63] {
+            let mut bad = good.clone();
+            bad[at] = 0x01;
+            let err = access(&aligned(&bad)).err().expect("refused");
+            assert!(matches!(err, PackError::Reserved { .. }), "{at}: {err}");
+            let text = err.to_string();
+            assert!(
+                text.contains("reserved bytes") && text.contains("re-cook"),
+                "{text}"
+            );
+            assert!(Header::read(&bad).is_err());
+        }
+    }
+
+    // Issue 10: a bytecheck refusal says what is wrong, never rkyv's "without error information".
+    #[test]
+    fn structural_damage_is_described() {
+        let good = to_bytes(&sample()).unwrap();
+        let mut described = 0;
+        for i in HEADER_LEN..good.len() {
+            let mut bad = good.clone();
+            bad[i] ^= 0xff;
+            if let Err(e) = access(&aligned(&bad)) {
+                let text = e.to_string();
+                assert!(!text.contains("without error information"), "{text}");
+                assert!(text.starts_with("damaged pack"), "{text}");
+                described += 1;
+            }
+        }
+        assert!(described > 0, "some flips must break the structure");
     }
 
     #[test]
