@@ -13,6 +13,7 @@ use crate::error::{CookError, Result};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::timings::{Stage, Timings};
+use crate::warnings::Tally;
 use crate::{collada, encode, textures};
 use rayon::prelude::*;
 use shadelab_format as format;
@@ -52,6 +53,18 @@ pub enum Status {
     Failed,
 }
 
+impl Status {
+    /// The word every log uses for the status: "cooked", "up to date" (never "skipped" or
+    /// "cached": one word for an up-to-date pack in every binary), "failed".
+    pub fn word(self) -> &'static str {
+        match self {
+            Status::Cooked => "cooked",
+            Status::Skipped => "up to date",
+            Status::Failed => "failed",
+        }
+    }
+}
+
 /// The outcome of one scene, for the log.
 #[derive(Debug, Clone)]
 pub struct SceneReport {
@@ -65,7 +78,17 @@ pub struct SceneReport {
     pub details: Vec<String>,
     /// The pack's warnings (cooked scenes only).
     pub warnings: Vec<String>,
+    /// The cooked pack has no mesh instance: nothing would be drawn (cooked scenes only; the
+    /// log says so, with the kinds of the warnings that explain it).
+    pub nothing_to_draw: bool,
     pub seconds: f64,
+}
+
+impl SceneReport {
+    /// The scene's warnings counted by kind ([`crate::warnings`]).
+    pub fn tally(&self) -> Tally {
+        Tally::of(self.warnings.iter().map(String::as_str))
+    }
 }
 
 /// The outcome of a build.
@@ -79,6 +102,20 @@ pub struct Report {
 impl Report {
     pub fn count(&self, status: Status) -> usize {
         self.scenes.iter().filter(|s| s.status == status).count()
+    }
+
+    /// The warnings of every scene cooked, counted by kind.
+    pub fn tally(&self) -> Tally {
+        Tally::of(
+            self.scenes
+                .iter()
+                .flat_map(|s| s.warnings.iter().map(String::as_str)),
+        )
+    }
+
+    /// The scenes cooked into a pack with nothing to draw.
+    pub fn nothing_to_draw(&self) -> impl Iterator<Item = &SceneReport> {
+        self.scenes.iter().filter(|s| s.nothing_to_draw)
     }
 
     /// True when no scene failed.
@@ -241,6 +278,7 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
                 ),
                 details: Vec::new(),
                 warnings: Vec::new(),
+                nothing_to_draw: false,
                 seconds: start.elapsed().as_secs_f64(),
             }
         }
@@ -259,6 +297,7 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         reason: String::new(),
         details: Vec::new(),
         warnings: Vec::new(),
+        nothing_to_draw: false,
         seconds: 0.0,
     };
     let finish = |mut r: SceneReport| {
@@ -293,16 +332,16 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         return finish(report);
     }
     // Parse, lower, consolidate, textures, encode.
-    let (packed, warnings) =
-        match cook_bytes(path, bytes, entry.key().hash, &options.settings, timings) {
-            Ok(c) => c,
-            Err(e) => {
-                report.reason = e.to_string();
-                return finish(report);
-            }
-        };
-    report.warnings = warnings;
-    match timings.time(Stage::Write, || entry.commit(&packed)) {
+    let packed = match encoded(path, bytes, entry.key().hash, &options.settings, timings) {
+        Ok(c) => c,
+        Err(e) => {
+            report.reason = e.to_string();
+            return finish(report);
+        }
+    };
+    report.warnings = packed.warnings;
+    report.nothing_to_draw = !packed.drawable;
+    match timings.time(Stage::Write, || entry.commit(&packed.bytes)) {
         Ok(warning) => {
             report.warnings.extend(warning);
             report.status = Status::Cooked;
@@ -330,14 +369,22 @@ fn front(
     Ok((scene, consolidated, textures))
 }
 
-/// Parse to encode on a `.dae` already read: the serialised pack and its warnings.
-pub fn cook_bytes(
+/// A serialised pack and what the log says of it.
+struct Encoded {
+    bytes: Vec<u8>,
+    warnings: Vec<String>,
+    /// It has at least one mesh instance.
+    drawable: bool,
+}
+
+/// Parse to encode on a `.dae` already read.
+fn encoded(
     path: &Path,
     bytes: Vec<u8>,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
-) -> Result<(Vec<u8>, Vec<String>)> {
+) -> Result<Encoded> {
     let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
     timings.time(Stage::Encode, || {
         let pack = encode::encode(&scene, consolidated, textures, source_hash);
@@ -346,8 +393,24 @@ pub fn cook_bytes(
             file: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        Ok((bytes, pack.warnings))
+        Ok(Encoded {
+            bytes,
+            drawable: !pack.mesh_instances.is_empty(),
+            warnings: pack.warnings,
+        })
     })
+}
+
+/// Parse to encode on a `.dae` already read: the serialised pack and its warnings.
+pub fn cook_bytes(
+    path: &Path,
+    bytes: Vec<u8>,
+    source_hash: [u8; 32],
+    settings: &Settings,
+    timings: &Timings,
+) -> Result<(Vec<u8>, Vec<String>)> {
+    let e = encoded(path, bytes, source_hash, settings, timings)?;
+    Ok((e.bytes, e.warnings))
 }
 
 /// Parse to encode up to the [`format::Pack`] value, unserialised (for tests and tools).
@@ -432,6 +495,7 @@ mod tests {
             reason: "up to date".into(),
             details: vec![],
             warnings: vec![],
+            nothing_to_draw: false,
             seconds: 0.0,
         });
         assert_eq!(fine.status, Status::Skipped);

@@ -5,7 +5,9 @@
 //!
 //! [`key`] is a blake3 hash over, in this order and each length-prefixed: a domain string,
 //! [`FORMAT_VERSION`](shadelab_format::FORMAT_VERSION), the cooker's `CARGO_PKG_VERSION`, the
-//! settings ([`Settings::to_bytes`]), the `.dae` file name and the blake3 hash of its bytes,
+//! settings ([`Settings::to_bytes`]; for a document without images, which no setting can
+//! change, the default settings' bytes whatever the settings are, see
+//! [`collada::may_have_images`]), the `.dae` file name and the blake3 hash of its bytes,
 //! then for every file the document references ([`crate::collada::referenced_files`]), sorted
 //! by its path relative to the `.dae`'s folder, that path and the blake3 hash of its bytes, or
 //! a "missing" marker. (Hashing each file's digest rather than its bytes lets the document be
@@ -125,27 +127,40 @@ pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
     let dir = dae.parent().unwrap_or(Path::new(""));
     // The two costs of a no-op build, side by side: hashing the document, and finding and
     // hashing the files it references.
-    let (dae_hash, mut refs) = rayon::join(
+    let (dae_hash, (mut refs, textured)) = rayon::join(
         || *blake3::hash(bytes).as_bytes(),
         || {
-            let referenced: Vec<PathBuf> = match collada::text::decode(dae, bytes) {
-                Ok(text) => collada::referenced_files(dae, &text),
-                // Not text: the cook fails anyway, and the key covers the bytes.
-                Err(_) => Vec::new(),
-            };
-            referenced
+            let (referenced, textured): (Vec<PathBuf>, bool) =
+                match collada::text::decode(dae, bytes) {
+                    Ok(text) => (
+                        collada::referenced_files(dae, &text),
+                        collada::may_have_images(&text),
+                    ),
+                    // Not text: the cook fails anyway, and the key covers the bytes.
+                    Err(_) => (Vec::new(), true),
+                };
+            let refs = referenced
                 .par_iter()
                 .map(|p| Input {
                     name: name_relative_to(dir, p),
                     hash: hash_file(p),
                 })
-                .collect::<Vec<Input>>()
+                .collect::<Vec<Input>>();
+            let textured = textured || !refs.is_empty();
+            (refs, textured)
         },
     );
     refs.sort_by(|a, b| a.name.cmp(&b.name));
     refs.dedup_by(|a, b| a.name == b.name);
 
-    let settings = settings.to_bytes();
+    // The settings only change textures: a document without images keys with the default
+    // settings whatever they are, so that no texture option re-cooks it (and its key is the
+    // one a default cook always gave it).
+    let settings = if textured {
+        settings.to_bytes()
+    } else {
+        Settings::default().to_bytes()
+    };
     let dae_name = dae
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -787,6 +802,31 @@ mod tests {
         let text = format!("<COLLADA><library_images><image id=\"i\"><init_from>{texture}</init_from></image></library_images></COLLADA>");
         std::fs::write(&path, &text).unwrap();
         (path, text.into_bytes())
+    }
+
+    // Issue 9: a setting that cannot change a scene's output does not change its key.
+    #[test]
+    fn texture_settings_key_only_scenes_with_images() {
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain.dae");
+        let text = b"<COLLADA><library_geometries/></COLLADA>";
+        let fast_rgba8 = Settings {
+            texture_quality: TextureQuality::Fast,
+            texture_format: TextureEncoding::Rgba8,
+        };
+        let a = key(&plain, text, &Settings::default());
+        assert_eq!(a, key(&plain, text, &fast_rgba8));
+        let (textured, bytes) = dae(dir.path(), "t.png");
+        assert_ne!(
+            key(&textured, &bytes, &Settings::default()).hash,
+            key(&textured, &bytes, &fast_rgba8).hash
+        );
+        // An image that names no file still counts (the scan errs on the side of yes).
+        let embedded = b"<COLLADA><library_images><image id=\"i\"/></library_images></COLLADA>";
+        assert_ne!(
+            key(&plain, embedded, &Settings::default()).hash,
+            key(&plain, embedded, &fast_rgba8).hash
+        );
     }
 
     #[test]

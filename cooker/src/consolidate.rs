@@ -10,15 +10,21 @@
 //!    (each triangle adds its unit face normal times its angle at the corner to the vertices at
 //!    that *position*, so the surface is smooth across UV seams; no crease angle). Given
 //!    normals are normalised; zero-length or non-finite ones are replaced by the generated
-//!    normal of their vertex, so no normal is ever NaN.
+//!    normal of their vertex, so no normal is ever NaN (counted: [`Repairs::normals`]).
 //! 3. **weld** ([`weld`]): the parts are merged into one vertex set, one submesh per material
 //!    symbol (parts with the same symbol share a submesh, in order of first appearance).
 //!    Vertices equal in every attribute the mesh keeps become one, compared by bit pattern
 //!    with −0.0 equal to 0.0, through a hash table of vertex indices (no per-corner copies).
 //!    Degenerate triangles (a repeated vertex or zero area, see [`degenerate`]) are dropped,
-//!    and only vertices of the remaining triangles are kept.
+//!    and only vertices of the remaining triangles are kept (counted:
+//!    [`Repairs::degenerate_triangles`]).
 //! 4. **tangents** ([`tangents`]): MikkTSpace (the `mikktspace` crate) per corner, for meshes
-//!    with a normal map only; corners whose tangents differ split their vertex.
+//!    with a normal map only; corners whose tangents differ split their vertex. A vertex whose
+//!    tangent frame is degenerate (no texture coordinates, or none with area) gets a unit
+//!    tangent perpendicular to its normal (counted: [`Repairs::tangents`]).
+//!
+//! Nothing is repaired or dropped silently: each geometry's [`Repairs`] become warnings
+//! ([`Consolidated::warnings`]), which the pack keeps and the log counts by kind.
 //! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh
 //!    (the vertex cache step only where vertex valences keep it linear, see
 //!    [`MAX_VERTEX_CACHE_COST_PER_INDEX`]), then vertex-fetch order over the whole mesh
@@ -102,6 +108,58 @@ pub struct Consolidated {
     /// The materials the pack holds ([`used_materials`]): the textures stage cooks theirs, the
     /// encoder copies them.
     pub materials: Vec<usize>,
+    /// What was repaired or dropped, per geometry in document order ([`Repairs::warnings`]):
+    /// `library_geometries/geometry[@id=…]: message`, without the file (the encoder adds it).
+    pub warnings: Vec<String>,
+}
+
+/// What consolidation repaired or dropped in one geometry: never silently, each count becomes
+/// a warning ([`Repairs::warnings`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Repairs {
+    /// Triangles dropped as degenerate ([`degenerate`]: zero area or a repeated corner).
+    pub degenerate_triangles: usize,
+    /// Given normals of zero length or not finite, replaced by the generated normal.
+    pub normals: usize,
+    /// Vertices whose MikkTSpace tangent was unusable (texture coordinates without area, or none
+    /// at all), given a unit tangent perpendicular to the normal instead.
+    pub tangents: usize,
+}
+
+impl Repairs {
+    /// One warning per non-zero count, naming the geometry.
+    pub fn warnings(&self, geometry: &str) -> Vec<String> {
+        let at = format!("library_geometries/geometry[@id={geometry}]");
+        let mut out = Vec::new();
+        if self.degenerate_triangles > 0 {
+            out.push(format!(
+                "{at}: {} dropped (zero area or a repeated corner)",
+                format::count(
+                    self.degenerate_triangles as u64,
+                    "degenerate triangle",
+                    "degenerate triangles"
+                )
+            ));
+        }
+        if self.normals > 0 {
+            out.push(format!(
+                "{at}: {} replaced by the generated normal",
+                format::count(
+                    self.normals as u64,
+                    "zero-length or non-finite normal",
+                    "zero-length or non-finite normals"
+                )
+            ));
+        }
+        if self.tangents > 0 {
+            out.push(format!(
+                "{at}: {} with a degenerate tangent frame (texture coordinates missing or without area): \
+                 a tangent perpendicular to the normal is used",
+                format::count(self.tangents as u64, "vertex", "vertices")
+            ));
+        }
+        out
+    }
 }
 
 /// Consolidates every geometry of the scene, in parallel, and takes them: `scene.geometries`
@@ -114,18 +172,32 @@ pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
     let materials = used_materials(&bound);
     let geometries = std::mem::take(&mut scene.geometries);
     let scene = &*scene;
-    let results: Vec<Result<format::Mesh>> = geometries
+    let results: Vec<Result<(format::Mesh, Repairs)>> = geometries
         .into_par_iter()
         .zip(bound.par_iter())
         .map(|(g, m)| consolidate_geometry(&scene.source, &g, needs(scene, m)))
         .collect();
     // The first error in document order, whatever the schedule.
-    let meshes = results.into_iter().collect::<Result<_>>()?;
-    Ok(Consolidated { meshes, materials })
+    let results = results.into_iter().collect::<Result<Vec<_>>>()?;
+    let mut meshes = Vec::with_capacity(results.len());
+    let mut warnings = Vec::new();
+    for (mesh, repairs) in results {
+        warnings.extend(repairs.warnings(&mesh.name));
+        meshes.push(mesh);
+    }
+    Ok(Consolidated {
+        meshes,
+        materials,
+        warnings,
+    })
 }
 
-/// Consolidates one geometry (steps 2–6 of the module doc).
-pub fn consolidate_geometry(file: &Path, g: &Geometry, needs: Needs) -> Result<format::Mesh> {
+/// Consolidates one geometry (steps 2–6 of the module doc), and says what it repaired.
+pub fn consolidate_geometry(
+    file: &Path,
+    g: &Geometry,
+    needs: Needs,
+) -> Result<(format::Mesh, Repairs)> {
     for part in &g.parts {
         check_part(file, g, part)?;
     }
@@ -134,7 +206,8 @@ pub fn consolidate_geometry(file: &Path, g: &Geometry, needs: Needs) -> Result<f
         welded = tangents(welded);
     }
     optimise(&mut welded);
-    Ok(pack(&g.id, welded))
+    let repairs = welded.repairs;
+    Ok((pack(&g.id, welded), repairs))
 }
 
 /// The front end promises consistent parts; a broken promise is an error, not a panic.
@@ -255,8 +328,9 @@ impl Table {
 }
 
 /// Unit normals for a part's vertices: given ones normalised, missing or broken ones
-/// generated (angle-weighted, by position). Never NaN.
-pub fn part_normals(part: &Part) -> Vec<[f32; 3]> {
+/// generated (angle-weighted, by position), and how many given ones were broken (zero length
+/// or not finite). Never NaN.
+pub fn part_normals(part: &Part) -> (Vec<[f32; 3]>, usize) {
     let unit = |n: [f32; 3]| {
         let v = Vec3::from(n);
         let l = v.length();
@@ -265,17 +339,20 @@ pub fn part_normals(part: &Part) -> Vec<[f32; 3]> {
     match &part.normals {
         Some(given) => {
             let mut generated: Option<Vec<[f32; 3]>> = None;
-            given
+            let mut broken = 0;
+            let normals = given
                 .iter()
                 .enumerate()
                 .map(|(i, &n)| {
                     unit(n).unwrap_or_else(|| {
+                        broken += 1;
                         generated.get_or_insert_with(|| generate_normals(part))[i]
                     })
                 })
-                .collect()
+                .collect();
+            (normals, broken)
         }
-        None => generate_normals(part),
+        None => (generate_normals(part), 0),
     }
 }
 
@@ -367,6 +444,8 @@ pub struct Welded {
     pub indices: Vec<u32>,
     /// (symbol, first index, index count), in order of first appearance of the symbol.
     pub submeshes: Vec<(String, usize, usize)>,
+    /// What the steps so far repaired or dropped.
+    pub repairs: Repairs,
 }
 
 impl Welded {
@@ -405,7 +484,9 @@ pub fn weld(g: &Geometry, needs: Needs) -> Welded {
 }
 
 fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
-    let normals = part_normals(part);
+    let (normals, broken) = part_normals(part);
+    // Only vertices that a kept triangle uses reach the mesh; the count is of those.
+    let mut repaired = vec![false; part.positions.len()];
     let mut remap = vec![NONE; part.positions.len()];
     let p = &part.positions;
     // In parallel: which triangles are kept, and each vertex's weld hash (the same values as
@@ -424,9 +505,11 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
             hash_words(&key[..len])
         })
         .collect();
+    let mut dropped = 0;
     for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
         let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
         if !kept {
+            dropped += 1;
             continue;
         }
         let mut tri = [0u32; 3];
@@ -441,8 +524,27 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
         // the check stays so that the invariant does not rest on that reasoning alone.
         if tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2] {
             out.indices.extend_from_slice(&tri);
+            if broken > 0 {
+                for i in [a, b, c] {
+                    repaired[i] = true;
+                }
+            }
+        } else {
+            dropped += 1;
         }
     }
+    if broken > 0 {
+        let given = part.normals.as_deref().unwrap_or(&[]);
+        out.repairs.normals += repaired
+            .iter()
+            .zip(given)
+            .filter(|&(&used, &n)| {
+                let l = Vec3::from(n).length();
+                used && !(l.is_finite() && l > 1e-20)
+            })
+            .count();
+    }
+    out.repairs.degenerate_triangles += dropped;
 }
 
 /// The welded vertex's attributes (canonical zeros, non-finite UVs as 0), as bits: the
@@ -547,17 +649,19 @@ impl mikktspace::Geometry for Mikk<'_> {
 }
 
 /// A unit tangent with a ±1 sign: MikkTSpace's where it is usable, otherwise any unit vector
-/// perpendicular to the normal (degenerate UVs), so the shader never sees NaN.
-fn sane_tangent(t: [f32; 4], n: [f32; 3]) -> [f32; 4] {
+/// perpendicular to the normal (degenerate UVs), so the shader never sees NaN; and whether it
+/// had to be replaced.
+fn sane_tangent(t: [f32; 4], n: [f32; 3]) -> ([f32; 4], bool) {
     let sign = if t[3] < 0.0 { -1.0 } else { 1.0 };
     let v = Vec3::new(t[0], t[1], t[2]);
     let l = v.length();
-    let v = if l.is_finite() && l > 1e-12 {
+    let usable = l.is_finite() && l > 1e-12;
+    let v = if usable {
         v / l
     } else {
         Vec3::from(n).any_orthonormal_vector()
     };
-    [canon(v.x), canon(v.y), canon(v.z), sign]
+    ([canon(v.x), canon(v.y), canon(v.z), sign], !usable)
 }
 
 /// Step 4: MikkTSpace tangents per corner; a vertex whose corners disagree is split, then
@@ -575,11 +679,26 @@ pub fn tangents(w: Welded) -> Welded {
         mikk.corner_tangents.iter_mut().for_each(|t| *t = [0.0; 4]);
     }
     let corner_tangents = mikk.corner_tangents;
+    // A vertex none of whose triangles has texture-coordinate area has no tangent frame to
+    // speak of: MikkTSpace (or the fallback below) picks a unit tangent perpendicular to the
+    // normal. Such vertices are counted.
+    let mut framed = vec![false; w.positions.len()];
+    for t in w.indices.chunks_exact(3) {
+        let uv = |i: u32| uvs.get(i as usize).copied().unwrap_or([0.0; 2]);
+        let (a, b, c) = (uv(t[0]), uv(t[1]), uv(t[2]));
+        let area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        if area.is_finite() && area.abs() > 1e-12 {
+            for &i in t {
+                framed[i as usize] = true;
+            }
+        }
+    }
 
     let mut out = Welded {
         uvs: w.uvs.as_ref().map(|_| Vec::new()),
         tangents: Some(Vec::new()),
         submeshes: w.submeshes.clone(),
+        repairs: w.repairs,
         ..Welded::default()
     };
     let mut source: Vec<u32> = Vec::new(); // old vertex of each new vertex
@@ -587,7 +706,7 @@ pub fn tangents(w: Welded) -> Welded {
     let mut table = Table::new(corners);
     let mut indices = Vec::with_capacity(corners);
     for (corner, &v) in w.indices.iter().enumerate() {
-        let t = sane_tangent(corner_tangents[corner], w.normals[v as usize]);
+        let (t, replaced) = sane_tangent(corner_tangents[corner], w.normals[v as usize]);
         let tb = t.map(f32::to_bits);
         let key = [v, tb[0], tb[1], tb[2], tb[3]];
         let found = table.find(hash_words(&key), |id| {
@@ -600,6 +719,7 @@ pub fn tangents(w: Welded) -> Welded {
                 source.push(v);
                 new_tangents.push(t);
                 table.set(slot, id);
+                out.repairs.tangents += usize::from(replaced || !framed[v as usize]);
                 id
             }
         };
@@ -735,6 +855,7 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
         tangents,
         indices,
         submeshes,
+        repairs: _,
     } = w;
     let aabb_of = |indices: &[u32]| {
         let mut b = Aabb::EMPTY;
@@ -838,7 +959,15 @@ mod tests {
     }
 
     fn mesh(parts: Vec<Part>, needs: Needs) -> format::Mesh {
-        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs).unwrap()
+        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs)
+            .unwrap()
+            .0
+    }
+
+    fn repairs(parts: Vec<Part>, needs: Needs) -> Repairs {
+        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs)
+            .unwrap()
+            .1
     }
 
     fn f32s(b: &Blob) -> Vec<f32> {
@@ -1001,9 +1130,22 @@ mod tests {
                 4, 0, 2, // repeated position
             ],
         );
-        let m = mesh(vec![p], Needs::default());
+        let m = mesh(vec![p.clone()], Needs::default());
         assert_eq!(m.index_count, 3);
         assert_eq!(m.vertex_count, 3);
+        // Dropped, but never silently (issues 9 and 10): counted, and a warning says so.
+        let r = repairs(vec![p], Needs::default());
+        assert_eq!(
+            r,
+            Repairs {
+                degenerate_triangles: 3,
+                ..Repairs::default()
+            }
+        );
+        assert_eq!(
+            r.warnings("g"),
+            ["library_geometries/geometry[@id=g]: 3 degenerate triangles dropped (zero area or a repeated corner)"]
+        );
         assert_eq!(
             m.aabb,
             Aabb {
@@ -1067,10 +1209,18 @@ mod tests {
             vec![0, 1, 2],
         );
         p.normals = Some(vec![[0.0, 0.0, 2.0], [0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]]);
-        let m = mesh(vec![p], Needs::default());
+        let m = mesh(vec![p.clone()], Needs::default());
         assert_eq!(
             f32s(&m.normals),
             vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]
+        );
+        let r = repairs(vec![p], Needs::default());
+        assert_eq!((r.normals, r.degenerate_triangles, r.tangents), (2, 0, 0));
+        let w = r.warnings("g");
+        assert_eq!(w.len(), 1);
+        assert!(
+            w[0].contains("2 zero-length or non-finite normals replaced"),
+            "{w:?}"
         );
     }
 
@@ -1215,6 +1365,16 @@ mod tests {
         assert!(t
             .chunks_exact(4)
             .all(|v| (Vec3::new(v[0], v[1], v[2]).length() - 1.0).abs() < 1e-5));
+        // Every tangent frame is degenerate without UVs: repaired, and counted.
+        let needs = Needs {
+            uvs: true,
+            tangents: true,
+        };
+        let r = repairs(vec![soup_cube(true, false)], needs);
+        assert_eq!(r.tangents, m.vertex_count as usize);
+        assert!(r.warnings("cube")[0].contains("degenerate tangent frame"));
+        // With UVs of area, none is.
+        assert_eq!(repairs(vec![soup_cube(true, true)], needs).tangents, 0);
     }
 
     fn textured(id: &str, diffuse: Option<usize>, normal: Option<usize>) -> Material {
@@ -1273,7 +1433,9 @@ mod tests {
             ..Scene::default()
         };
         assert_eq!(bound_materials(&scene), vec![vec![0], vec![1], vec![0, 2]]);
-        let Consolidated { meshes, materials } = consolidate(&mut scene).unwrap();
+        let Consolidated {
+            meshes, materials, ..
+        } = consolidate(&mut scene).unwrap();
         assert_eq!(materials, [0, 1, 2]);
         assert!(scene.geometries.is_empty());
         assert!(meshes[0].uvs.is_none() && meshes[0].tangents.is_none());

@@ -138,6 +138,9 @@ pub fn encode(
         file: &name,
         list: renamed_warnings(scene, &textures, &name),
     };
+    for w in &consolidated.warnings {
+        warnings.push(w);
+    }
     let meshes = consolidated.meshes;
     let mut materials = Materials::new(scene, &consolidated.materials, &textures);
     let (nodes, world) = nodes(scene, &mut warnings);

@@ -7,19 +7,25 @@
 //! | key | value |
 //! |---|---|
 //! | `format_version`, `cooker_version`, `source_name` | from the header and the pack |
-//! | `source_hash` | the cache key, 64 hex digits |
+//! | `cache_key` | the cache key the pack was cooked under (its file name's 16 digits are its start), 64 hex digits |
 //! | `file_bytes` | size of the pack file |
 //! | `meshes` | `[{name, vertices, triangles, submeshes, index_format, streams, aabb: {min, max}}]` |
 //! | `vertices_total`, `triangles_total` | over all meshes (stored, after consolidation) |
 //! | `materials` | count |
+//! | `material_list` | `[{name, model}]`: each material by its COLLADA id (`default`: the cooker's fallback), model `constant`, `lambert`, `phong` or `blinn` |
 //! | `textures` | `[{name, uri, width, height, format, mips, placeholder, bytes}]` |
 //! | `lights` | `{point, spot, directional, ambient}`: instantiated lights per kind |
+//! | `light_list` | `[{name, kind}]`: each instantiated light by its COLLADA id |
 //! | `cameras`, `nodes`, `mesh_instances`, `animation_channels` | counts |
+//! | `camera_list` | `[{name, projection}]`: each instantiated camera by its COLLADA id, `perspective` or `orthographic` |
 //! | `world_aabb` | `{min, max}`, metres, Y up (null coordinates when empty) |
 //! | `features` | names of the feature bits ([`format::features::NAMES`]) |
 //! | `bytes` | `{vertex, index, texture}`: bulk data the GPU receives |
 //! | `warnings` | the cooker's warnings |
+//! | `warning_kinds` | `{kind: count}`: the warnings counted by kind ([`crate::warnings`]) |
+//! | `nothing_to_draw` | true when the pack has no mesh instance |
 
+use crate::warnings::Tally;
 use serde_json::{json, Value};
 use shadelab_format::{self as format, ArchivedLightKind, ArchivedPack, ArchivedTextureFormat};
 use std::path::{Path, PathBuf};
@@ -131,12 +137,21 @@ pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Val
         "format_version": format_version,
         "cooker_version": pack.cooker_version.as_str(),
         "source_name": pack.source_name.as_str(),
-        "source_hash": crate::cache::hex(&pack.source_hash),
+        "cache_key": crate::cache::hex(&pack.source_hash),
         "file_bytes": file_bytes,
         "vertices_total": pack.meshes.iter().map(|m| m.vertex_count.to_native() as u64).sum::<u64>(),
         "triangles_total": pack.meshes.iter().map(|m| (m.index_count.to_native() / 3) as u64).sum::<u64>(),
         "meshes": meshes,
         "materials": pack.materials.len(),
+        "material_list": pack.materials.iter().map(|m| json!({
+            "name": m.name.as_str(),
+            "model": match m.model {
+                format::ArchivedShadingModel::Constant => "constant",
+                format::ArchivedShadingModel::Lambert => "lambert",
+                format::ArchivedShadingModel::Phong => "phong",
+                format::ArchivedShadingModel::Blinn => "blinn",
+            },
+        })).collect::<Vec<_>>(),
         "textures": textures,
         "lights": {
             "point": count(ArchivedLightKind::Point),
@@ -144,7 +159,23 @@ pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Val
             "directional": count(ArchivedLightKind::Directional),
             "ambient": count(ArchivedLightKind::Ambient),
         },
+        "light_list": pack.lights.iter().map(|l| json!({
+            "name": l.name.as_str(),
+            "kind": match l.kind {
+                ArchivedLightKind::Point => "point",
+                ArchivedLightKind::Spot => "spot",
+                ArchivedLightKind::Directional => "directional",
+                ArchivedLightKind::Ambient => "ambient",
+            },
+        })).collect::<Vec<_>>(),
         "cameras": pack.cameras.len(),
+        "camera_list": pack.cameras.iter().map(|c| json!({
+            "name": c.name.as_str(),
+            "projection": match c.projection {
+                format::ArchivedProjection::Perspective { .. } => "perspective",
+                format::ArchivedProjection::Orthographic { .. } => "orthographic",
+            },
+        })).collect::<Vec<_>>(),
         "nodes": pack.nodes.len(),
         "mesh_instances": pack.mesh_instances.len(),
         "animation_channels": pack.animations.len(),
@@ -152,6 +183,8 @@ pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Val
         "features": features,
         "bytes": { "vertex": vertex_bytes, "index": index_bytes, "texture": texture_bytes },
         "warnings": pack.warnings.iter().map(|w| w.as_str()).collect::<Vec<_>>(),
+        "warning_kinds": Tally::of(pack.warnings.iter().map(|w| w.as_str())).to_json(),
+        "nothing_to_draw": pack.mesh_instances.is_empty(),
     })
 }
 
@@ -229,6 +262,19 @@ fn texture_line(t: &Value) -> String {
     )
 }
 
+/// "name: what" for an entry of `material_list`, `light_list` or `camera_list`.
+fn named(v: &Value, what: &str) -> String {
+    format!(
+        "{}: {}",
+        v["name"].as_str().unwrap_or(""),
+        v[what].as_str().unwrap_or("")
+    )
+}
+
+fn warnings_nothing(tally: &Tally) -> String {
+    crate::warnings::nothing_to_draw(tally)
+}
+
 /// The human summary of [`summary`]'s object.
 pub fn human(s: &Value, name: &str) -> String {
     let n = |k: &str| s[k].as_u64().unwrap_or(0);
@@ -243,7 +289,10 @@ pub fn human(s: &Value, name: &str) -> String {
             s["cooker_version"].as_str().unwrap_or("")
         ),
     );
-    line("key", s["source_hash"].as_str().unwrap_or("").to_string());
+    line(
+        "cache key",
+        s["cache_key"].as_str().unwrap_or("").to_string(),
+    );
     line(
         "world bounds",
         format!(
@@ -266,6 +315,9 @@ pub fn human(s: &Value, name: &str) -> String {
         line("", mesh_line(m));
     }
     line("materials", n("materials").to_string());
+    for m in s["material_list"].as_array().into_iter().flatten() {
+        line("", named(m, "model"));
+    }
     let textures = s["textures"].as_array().cloned().unwrap_or_default();
     line("textures", textures.len().to_string());
     for t in &textures {
@@ -279,7 +331,13 @@ pub fn human(s: &Value, name: &str) -> String {
             l["point"], l["spot"], l["directional"], l["ambient"]
         ),
     );
+    for l in s["light_list"].as_array().into_iter().flatten() {
+        line("", named(l, "kind"));
+    }
     line("cameras", n("cameras").to_string());
+    for c in s["camera_list"].as_array().into_iter().flatten() {
+        line("", named(c, "projection"));
+    }
     line("nodes", n("nodes").to_string());
     line("instances", n("mesh_instances").to_string());
     line(
@@ -307,7 +365,17 @@ pub fn human(s: &Value, name: &str) -> String {
         ),
     );
     let warnings = s["warnings"].as_array().cloned().unwrap_or_default();
-    line("warnings", warnings.len().to_string());
+    let tally = Tally::of(warnings.iter().filter_map(Value::as_str));
+    line(
+        "warnings",
+        match tally.total() {
+            0 => "0".into(),
+            _ => tally.summary(),
+        },
+    );
+    if s["nothing_to_draw"].as_bool() == Some(true) {
+        line("", warnings_nothing(&tally));
+    }
     for w in &warnings {
         line("", format!("- {}", w.as_str().unwrap_or("")));
     }

@@ -42,6 +42,7 @@ pub mod settings;
 pub mod texture_report;
 pub mod textures;
 pub mod timings;
+pub mod warnings;
 
 pub use error::{CookError, Result};
 pub use timings::Stage;

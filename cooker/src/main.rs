@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
 use shadelab_cooker::settings::{Settings, TextureEncoding, TextureQuality};
+use shadelab_cooker::warnings;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -27,7 +28,8 @@ struct Cli {
 enum Command {
     /// Cook .dae files (or folders of them, searched recursively) into packs.
     Build(BuildArgs),
-    /// Print what a pack holds.
+    /// Print what packs hold: meshes, materials, textures, lights and cameras by name, warnings
+    /// by kind.
     Inspect(InspectArgs),
     /// Measure BC7/BC5 encode time and PSNR at every quality level on the scenes' textures
     ///
@@ -78,19 +80,24 @@ struct BuildArgs {
     /// Explain each decision in detail (keys, and which inputs changed).
     #[arg(long)]
     why: bool,
-    /// Print only failures and the summary.
+    /// Print only failures and the summary (which still counts the warnings by kind and names
+    /// the packs with nothing to draw).
     #[arg(long, short = 'q')]
     quiet: bool,
-    /// List each scene's warnings (otherwise they are counted).
+    /// List each scene's warnings (otherwise the scene's line counts them, and the summary
+    /// counts them by kind).
     #[arg(long, short = 'v')]
     verbose: bool,
 }
 
 #[derive(clap::Args)]
 struct InspectArgs {
-    /// A .pack file.
-    pack: PathBuf,
-    /// Print one JSON object instead of the summary.
+    /// .pack files: one section each, in order. A pack that cannot be read or is damaged is an
+    /// error naming its file; the others still print, and the exit status is 1.
+    #[arg(required = true, value_name = "PACK")]
+    packs: Vec<PathBuf>,
+    /// Print JSON instead of the summary: one object for one PACK, an array of them (in order,
+    /// without those that failed) for several. Each has a "file" key, the PACK as given.
     #[arg(long)]
     json: bool,
 }
@@ -147,6 +154,48 @@ fn main() -> ExitCode {
     }
 }
 
+/// The width of the status word at the start of a scene's line ("up to date"), so that the
+/// files line up.
+const STATUS_WIDTH: usize = 10;
+
+/// The summary's account of what was cooked: the warnings by kind, and the packs with
+/// nothing to draw ("" when there are neither).
+fn findings(report: &build::Report) -> String {
+    let mut out = String::new();
+    let tally = report.tally();
+    if tally.total() > 0 {
+        out += &format!("; {}", tally.summary());
+    }
+    let empty: Vec<&SceneReport> = report.nothing_to_draw().collect();
+    match empty.as_slice() {
+        [] => {}
+        [only] if report.scenes.len() == 1 => {
+            out += &format!("; {}", warnings::nothing_to_draw(&only.tally()));
+        }
+        _ => {
+            const LISTED: usize = 5;
+            let mut names: Vec<String> = empty
+                .iter()
+                .take(LISTED)
+                .map(|r| {
+                    let why = warnings::nothing_to_draw(&r.tally());
+                    let why = why.strip_prefix("nothing to draw: ").unwrap_or(&why);
+                    format!("{} ({why})", r.source.display())
+                })
+                .collect();
+            if empty.len() > LISTED {
+                names.push(format!("and {} more", empty.len() - LISTED));
+            }
+            out += &format!(
+                "; nothing to draw in {}: {}",
+                shadelab_format::count(empty.len() as u64, "scene", "scenes"),
+                names.join(", ")
+            );
+        }
+    }
+    out
+}
+
 fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
     let pack = r
         .pack
@@ -162,18 +211,25 @@ fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
                 1 => ", 1 warning".into(),
                 n => format!(", {n} warnings"),
             };
+            let empty = if r.nothing_to_draw {
+                format!("; {}", warnings::nothing_to_draw(&r.tally()))
+            } else {
+                String::new()
+            };
             format!(
-                "cooked  {} → {pack} ({:.2} s{warnings}): {}",
+                "{:<STATUS_WIDTH$} {} → {pack} ({:.2} s{warnings}): {}{empty}",
+                r.status.word(),
                 r.source.display(),
                 r.seconds,
                 r.reason
             )
         }
+        // The reason of an up-to-date scene is "up to date": said once, as its status.
         Status::Skipped => format!(
-            "skipped {} → {pack} ({:.2} s): {}",
+            "{:<STATUS_WIDTH$} {} → {pack} ({:.2} s)",
+            r.status.word(),
             r.source.display(),
-            r.seconds,
-            r.reason
+            r.seconds
         ),
     };
     if args.why {
@@ -234,9 +290,10 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         report.count(Status::Failed),
     );
     out(&format!(
-        "{}: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s)\n",
+        "{}: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s){}\n",
         shadelab_format::count(report.scenes.len() as u64, "scene", "scenes"),
-        start.elapsed().as_secs_f64()
+        start.elapsed().as_secs_f64(),
+        findings(&report)
     ));
     if args.timings {
         out(&report.timings.table());
@@ -254,16 +311,40 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn run_inspect(args: InspectArgs) -> anyhow::Result<ExitCode> {
-    let summary = shadelab_cooker::inspect::inspect(&args.pack)?;
-    if args.json {
-        out(&format!("{}\n", serde_json::to_string_pretty(&summary)?));
-    } else {
-        out(&shadelab_cooker::inspect::human(
-            &summary,
-            &args.pack.display().to_string(),
-        ));
+    use shadelab_cooker::inspect;
+    let mut failed = false;
+    let mut objects = Vec::new();
+    for pack in &args.packs {
+        let mut summary = match inspect::inspect(pack) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("error: {e}");
+                failed = true;
+                continue;
+            }
+        };
+        let name = pack.display().to_string();
+        if args.json {
+            summary["file"] = name.into();
+        } else {
+            // One section per pack, a blank line between them.
+            let gap = if objects.is_empty() { "" } else { "\n" };
+            out(&format!("{gap}{}", inspect::human(&summary, &name)));
+        }
+        objects.push(summary);
     }
-    Ok(ExitCode::SUCCESS)
+    if args.json && !objects.is_empty() {
+        let value = match objects.pop() {
+            Some(one) if args.packs.len() == 1 => one,
+            last => serde_json::Value::Array(objects.into_iter().chain(last).collect()),
+        };
+        out(&format!("{}\n", serde_json::to_string_pretty(&value)?));
+    }
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {

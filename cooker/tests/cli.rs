@@ -33,7 +33,13 @@ fn second_build_skips_and_writes_nothing() {
     let second = build(&[&src], &out, &["--why"], true);
     let log = stdout(&second);
     assert!(log.contains("0 cooked, 2 up to date"), "{log}");
-    assert_eq!(log.matches("skipped ").count(), 2, "{log}");
+    // One word for an up-to-date pack (issue 9): "up to date", never "skipped".
+    assert_eq!(
+        log.lines().filter(|l| l.starts_with("up to date ")).count(),
+        2,
+        "{log}"
+    );
+    assert!(!log.contains("skipped"), "{log}");
     assert!(
         log.contains("up to date") && log.contains("why: key "),
         "{log}"
@@ -76,6 +82,34 @@ fn a_changed_texture_alone_recooks_its_scene() {
     assert!(new
         .iter()
         .all(|p| !p.file_name().unwrap().to_string_lossy().starts_with("a-") || !old.contains(p)));
+}
+
+// Issue 9: a scene without textures does not re-cook when a texture option changes; a scene
+// with textures does.
+#[test]
+fn texture_options_recook_only_textured_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    let out = dir.path().join("out");
+    png(&src.join("t.png"), 8, 8, [1, 2, 3, 255]);
+    textured(&src, "a.dae", "t.png");
+    write(&src.join("b.dae"), &cube_dae(true, false, Look::default()));
+    build(&[&src], &out, &["--texture-quality", "fast"], true);
+    for extra in [
+        &["--texture-quality", "best"][..],
+        &["--texture-format", "rgba8"][..],
+    ] {
+        let o = build(&[&src], &out, extra, true);
+        let log = stdout(&o);
+        assert!(log.contains("1 cooked, 1 up to date"), "{extra:?}: {log}");
+        let up = log.lines().find(|l| l.contains("b.dae")).unwrap();
+        assert!(up.starts_with("up to date "), "{extra:?}: {up}");
+        let cooked = log.lines().find(|l| l.contains("a.dae")).unwrap();
+        assert!(
+            cooked.starts_with("cooked ") && cooked.contains("cook settings"),
+            "{extra:?}: {cooked}"
+        );
+    }
 }
 
 #[test]
@@ -216,7 +250,12 @@ fn inspect_json_has_the_promised_keys() {
     let v = inspect(&packs(&out)[0]);
     for key in [
         "format_version",
-        "source_hash",
+        "cache_key",
+        "material_list",
+        "light_list",
+        "camera_list",
+        "warning_kinds",
+        "nothing_to_draw",
         "meshes",
         "triangles_total",
         "materials",
@@ -234,7 +273,12 @@ fn inspect_json_has_the_promised_keys() {
         assert!(v.get(key).is_some(), "missing {key} in {v}");
     }
     assert_eq!(v["format_version"], shadelab_format::FORMAT_VERSION);
-    assert_eq!(v["source_hash"].as_str().unwrap().len(), 64);
+    assert_eq!(v["cache_key"].as_str().unwrap().len(), 64);
+    assert_eq!(
+        v["material_list"],
+        serde_json::json!([{"name": "mat", "model": "phong"}])
+    );
+    assert_eq!(v["nothing_to_draw"], false);
     let m = &v["meshes"][0];
     assert_eq!(m["name"], "cube");
     assert_eq!(
@@ -484,4 +528,200 @@ fn timings_json_lists_every_phase_in_order() {
     let wall = v["wall_ms"].as_f64().unwrap();
     assert!(wall.is_finite() && wall > 0.0);
     assert!(v["phase_sum_ms"].as_f64().unwrap().is_finite());
+}
+
+/// A document whose geometries are `geometries` (each a `<geometry>` element's inside, with id
+/// `g0`, `g1`…), each instantiated once in the visual scene, and `lights` (inside
+/// `<library_lights>`), written by hand for the warnings they give.
+fn document(geometries: &[&str], lights: &str) -> String {
+    let positions = "<source id=\"gI-p\"><float_array id=\"gI-pa\" count=\"9\">0 0 0 1 0 0 0 1 0</float_array>\
+        <technique_common><accessor source=\"#gI-pa\" count=\"3\" stride=\"3\">\
+        <param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" type=\"float\"/>\
+        </accessor></technique_common></source><vertices id=\"gI-v\"><input semantic=\"POSITION\" source=\"#gI-p\"/></vertices>";
+    let mut lib = String::new();
+    let mut nodes = String::new();
+    for (i, g) in geometries.iter().enumerate() {
+        let g = g
+            .replace("POSITIONS", positions)
+            .replace("#v\"", "#gI-v\"")
+            .replace("gI-", &format!("g{i}-"));
+        lib += &format!("<geometry id=\"g{i}\">{g}</geometry>\n");
+        nodes += &format!("<node id=\"n{i}\"><instance_geometry url=\"#g{i}\"/></node>\n");
+    }
+    if !lights.is_empty() {
+        let id = lights.split('"').nth(1).unwrap_or("l");
+        nodes += &format!("<node id=\"lamp\"><instance_light url=\"#{id}\"/></node>\n");
+    }
+    format!(
+        "<?xml version=\"1.0\"?>\n<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n\
+         <asset><unit meter=\"1\"/><up_axis>Y_UP</up_axis></asset>\n\
+         <library_lights>{lights}</library_lights>\n\
+         <library_geometries>\n{lib}</library_geometries>\n\
+         <library_visual_scenes><visual_scene id=\"s\">\n{nodes}</visual_scene></library_visual_scenes>\n\
+         <scene><instance_visual_scene url=\"#s\"/></scene>\n</COLLADA>\n"
+    )
+}
+
+const LINES: &str = "<mesh>POSITIONS<lines count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1</p></lines></mesh>";
+const BREP: &str = "<brep/>";
+/// One good triangle and one with a repeated corner.
+const TRIANGLES: &str = "<mesh>POSITIONS<triangles count=\"2\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2 0 0 1</p></triangles></mesh>";
+const BAD_LIGHT: &str = "<light id=\"l\"><technique_common><point><color>1 1 1</color>\
+    <constant_attenuation>1</constant_attenuation><linear_attenuation>-1</linear_attenuation>\
+    </point></technique_common></light>";
+
+// Issue 9: a cook that produces nothing drawable says so in the scene's line and the summary,
+// and the summary counts the warnings by kind.
+#[test]
+fn nothing_to_draw_is_said_and_warnings_are_summarised_by_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let empty = write(&dir.path().join("empty.dae"), &document(&[LINES, BREP], ""));
+    let o = build(&[&empty], &out, &[], true);
+    let log = stdout(&o);
+    let line = log.lines().find(|l| l.contains("empty.dae")).unwrap();
+    assert!(
+        line.starts_with("cooked ")
+            && line.ends_with("; nothing to draw: 1 skipped <brep>, 1 skipped <lines>"),
+        "{log}"
+    );
+    let summary = log.lines().last().unwrap();
+    assert!(
+        summary.starts_with("1 scene: 1 cooked")
+            && summary.contains("; nothing to draw: 1 skipped <brep>, 1 skipped <lines>"),
+        "{summary}"
+    );
+    // --quiet keeps the summary, which says it too; --verbose lists the warnings themselves.
+    let o = build(&[&empty], &out, &["--force", "--quiet"], true);
+    assert_eq!(stdout(&o).lines().count(), 1, "{}", stdout(&o));
+    assert!(stdout(&o).contains("nothing to draw: "), "{}", stdout(&o));
+    let o = build(&[&empty], &out, &["--force", "--verbose"], true);
+    assert!(
+        stdout(&o).contains("    warning: empty.dae:") && stdout(&o).contains("<lines> skipped"),
+        "{}",
+        stdout(&o)
+    );
+
+    // A scene that draws, with warnings of several kinds, beside another with nothing to draw.
+    let src = dir.path().join("src");
+    write(
+        &src.join("a.dae"),
+        &document(&[TRIANGLES, LINES, LINES], BAD_LIGHT),
+    );
+    write(&src.join("b.dae"), &document(&[], ""));
+    let o = build(&[&src], &out, &[], true);
+    let log = stdout(&o);
+    let a = log.lines().find(|l| l.contains("a.dae")).unwrap();
+    assert!(!a.contains("nothing to draw"), "{a}");
+    let b = log.lines().find(|l| l.contains("b.dae")).unwrap();
+    assert!(
+        b.ends_with("; nothing to draw: no geometry is instantiated"),
+        "{b}"
+    );
+    let summary = log.lines().last().unwrap();
+    assert!(
+        summary.contains(
+            "; 6 warnings: 2 skipped <lines>, 2 skipped instances, \
+             1 geometry with degenerate triangles, 1 invalid attenuation"
+        ),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("; nothing to draw in 1 scene: ")
+            && summary.contains("b.dae (no geometry is instantiated)"),
+        "{summary}"
+    );
+}
+
+// Issues 9 and 10: degenerate triangles dropped by consolidation are counted and reported, in
+// the cook's warnings and in `cooker inspect` (text and JSON).
+#[test]
+fn dropped_degenerate_triangles_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(&dir.path().join("t.dae"), &document(&[TRIANGLES], ""));
+    let o = build(&[&scene], &out, &["--verbose"], true);
+    let log = stdout(&o);
+    assert!(
+        log.contains(
+            "library_geometries/geometry[@id=g0]/mesh/triangles: \
+             1 degenerate triangle dropped (a repeated position or zero area)"
+        ),
+        "{log}"
+    );
+    assert!(
+        log.contains("; 1 warning: 1 geometry with degenerate triangles"),
+        "{log}"
+    );
+    let pack = packs(&out).pop().unwrap();
+    let v = inspect(&pack);
+    assert_eq!(v["triangles_total"], 1);
+    assert_eq!(
+        v["warning_kinds"]["geometries with degenerate triangles"],
+        1
+    );
+    let o = cooker(&["inspect", &pack.display().to_string()]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("1 degenerate triangle dropped") && text.contains("1 triangle"),
+        "{text}"
+    );
+}
+
+// Issue 9: `cooker inspect` names cameras, lights and materials, and takes several packs: one
+// section each; a damaged one is an error naming its file, the others still print, exit 1.
+#[test]
+fn inspect_names_things_and_takes_several_packs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let light = "<light id=\"sun\"><technique_common><directional><color>1 1 1</color>\
+                 </directional></technique_common></light>";
+    let scene = write(&dir.path().join("lit.dae"), &document(&[TRIANGLES], light));
+    write(
+        &dir.path().join("cube.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    build(&[dir.path()], &out, &[], true);
+    let mut all = packs(&out);
+    all.sort();
+    assert_eq!(all.len(), 2);
+    let bad = dir.path().join("bad.pack");
+    std::fs::write(&bad, b"SHDLPACK but not much else").unwrap();
+    let names: Vec<String> = [&all[0], &bad, &all[1]]
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let args: Vec<&str> = std::iter::once("inspect")
+        .chain(names.iter().map(String::as_str))
+        .collect();
+    let o = cooker(&args);
+    assert_eq!(o.status.code(), Some(1));
+    let text = stdout(&o);
+    assert_eq!(
+        text.matches("\npack ").count() + usize::from(text.starts_with("pack ")),
+        2,
+        "{text}"
+    );
+    assert!(
+        text.contains(&names[0]) && text.contains(&names[2]),
+        "{text}"
+    );
+    assert!(text.contains("mat: phong"), "materials by name: {text}");
+    assert!(text.contains("sun: directional"), "lights by name: {text}");
+    assert!(text.contains("default: lambert"), "{text}");
+    assert!(stderr(&o).contains("bad.pack"), "{}", stderr(&o));
+    // JSON: an array, in order, of the packs that opened, each with its file.
+    let mut json_args = args.clone();
+    json_args.push("--json");
+    let o = cooker(&json_args);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let files: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["file"].as_str().unwrap())
+        .collect();
+    assert_eq!(files, [names[0].as_str(), names[2].as_str()]);
+    let _ = scene;
 }

@@ -37,7 +37,8 @@
 //! 5. **Conversion**: positions through [`Ctx::point`] (up axis, unit), normals through
 //!    [`Ctx::vector`], texture coordinates V-flipped (`v' = 1 − v`). A NaN or infinite position
 //!    is an error naming its source; a NaN normal or texture coordinate becomes 0 with a
-//!    warning. Triangles that repeat a position index or have no area are dropped. If the frame
+//!    warning. Triangles that repeat a position index or have no area are dropped, and counted
+//!    in a warning per primitive (so are those that consolidation drops later). If the frame
 //!    conversion mirrors (negative determinant), winding is flipped so front faces stay
 //!    counter-clockwise.
 //!
@@ -754,6 +755,8 @@ struct Builder<'s, 'a, 'i> {
     tris: Vec<[u32; 3]>,
     fell_back: usize,
     holes_dropped: usize,
+    /// Triangles dropped by [`Builder::triangle`] (a repeated position, or no area).
+    degenerate: usize,
     bad_normals: bool,
     bad_uvs: bool,
     warnings: Warnings<'a, 'i>,
@@ -785,6 +788,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             tris: Vec::new(),
             fell_back: 0,
             holes_dropped: 0,
+            degenerate: 0,
             bad_normals: false,
             bad_uvs: false,
             warnings: Vec::new(),
@@ -876,6 +880,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
     fn triangle(&mut self, p: &[u32], c: [usize; 3]) -> Result<()> {
         let ip = c.map(|k| self.position_index(p, k));
         if ip[0] == ip[1] || ip[1] == ip[2] || ip[0] == ip[2] {
+            self.degenerate += 1;
             return Ok(());
         }
         let source = &self.sources[self.layout.position.source];
@@ -890,6 +895,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             u[0] * v[1] - u[1] * v[0],
         ];
         if n == [0.0; 3] {
+            self.degenerate += 1;
             return Ok(());
         }
         let v0 = self.vertex(p, c[0])?;
@@ -1036,6 +1042,17 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 "{} polygons could not be ear-clipped (self-intersecting, or past the work \
                  budget for their size) and were fanned",
                 self.fell_back
+            );
+            self.warn(msg);
+        }
+        if self.degenerate > 0 {
+            let msg = format!(
+                "{} dropped (a repeated position or zero area)",
+                shadelab_format::count(
+                    self.degenerate as u64,
+                    "degenerate triangle",
+                    "degenerate triangles"
+                )
             );
             self.warn(msg);
         }

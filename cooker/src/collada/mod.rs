@@ -124,6 +124,18 @@ pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
     out
 }
 
+/// Whether a document may hold an `<image>` (with any namespace prefix), by a cheap text scan
+/// for the cache key: only images make the cook settings matter (textures are the only thing
+/// they change). Errs on the side of yes: any `<image` or `:image` start tag counts.
+pub fn may_have_images(text: &str) -> bool {
+    text.match_indices("image").any(|(at, _)| {
+        let before = text[..at].chars().next_back();
+        let after = text[at + 5..].chars().next();
+        matches!(before, Some('<' | ':'))
+            && after.is_none_or(|c| c.is_whitespace() || matches!(c, '>' | '/'))
+    })
+}
+
 fn roxmltree_unescape(s: &str) -> String {
     s.replace("&amp;", "&")
         .replace("&lt;", "<")
@@ -135,6 +147,17 @@ fn roxmltree_unescape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn images_are_found_by_their_start_tag() {
+        assert!(may_have_images("<library_images><image id=\"i\">"));
+        assert!(may_have_images("<c:image>"));
+        assert!(may_have_images("<image/>"));
+        assert!(!may_have_images(
+            "<library_images/><!-- no image here --><mesh>"
+        ));
+        assert!(!may_have_images("<library_images></library_images>"));
+    }
 
     #[test]
     fn referenced_files_are_images_not_surface_ids() {
