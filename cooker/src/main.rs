@@ -63,11 +63,12 @@ struct BuildArgs {
     /// Worker threads (default: one per core).
     #[arg(long, short = 'j', value_name = "N")]
     jobs: Option<usize>,
-    /// BC7 encoder effort.
+    /// BC7 encoder effort: fast, balanced or best. Part of the cache key of scenes with images
+    /// only: a scene without any is not re-cooked when it changes.
     #[arg(long, value_name = "QUALITY", default_value = "balanced", value_parser = parse_quality)]
     texture_quality: TextureQuality,
     /// Texture storage: `bc` (BC7 colour, BC5 normal maps) or `rgba8` (uncompressed). The packs
-    /// of the two live side by side in the cache.
+    /// of the two live side by side in the cache; a scene without images has one pack for both.
     #[arg(long, value_name = "FORMAT", default_value = "bc", value_parser = parse_texture_format)]
     texture_format: TextureEncoding,
     /// Print the per-phase timing table at the end.
@@ -270,6 +271,11 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} scenes {elapsed} {wide_msg}")
     {
         bar.set_style(style);
+    }
+    // The clock moves while a long scene cooks, not only when one finishes. (A hidden bar, off a
+    // terminal, draws nothing: there the log is the plain lines, one per finished scene.)
+    if !bar.is_hidden() {
+        bar.enable_steady_tick(std::time::Duration::from_millis(250));
     }
     let on_scene = |r: &SceneReport| {
         bar.suspend(|| {

@@ -30,6 +30,27 @@ pub const KINDS: &[(&str, &str, &str)] = &[
         "geometries with degenerate tangent frames",
     ),
     ("nothing to draw", SKIPPED_INSTANCE.0, SKIPPED_INSTANCE.1),
+    (
+        "no visual scene",
+        "document without a visual scene",
+        "documents without a visual scene",
+    ),
+    (
+        "visual scene",
+        "visual scene choice",
+        "visual scene choices",
+    ),
+    (
+        "fully transparent",
+        "material cooked opaque",
+        "materials cooked opaque",
+    ),
+    ("ear-clipped", "fanned polygons", "fanned polygons"),
+    (
+        "holes could not be bridged",
+        "dropped polygon holes",
+        "dropped polygon holes",
+    ),
     ("no triangles left", SKIPPED_INSTANCE.0, SKIPPED_INSTANCE.1),
     ("no <mesh>", "empty geometry", "empty geometries"),
     ("attenuation", "invalid attenuation", "invalid attenuations"),
@@ -245,6 +266,7 @@ mod tests {
             "a.dae: library_geometries/geometry[@id=t]: 32 degenerate triangles dropped (zero area or a repeated corner)",
             "a.dae:40: library_geometries/geometry[@id=z]: 90 more geometry warnings not shown",
             "a.dae:41: COLLADA: something nobody foresaw",
+            "b.dae:2: COLLADA: the document has no visual scene: nothing is instantiated",
         ];
         let kinds: Vec<String> = w.iter().map(|w| kind(w).1).collect();
         assert_eq!(
@@ -256,16 +278,17 @@ mod tests {
                 "invalid attenuations",
                 "geometries with degenerate triangles",
                 "other",
-                "other"
+                "other",
+                "documents without a visual scene"
             ]
         );
         let t = Tally::of(w);
-        assert_eq!(t.total(), 96);
+        assert_eq!(t.total(), 97);
         assert_eq!(
             t.summary(),
-            "96 warnings: 90 not listed, 1 geometry with degenerate triangles, \
-             1 invalid attenuation, 1 other, 1 skipped <brep>, 1 skipped <lines>, \
-             1 skipped <linestrips>"
+            "97 warnings: 90 not listed, 1 document without a visual scene, \
+             1 geometry with degenerate triangles, 1 invalid attenuation, 1 other, \
+             1 skipped <brep>, 1 skipped <lines>, 1 skipped <linestrips>"
         );
         assert_eq!(Tally::default().summary(), "no warnings");
         let instance = "a.dae:50: library_visual_scenes/visual_scene/node/instance_geometry: \

@@ -725,3 +725,52 @@ fn inspect_names_things_and_takes_several_packs() {
     assert_eq!(files, [names[0].as_str(), names[2].as_str()]);
     let _ = scene;
 }
+
+// Issue 9: long work shows progress on a terminal (indicatif, on stderr), and plain lines, one
+// per finished scene, when the output is not one.
+#[test]
+fn progress_on_a_terminal_plain_lines_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["a.dae", "b.dae"] {
+        write(
+            &dir.path().join("src").join(name),
+            &cube_dae(true, false, Look::default()),
+        );
+    }
+    let src = dir.path().join("src");
+    let out = dir.path().join("out");
+    let o = build(&[&src], &out, &[], true);
+    assert!(
+        !stderr(&o).contains("scenes"),
+        "no bar off a terminal: {}",
+        stderr(&o)
+    );
+    let log = stdout(&o);
+    let lines: Vec<&str> = log.lines().collect();
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    assert!(
+        lines[..2].iter().all(|l| l.starts_with("cooked ")),
+        "{lines:?}"
+    );
+    // A terminal, through util-linux `script` where the machine has it.
+    let command = format!(
+        "{} build {} --out {} --force",
+        env!("CARGO_BIN_EXE_cooker"),
+        src.display(),
+        out.display()
+    );
+    let Ok(o) = std::process::Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .output()
+    else {
+        eprintln!("`script` is not available: the terminal half is not run");
+        return;
+    };
+    let tty = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{tty}");
+    assert!(
+        tty.contains("/2 scenes"),
+        "a progress bar on a terminal: {tty}"
+    );
+    assert!(tty.contains("2 scenes: 2 cooked"), "{tty}");
+}

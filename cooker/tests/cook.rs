@@ -198,3 +198,38 @@ fn bytes_do_not_depend_on_how_the_path_is_spelled() {
     let same = shadelab_format::to_bytes(&a).unwrap() == shadelab_format::to_bytes(&b).unwrap();
     assert!(same, "{:?}\n{:?}", a.warnings, b.warnings);
 }
+
+// Issue 10: a URL that names the document itself (`self.dae#floor`, as in the conformance
+// suite's `self.dae`) is resolved per RFC 3986 against the document's own location: it is this
+// document, not another one whose geometry would be dropped.
+#[test]
+fn urls_naming_the_document_itself_are_local() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = cube_dae(true, false, Look::default());
+    for (from, to) in [
+        ("url=\"#cube\"", "url=\"self.dae#cube\""),
+        ("target=\"#mat\"", "target=\"./self.dae#mat\""),
+        ("url=\"#fx\"", "url=\"self.dae#fx\""),
+    ] {
+        assert!(text.contains(from), "the test document has {from}");
+    }
+    let own = text
+        .replace("url=\"#cube\"", "url=\"self.dae#cube\"")
+        .replace("target=\"#mat\"", "target=\"./self.dae#mat\"")
+        .replace("url=\"#fx\"", "url=\"self.dae#fx\"");
+    let path = write(&dir.path().join("self.dae"), &own);
+    let pack = cook_file(&path, &Settings::default()).unwrap();
+    assert!(pack.warnings.is_empty(), "{:?}", pack.warnings);
+    assert_eq!(pack.mesh_instances.len(), 1);
+    assert_eq!(pack.materials[0].name, "mat");
+    assert_eq!(pack.materials.len(), 1, "bound, not the fallback");
+    // The same text under another name refers to another document: skipped, with a warning.
+    let path = write(&dir.path().join("renamed.dae"), &own);
+    let pack = cook_file(&path, &Settings::default()).unwrap();
+    assert!(pack.mesh_instances.is_empty());
+    assert!(
+        pack.warnings.iter().any(|w| w.contains("another document")),
+        "{:?}",
+        pack.warnings
+    );
+}

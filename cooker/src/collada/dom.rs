@@ -175,11 +175,33 @@ impl<'a, 'i> Ctx<'a, 'i> {
         self.warnings.lock().unwrap().push(w);
     }
 
+    /// The id that `url` names in this document: `#id`, a bare `id`, or `doc#id` where `doc`
+    /// resolves, per RFC 3986 against the document's own location, to this very file
+    /// (`self.dae#floor` in `self.dae`, see [`uri::names_document`]). None when the url is
+    /// in another document.
+    pub fn local_id<'u>(&self, url: &'u str) -> Option<&'u str> {
+        match url.split_once('#') {
+            None => Some(url),
+            Some((doc, id)) if super::uri::names_document(self.file, doc) => Some(id),
+            Some(_) => None,
+        }
+    }
+
+    /// The element `url` names in this document ([`Ctx::local_id`]), if any.
+    pub fn element(&self, url: &str) -> Option<Node<'a, 'i>> {
+        self.ids.get(self.local_id(url.trim())?).copied()
+    }
+
+    /// Whether `url` names an element of another document (not supported).
+    pub fn external(&self, url: &str) -> bool {
+        self.local_id(url).is_none()
+    }
+
     /// Resolves a local `url="#id"` (or a bare id) written on `from`. A dangling or external
     /// url is an error naming `from`.
     pub fn lookup(&self, from: Node<'a, 'i>, url: &str) -> Result<Node<'a, 'i>> {
-        let id = url.strip_prefix('#').unwrap_or(url);
-        if id.is_empty() || id.contains(".dae#") {
+        let id = self.local_id(url).unwrap_or("");
+        if id.is_empty() {
             return Err(self.err(from, format!("url \"{url}\" is not a local reference (external references are not supported)")));
         }
         self.ids.get(id).copied().ok_or_else(|| {

@@ -147,7 +147,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
             return Ok(fallback());
         };
         let url = ctx.attr(inst, "url")?;
-        if !url.starts_with('#') && url.contains('#') {
+        if ctx.external(url) {
             ctx.warn(
                 inst,
                 format!(
@@ -463,11 +463,7 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
     }
 
     fn image_of(&self, name: &str, params: &Params<'a, 'i>) -> Option<Node<'a, 'i>> {
-        let by_id = |id: &str| {
-            let id = id.trim();
-            let id = id.strip_prefix('#').unwrap_or(id);
-            self.ctx.ids.get(id).copied().filter(|n| tag(n) == "image")
-        };
+        let by_id = |id: &str| self.ctx.element(id).filter(|n| tag(n) == "image");
         let surface_image = |surface: Node<'a, 'i>| {
             child(surface, "init_from").and_then(|i| by_id(i.text().unwrap_or("")))
         };
@@ -579,7 +575,7 @@ pub fn texcoords<'a>(ctx: &Ctx<'a, '_>, material: Node<'a, '_>) -> Vec<&'a str> 
     let mut out = Vec::new();
     let effect = child(material, "instance_effect")
         .and_then(|i| i.attribute("url"))
-        .and_then(|url| ctx.ids.get(url.strip_prefix('#').unwrap_or(url)).copied())
+        .and_then(|url| ctx.element(url))
         .filter(|e| tag(e) == "effect");
     let Some(effect) = effect else {
         return out;

@@ -176,11 +176,6 @@ fn first_visual_scene<'a, 'i>(ctx: &Ctx<'a, 'i>) -> Option<Node<'a, 'i>> {
         .next()
 }
 
-/// A url into another document (`other.dae#id`), which is not supported.
-pub(super) fn external(url: &str) -> bool {
-    !url.starts_with('#') && url.contains('#')
-}
-
 struct Walker<'c, 'a, 'i> {
     ctx: &'c Ctx<'a, 'i>,
     scene: &'c mut Scene,
@@ -294,7 +289,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
     fn target(&self, inst: Node<'a, 'i>, want: &str) -> Result<Option<Node<'a, 'i>>> {
         let ctx = self.ctx;
         let url = ctx.attr(inst, "url")?;
-        if external(url) {
+        if ctx.external(url) {
             ctx.warn(
                 inst,
                 format!("url \"{url}\" refers to another document (not supported); skipped"),
@@ -362,7 +357,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
                 ctx.warn(im, "instance_material without symbol or target: ignored");
                 continue;
             };
-            if external(target) {
+            if ctx.external(target) {
                 ctx.warn(im, format!("material \"{target}\" is in another document (not supported): symbol \"{symbol}\" unbound"));
                 continue;
             }
@@ -431,7 +426,7 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
             };
             ctx.warn(element, message);
             let source = ctx.attr(element, "source")?;
-            if external(source) {
+            if ctx.external(source) {
                 ctx.warn(element, format!("source \"{source}\" is in another document (not supported): instance skipped"));
                 return Ok(());
             }

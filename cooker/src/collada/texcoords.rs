@@ -4,7 +4,7 @@
 
 use super::dom::{child, children, tag, Ctx};
 use super::material;
-use super::nodes::{external, visual_scene, MAX_CONTROLLER_CHAIN};
+use super::nodes::{visual_scene, MAX_CONTROLLER_CHAIN};
 use roxmltree::{Node, NodeId};
 use std::collections::HashMap;
 
@@ -60,7 +60,7 @@ pub fn uv_sets(ctx: &Ctx) -> UvSets {
                 im.attribute("symbol"),
                 instanced_geometry(ctx, im),
                 im.attribute("target")
-                    .and_then(|t| ctx.ids.get(t.strip_prefix('#').unwrap_or(t)).copied())
+                    .and_then(|t| ctx.element(t))
                     .filter(|m| tag(m) == "material"),
             ) else {
                 continue;
@@ -141,10 +141,10 @@ fn instanced_geometry<'a, 'i>(ctx: &Ctx<'a, 'i>, im: Node<'a, 'i>) -> Option<Nod
     let bind = technique.parent().filter(|p| tag(p) == "bind_material")?;
     let inst = bind.parent()?;
     let find = |url: &str| {
-        if external(url) {
+        if ctx.external(url) {
             return None;
         }
-        ctx.ids.get(url.strip_prefix('#').unwrap_or(url)).copied()
+        ctx.element(url)
     };
     let mut current = match tag(&inst) {
         "instance_geometry" | "instance_controller" => find(inst.attribute("url")?)?,

@@ -35,6 +35,28 @@ pub fn resolve(dae: &Path, uri: &str) -> Option<PathBuf> {
     Some(path)
 }
 
+/// Whether the document part of a URL reference (before its `#`) names the document `dae`
+/// itself: resolved per RFC 3986 against the document's own location (an empty reference is
+/// the document; `self.dae`, `./self.dae`, `../here/self.dae`, a `file:` URL of its path and
+/// percent-encoded spellings all are too). Compared lexically, then, where both exist, as
+/// canonical paths (so links and `..` through links agree).
+pub fn names_document(dae: &Path, reference: &str) -> bool {
+    if reference.trim().is_empty() {
+        return true;
+    }
+    let Some(path) = resolve_literally(dae, reference) else {
+        return false;
+    };
+    let own = normalize(dae);
+    if path == own {
+        return true;
+    }
+    match (std::fs::canonicalize(&path), std::fs::canonicalize(dae)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
 /// Steps 1–4 of [`resolve`], without looking at the file system.
 pub fn resolve_literally(dae: &Path, uri: &str) -> Option<PathBuf> {
     let uri = uri.trim();
@@ -152,6 +174,34 @@ fn normalize(path: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_reference_to_the_document_itself_is_the_document() {
+        let dae = Path::new("/scenes/conformance/self.dae");
+        for same in [
+            "",
+            "self.dae",
+            "./self.dae",
+            "../conformance/self.dae",
+            "file:///scenes/conformance/self.dae",
+            "/scenes/conformance/./self.dae",
+            "se%6Cf.dae",
+        ] {
+            assert!(names_document(dae, same), "{same}");
+        }
+        for other in ["other.dae", "sub/self.dae", "http://example.com/self.dae"] {
+            assert!(!names_document(dae, other), "{other}");
+        }
+        // A relative document path works the same way.
+        assert!(names_document(
+            Path::new("conformance/self.dae"),
+            "self.dae"
+        ));
+        assert!(!names_document(
+            Path::new("conformance/self.dae"),
+            "other.dae"
+        ));
+    }
 
     fn r(uri: &str) -> Option<String> {
         resolve_literally(Path::new("/scenes/city/city.dae"), uri)
