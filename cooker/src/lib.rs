@@ -29,6 +29,7 @@
 //! [`build`] drives the list for `cooker build` (and for anything else that cooks: tests, the
 //! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`, and
 //! [`texture_report`] is `cooker textures` (encode time against PSNR per BC7 quality level).
+//! [`warnings`] counts the warnings of every stage by kind for the log and `cooker inspect`.
 
 pub mod build;
 pub mod cache;

@@ -1,5 +1,5 @@
 //! Warnings summarised by kind, for the log's scene lines, the build's summary and
-//! `cooker inspect`: "3 warnings: 2 skipped <lines>, 1 invalid attenuation" rather than a bare
+//! `cooker inspect`: `"3 warnings: 2 skipped <lines>, 1 invalid attenuation"` rather than a bare
 //! count.
 //!
 //! A warning is a line of text (`file:line: element-path: message`, as the pack stores it);
@@ -197,7 +197,7 @@ impl Tally {
         self.kinds.values().sum()
     }
 
-    /// "2 skipped <lines>, 1 invalid attenuation": most frequent first, then by name; empty
+    /// `"2 skipped <lines>, 1 invalid attenuation"`: most frequent first, then by name; empty
     /// when there are none.
     pub fn by_kind(&self) -> String {
         let mut kinds: Vec<(&(String, String), &u64)> = self.kinds.iter().collect();
@@ -218,7 +218,7 @@ impl Tally {
             .into()
     }
 
-    /// "3 warnings: 2 skipped <lines>, 1 invalid attenuation", "1 warning: …", or "no warnings".
+    /// `"3 warnings: 2 skipped <lines>, 1 invalid attenuation"`, "1 warning: …", or "no warnings".
     pub fn summary(&self) -> String {
         match self.total() {
             0 => "no warnings".into(),
@@ -231,8 +231,8 @@ impl Tally {
     }
 }
 
-/// What a pack with no mesh instance says: "nothing to draw: 1 skipped <lines>, 1 skipped
-/// <brep>", the kinds of its warnings, or "nothing to draw: no geometry is instantiated"
+/// What a pack with no mesh instance says: `"nothing to draw: 1 skipped <lines>, 1 skipped
+/// <brep>"`, the kinds of its warnings, or `"nothing to draw: no geometry is instantiated"`
 /// when it has none.
 /// The skipped instances, a consequence of the other warnings, are left out of the list when
 /// there are others.

@@ -206,17 +206,15 @@ fn bytes_do_not_depend_on_how_the_path_is_spelled() {
 fn urls_naming_the_document_itself_are_local() {
     let dir = tempfile::tempdir().unwrap();
     let text = cube_dae(true, false, Look::default());
+    let mut own = text.clone();
     for (from, to) in [
         ("url=\"#cube\"", "url=\"self.dae#cube\""),
         ("target=\"#mat\"", "target=\"./self.dae#mat\""),
         ("url=\"#fx\"", "url=\"self.dae#fx\""),
     ] {
         assert!(text.contains(from), "the test document has {from}");
+        own = own.replace(from, to);
     }
-    let own = text
-        .replace("url=\"#cube\"", "url=\"self.dae#cube\"")
-        .replace("target=\"#mat\"", "target=\"./self.dae#mat\"")
-        .replace("url=\"#fx\"", "url=\"self.dae#fx\"");
     let path = write(&dir.path().join("self.dae"), &own);
     let pack = cook_file(&path, &Settings::default()).unwrap();
     assert!(pack.warnings.is_empty(), "{:?}", pack.warnings);

@@ -177,7 +177,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
 
     /// The id that `url` names in this document: `#id`, a bare `id`, or `doc#id` where `doc`
     /// resolves, per RFC 3986 against the document's own location, to this very file
-    /// (`self.dae#floor` in `self.dae`, see [`uri::names_document`]). None when the url is
+    /// (`self.dae#floor` in `self.dae`, see [`super::uri::names_document`]). None when the url is
     /// in another document.
     pub fn local_id<'u>(&self, url: &'u str) -> Option<&'u str> {
         match url.split_once('#') {
