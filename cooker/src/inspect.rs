@@ -271,6 +271,22 @@ fn named(v: &Value, what: &str) -> String {
     )
 }
 
+/// The [`named`] lines of a list, each once, in order of first appearance, with "(×N)" for
+/// an entry that appears N > 1 times (a light instantiated at many nodes).
+fn grouped(list: &Value, what: &str) -> Vec<String> {
+    let mut out: Vec<(String, usize)> = Vec::new();
+    for v in list.as_array().into_iter().flatten() {
+        let text = named(v, what);
+        match out.iter_mut().find(|(t, _)| *t == text) {
+            Some((_, n)) => *n += 1,
+            None => out.push((text, 1)),
+        }
+    }
+    out.into_iter()
+        .map(|(t, n)| if n > 1 { format!("{t} (×{n})") } else { t })
+        .collect()
+}
+
 fn warnings_nothing(tally: &Tally) -> String {
     crate::warnings::nothing_to_draw(tally)
 }
@@ -315,8 +331,8 @@ pub fn human(s: &Value, name: &str) -> String {
         line("", mesh_line(m));
     }
     line("materials", n("materials").to_string());
-    for m in s["material_list"].as_array().into_iter().flatten() {
-        line("", named(m, "model"));
+    for m in grouped(&s["material_list"], "model") {
+        line("", m);
     }
     let textures = s["textures"].as_array().cloned().unwrap_or_default();
     line("textures", textures.len().to_string());
@@ -331,12 +347,12 @@ pub fn human(s: &Value, name: &str) -> String {
             l["point"], l["spot"], l["directional"], l["ambient"]
         ),
     );
-    for l in s["light_list"].as_array().into_iter().flatten() {
-        line("", named(l, "kind"));
+    for l in grouped(&s["light_list"], "kind") {
+        line("", l);
     }
     line("cameras", n("cameras").to_string());
-    for c in s["camera_list"].as_array().into_iter().flatten() {
-        line("", named(c, "projection"));
+    for c in grouped(&s["camera_list"], "projection") {
+        line("", c);
     }
     line("nodes", n("nodes").to_string());
     line("instances", n("mesh_instances").to_string());
