@@ -53,6 +53,9 @@ struct Cli {
     /// Skip the short light sweep after the headless renders.
     #[arg(long)]
     no_bench: bool,
+    /// Open the packs without checking their content hash (as `player --no-verify-hash`).
+    #[arg(long)]
+    no_verify_hash: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
 
 /// The three steps of the crate doc; fails (after showing what cooked) when a scene failed.
 fn run(cli: Cli) -> Result<ExitCode> {
+    shadelab_runtime::pack::set_verify_hash_default(!cli.no_verify_hash);
     let (scenes, failed) = cook(&cli)?;
     let packs: Vec<PathBuf> = scenes.iter().map(|s| s.pack.clone()).collect();
     let settings = cli.settings.settings();

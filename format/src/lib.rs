@@ -19,7 +19,8 @@
 //! bytecheck; [`access_trusted`] skips validation, is `unsafe`, and is only sound for bytes whose
 //! hash has been checked against the header by [`verify_hash`] (or that this process wrote).
 //! [`check_references`] then checks what bytecheck cannot: every index in range, every blob as
-//! long as its counts say (see [`check`]).
+//! long as its counts say (see [`check`]), and [`check_ranges`] that every small value (transforms,
+//! lights, cameras, materials, bounds) is finite and in range (see [`ranges`]).
 //!
 //! Bulk data (vertex streams, indices, texture mips) is stored as [`Blob`]s: arrays of 32-bit
 //! words, so that every blob starts 4-byte aligned inside the archive and can be handed to the GPU
@@ -37,9 +38,11 @@ use rkyv::{Archive, Deserialize, Serialize};
 
 pub mod check;
 pub mod math;
+pub mod ranges;
 
 pub use check::check_references;
 pub use math::{local_matrix, IDENTITY};
+pub use ranges::check_ranges;
 
 /// First eight bytes of every pack.
 pub const MAGIC: [u8; 8] = *b"SHDLPACK";
@@ -155,8 +158,24 @@ pub fn access(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
 
 /// Checks the archive's blake3 hash against the header.
 pub fn verify_hash(bytes: &[u8]) -> Result<(), PackError> {
+    verify_hash_in_pieces(bytes, usize::MAX, |_| {})
+}
+
+/// [`verify_hash`], hashing the archive `piece` bytes at a time and handing each piece to
+/// `done` once it is hashed (the player releases its mapped pages there, so hashing a large
+/// pack does not leave it all resident).
+pub fn verify_hash_in_pieces(
+    bytes: &[u8],
+    piece: usize,
+    mut done: impl FnMut(&[u8]),
+) -> Result<(), PackError> {
     let header = Header::read(bytes)?;
-    if *blake3::hash(&bytes[HEADER_LEN..]).as_bytes() != header.archive_hash {
+    let mut hasher = blake3::Hasher::new();
+    for p in bytes[HEADER_LEN..].chunks(piece.max(1)) {
+        hasher.update(p);
+        done(p);
+    }
+    if *hasher.finalize().as_bytes() != header.archive_hash {
         return Err(PackError::HashMismatch);
     }
     Ok(())

@@ -104,7 +104,10 @@ impl Default for HeadlessOptions {
 pub struct LoadTimings {
     /// open + mmap
     pub map: Duration,
-    /// header, bytecheck validation, reference checks
+    /// the content hash (blake3 over every byte of the archive); `None` when it was skipped
+    /// (`--no-verify-hash`)
+    pub hash: Option<Duration>,
+    /// header, bytecheck validation, reference and range checks
     pub validate: Duration,
     /// scene setup and GPU upload of meshes, textures, materials (until the GPU finished)
     pub upload: Duration,
@@ -116,9 +119,14 @@ pub struct LoadTimings {
 }
 
 impl LoadTimings {
-    /// map + validate + upload + first frame.
+    /// map + hash + validate + upload + first frame.
     pub fn total(&self) -> Duration {
-        self.map + self.validate + self.upload + self.first_frame
+        self.open() + self.upload + self.first_frame
+    }
+
+    /// map + hash + validate: the pack opened.
+    pub fn open(&self) -> Duration {
+        self.map + self.hash.unwrap_or_default() + self.validate
     }
 }
 
@@ -213,12 +221,23 @@ impl RenderReport {
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         let l = self.load;
+        let hash = match l.hash {
+            Some(h) => {
+                let rate = if h.as_secs_f64() > 0.0 {
+                    format!(", {:.2} GB/s", bytes as f64 / h.as_secs_f64() / 1e9)
+                } else {
+                    String::new()
+                };
+                format!("hash {:.3} ms{rate}", ms(h))
+            }
+            None => "hash skipped: --no-verify-hash".to_string(),
+        };
         let mut s = format!(
-            "adapter: {}\npack: {} ({})\n  open + validate  {:>9.3} ms  (map {:.3} ms, validate {:.3} ms)\n  upload           {:>9.3} ms  ({} to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}; of which shader modules and pipelines {:.3} ms)\n  total            {:>9.3} ms\n",
+            "adapter: {}\npack: {} ({})\n  open + validate  {:>9.3} ms  (map {:.3} ms, {hash}, validate {:.3} ms)\n  upload           {:>9.3} ms  ({} to the GPU)\n  first frame      {:>9.3} ms  ({}×{}, {}; of which shader modules and pipelines {:.3} ms)\n  total            {:>9.3} ms\n",
             self.adapter,
             path.display(),
             shadelab_format::size(bytes),
-            ms(l.map + l.validate),
+            ms(l.open()),
             ms(l.map),
             ms(l.validate),
             ms(l.upload),
@@ -252,7 +271,8 @@ impl RenderReport {
     }
 
     /// `player PACK --measure-load --json`: the same as [`load_text`](Self::load_text), as
-    /// one JSON object (times in milliseconds, sizes in bytes, `null` where unavailable).
+    /// one JSON object (times in milliseconds, sizes in bytes, `null` where unavailable;
+    /// `hash_ms` is `null` and `hash_verified` false with `--no-verify-hash`).
     pub fn load_json(&self, path: &Path) -> serde_json::Value {
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
@@ -270,6 +290,8 @@ impl RenderReport {
             "width": self.image.width,
             "height": self.image.height,
             "map_ms": ms(l.map),
+            "hash_ms": l.hash.map(ms),
+            "hash_verified": l.hash.is_some(),
             "validate_ms": ms(l.validate),
             "upload_ms": ms(l.upload),
             "uploaded_bytes": self.uploaded_bytes,
@@ -601,6 +623,7 @@ impl Headless {
             uploaded_bytes: up.gpu.uploaded_bytes,
             load: LoadTimings {
                 map: pack.timings.map,
+                hash: pack.timings.hash,
                 validate: pack.timings.validate,
                 upload: up.time,
                 first_frame: frame.time,

@@ -9,7 +9,8 @@
 //! 2. measures the player's load of the pack in a fresh child process, the current executable
 //!    re-run as `player PACK --measure-load --json` once per technique, so that each peak
 //!    resident memory is that pack's alone;
-//! 3. prints a table: the cook phases (hash … write, total), the load steps (map, validate,
+//! 3. prints a table: the cook phases (hash … write, total), the load steps (map, the content
+//!    hash — "skipped" with `--no-verify-hash`, which the children are given too — validate,
 //!    upload, pipelines, rest of the first frame, total) and the memory (peak RSS, RSS before
 //!    the pack was opened, pack size, RSS above that baseline ÷ pack size);
 //!
@@ -191,7 +192,8 @@ pub fn cook_cold(dae: &Path, dir: &Path) -> anyhow::Result<(PathBuf, CookTimings
 }
 
 /// Runs `exe PACK --measure-load --json --size SIZE --renderer NAME [--backend API]
-/// [--adapter NAME]` in a child process.
+/// [--adapter NAME] [--no-verify-hash]` in a child process (the last when this process was
+/// given it).
 pub fn measure_in_child(
     exe: &Path,
     pack: &Path,
@@ -204,6 +206,10 @@ pub fn measure_in_child(
         .args(["--measure-load", "--json", "--size", size, "--renderer"])
         .arg(technique.name())
         .args(gpu.to_args())
+        .args(
+            (!crate::pack::OpenOptions::process_default().verify_hash)
+                .then_some("--no-verify-hash"),
+        )
         .output()
         .with_context(|| format!("{}: running {}", pack.display(), exe.display()))?;
     if !o.status.success() {
@@ -352,6 +358,13 @@ pub fn table(s: &SceneLoad) -> String {
         }
     };
     row(&mut out, "map", &ms("map_ms"));
+    row(&mut out, "hash", &|l| {
+        if l["hash_verified"].as_bool() == Some(false) {
+            "skipped".into()
+        } else {
+            ms("hash_ms")(l)
+        }
+    });
     row(&mut out, "validate", &ms("validate_ms"));
     row(&mut out, "upload", &ms("upload_ms"));
     row(&mut out, "pipeline creation", &ms("pipelines_ms"));
@@ -388,6 +401,7 @@ pub fn csv_header() -> String {
     cols.push("cook_total_ms".into());
     for c in [
         "map_ms",
+        "hash_ms",
         "validate_ms",
         "upload_ms",
         "pipelines_ms",
@@ -440,6 +454,7 @@ pub fn csv_rows(s: &SceneLoad) -> Vec<String> {
             cells.push(num(s.cook.as_ref().map(|c| c.wall_ms)));
             for k in [
                 "map_ms",
+                "hash_ms",
                 "validate_ms",
                 "upload_ms",
                 "pipelines_ms",

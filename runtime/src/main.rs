@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! player [PATH] [--renderer NAME]            window; PATH = pack, .dae or folder (default: assets/)
-//! player PACK --measure-load [--size WxH] [--json]   open + validate, upload, first frame, memory
+//! player PACK --measure-load [--size WxH] [--json]   open (map, hash, validate), upload, first
+//!               frame, memory
 //! player render PATH [--renderer NAME] [--camera N] [--size WxH] [--time T] --out FILE.png
 //!               [--cache DIR]   PATH = pack, .dae or folder (one image per scene)
 //! player bench PATH... [--renderers all|NAME,...] [--lights LIST|A..B[:STEP]] [--radius R|auto]
@@ -11,7 +12,8 @@
 //! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
 //!
 //! each also takes the precision settings: [--inferred-scale S] [--gbuffer-normals ENC]
-//! [--light-buffers FORMAT], and what renders: [--backend vulkan|gl] [--adapter NAME]
+//! [--light-buffers FORMAT], and what renders: [--backend vulkan|gl] [--adapter NAME];
+//! and [--no-verify-hash] opens packs without checking their content hash
 //! ```
 
 use std::path::PathBuf;
@@ -53,6 +55,10 @@ struct Cli {
     /// Folder for cooked packs.
     #[arg(long, default_value = "cache")]
     cache: PathBuf,
+    /// Open packs without checking their content hash (measures the zero-copy path alone;
+    /// the range checks still run). Every command takes it.
+    #[arg(long, global = true)]
+    no_verify_hash: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -260,6 +266,7 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    shadelab_runtime::pack::set_verify_hash_default(!cli.no_verify_hash);
     match cli.command {
         Some(Cmd::Bench(args)) => run_bench(args),
         Some(Cmd::Render {

@@ -1,4 +1,5 @@
-//! Opening a pack: memory map, header check, one validation, zero-copy upload.
+//! Opening a pack: memory map, header check, content hash, one validation, range checks,
+//! zero-copy upload.
 //!
 //! The order is fixed:
 //!
@@ -6,14 +7,31 @@
 //! 2. **header**: [`shadelab_format::Header::read`] checks magic, version and length before the
 //!    archive is touched, so a foreign, truncated or old pack is refused with a message that
 //!    says which.
-//! 3. **validate** once with [`shadelab_format::access`] (bytecheck over the object graph; the
+//! 3. **hash**: the archive's blake3 hash is compared with the one the cooker wrote in the
+//!    header ([`shadelab_format::verify_hash_in_pieces`]), so nothing of a pack damaged or
+//!    edited after cooking reaches the GPU: bytecheck alone accepts most changes to the bulk
+//!    data (a vertex position, a normal, a texel) and many to the objects. Hashing reads every
+//!    page of the map; it goes [`UPLOAD_CHUNK`] bytes at a time and releases each piece's pages
+//!    after hashing it ([`PackFile::release`]), so the map's resident share stays at one piece
+//!    instead of the pack's size (the file stays in the page cache, and the upload faults the
+//!    pages back in from there). This is the one step that reads the bulk data; its cost is
+//!    reported beside map and validate ([`OpenTimings::hash`], `player PACK --measure-load`).
+//!    [`OpenOptions::verify_hash`] `false` skips it, for measuring the zero-copy path alone
+//!    (`--no-verify-hash`); the default verifies.
+//! 4. **validate** once with [`shadelab_format::access`] (bytecheck over the object graph; the
 //!    bulk blobs are word arrays, so the cost follows the object count, not the bulk size), then
-//!    [`check_references`] (in `shadelab_format`, where the pack fuzz target covers it): every index the rest of the player follows (parents, meshes,
-//!    materials, textures, nodes, animation targets) is in range, every blob is as long as its
-//!    counts say, every submesh range lies inside its index buffer, every mip is the size its
-//!    format and extent demand. After this, no code of the player indexes out of bounds on a
-//!    pack's word.
-//! 4. **upload** ([`upload_mesh`], [`upload_texture`]): vertex streams, indices and texture mips
+//!    [`check_references`] (in `shadelab_format`, where the pack fuzz target covers it): every
+//!    index the rest of the player follows (parents, meshes, materials, textures, nodes,
+//!    animation targets) is in range, every blob is as long as its counts say, every submesh
+//!    range lies inside its index buffer, every mip is the size its format and extent demand.
+//!    After this, no code of the player indexes out of bounds on a pack's word.
+//! 5. **range checks** ([`check_ranges`], in `shadelab_format` beside the references): every
+//!    small value the player reads (node transforms, the unit / up-axis matrix, light, camera
+//!    and material values, bounds, animation keys) is finite and in range, positions within
+//!    ±1e8 m. These run whatever the options say: they cost one pass over the objects, and a
+//!    NaN there is not caught by the hash when the cooker wrote it. A pack that fails is
+//!    refused with the file, the element and the field (`light 2 "Lamp": color[0] is NaN`).
+//! 6. **upload** ([`upload_mesh`], [`upload_texture`]): vertex streams, indices and texture mips
 //!    go from the map to wgpu (`ArchivedBlob::as_bytes`, borrowed from the mapped pages) with no
 //!    intermediate `Vec`. A buffer is created mapped and filled in [`UPLOAD_CHUNK`] pieces; on an
 //!    adapter whose memory is the host's (a CPU driver such as lavapipe, an integrated GPU) the
@@ -24,17 +42,24 @@
 //!    process after the copy ([`PackFile::release`]), so the map's resident share stays at a
 //!    chunk instead of growing to the pack's size.
 //!
-//! What the validation does not cover: the *values* inside index buffers are not compared with
-//! the vertex count (that would read the bulk data). wgpu runs Vulkan with robust buffer access,
-//! so an out-of-range index reads zeros or a clamped vertex; it cannot read outside the buffer.
+//! What the checks do not cover with `--no-verify-hash`: the bulk data (vertex values, texels,
+//! index values) is then whatever the file holds. The *values* inside index buffers are never
+//! compared with the vertex count (that would read the bulk data). wgpu runs Vulkan with robust
+//! buffer access, so an out-of-range index reads zeros or a clamped vertex; it cannot read
+//! outside the buffer.
+//!
+//! The player's binaries set the process-wide default of [`PackFile::open`] once at start-up
+//! from `--no-verify-hash` ([`set_verify_hash_default`]), so every command and the window
+//! honour it; code that needs a fixed behaviour calls [`PackFile::open_with`].
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use shadelab_format::{
-    self as format, check_references, ArchivedBlob, ArchivedIndexFormat, ArchivedMesh,
-    ArchivedPack, ArchivedTexture, ArchivedTextureFormat,
+    self as format, check_ranges, check_references, ArchivedBlob, ArchivedIndexFormat,
+    ArchivedMesh, ArchivedPack, ArchivedTexture, ArchivedTextureFormat,
 };
 
 /// The piece of a blob copied (and whose mapped pages are released) at a time during upload.
@@ -55,6 +80,45 @@ pub enum PackOpenError {
     },
     #[error("{path}: pack is inconsistent: {what}")]
     Inconsistent { path: PathBuf, what: String },
+    #[error("{path}: the pack's content hash does not match its header: the file was damaged or changed after cooking; re-cook it (--no-verify-hash skips this check)")]
+    HashMismatch { path: PathBuf },
+    #[error("{path}: pack holds a value out of range: {what}")]
+    OutOfRange { path: PathBuf, what: String },
+}
+
+/// How a pack is opened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OpenOptions {
+    /// Compare the archive's blake3 hash with the header's (step 3 of the module doc). The
+    /// range checks run either way.
+    pub verify_hash: bool,
+}
+
+impl Default for OpenOptions {
+    /// Verifies the hash.
+    fn default() -> Self {
+        OpenOptions { verify_hash: true }
+    }
+}
+
+/// The process-wide default of [`PackFile::open`]: verify unless a binary was given
+/// `--no-verify-hash`.
+static VERIFY_HASH: AtomicBool = AtomicBool::new(true);
+
+/// Sets whether [`PackFile::open`] verifies the content hash in this process (the binaries
+/// call it once, before opening any pack, from `--no-verify-hash`).
+pub fn set_verify_hash_default(verify: bool) {
+    VERIFY_HASH.store(verify, Ordering::Relaxed);
+}
+
+impl OpenOptions {
+    /// The options [`PackFile::open`] uses: [`set_verify_hash_default`]'s, verifying unless
+    /// told otherwise.
+    pub fn process_default() -> OpenOptions {
+        OpenOptions {
+            verify_hash: VERIFY_HASH.load(Ordering::Relaxed),
+        }
+    }
 }
 
 /// How long opening took, by step.
@@ -62,7 +126,9 @@ pub enum PackOpenError {
 pub struct OpenTimings {
     /// `open` + `mmap` of the file.
     pub map: Duration,
-    /// Header check, bytecheck validation and [`check_references`].
+    /// The content hash; `None` when it was skipped ([`OpenOptions::verify_hash`]).
+    pub hash: Option<Duration>,
+    /// Header check, bytecheck validation, [`check_references`] and [`check_ranges`].
     pub validate: Duration,
 }
 
@@ -84,8 +150,15 @@ impl fmt::Debug for PackFile {
 }
 
 impl PackFile {
-    /// Maps `path`, checks the header, validates the archive and its references.
+    /// Maps `path`, checks the header, verifies the content hash (unless this process was told
+    /// not to, see [`set_verify_hash_default`]), validates the archive and its references and
+    /// checks its values' ranges.
     pub fn open(path: &Path) -> Result<PackFile, PackOpenError> {
+        PackFile::open_with(path, OpenOptions::process_default())
+    }
+
+    /// [`open`](Self::open) with explicit options: the steps of the module doc in order.
+    pub fn open_with(path: &Path, options: OpenOptions) -> Result<PackFile, PackOpenError> {
         let io = |cause| PackOpenError::Io {
             path: path.to_path_buf(),
             cause,
@@ -111,18 +184,31 @@ impl PackFile {
             cause,
         };
         format::Header::read(&map).map_err(fmt_err)?;
+        let th = Instant::now();
+        let hash = if options.verify_hash {
+            verify_hash(path, &map)?;
+            Some(th.elapsed())
+        } else {
+            None
+        };
+        let t2 = Instant::now();
         let pack = format::access(&map).map_err(fmt_err)?;
         check_references(pack).map_err(|what| PackOpenError::Inconsistent {
             path: path.to_path_buf(),
             what,
         })?;
-        let t2 = Instant::now();
+        check_ranges(pack).map_err(|what| PackOpenError::OutOfRange {
+            path: path.to_path_buf(),
+            what,
+        })?;
+        let t3 = Instant::now();
         Ok(PackFile {
             path: path.to_path_buf(),
             map,
             timings: OpenTimings {
                 map: t1 - t0,
-                validate: t2 - t1,
+                hash,
+                validate: (th - t1) + (t3 - t2),
             },
         })
     }
@@ -165,35 +251,54 @@ impl PackFile {
     /// map stay valid. A no-op where `madvise` does not exist; a failure is ignored (the pages
     /// simply stay resident).
     pub fn release(&self, bytes: &[u8]) {
-        #[cfg(unix)]
-        {
-            let base = self.map.as_ptr() as usize;
-            let start = bytes.as_ptr() as usize;
-            let Some(offset) = start.checked_sub(base) else {
-                return;
-            };
-            let end = offset.saturating_add(bytes.len()).min(self.map.len());
-            if offset >= end {
-                return;
-            }
-            // The map starts on a page boundary; round outwards to whole pages.
-            let page = page_size();
-            let first = offset - offset % page;
-            let len = (end - first).min(self.map.len() - first);
-            // SAFETY: the range lies inside this map. The map is a read-only shared mapping of
-            // a file that is never modified in place (see `open`): MADV_DONTNEED only drops
-            // this process's page-table entries, and the next access of those addresses
-            // reads the same bytes back from the page cache. It never zero-fills, which it
-            // would only do for private anonymous or written private pages, and this map has
-            // neither. So every `&[u8]` borrowed from the map keeps its contents.
-            let _ = unsafe {
-                self.map
-                    .unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, first, len)
-            };
-        }
-        #[cfg(not(unix))]
-        let _ = bytes;
+        release(&self.map, bytes);
     }
+}
+
+/// Step 3 of the module doc: the archive's hash against the header's, [`UPLOAD_CHUNK`] at a
+/// time, each piece's pages released once hashed.
+fn verify_hash(path: &Path, map: &memmap2::Mmap) -> Result<(), PackOpenError> {
+    format::verify_hash_in_pieces(map, UPLOAD_CHUNK, |piece| release(map, piece)).map_err(|cause| {
+        match cause {
+            format::PackError::HashMismatch => PackOpenError::HashMismatch {
+                path: path.to_path_buf(),
+            },
+            cause => PackOpenError::Format {
+                path: path.to_path_buf(),
+                cause,
+            },
+        }
+    })
+}
+
+/// [`PackFile::release`] on a map that need not be a [`PackFile`] yet.
+fn release(map: &memmap2::Mmap, bytes: &[u8]) {
+    #[cfg(unix)]
+    {
+        let base = map.as_ptr() as usize;
+        let start = bytes.as_ptr() as usize;
+        let Some(offset) = start.checked_sub(base) else {
+            return;
+        };
+        let end = offset.saturating_add(bytes.len()).min(map.len());
+        if offset >= end {
+            return;
+        }
+        // The map starts on a page boundary; round outwards to whole pages.
+        let page = page_size();
+        let first = offset - offset % page;
+        let len = (end - first).min(map.len() - first);
+        // SAFETY: the range lies inside this map. The map is a read-only shared mapping of
+        // a file that is never modified in place (see `open`): MADV_DONTNEED only drops
+        // this process's page-table entries, and the next access of those addresses
+        // reads the same bytes back from the page cache. It never zero-fills, which it
+        // would only do for private anonymous or written private pages, and this map has
+        // neither. So every `&[u8]` borrowed from the map keeps its contents.
+        let _ =
+            unsafe { map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, first, len) };
+    }
+    #[cfg(not(unix))]
+    let _ = (map, bytes);
 }
 
 /// The page size the release rounds to. 4 KiB is the base page of every target shadelab is
@@ -523,32 +628,91 @@ mod tests {
         for b in &mut damaged[n - 16..n] {
             *b ^= 0xA5;
         }
-        cases.push(("damaged.pack", damaged, "invalid"));
+        cases.push((
+            "damaged.pack",
+            damaged.clone(),
+            "content hash does not match",
+        ));
         for (name, bytes, needle) in cases {
             let p = write(dir.path(), name, &bytes);
             let err = PackFile::open(&p).unwrap_err().to_string();
             assert!(err.contains(name), "{name}: {err}");
             assert!(err.contains(needle), "{name}: expected {needle:?} in {err}");
         }
+        // Without the hash, validation still catches the garbled root.
+        let p = write(dir.path(), "damaged-unhashed.pack", &damaged);
+        let skip = OpenOptions { verify_hash: false };
+        let err = PackFile::open_with(&p, skip).unwrap_err().to_string();
+        assert!(
+            err.contains("damaged-unhashed.pack") && err.contains("invalid"),
+            "{err}"
+        );
         let missing = dir.path().join("missing.pack");
         let err = PackFile::open(&missing).unwrap_err().to_string();
         assert!(err.contains("missing.pack"), "{err}");
     }
 
     #[test]
-    fn every_byte_flip_is_an_error_or_a_consistent_pack() {
+    fn every_byte_flip_is_refused_and_without_the_hash_an_error_or_a_consistent_pack() {
         let dir = tempfile::tempdir().unwrap();
         let good = format::to_bytes(&testing::triangle_pack()).unwrap();
         let p = dir.path().join("flip.pack");
+        let skip = OpenOptions { verify_hash: false };
         for i in (format::HEADER_LEN..good.len()).step_by(3) {
             let mut bad = good.clone();
             bad[i] ^= 0x5A;
             std::fs::write(&p, &bad).unwrap();
-            if let Ok(pf) = PackFile::open(&p) {
-                // Whatever survived validation must be internally consistent.
+            let err = PackFile::open_with(&p, OpenOptions::default()).unwrap_err();
+            assert!(err.to_string().contains("flip.pack"), "byte {i}: {err}");
+            if let Ok(pf) = PackFile::open_with(&p, skip) {
+                // Whatever survived validation must be internally consistent and in range.
                 check_references(pf.pack()).unwrap();
+                check_ranges(pf.pack()).unwrap();
+                assert!(pf.timings.hash.is_none());
             }
         }
+        std::fs::write(&p, &good).unwrap();
+        assert!(PackFile::open_with(&p, OpenOptions::default())
+            .unwrap()
+            .timings
+            .hash
+            .is_some());
+    }
+
+    /// Resident bytes of the mapping that starts at `addr`, from `/proc/self/smaps` (`None`
+    /// where it cannot be read).
+    fn mapping_rss(addr: usize) -> Option<u64> {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").ok()?;
+        let start = format!("{addr:x}-");
+        let mut lines = smaps.lines().skip_while(|l| !l.starts_with(&start)).skip(1);
+        let rss = lines.find(|l| l.starts_with("Rss:"))?;
+        let kb: u64 = rss.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    }
+
+    #[test]
+    fn hashing_releases_the_pages_it_read() {
+        // A pack of 32 MiB of positions: once it is open, at most one hashed piece (and the
+        // few pages validation touched) of its map is resident, not the whole file.
+        let mut pack = testing::triangle_pack();
+        let n = (32 << 20) / 12;
+        pack.meshes[0].positions = format::Blob::from_f32s(&vec![0.25; n * 3]);
+        pack.meshes[0].normals = format::Blob::from_f32s(&vec![0.0; n * 3]);
+        pack.meshes[0].vertex_count = n as u32;
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "big.pack", &format::to_bytes(&pack).unwrap());
+        drop(pack);
+        let pf = PackFile::open(&p).unwrap();
+        assert!(pf.timings.hash.is_some());
+        let Some(rss) = mapping_rss(pf.bytes().as_ptr() as usize) else {
+            eprintln!("no /proc/self/smaps: skipped");
+            return;
+        };
+        assert!(
+            rss <= (UPLOAD_CHUNK + (1 << 20)) as u64,
+            "{rss} bytes of the {}-byte map resident after hashing",
+            pf.len()
+        );
     }
 
     #[test]
