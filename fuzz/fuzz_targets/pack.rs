@@ -1,4 +1,5 @@
-//! Bytes → a 16-byte aligned buffer → `shadelab_format::access` → `shadelab_format::check_references`.
+//! Bytes → a 16-byte aligned buffer → `shadelab_format::access` → `shadelab_format::check_references`
+//! → `shadelab_format::check_ranges`.
 //! Must never panic. When the archive validates, the reference checks run, and every mesh and
 //! texture blob and every index is walked, as a player that trusted `access` alone would:
 //! reading them must not panic either. When the checks pass, every submesh range must lie
@@ -6,7 +7,9 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use shadelab_format::{access, check_references, ArchivedIndexFormat, Header, HEADER_LEN};
+use shadelab_format::{
+    access, check_ranges, check_references, ArchivedIndexFormat, Header, HEADER_LEN,
+};
 
 fuzz_target!(|data: &[u8]| {
     let mut buf = vec![0u8; data.len() + 16];
@@ -19,6 +22,10 @@ fuzz_target!(|data: &[u8]| {
     };
     assert!(bytes.len() >= HEADER_LEN);
     let checked = check_references(pack).is_ok();
+    if checked {
+        // The range checks run on what the player opens: they must not panic either.
+        let _ = check_ranges(pack);
+    }
     let mut out_of_range = 0u64;
     for m in pack.meshes.iter() {
         let v = u64::from(m.vertex_count.to_native());
