@@ -233,7 +233,7 @@ fn check_nodes(pack: &ArchivedPack, axis: &[f32; 16], limit: f32) -> Result<(), 
         };
         let origin = w * DVec4::W;
         for (k, v) in origin.truncate().to_array().into_iter().enumerate() {
-            if !(v.abs() <= POSITION_LIMIT as f64) {
+            if v.is_nan() || v.abs() > POSITION_LIMIT as f64 {
                 return Err(format!(
                     "{who}: world position[{k}] is {} m, beyond ±{} m",
                     num(v as f32),

@@ -353,3 +353,53 @@ fn no_verify_hash_opens_a_pack_edited_after_cooking_and_the_default_refuses_it()
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.is_file());
 }
+
+#[test]
+fn load_table_shows_the_hash_step_and_passes_no_verify_hash_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let (good, edited) = edited_pack(dir.path());
+    let load = |pack: &Path, extra: &[&str]| {
+        Command::new(PLAYER)
+            .arg("load")
+            .arg(pack)
+            .args(["--size", "32x18", "--out"])
+            .arg(dir.path().join("bench"))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let hash_row = |stdout: &str| {
+        stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with("hash "))
+            .map(str::to_string)
+    };
+    let o = load(&good, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let row = hash_row(&stdout).unwrap_or_else(|| panic!("no hash row in:\n{stdout}"));
+    assert!(row.ends_with(" ms"), "{row}");
+    let csv = std::fs::read_to_string(dir.path().join("bench/load.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains(",hash_ms,"), "{csv}");
+    // The edited pack: refused in the child by default, loaded with the flag passed on.
+    let o = load(&edited, &[]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "the edited pack loaded");
+    assert!(
+        stderr.contains("edited.pack") && stderr.contains("content hash"),
+        "{stderr}"
+    );
+    let o = load(&edited, &["--no-verify-hash"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let row = hash_row(&stdout).unwrap_or_else(|| panic!("no hash row in:\n{stdout}"));
+    assert!(row.ends_with("skipped"), "{row}");
+}
