@@ -14,7 +14,8 @@
 //! (assets/ here, else the build's, `cook::default_scenes`). Each also takes the precision
 //! settings: [--inferred-scale S] [--gbuffer-normals ENC] [--light-buffers FORMAT] (a warning
 //! when none of the chosen techniques uses one), and what renders: [--backend vulkan|gl]
-//! [--adapter NAME]. The README's option tables agree with `--help` (tests/readme_options.rs).
+//! [--adapter NAME]; and [--no-verify-hash] opens packs without checking their content hash.
+//! The README's option tables agree with `--help` (tests/readme_options.rs).
 //! ```
 
 use std::path::PathBuf;
@@ -63,6 +64,10 @@ struct Cli {
     /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
     #[arg(short, long)]
     verbose: bool,
+    /// Open packs without checking their content hash (measures the zero-copy path alone;
+    /// the range checks still run). Every command takes it.
+    #[arg(long, global = true)]
+    no_verify_hash: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -377,6 +382,7 @@ fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
 }
 
 fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
+    shadelab_runtime::pack::set_verify_hash_default(!cli.no_verify_hash);
     match cli.command {
         Some(Cmd::Bench(args)) => {
             warn_inapplicable(given, &args.renderers);
