@@ -66,6 +66,22 @@ pub const EMBEDDED: &[(&str, &str)] = &[
         "inferred_material.wgsl",
         include_str!("../../shaders/inferred_material.wgsl"),
     ),
+    (
+        "light_grid.inc.wgsl",
+        include_str!("../../shaders/light_grid.inc.wgsl"),
+    ),
+    (
+        "tiled_deferred.wgsl",
+        include_str!("../../shaders/tiled_deferred.wgsl"),
+    ),
+    (
+        "cluster_assign.wgsl",
+        include_str!("../../shaders/cluster_assign.wgsl"),
+    ),
+    (
+        "clustered_forward.wgsl",
+        include_str!("../../shaders/clustered_forward.wgsl"),
+    ),
 ];
 
 /// Sign applied to the green channel of tangent-space normal maps.

@@ -28,7 +28,7 @@ use super::run::{BenchError, BenchOptions, BenchScene, Measured, SceneRun};
 use crate::cook;
 use crate::gpu::GpuContext;
 use crate::image::{self, Image};
-use crate::renderer::settings::{LightFormat, NormalEncoding};
+use crate::renderer::settings::{GridSettings, LightFormat, NormalEncoding};
 use crate::renderer::{GBufferSettings, Technique};
 use crate::shaders::ShaderLibrary;
 
@@ -64,11 +64,32 @@ pub fn variants(technique: Technique) -> Vec<Variant> {
         })
     };
     let (normals, lights, scale) = match technique {
-        Technique::Forward => (false, false, false),
-        Technique::DeferredShading => (true, false, false),
+        Technique::Forward | Technique::ClusteredForward => (false, false, false),
+        Technique::DeferredShading | Technique::TiledDeferred => (true, false, false),
         Technique::DeferredLighting => (true, true, false),
         Technique::InferredLighting => (true, true, true),
     };
+    if technique == Technique::ClusteredForward {
+        let g = base.grid;
+        let grid = |grid| GBufferSettings { grid, ..base };
+        push(
+            "depth-prepass=on".into(),
+            grid(GridSettings {
+                depth_prepass: true,
+                ..g
+            }),
+        );
+        for slices in [8, 32] {
+            push(
+                format!("cluster-slices={slices}"),
+                grid(GridSettings { slices, ..g }),
+            );
+        }
+        push(
+            "cluster-tile=32".into(),
+            grid(GridSettings { tile_size: 32, ..g }),
+        );
+    }
     if normals {
         for n in NormalEncoding::ALL
             .into_iter()

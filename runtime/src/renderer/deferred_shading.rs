@@ -134,6 +134,37 @@ fn gbuffer_defines(normals: NormalEncoding) -> Vec<&'static str> {
     vec!["GBUFFER_FULL", normals.define()]
 }
 
+/// The G-buffer pass (`gbuffer.wgsl` with `GBUFFER_FULL`): HDR (e + c_amb·m_d), albedo,
+/// specular and normal targets and depth. Tiled deferred shading draws the same one.
+pub fn gbuffer_pass(
+    ctx: &GpuContext,
+    scene: &GpuScene,
+    label: &str,
+    normals: NormalEncoding,
+) -> SurfacePass {
+    SurfacePass::new(
+        ctx,
+        scene,
+        label,
+        "gbuffer.wgsl",
+        gbuffer_defines(normals),
+        MATERIAL_BITS,
+        None,
+        vec![
+            passes::target(targets::HDR_FORMAT),
+            passes::target(ALBEDO_FORMAT),
+            passes::target(SPECULAR_FORMAT),
+            passes::target(normals.format()),
+        ],
+        passes::depth_state(true, targets::DEPTH_COMPARE),
+    )
+}
+
+/// Every program of [`gbuffer_pass`] for a normal encoding.
+pub fn gbuffer_keys(normals: NormalEncoding) -> Vec<ShaderKey> {
+    passes::keys_over("gbuffer.wgsl", MATERIAL_BITS, &gbuffer_defines(normals))
+}
+
 impl DeferredShading {
     pub fn new(
         ctx: &GpuContext,
@@ -144,22 +175,7 @@ impl DeferredShading {
     ) -> DeferredShading {
         let (settings, fallbacks) = settings.resolved(&ctx.caps);
         let normals = settings.normal_encoding;
-        let gbuffer = SurfacePass::new(
-            ctx,
-            scene,
-            "deferred shading gbuffer",
-            "gbuffer.wgsl",
-            gbuffer_defines(normals),
-            MATERIAL_BITS,
-            None,
-            vec![
-                passes::target(targets::HDR_FORMAT),
-                passes::target(ALBEDO_FORMAT),
-                passes::target(SPECULAR_FORMAT),
-                passes::target(normals.format()),
-            ],
-            passes::depth_state(true, targets::DEPTH_COMPARE),
-        );
+        let gbuffer = gbuffer_pass(ctx, scene, "deferred shading gbuffer", normals);
         let light_layout = ctx
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -199,11 +215,7 @@ impl DeferredShading {
     pub fn shader_keys() -> Vec<ShaderKey> {
         let mut keys = Vec::new();
         for n in NormalEncoding::ALL {
-            keys.extend(passes::keys_over(
-                "gbuffer.wgsl",
-                MATERIAL_BITS,
-                &gbuffer_defines(n),
-            ));
+            keys.extend(gbuffer_keys(n));
             keys.push(light_volumes::shader_key(true, n));
         }
         keys

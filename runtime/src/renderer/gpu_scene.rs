@@ -218,6 +218,10 @@ pub struct FrameData {
     pub lights: Vec<GpuLight>,
     /// Light-kind bits of the scene (every draw's variant includes them).
     pub light_variant: SurfaceVariant,
+    /// The nearest and farthest view distance of the visible instances' boxes (corners along
+    /// the view direction; `[0, 0]` when nothing is visible): clustered shading's depth slices
+    /// end there.
+    pub depth_range: [f32; 2],
 }
 
 impl FrameData {
@@ -619,6 +623,35 @@ fn cull_lights<'a>(
     (lights, light_world)
 }
 
+/// `range` widened by the view distances of `bounds`' corners (clamped at 0).
+fn widen_depth_range(range: [f32; 2], bounds: &crate::cull::Bounds, view: &View) -> [f32; 2] {
+    let f = view.forward();
+    let (mut lo, mut hi) = (range[0] as f64, range[1] as f64);
+    for i in 0..8 {
+        let c = glam::DVec3::new(
+            if i & 1 == 0 {
+                bounds.min.x
+            } else {
+                bounds.max.x
+            },
+            if i & 2 == 0 {
+                bounds.min.y
+            } else {
+                bounds.max.y
+            },
+            if i & 4 == 0 {
+                bounds.min.z
+            } else {
+                bounds.max.z
+            },
+        );
+        let d = (c - view.eye).dot(f).max(0.0);
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    [lo as f32, hi as f32]
+}
+
 /// Step 4: opaque draws first, grouped by pipeline and material; transparent ones after, back
 /// to front. Returns the number of opaque draws.
 fn sort_items(items: &mut [DrawItem]) -> usize {
@@ -836,6 +869,7 @@ impl GpuScene {
         };
         let (lights, light_world) = cull_lights(scene, view, &frustum, &mut counters);
         let mut list = DrawList::default();
+        let mut depth_range = [f32::INFINITY, 0.0f32];
         for inst in &scene.instances {
             // Step 1: instances outside the frustum (or without a mesh) are skipped.
             if !frustum.intersects_box(&inst.bounds) {
@@ -849,6 +883,7 @@ impl GpuScene {
             };
             counters.instances_visible += 1;
             counters.vertices += mesh.vertex_count as u64;
+            depth_range = widen_depth_range(depth_range, &inst.bounds, view);
             let lights = list.light_list(inst, &light_world);
             self.push_draws(
                 &mut list,
@@ -886,7 +921,18 @@ impl GpuScene {
             counters,
             lights,
             light_variant: self.light_variant,
+            depth_range: if depth_range[0] <= depth_range[1] {
+                depth_range
+            } else {
+                [0.0, 0.0]
+            },
         }
+    }
+
+    /// The frame's light buffer (group 0, binding 2), for passes that bind it themselves (the
+    /// light grid's compute passes).
+    pub fn lights_buffer(&self) -> &wgpu::Buffer {
+        &self.lights.buffer
     }
 
     /// Step 3: one draw per submesh of a visible instance, its model matrix made eye-relative

@@ -24,17 +24,20 @@
 //! [`Technique::info`] returns that row, and its WGSL files in the one table of embedded
 //! shaders, [`crate::shaders::EMBEDDED`].
 
+pub mod clustered_forward;
 pub mod deferred_lighting;
 pub mod deferred_shading;
 pub mod forward;
 pub mod gbuffer;
 pub mod gpu_scene;
 pub mod inferred_lighting;
+pub mod light_grid;
 pub mod light_prepass;
 pub mod light_volumes;
 pub mod passes;
 pub mod settings;
 pub mod targets;
+pub mod tiled_deferred;
 pub mod timing;
 
 use std::fmt;
@@ -53,6 +56,8 @@ pub enum Technique {
     DeferredShading,
     DeferredLighting,
     InferredLighting,
+    ClusteredForward,
+    TiledDeferred,
 }
 
 /// What a technique differs in: its name, how it is built and the shaders it needs. Each
@@ -72,11 +77,13 @@ pub struct TechniqueInfo {
 
 impl Technique {
     /// Every technique, in the order of the comparison.
-    pub const ALL: [Technique; 4] = [
+    pub const ALL: [Technique; 6] = [
         Technique::Forward,
         Technique::DeferredShading,
         Technique::DeferredLighting,
         Technique::InferredLighting,
+        Technique::ClusteredForward,
+        Technique::TiledDeferred,
     ];
 
     /// The technique's row of the table.
@@ -86,6 +93,8 @@ impl Technique {
             Technique::DeferredShading => &deferred_shading::INFO,
             Technique::DeferredLighting => &deferred_lighting::INFO,
             Technique::InferredLighting => &inferred_lighting::INFO,
+            Technique::ClusteredForward => &clustered_forward::INFO,
+            Technique::TiledDeferred => &tiled_deferred::INFO,
         }
     }
 
@@ -220,6 +229,17 @@ pub trait Renderer {
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         None
     }
+
+    /// The light grid's counters of the last frame that waited for its timings
+    /// ([`FrameInputs::wait_for_timings`]): tiled and clustered techniques only.
+    fn grid_counters(&self) -> Option<light_grid::GridCounters> {
+        None
+    }
+
+    /// The debug views ([`GBufferSettings::grid`]'s `debug_view`) this technique draws.
+    fn debug_views(&self) -> &'static [light_grid::DebugView] {
+        &[]
+    }
 }
 
 #[cfg(test)]
@@ -284,6 +304,8 @@ mod tests {
         // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
         // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
         // variants + 1 light pass) + 8 material variants each.
-        assert_eq!(validated, 256 + 2 + 51 + 17 + 17);
+        // Clustered forward: 256 variants + the assignment + the depth pre-pass; tiled
+        // deferred: 3 × (16 G-buffer variants + 1 light pass).
+        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 258 + 51);
     }
 }

@@ -97,6 +97,29 @@ pub fn bind_group(
     })
 }
 
+/// A bind group whose entries are `resources` at bindings `first`, `first` + 1…
+pub fn bind_group_at(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    first: u32,
+    resources: &[wgpu::BindingResource<'_>],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+        .iter()
+        .enumerate()
+        .map(|(i, r)| wgpu::BindGroupEntry {
+            binding: first + i as u32,
+            resource: r.clone(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
 /// A colour attachment that clears to `clear` (or loads when `None`) and stores.
 pub fn color_attachment(
     view: &wgpu::TextureView,
@@ -122,6 +145,18 @@ pub fn depth_clear(view: &wgpu::TextureView) -> Option<wgpu::RenderPassDepthSten
         view,
         depth_ops: Some(wgpu::Operations {
             load: wgpu::LoadOp::Clear(targets::DEPTH_CLEAR),
+            store: wgpu::StoreOp::Store,
+        }),
+        stencil_ops: None,
+    })
+}
+
+/// A depth attachment that keeps what an earlier pass wrote (after a depth pre-pass).
+pub fn depth_load(view: &wgpu::TextureView) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
+    Some(wgpu::RenderPassDepthStencilAttachment {
+        view,
+        depth_ops: Some(wgpu::Operations {
+            load: wgpu::LoadOp::Load,
             store: wgpu::StoreOp::Store,
         }),
         stencil_ops: None,
@@ -186,6 +221,8 @@ pub struct SurfacePass {
     /// Transparent variants (`ALPHA_BLEND`) alpha-blend and write no depth (forward shading's
     /// rule); otherwise every variant uses `targets` and `depth` as they are.
     variant_blend: bool,
+    /// No fragment stage (a depth pre-pass).
+    depth_only: bool,
     depth: wgpu::DepthStencilState,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     generation: u64,
@@ -227,6 +264,7 @@ impl SurfacePass {
             layout,
             targets,
             variant_blend: false,
+            depth_only: false,
             depth,
             pipelines: HashMap::new(),
             generation: 0,
@@ -254,6 +292,54 @@ impl SurfacePass {
             depth_state(depth_writes, targets::DEPTH_COMPARE),
         );
         p.variant_blend = true;
+        p
+    }
+
+    /// A pass like [`forward`](Self::forward) (every variant, transparent variants blended)
+    /// from another program `file` with `extra` as group 2: clustered forward's pass.
+    pub fn forward_like(
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        label: &str,
+        file: &'static str,
+        extra: &wgpu::BindGroupLayout,
+        depth: wgpu::DepthStencilState,
+    ) -> SurfacePass {
+        let mut p = SurfacePass::new(
+            ctx,
+            scene,
+            label,
+            file,
+            Vec::new(),
+            u32::MAX,
+            Some(extra),
+            vec![target(targets::HDR_FORMAT)],
+            depth,
+        );
+        p.variant_blend = true;
+        p
+    }
+
+    /// A depth-only pass (no fragment stage) over the opaque draws with `file`'s `vs_main`
+    /// at variant 0 (positions and normals only): a depth pre-pass.
+    pub fn depth_only(
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        label: &str,
+        file: &'static str,
+    ) -> SurfacePass {
+        let mut p = SurfacePass::new(
+            ctx,
+            scene,
+            label,
+            file,
+            Vec::new(),
+            0,
+            None,
+            Vec::new(),
+            depth_state(true, targets::DEPTH_COMPARE),
+        );
+        p.depth_only = true;
         p
     }
 
@@ -327,7 +413,7 @@ impl SurfacePass {
                         primitive: key.primitive(),
                         depth_stencil: Some(depth),
                         multisample: wgpu::MultisampleState::default(),
-                        fragment: Some(wgpu::FragmentState {
+                        fragment: (!self.depth_only).then_some(wgpu::FragmentState {
                             module,
                             entry_point: Some("fs_main"),
                             compilation_options: Default::default(),
@@ -420,6 +506,23 @@ pub fn profiled_pass(
     profiler.begin_stats(&mut pass, slot);
     record(&mut pass);
     profiler.end_stats(&mut pass, slot);
+}
+
+/// One compute pass, timed as `name` by `profiler` (compute passes have no pipeline
+/// statistics here: their `stats` read 0).
+pub fn profiled_compute_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    profiler: &mut GpuProfiler,
+    name: &'static str,
+    label: &str,
+    record: impl FnOnce(&mut wgpu::ComputePass<'_>),
+) {
+    let slot = profiler.pass(name);
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some(label),
+        timestamp_writes: profiler.compute_timestamp_writes(slot),
+    });
+    record(&mut pass);
 }
 
 /// The last pass of every deferred technique: transparent draws, back to front, with forward

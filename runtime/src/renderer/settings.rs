@@ -8,6 +8,13 @@
 //! | [`NormalEncoding`] | `Octahedral16`, `Rgba8`, `Rgba16Float` | `Octahedral16` | the G-buffer normal: 4, 4 or 8 bytes per pixel |
 //! | [`LightFormat`] | `Rgba16Float`, `Rgba32Float`, `Rg11b10Float` | `Rgba16Float` | each light buffer of deferred and inferred lighting: 8, 16 or 4 bytes per pixel |
 //! | `inferred_scale` | 0.1 ..= 1.0 per axis | 0.7 | inferred lighting's G-buffer and light-buffer resolution |
+//! | [`GridSettings`] `tile_size` | 4 ..= 256 pixels | 16 | clustered forward's screen tiles |
+//! | [`GridSettings`] `slices` | 1 ..= 64 | 16 | clustered forward's exponential depth slices |
+//! | [`GridSettings`] `cluster_budget` | 2 ..= 1024, even | 128 | lights one cluster holds (more are counted as overflow) |
+//! | [`GridSettings`] `depth_prepass` | on, off | off | clustered forward draws opaque depth first |
+//! | [`GridSettings`] `debug_view` | `none`, `light-heatmap` | `none` | tiled and clustered techniques: lights per tile or cluster instead of the picture |
+//!
+//! Clustered forward's defaults are justified in [its module doc](super::clustered_forward).
 //!
 //! - `Octahedral16` maps the unit normal to the octahedron's square and stores two 16-bit unorm
 //!   values packed into an `R32Uint` texel (`pack2x16unorm`): the bits of `Rg16Unorm`, which
@@ -29,6 +36,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::gpu::Capabilities;
+pub use crate::renderer::light_grid::DebugView;
 
 /// The command-line options of the settings, the same on every entry point (`player render`,
 /// the `player` window, `shadelab`): `#[command(flatten)]` them.
@@ -47,6 +55,24 @@ pub struct SettingsArgs {
     /// Light buffers of deferred and inferred lighting.
     #[arg(long, default_value = "rgba16f", ignore_case = true)]
     pub light_buffers: LightFormat,
+    /// Clustered forward's screen tile size in pixels (4–256).
+    #[arg(long, default_value_t = GridSettings::DEFAULT.tile_size,
+          value_parser = clap::value_parser!(u32).range(4..=256))]
+    pub cluster_tile: u32,
+    /// Clustered forward's exponential depth slices (1–64).
+    #[arg(long, default_value_t = GridSettings::DEFAULT.slices,
+          value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub cluster_slices: u32,
+    /// Lights one cluster holds (2–1024, rounded up to even); more are counted as overflow.
+    #[arg(long, default_value_t = GridSettings::DEFAULT.cluster_budget,
+          value_parser = clap::value_parser!(u32).range(2..=1024))]
+    pub cluster_budget: u32,
+    /// Clustered forward: draw the opaque depth first, then shade only the visible fragments.
+    #[arg(long)]
+    pub depth_prepass: bool,
+    /// Tiled deferred and clustered forward: show lights per tile or cluster as a heat map.
+    #[arg(long, default_value = "none", ignore_case = true)]
+    pub debug_view: DebugView,
 }
 
 /// `--inferred-scale`: a finite number within
@@ -71,7 +97,56 @@ impl SettingsArgs {
             normal_encoding: self.gbuffer_normals,
             light_format: self.light_buffers,
             inferred_scale: self.inferred_scale,
+            grid: GridSettings {
+                tile_size: self.cluster_tile,
+                slices: self.cluster_slices,
+                cluster_budget: self.cluster_budget,
+                depth_prepass: self.depth_prepass,
+                debug_view: self.debug_view,
+            },
         }
+    }
+}
+
+/// The light grid's settings (tiled deferred and clustered forward; the others ignore them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GridSettings {
+    /// Clustered forward's screen tile, pixels (tiled deferred's tiles are its 16 × 16
+    /// workgroups).
+    pub tile_size: u32,
+    /// Clustered forward's depth slices.
+    pub slices: u32,
+    /// Lights one cluster holds.
+    pub cluster_budget: u32,
+    /// Clustered forward draws the opaque depth first.
+    pub depth_prepass: bool,
+    /// What the tiled and clustered techniques show.
+    pub debug_view: DebugView,
+}
+
+impl GridSettings {
+    pub const DEFAULT: GridSettings = GridSettings {
+        tile_size: 16,
+        slices: 16,
+        cluster_budget: 128,
+        depth_prepass: false,
+        debug_view: DebugView::None,
+    };
+
+    /// The settings clamped to their ranges (the budget even).
+    pub fn clamped(&self) -> GridSettings {
+        GridSettings {
+            tile_size: self.tile_size.clamp(4, 256),
+            slices: self.slices.clamp(1, 64),
+            cluster_budget: self.cluster_budget.clamp(2, 1024).next_multiple_of(2),
+            ..*self
+        }
+    }
+}
+
+impl Default for GridSettings {
+    fn default() -> Self {
+        GridSettings::DEFAULT
     }
 }
 
@@ -253,6 +328,8 @@ pub struct GBufferSettings {
     /// Inferred lighting's resolution per axis, as a fraction of the output; clamped to
     /// [`MIN_INFERRED_SCALE`](Self::MIN_INFERRED_SCALE)..=1 (anything not finite: the default).
     pub inferred_scale: f32,
+    /// The light grid of tiled deferred and clustered forward.
+    pub grid: GridSettings,
 }
 
 impl Default for GBufferSettings {
@@ -261,6 +338,7 @@ impl Default for GBufferSettings {
             normal_encoding: NormalEncoding::default(),
             light_format: LightFormat::default(),
             inferred_scale: Self::DEFAULT_INFERRED_SCALE,
+            grid: GridSettings::DEFAULT,
         }
     }
 }
@@ -303,6 +381,7 @@ impl GBufferSettings {
             }
         }
         out.inferred_scale = self.inferred_scale();
+        out.grid = self.grid.clamped();
         (out, warnings)
     }
 

@@ -40,6 +40,25 @@ impl RenderTarget {
         height: u32,
         format: wgpu::TextureFormat,
     ) -> RenderTarget {
+        Self::with_usage(
+            device,
+            label,
+            width,
+            height,
+            format,
+            wgpu::TextureUsages::empty(),
+        )
+    }
+
+    /// [`new`](Self::new) with `extra` usages (a compute pass's storage texture).
+    pub fn with_usage(
+        device: &wgpu::Device,
+        label: &str,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        extra: wgpu::TextureUsages,
+    ) -> RenderTarget {
         let (width, height) = (width.max(1), height.max(1));
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -54,7 +73,8 @@ impl RenderTarget {
             format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
+                | wgpu::TextureUsages::COPY_SRC
+                | extra,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());

@@ -170,6 +170,19 @@ impl GpuProfiler {
         })
     }
 
+    /// The timestamp writes for a compute pass descriptor.
+    pub fn compute_timestamp_writes(
+        &self,
+        pass: Option<PassSlot>,
+    ) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        let (PassSlot(i), slot) = (pass?, self.slots.get(self.current?)?);
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set: &slot.timestamps,
+            beginning_of_pass_write_index: Some(2 * i),
+            end_of_pass_write_index: Some(2 * i + 1),
+        })
+    }
+
     /// Starts the pipeline statistics query of `pass` (when supported).
     pub fn begin_stats(&self, render_pass: &mut wgpu::RenderPass<'_>, pass: Option<PassSlot>) {
         if let (Some(PassSlot(i)), Some(slot)) =

@@ -1,0 +1,466 @@
+//! Clustered forward shading (Olsson, Billeter and Assarsson 2012): forward shading whose
+//! fragments read the lights of their cluster — a screen tile × an exponential depth slice —
+//! from lists a compute pass builds on the GPU each frame, instead of per-object lists.
+//!
+//! # Passes
+//!
+//! 1. **depth prepass** (only with [`GridSettings::depth_prepass`]) — the opaque draws, depth
+//!    only, so that the forward pass shades each visible pixel once.
+//! 2. **cluster assign** — one compute workgroup per screen tile
+//!    (`shaders/cluster_assign.wgsl`): the frame's local lights are culled against the tile's
+//!    side planes and the slices' depth range into a bit mask in workgroup memory, then one
+//!    thread per slice tests the tile's lights against its cluster's view-space box (point
+//!    lights as spheres, spot lights as their cone clipped to the radius;
+//!    [`super::light_grid`]) and writes the cluster's count and list (16-bit indices, in the
+//!    frame's light order) to storage buffers.
+//! 3. **clustered forward** — forward shading's geometry pass (opaque, then transparent back
+//!    to front) with `shaders/clustered_forward.wgsl`: each fragment finds its cluster from
+//!    its pixel and view distance and sums the global list (directional lights and lights
+//!    without a finite radius) and its cluster's list with `light_terms` of the shared
+//!    lighting include. Transparent surfaces read the same clusters, so they get every light
+//!    that reaches them.
+//! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
+//!
+//! # The grid and its defaults
+//!
+//! - Tiles of [`GridSettings::tile_size`] pixels, 16 by default: the size tiled deferred
+//!   shading uses too, small enough that a tile of 1 024 small lights holds a few of them
+//!   (the lists stay short at every pixel), large enough that the grid's memory stays small
+//!   (1080p: 120 × 68 tiles).
+//! - [`GridSettings::slices`] exponential depth slices, 16 by default, from the near plane to
+//!   the farthest visible box ([`FrameData::depth_range`]): slice k starts at
+//!   `near · (far / near)^(k / slices)`, so every cluster is about as deep as it is wide
+//!   relative to its distance (for near 0.1 m and far 100 m, each slice is 1.54 times as deep
+//!   as the one before); 16 keep the grid's memory at a quarter of Olsson's 64 with lists
+//!   only slightly longer.
+//! - A budget of [`GridSettings::cluster_budget`] lights per cluster, 128 by default (two
+//!   16-bit indices per word: 256 bytes a cluster; 1080p at the defaults: 130 560 clusters,
+//!   33 MiB). A cluster reached by more lights keeps the first `budget` of them in the frame's
+//!   order and the rest are counted as overflow in the frame's [`GridCounters`]: any
+//!   overflow changes the picture, so the image tests fail on it. When the lists would not
+//!   fit the adapter's largest storage binding, the tiles grow (a fallback the renderer
+//!   reports).
+//! - At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame reach
+//!   the clusters (the tile masks); the rest are counted as overflow.
+//!
+//! # Render targets
+//!
+//! | target | format | bytes per pixel |
+//! |---|---|---|
+//! | colour | `Rgba16Float` (linear HDR) | 8 |
+//! | depth | `Depth32Float`, reversed Z | 4 |
+//!
+//! 12 bytes per pixel, as forward shading, plus the cluster buffers (clusters × (4 + budget ×
+//! 2) bytes).
+//!
+//! # Costs and limits
+//!
+//! The geometry is drawn once (twice with the depth pre-pass); each fragment pays for the
+//! lights of its cluster, overdraw included unless the pre-pass is on. The assignment costs
+//! (tiles × local lights) plane tests plus (clusters × the tile's lights) box tests on the
+//! GPU, and nothing per object on the CPU. The counters of every fragment are atomics on one
+//! word, which serialises a little on some GPUs. Matches forward shading up to the order of
+//! the sum. Measured (lavapipe, 320 × 180, `tests/render_techniques.rs`): held to the exact
+//! techniques' bounds against the float64 reference, and on 1 024 small lights within 1 step
+//! of forward shading at every pixel.
+
+use crate::gpu::GpuContext;
+use crate::renderer::gpu_scene::{FrameData, GpuScene};
+use crate::renderer::light_grid::{
+    self, ComputeProgram, DebugView, GridCounters, GridFrame, GrowBuffer,
+};
+use crate::renderer::passes::{self, profiled_pass, SurfacePass};
+use crate::renderer::settings::{GBufferSettings, GridSettings};
+use crate::renderer::targets::{self, HdrTargets, ResolvePass};
+use crate::renderer::timing::GpuProfiler;
+use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo};
+use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
+
+/// The row of [`Technique::info`].
+pub const INFO: TechniqueInfo = TechniqueInfo {
+    name: "clustered-forward",
+    exact: true,
+    build: |ctx, scene, width, height, settings| {
+        Box::new(ClusteredForward::new(ctx, scene, width, height, settings))
+    },
+    shader_keys: ClusteredForward::shader_keys,
+};
+
+const LABEL: &str = "clustered forward";
+const FILE: &str = "clustered_forward.wgsl";
+
+/// The assignment pass's program.
+pub fn assign_key() -> ShaderKey {
+    ShaderKey::new("cluster_assign.wgsl", &[])
+}
+
+/// The cluster grid of an output size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ClusterGrid {
+    pub tile_size: u32,
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    pub slices: u32,
+    pub budget: u32,
+}
+
+impl ClusterGrid {
+    /// The grid of `settings` (clamped) for `width` × `height`, its tiles grown until the
+    /// lists fit `max_binding` bytes. The second value says why the tile grew.
+    pub fn new(
+        settings: &GridSettings,
+        width: u32,
+        height: u32,
+        max_binding: u64,
+    ) -> (ClusterGrid, Option<String>) {
+        let s = settings.clamped();
+        let mut grid = ClusterGrid::with_tile(s.tile_size, s, width, height);
+        let asked = grid.tile_size;
+        while grid.list_bytes() > max_binding && grid.tile_size < 4096 {
+            grid = ClusterGrid::with_tile(grid.tile_size * 2, s, width, height);
+        }
+        let why = (grid.tile_size != asked).then(|| {
+            format!(
+                "{LABEL}: {}-pixel tiles at {width}x{height} need {} of cluster lists, more \
+                 than the adapter's largest storage binding: using {}-pixel tiles",
+                asked,
+                shadelab_format::size(ClusterGrid::with_tile(asked, s, width, height).list_bytes()),
+                grid.tile_size
+            )
+        });
+        (grid, why)
+    }
+
+    fn with_tile(tile: u32, s: GridSettings, width: u32, height: u32) -> ClusterGrid {
+        ClusterGrid {
+            tile_size: tile,
+            tiles_x: width.max(1).div_ceil(tile),
+            tiles_y: height.max(1).div_ceil(tile),
+            slices: s.slices,
+            budget: s.cluster_budget,
+        }
+    }
+
+    pub fn clusters(&self) -> u32 {
+        self.tiles_x * self.tiles_y * self.slices
+    }
+
+    /// Bytes of the per-cluster lists (two 16-bit indices per word).
+    pub fn list_bytes(&self) -> u64 {
+        self.clusters() as u64 * self.budget as u64 * 2
+    }
+
+    /// `tiles` of the grid uniform.
+    pub fn uniform_tiles(&self) -> [u32; 4] {
+        [self.tile_size, self.tiles_x, self.tiles_y, self.slices]
+    }
+}
+
+pub struct ClusteredForward {
+    settings: GBufferSettings,
+    fallbacks: Vec<String>,
+    grid_size: ClusterGrid,
+    targets: HdrTargets,
+    prepass: SurfacePass,
+    pass: SurfacePass,
+    assign_layout: wgpu::BindGroupLayout,
+    shade_layout: wgpu::BindGroupLayout,
+    program: ComputeProgram,
+    counts: GrowBuffer,
+    lists: GrowBuffer,
+    grid: GridFrame,
+    resolve: ResolvePass,
+    profiler: GpuProfiler,
+}
+
+impl ClusteredForward {
+    pub fn new(
+        ctx: &GpuContext,
+        scene: &GpuScene,
+        width: u32,
+        height: u32,
+        settings: &GBufferSettings,
+    ) -> ClusteredForward {
+        let (settings, fallbacks) = settings.resolved(&ctx.caps);
+        let mut fallbacks: Vec<String> =
+            fallbacks.iter().map(|w| format!("{LABEL}: {w}")).collect();
+        let (grid_size, why) = ClusterGrid::new(
+            &settings.grid,
+            width,
+            height,
+            ctx.caps.limits.max_storage_buffer_binding_size,
+        );
+        fallbacks.extend(why);
+        use light_grid::entry;
+        let c = wgpu::ShaderStages::COMPUTE;
+        let assign_layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("clustered forward assign bind group layout"),
+                entries: &[
+                    entry::uniform(1, c),
+                    entry::storage(2, c, true),
+                    entry::storage(3, c, false),
+                    entry::storage(4, c, false),
+                    entry::storage(5, c, false),
+                ],
+            });
+        let f = wgpu::ShaderStages::FRAGMENT;
+        let shade_layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("clustered forward bind group layout"),
+                entries: &[
+                    entry::uniform(1, f),
+                    entry::storage(2, f, true),
+                    entry::storage(3, f, true),
+                    entry::storage(4, f, true),
+                    entry::storage(5, f, false),
+                ],
+            });
+        let storage = wgpu::BufferUsages::STORAGE;
+        ClusteredForward {
+            settings,
+            fallbacks,
+            grid_size,
+            targets: HdrTargets::new(&ctx.device, "clustered forward", width, height),
+            prepass: SurfacePass::depth_only(
+                ctx,
+                scene,
+                "clustered forward depth prepass",
+                "forward.wgsl",
+            ),
+            pass: SurfacePass::forward_like(
+                ctx,
+                scene,
+                LABEL,
+                FILE,
+                &shade_layout,
+                passes::depth_state(true, targets::DEPTH_COMPARE),
+            ),
+            program: ComputeProgram::new(ctx, "clustered forward assign", &assign_layout),
+            assign_layout,
+            shade_layout,
+            counts: GrowBuffer::new(&ctx.device, "clustered forward cluster counts", storage),
+            lists: GrowBuffer::new(&ctx.device, "clustered forward cluster lists", storage),
+            grid: GridFrame::new(&ctx.device, LABEL),
+            resolve: ResolvePass::new(&ctx.device),
+            profiler: GpuProfiler::new(ctx, LABEL),
+        }
+    }
+
+    /// Every variant of `clustered_forward.wgsl`, the assignment and the depth pre-pass.
+    pub fn shader_keys() -> Vec<ShaderKey> {
+        let mut keys: Vec<ShaderKey> = SurfaceVariant::all()
+            .map(|v| ShaderKey::new(FILE, &v.defines()))
+            .collect();
+        keys.push(assign_key());
+        keys.push(SurfacePass::forward_key(SurfaceVariant(0)));
+        keys
+    }
+
+    /// The grid of the current size.
+    pub fn grid(&self) -> ClusterGrid {
+        self.grid_size
+    }
+
+    fn bind_groups(
+        &self,
+        ctx: &GpuContext,
+        scene: &GpuScene,
+    ) -> (wgpu::BindGroup, wgpu::BindGroup) {
+        let assign = passes::bind_group_at(
+            &ctx.device,
+            "clustered forward assign bind group",
+            &self.assign_layout,
+            1,
+            &[
+                self.grid.uniform.as_entire_binding(),
+                scene.lights_buffer().as_entire_binding(),
+                self.counts.buffer.as_entire_binding(),
+                self.lists.buffer.as_entire_binding(),
+                self.grid.counters.as_entire_binding(),
+            ],
+        );
+        let shade = passes::bind_group_at(
+            &ctx.device,
+            "clustered forward bind group",
+            &self.shade_layout,
+            1,
+            &[
+                self.grid.uniform.as_entire_binding(),
+                self.counts.buffer.as_entire_binding(),
+                self.lists.buffer.as_entire_binding(),
+                self.grid.global.buffer.as_entire_binding(),
+                self.grid.counters.as_entire_binding(),
+            ],
+        );
+        (assign, shade)
+    }
+
+    fn write_grid(&mut self, ctx: &GpuContext, frame: &FrameData) {
+        let g = self.grid_size;
+        self.counts.reserve(ctx, g.clusters() as u64 * 4);
+        self.lists.reserve(ctx, g.list_bytes());
+        self.grid.write(
+            ctx,
+            frame,
+            "cluster",
+            g.uniform_tiles(),
+            g.budget,
+            self.settings.grid.debug_view,
+        );
+    }
+}
+
+impl Renderer for ClusteredForward {
+    fn technique(&self) -> Technique {
+        Technique::ClusteredForward
+    }
+
+    fn resize(&mut self, ctx: &GpuContext, width: u32, height: u32) {
+        if (self.targets.color.width, self.targets.color.height) != (width.max(1), height.max(1)) {
+            self.targets = HdrTargets::new(&ctx.device, "clustered forward", width, height);
+            let (g, why) = ClusterGrid::new(
+                &self.settings.grid,
+                width,
+                height,
+                ctx.caps.limits.max_storage_buffer_binding_size,
+            );
+            self.grid_size = g;
+            self.fallbacks.retain(|f| !f.contains("storage binding"));
+            self.fallbacks.extend(why);
+        }
+    }
+
+    fn render(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut ShaderLibrary,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<Vec<PassTiming>, RenderError> {
+        let frame = inputs.frame;
+        let scene = inputs.scene;
+        self.resize(ctx, frame.width, frame.height);
+        let prepass = self.settings.grid.depth_prepass;
+        if prepass {
+            self.prepass.prepare(ctx, shaders, frame.opaque())?;
+        }
+        self.pass.prepare(ctx, shaders, &frame.items)?;
+        let pipeline = self
+            .program
+            .get(ctx, shaders, &assign_key(), "cs_assign")?
+            .clone();
+        self.write_grid(ctx, frame);
+        let (assign_group, shade_group) = self.bind_groups(ctx, scene);
+        let g = self.grid_size;
+        let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
+        self.grid.clear(&mut encoder);
+        let t = &self.targets;
+        if prepass {
+            profiled_pass(
+                &mut encoder,
+                &mut self.profiler,
+                "depth prepass",
+                "clustered forward depth prepass",
+                &[],
+                passes::depth_clear(&t.depth.view),
+                |pass| {
+                    pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                    self.prepass.draw(pass, scene, frame.opaque());
+                },
+            );
+        }
+        passes::profiled_compute_pass(
+            &mut encoder,
+            &mut self.profiler,
+            "cluster assign",
+            "clustered forward assign pass",
+            |pass| {
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(2, &assign_group, &[]);
+                pass.dispatch_workgroups(g.tiles_x, g.tiles_y, 1);
+            },
+        );
+        let depth = if prepass {
+            passes::depth_load(&t.depth.view)
+        } else {
+            passes::depth_clear(&t.depth.view)
+        };
+        profiled_pass(
+            &mut encoder,
+            &mut self.profiler,
+            "clustered forward",
+            "clustered forward pass",
+            &[passes::color_attachment(
+                &t.color.view,
+                Some(wgpu::Color::BLACK),
+            )],
+            depth,
+            |pass| {
+                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                pass.set_bind_group(2, &shade_group, &[]);
+                self.pass.draw(pass, scene, &frame.items);
+            },
+        );
+        self.grid.copy_out(&mut encoder);
+        let timings = self.resolve.finish_frame(
+            ctx,
+            shaders,
+            encoder,
+            &mut self.profiler,
+            &t.color.view,
+            inputs,
+        )?;
+        self.grid.read(ctx, inputs.wait_for_timings);
+        Ok(timings)
+    }
+
+    fn target_bytes(&self) -> u64 {
+        self.targets.bytes()
+    }
+
+    fn profiler(&self) -> &GpuProfiler {
+        &self.profiler
+    }
+
+    fn settings_used(&self) -> Option<&GBufferSettings> {
+        Some(&self.settings)
+    }
+
+    fn fallbacks(&self) -> &[String] {
+        &self.fallbacks
+    }
+
+    fn hdr_color(&self) -> Option<&wgpu::Texture> {
+        Some(&self.targets.color.texture)
+    }
+
+    fn grid_counters(&self) -> Option<GridCounters> {
+        self.grid.last()
+    }
+
+    fn debug_views(&self) -> &'static [DebugView] {
+        &[DebugView::LightHeatmap]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_covers_the_output_and_grows_its_tiles_to_fit_the_binding() {
+        let s = GridSettings::DEFAULT;
+        let (g, why) = ClusterGrid::new(&s, 320, 180, 128 << 20);
+        assert_eq!((g.tiles_x, g.tiles_y, g.slices), (20, 12, 16));
+        assert!(why.is_none());
+        assert_eq!(g.list_bytes(), 20 * 12 * 16 * 128 * 2);
+        let (g, why) = ClusterGrid::new(&s, 1920, 1080, 128 << 20);
+        assert_eq!(g.tile_size, 16);
+        assert!(why.is_none(), "{why:?}");
+        let (g, why) = ClusterGrid::new(&s, 7680, 4320, 128 << 20);
+        assert!(g.tile_size > 16 && g.list_bytes() <= 128 << 20, "{g:?}");
+        assert!(why.unwrap().contains("storage binding"));
+    }
+}

@@ -1,0 +1,559 @@
+//! What the tiled and clustered techniques share ([`super::tiled_deferred`],
+//! [`super::clustered_forward`]): the light grid's uniform ([`GpuLightGrid`], WGSL
+//! `shaders/light_grid.inc.wgsl`), the frame's global light list, the counters the GPU passes
+//! fill ([`GridCounters`]) and read back, and the layout helpers of their compute passes.
+//!
+//! # Conventions
+//!
+//! - A *local* light is a point or spot light with a finite radius (`radius > 0` in
+//!   [`GpuLight`]); only local lights are culled into tiles or clusters. Directional lights and
+//!   lights without a finite radius (`radius == 0`: window 1, they reach everything) go in one
+//!   **global list** that every pixel evaluates first.
+//! - Point lights are tested as spheres. Spot lights are tested as their cone clipped to their
+//!   radius (the intersection of the cone and the sphere, not the sphere: a 179° cone is
+//!   wider than its sphere), with two necessary conditions against a view-space box: the cone
+//!   is not outside one of the box's face planes, and it touches the box's bounding sphere.
+//!   Every test is conservative, with a relative slack of 10⁻³ of the radius, so a light is
+//!   never dropped from a pixel it reaches.
+//! - The order of every list is the order of the frame's lights, whatever the GPU's
+//!   scheduling: per tile a bit mask in workgroup memory (at most [`MAX_FRAME_LIGHTS`] lights
+//!   per frame; lights past it are counted as overflow), so a frame's image is deterministic.
+
+use glam::Mat4;
+
+use crate::gpu::GpuContext;
+use crate::renderer::gpu_scene::FrameData;
+use crate::scene::{GpuLight, LightKind};
+
+/// Lights a frame may have for the tile masks (`GRID_MAX_LIGHTS` in the WGSL include): one
+/// bit each in the workgroup memory of a tile (1 KiB).
+pub const MAX_FRAME_LIGHTS: u32 = 8192;
+
+/// The debug views of the light grid (`--debug-view`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, clap::ValueEnum)]
+pub enum DebugView {
+    /// The lit picture.
+    #[default]
+    None,
+    /// Lights per tile (tiled deferred) or per cluster (clustered forward) as a heat map:
+    /// black for none, blue → green → yellow → red up to [`HEATMAP_FULL`] lights, magenta
+    /// where a budget overflowed.
+    LightHeatmap,
+}
+
+impl DebugView {
+    /// The value the shaders compare (`DEBUG_*` in the WGSL include).
+    pub fn code(self) -> u32 {
+        match self {
+            DebugView::None => 0,
+            DebugView::LightHeatmap => 1,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DebugView::None => "none",
+            DebugView::LightHeatmap => "light-heatmap",
+        }
+    }
+}
+
+impl std::fmt::Display for DebugView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Lights at which the heat map reaches red.
+pub const HEATMAP_FULL: u32 = 32;
+
+/// `LightGrid` in `shaders/light_grid.inc.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuLightGrid {
+    /// Clip → eye-relative world.
+    pub inv_view_proj: [f32; 16],
+    /// Eye-relative world → view (the view's rotation).
+    pub view: [f32; 16],
+    /// Output width, height, 1/width, 1/height.
+    pub size: [f32; 4],
+    /// Tile size in pixels, tiles across, tiles down, depth slices.
+    pub tiles: [u32; 4],
+    /// Near distance of the first slice, far distance of the last, ln(far/near), unused.
+    pub slicing: [f32; 4],
+    /// The frame's light count, the per-cluster budget, the debug view, the global count.
+    pub params: [u32; 4],
+}
+const _: () = assert!(size_of::<GpuLightGrid>() == 192);
+
+/// `GridCounters` in `shaders/light_grid.inc.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuGridCounters {
+    pub assigned: u32,
+    pub max_assigned: u32,
+    pub overflow: u32,
+    pub evaluations: u32,
+    pub fragments: u32,
+    pub occupied: u32,
+    pub pad: [u32; 2],
+}
+const _: () = assert!(size_of::<GpuGridCounters>() == 32);
+
+/// One frame's light-grid counters, as read back from the GPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct GridCounters {
+    /// What a cell is: `"tile"` or `"cluster"`.
+    pub cell: &'static str,
+    /// Cells of the grid.
+    pub cells: u32,
+    /// Σ lights kept per cell (after the budget).
+    pub assigned: u32,
+    /// Most lights that reached one cell (before the budget).
+    pub max_assigned: u32,
+    /// Lights dropped because a cell's budget (or the frame's [`MAX_FRAME_LIGHTS`]) was full.
+    /// Any overflow changes the picture.
+    pub overflow: u32,
+    /// Cells with at least one light.
+    pub occupied: u32,
+    /// Σ lights evaluated per shaded fragment (global lights included).
+    pub evaluations: u32,
+    /// Fragments shaded.
+    pub fragments: u32,
+    /// Lights in the global list.
+    pub global: u32,
+    /// The per-cell budget.
+    pub budget: u32,
+}
+
+impl GridCounters {
+    /// Mean lights per cell.
+    pub fn mean_assigned(&self) -> f64 {
+        self.assigned as f64 / self.cells.max(1) as f64
+    }
+
+    /// Mean lights evaluated per shaded fragment.
+    pub fn evaluations_per_fragment(&self) -> f64 {
+        self.evaluations as f64 / self.fragments.max(1) as f64
+    }
+
+    /// One line for reports.
+    pub fn line(&self) -> String {
+        format!(
+            "{cells} {cell}s, lights per {cell} mean {:.2} max {} ({} occupied, budget {}), \
+             overflow {}, {} global, {:.2} light evaluations per fragment ({} fragments)",
+            self.mean_assigned(),
+            self.max_assigned,
+            self.occupied,
+            self.budget,
+            self.overflow,
+            self.global,
+            self.evaluations_per_fragment(),
+            self.fragments,
+            cells = self.cells,
+            cell = self.cell,
+        )
+    }
+}
+
+/// True when `l` goes in the global list: directional, or without a finite radius.
+pub fn is_global(l: &GpuLight) -> bool {
+    l.kind == LightKind::Directional as u32 || l.radius <= 0.0 || !l.radius.is_finite()
+}
+
+/// The frame's global list: indices of the lights every pixel evaluates.
+pub fn global_list(lights: &[GpuLight]) -> Vec<u32> {
+    lights
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| is_global(l))
+        .map(|(i, _)| i as u32)
+        .collect()
+}
+
+/// The view distances `(near, far)` the depth slices span: from the near plane to the farthest
+/// visible box (at least twice the near plane).
+pub fn slice_range(frame: &FrameData) -> (f32, f32) {
+    let near = if frame.view.near.is_finite() && frame.view.near > 0.0 {
+        frame.view.near
+    } else {
+        0.01
+    };
+    let far = frame.depth_range[1] * 1.01;
+    let far = if far.is_finite() { far } else { near * 2.0 };
+    let far = match frame.view.far {
+        Some(f) if f.is_finite() && f > near => far.min(f),
+        _ => far,
+    };
+    (near, far.max(near * 2.0))
+}
+
+/// The grid uniform of a frame with `tiles` (tile size, across, down, slices), the cluster
+/// `budget`, the debug view and the global light count.
+pub fn grid_uniform(
+    frame: &FrameData,
+    tiles: [u32; 4],
+    budget: u32,
+    debug: DebugView,
+    global: u32,
+) -> GpuLightGrid {
+    let inv = frame.view_proj.as_dmat4().inverse();
+    let inv = if inv.is_finite() {
+        inv.as_mat4()
+    } else {
+        Mat4::IDENTITY
+    };
+    let (w, h) = (frame.width.max(1) as f32, frame.height.max(1) as f32);
+    let (near, far) = slice_range(frame);
+    GpuLightGrid {
+        inv_view_proj: inv.to_cols_array(),
+        view: Mat4::from_mat3(frame.view.rotation.as_mat3()).to_cols_array(),
+        size: [w, h, 1.0 / w, 1.0 / h],
+        tiles,
+        slicing: [near, far, (far / near).ln(), 0.0],
+        params: [frame.lights.len() as u32, budget, debug.code(), global],
+    }
+}
+
+/// Layout entries of the grid's passes (group 2), visible to `visibility`.
+pub mod entry {
+    pub fn uniform(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+        buffer(binding, visibility, wgpu::BufferBindingType::Uniform)
+    }
+
+    pub fn storage(
+        binding: u32,
+        visibility: wgpu::ShaderStages,
+        read_only: bool,
+    ) -> wgpu::BindGroupLayoutEntry {
+        buffer(
+            binding,
+            visibility,
+            wgpu::BufferBindingType::Storage { read_only },
+        )
+    }
+
+    fn buffer(
+        binding: u32,
+        visibility: wgpu::ShaderStages,
+        ty: wgpu::BufferBindingType,
+    ) -> wgpu::BindGroupLayoutEntry {
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }
+    }
+
+    pub fn texture(
+        binding: u32,
+        sample_type: wgpu::TextureSampleType,
+    ) -> wgpu::BindGroupLayoutEntry {
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Texture {
+                sample_type,
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        }
+    }
+
+    pub fn storage_texture(
+        binding: u32,
+        format: wgpu::TextureFormat,
+    ) -> wgpu::BindGroupLayoutEntry {
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::StorageTexture {
+                access: wgpu::StorageTextureAccess::WriteOnly,
+                format,
+                view_dimension: wgpu::TextureViewDimension::D2,
+            },
+            count: None,
+        }
+    }
+}
+
+/// A storage buffer that grows by doubling (at least 256 bytes).
+pub struct GrowBuffer {
+    pub buffer: wgpu::Buffer,
+    label: String,
+    usage: wgpu::BufferUsages,
+}
+
+impl GrowBuffer {
+    pub fn new(device: &wgpu::Device, label: &str, usage: wgpu::BufferUsages) -> GrowBuffer {
+        GrowBuffer {
+            buffer: Self::create(device, label, usage, 256),
+            label: label.to_string(),
+            usage,
+        }
+    }
+
+    fn create(
+        device: &wgpu::Device,
+        label: &str,
+        usage: wgpu::BufferUsages,
+        size: u64,
+    ) -> wgpu::Buffer {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Makes room for `bytes` (contents lost when it grows). True when the buffer was replaced.
+    pub fn reserve(&mut self, ctx: &GpuContext, bytes: u64) -> bool {
+        let need = bytes.max(16).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        if need <= self.buffer.size() {
+            return false;
+        }
+        let size = need
+            .next_power_of_two()
+            .min(ctx.caps.limits.max_storage_buffer_binding_size)
+            .max(need);
+        self.buffer = Self::create(&ctx.device, &self.label, self.usage, size);
+        true
+    }
+
+    /// Writes `data` from offset 0, growing first when needed.
+    pub fn write(&mut self, ctx: &GpuContext, data: &[u32]) {
+        self.reserve(ctx, data.len() as u64 * 4);
+        if !data.is_empty() {
+            ctx.queue
+                .write_buffer(&self.buffer, 0, bytemuck::cast_slice(data));
+        }
+    }
+}
+
+/// The per-frame state of a light grid: its uniform, the global list and the counters with
+/// their read-back.
+pub struct GridFrame {
+    pub uniform: wgpu::Buffer,
+    pub global: GrowBuffer,
+    pub counters: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    /// The last frame's counters read back (headless frames wait for them).
+    last: Option<GridCounters>,
+    /// What the current frame's counters are of: (cell name, cells, global, budget).
+    pending: (&'static str, u32, u32, u32),
+}
+
+impl GridFrame {
+    pub fn new(device: &wgpu::Device, label: &str) -> GridFrame {
+        let counters_size = size_of::<GpuGridCounters>() as u64;
+        GridFrame {
+            uniform: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("{label} light grid uniform")),
+                size: size_of::<GpuLightGrid>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            global: GrowBuffer::new(
+                device,
+                &format!("{label} global lights"),
+                wgpu::BufferUsages::STORAGE,
+            ),
+            counters: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("{label} light grid counters")),
+                size: counters_size,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            readback: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("{label} light grid counters readback")),
+                size: counters_size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            last: None,
+            pending: ("cell", 0, 0, 0),
+        }
+    }
+
+    /// Writes the frame's uniform and global list; `cell` names the grid's cells, `cells`
+    /// counts them. Returns the global list's length.
+    pub fn write(
+        &mut self,
+        ctx: &GpuContext,
+        frame: &FrameData,
+        cell: &'static str,
+        tiles: [u32; 4],
+        budget: u32,
+        debug: DebugView,
+    ) -> u32 {
+        let global = global_list(&frame.lights);
+        self.global.write(ctx, &global);
+        let n = global.len() as u32;
+        let u = grid_uniform(frame, tiles, budget, debug, n);
+        ctx.queue
+            .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&u));
+        self.pending = (cell, tiles[1] * tiles[2] * tiles[3].max(1), n, budget);
+        n
+    }
+
+    /// Clears the counters (first command of the frame).
+    pub fn clear(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.clear_buffer(&self.counters, 0, None);
+    }
+
+    /// Copies the counters to the read-back buffer (last command before the submission).
+    pub fn copy_out(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback, 0, None);
+    }
+
+    /// After the submission: when `wait`, maps the read-back and keeps the frame's counters
+    /// (the window does not wait and keeps none).
+    pub fn read(&mut self, ctx: &GpuContext, wait: bool) {
+        if !wait {
+            return;
+        }
+        let slice = self.readback.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        let _ = ctx.device.poll(wgpu::PollType::wait_indefinitely());
+        let c: GpuGridCounters = match self.readback.get_mapped_range(..) {
+            Ok(view) => bytemuck::pod_read_unaligned(&view[..size_of::<GpuGridCounters>()]),
+            Err(_) => {
+                self.readback.unmap();
+                return;
+            }
+        };
+        self.readback.unmap();
+        let (cell, cells, global, budget) = self.pending;
+        self.last = Some(GridCounters {
+            cell,
+            cells,
+            assigned: c.assigned,
+            max_assigned: c.max_assigned,
+            overflow: c.overflow,
+            occupied: c.occupied,
+            evaluations: c.evaluations,
+            fragments: c.fragments,
+            global,
+            budget,
+        });
+    }
+
+    pub fn last(&self) -> Option<GridCounters> {
+        self.last
+    }
+}
+
+/// A compute pipeline of one program, rebuilt after a shader reload.
+pub struct ComputeProgram {
+    label: String,
+    layout: wgpu::PipelineLayout,
+    pipeline: Option<(crate::shaders::ShaderKey, wgpu::ComputePipeline)>,
+    generation: u64,
+}
+
+impl ComputeProgram {
+    /// A program whose group 2 is `group2` (groups 0 and 1 unused).
+    pub fn new(ctx: &GpuContext, label: &str, group2: &wgpu::BindGroupLayout) -> ComputeProgram {
+        let layout = ctx
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(&format!("{label} pipeline layout")),
+                bind_group_layouts: &[None, None, Some(group2)],
+                immediate_size: 0,
+            });
+        ComputeProgram {
+            label: label.to_string(),
+            layout,
+            pipeline: None,
+            generation: u64::MAX,
+        }
+    }
+
+    /// The pipeline of `key` (built on first use, and again after a reload or a new key).
+    pub fn get(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut crate::shaders::ShaderLibrary,
+        key: &crate::shaders::ShaderKey,
+        entry_point: &str,
+    ) -> Result<&wgpu::ComputePipeline, crate::shaders::ShaderError> {
+        let stale = self.generation != shaders.generation()
+            || self.pipeline.as_ref().is_none_or(|(k, _)| k != key);
+        if stale {
+            let module = &shaders.module(&ctx.device, key)?.clone();
+            let pipeline = shaders.timed(|| {
+                ctx.device
+                    .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(&format!("{} pipeline", self.label)),
+                        layout: Some(&self.layout),
+                        module,
+                        entry_point: Some(entry_point),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+            });
+            self.pipeline = Some((key.clone(), pipeline));
+            self.generation = shaders.generation();
+        }
+        Ok(&self.pipeline.as_ref().expect("built above").1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn light(kind: LightKind, radius: f32) -> GpuLight {
+        GpuLight {
+            position: [0.0; 3],
+            kind: kind as u32,
+            direction: [0.0, 0.0, -1.0],
+            radius,
+            color: [1.0; 3],
+            falloff_exponent: 0.0,
+            attenuation: [1.0, 0.0, 0.0, 0.0],
+            spot: [0.5, 0.6, 0.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn directional_and_unbounded_lights_go_in_the_global_list() {
+        let lights = [
+            light(LightKind::Point, 2.0),
+            light(LightKind::Directional, 0.0),
+            light(LightKind::Point, 0.0),
+            light(LightKind::Spot, 3.0),
+            light(LightKind::Spot, 0.0),
+        ];
+        assert_eq!(global_list(&lights), vec![1, 2, 4]);
+    }
+
+    #[test]
+    fn counters_line_names_the_cells_and_the_overflow() {
+        let c = GridCounters {
+            cell: "cluster",
+            cells: 10,
+            assigned: 25,
+            max_assigned: 7,
+            overflow: 3,
+            occupied: 5,
+            evaluations: 300,
+            fragments: 100,
+            global: 1,
+            budget: 6,
+        };
+        assert_eq!(c.mean_assigned(), 2.5);
+        assert_eq!(c.evaluations_per_fragment(), 3.0);
+        let l = c.line();
+        assert!(l.contains("10 clusters") && l.contains("overflow 3"), "{l}");
+    }
+}
