@@ -12,7 +12,7 @@ rm -rf "$out"; mkdir -p "$out/cache" "$out/img"
 cd "$repo"
 for pack in "$out"/cache/*.pack; do
   scene=$(basename "$pack" | sed 's/-[0-9a-f]*\.pack$//')
-  for t in forward deferred-shading deferred-lighting inferred-lighting; do
+  for t in forward deferred-shading deferred-lighting inferred-lighting clustered-forward tiled-deferred; do
     for cam in 0 1; do for time in 0 1.5; do
       "$bin/player" render "$pack" --renderer $t --camera $cam --time $time --size 320x180 --out "$out/img/$scene-$t-c$cam-t$time.png" >/dev/null 2>&1 || echo "FAILED $scene $t c$cam t$time" >> "$out/failures.txt"
     done; done
@@ -20,6 +20,8 @@ for pack in "$out"/cache/*.pack; do
   "$bin/player" render "$pack" --renderer deferred-shading --gbuffer-normals rgba8 --size 320x180 --out "$out/img/$scene-ds-rgba8.png" >/dev/null 2>&1 || true
   "$bin/player" render "$pack" --renderer deferred-lighting --light-buffers rgba32f --size 320x180 --out "$out/img/$scene-dl-rgba32f.png" >/dev/null 2>&1 || true
   "$bin/player" render "$pack" --renderer inferred-lighting --inferred-scale 0.5 --size 320x180 --out "$out/img/$scene-il-0.5.png" >/dev/null 2>&1 || true
+  "$bin/player" render "$pack" --renderer clustered-forward --depth-prepass --size 320x180 --out "$out/img/$scene-cf-prepass.png" >/dev/null 2>&1 || true
+  "$bin/player" render "$pack" --renderer tiled-deferred --gbuffer-normals rgba8 --size 320x180 --out "$out/img/$scene-td-rgba8.png" >/dev/null 2>&1 || true
 done
 cd "$out"
 for f in cache/*.pack; do echo "$(sha256sum "$f" | cut -c1-16)  pack:$(basename "$f")"; done

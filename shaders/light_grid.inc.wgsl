@@ -148,12 +148,13 @@ fn sphere_touches_aabb(c: vec3<f32>, r: f32, b: Aabb) -> bool {
 
 // True when the cone (apex, unit axis, cos and sin of its half angle ≤ 90°) clipped to the
 // ball of radius r lies entirely on the negative side of the plane dot(n, p) + w ≥ 0 (n unit):
-// its lowest point along n is apex + r·u with u the cone direction closest to −n.
+// its highest point along n is apex + r·u with u the cone direction closest to n (or the
+// apex, when every direction points away).
 fn cone_outside_plane(apex: vec3<f32>, axis: vec3<f32>, cos_t: f32, sin_t: f32, r: f32, n: vec3<f32>, w: f32) -> bool {
     let cos_phi = clamp(dot(axis, n), -1.0, 1.0);
     let sin_phi = sqrt(max(1.0 - cos_phi * cos_phi, 0.0));
-    let lowest = select(cos_phi * cos_t - sin_phi * sin_t, -1.0, cos_phi <= -cos_t);
-    return dot(n, apex) + w + min(0.0, r * lowest) < -r * GRID_SLACK;
+    let highest = select(cos_phi * cos_t + sin_phi * sin_t, 1.0, cos_phi >= cos_t);
+    return dot(n, apex) + w + max(0.0, r * highest) < -r * GRID_SLACK;
 }
 
 // The cone clipped to its radius against a view-space box: it misses when it lies outside one

@@ -94,6 +94,10 @@ fn check(name: &str, scene: &FlatScene) {
             Some(0),
             "{name} {technique}: NaN or infinity in the HDR target"
         );
+        if let Some(g) = &report.grid {
+            // A full tile or cluster changes the picture: none may overflow here.
+            assert_eq!(g.overflow, 0, "{name} {technique}: {}", g.line());
+        }
         assert_eq!(report.counters.instances_visible, 1);
         assert_eq!(report.counters.draw_calls, 1);
         assert_eq!(

@@ -6,7 +6,8 @@
 //!   steps of 8 bits; inferred lighting within the bounds its module doc states.
 //! - 1 024 small point lights (more than any fixed-size array would hold) against forward
 //!   shading, forward against the reference; no pixel of deferred shading, deferred lighting or
-//!   full-scale inferred lighting more than 2 steps off (a light left out would show).
+//!   full-scale inferred lighting more than 2 steps off (a light left out would show), and no
+//!   pixel of clustered forward or tiled deferred more than 1 step off.
 //! - The bundled textured, normal-mapped showroom against forward shading: PSNR and SSIM
 //!   (8 × 8 windows on luma), with thresholds per technique.
 //! - Every precision setting renders, within its own bounds; resizing keeps a renderer exact.
@@ -310,6 +311,15 @@ fn a_thousand_small_lights_match_forward_shading() {
             (1.0, 2),
             2,
         ),
+        // The light grid's techniques evaluate every light that reaches a pixel, in f32.
+        (
+            "clustered-forward",
+            Technique::ClusteredForward,
+            d,
+            (1.0, 1),
+            1,
+        ),
+        ("tiled-deferred", Technique::TiledDeferred, d, (1.0, 1), 1),
         (
             "inferred-lighting_scale_1",
             Technique::InferredLighting,

@@ -51,6 +51,11 @@ pub enum PlayerError {
     },
     #[error("reading the frame back from the GPU failed: {0}")]
     Readback(String),
+    #[error("--debug-view {view}: renderer {technique} does not draw it (tiled-deferred and clustered-forward do)")]
+    NoDebugView {
+        view: crate::renderer::settings::DebugView,
+        technique: Technique,
+    },
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -163,6 +168,8 @@ pub struct RenderReport {
     pub fallbacks: Vec<String>,
     /// NaN or infinite HDR channels, when `HeadlessOptions::check_finite` asked.
     pub nonfinite: Option<usize>,
+    /// The light grid's counters (tiled and clustered techniques).
+    pub grid: Option<crate::renderer::light_grid::GridCounters>,
 }
 
 impl RenderReport {
@@ -171,6 +178,9 @@ impl RenderReport {
         let mut s = format!("adapter: {}\n{}", self.adapter, self.capabilities);
         s += &format!("renderer: {}\n", self.technique);
         s += &format!("counters: {}\n", self.counters.line());
+        if let Some(g) = &self.grid {
+            s += &format!("light grid: {}\n", g.line());
+        }
         s += &format!(
             "render targets: {}; uploaded from the pack: {}\n",
             shadelab_format::size(self.target_bytes),
@@ -536,6 +546,15 @@ impl Headless {
             .technique
             .build(ctx, &up.gpu, w, h, &options.settings);
         memory::trace("renderer built");
+        let view_asked = options.settings.grid.debug_view;
+        if view_asked != crate::renderer::settings::DebugView::None
+            && !renderer.debug_views().contains(&view_asked)
+        {
+            return Err(PlayerError::NoDebugView {
+                view: view_asked,
+                technique: options.technique,
+            });
+        }
         let frame = up
             .gpu
             .prepare(ctx, &up.scene, &view, w, h, options.time as f32);
@@ -602,6 +621,7 @@ impl Headless {
             settings_used: frame.renderer.settings_used().copied(),
             fallbacks: frame.renderer.fallbacks().to_vec(),
             nonfinite,
+            grid: frame.renderer.grid_counters(),
         })
     }
 }

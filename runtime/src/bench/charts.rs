@@ -1757,6 +1757,7 @@ mod tests {
             lights_in_view: lights,
             fragments_shaded: None,
             vertex_invocations: None,
+            light_grid: None,
             target_bytes: 1 << 20,
             buffer_bytes: 1 << 16,
             texture_bytes: 1 << 22,

@@ -13,7 +13,9 @@
 //! The CSV columns: `scene, technique, lights, radius_m, frames, warmup_frames, settled`, then
 //! median, p5 and p95 of `gpu_ms`, `cpu_ms` and `frame_ms`, then `pipeline_ms,
 //! first_frame_extra_ms`, the counters (`instances_visible, instances_total, draw_calls,
-//! triangles, vertices, lights_in_view, fragments_shaded, vertex_invocations`), the memory
+//! triangles, vertices, lights_in_view, fragments_shaded, vertex_invocations`), the light
+//! grid's (`lights_per_cell_mean, lights_per_cell_max, light_overflow,
+//! light_evaluations_per_fragment`, empty for techniques without one), the memory
 //! (`target_bytes, buffer_bytes, texture_bytes`), the adapter (`adapter, driver, device_type`)
 //! and one `<pass>_gpu_ms_median` per pass (in a combined file, the union of the passes, empty
 //! where a technique has no such pass).
@@ -26,7 +28,7 @@ use super::results::{AccuracyRow, BenchReport, Context, Row};
 use super::run::BenchError;
 
 /// The fixed columns of a row (before the per-pass ones).
-pub const COLUMNS: [&str; 35] = [
+pub const COLUMNS: [&str; 39] = [
     "scene",
     "technique",
     "lights",
@@ -53,6 +55,10 @@ pub const COLUMNS: [&str; 35] = [
     "lights_in_view",
     "fragments_shaded",
     "vertex_invocations",
+    "lights_per_cell_mean",
+    "lights_per_cell_max",
+    "light_overflow",
+    "light_evaluations_per_fragment",
     "target_bytes",
     "buffer_bytes",
     "texture_bytes",
@@ -152,6 +158,14 @@ pub fn csv(rows: &[&Row], context: &Context) -> String {
             r.lights_in_view.to_string(),
             opt(r.fragments_shaded),
             opt(r.vertex_invocations),
+            r.light_grid
+                .map(|g| num(g.lights_per_cell_mean))
+                .unwrap_or_default(),
+            opt(r.light_grid.map(|g| g.lights_per_cell_max)),
+            opt(r.light_grid.map(|g| g.overflow)),
+            r.light_grid
+                .map(|g| num(g.evaluations_per_fragment))
+                .unwrap_or_default(),
             r.target_bytes.to_string(),
             r.buffer_bytes.to_string(),
             r.texture_bytes.to_string(),
@@ -496,6 +510,7 @@ mod tests {
             lights_in_view: lights,
             fragments_shaded: Some(100 * passes.len() as u64),
             vertex_invocations: Some(3),
+            light_grid: None,
             target_bytes: 1,
             buffer_bytes: 2,
             texture_bytes: 3,

@@ -68,11 +68,38 @@ pub struct Row {
     pub fragments_shaded: Option<u64>,
     /// Vertex shader invocations of the frame, all passes.
     pub vertex_invocations: Option<u64>,
+    /// The light grid's counters of the last frame (tiled and clustered techniques).
+    #[serde(default)]
+    pub light_grid: Option<GridRow>,
     /// Bytes of the technique's render targets (output not counted).
     pub target_bytes: u64,
     /// Bytes of the scene's GPU buffers (meshes, per-frame buffers) and textures.
     pub buffer_bytes: u64,
     pub texture_bytes: u64,
+}
+
+/// The light grid's counters of a row's last frame
+/// ([`GridCounters`](crate::renderer::light_grid::GridCounters)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GridRow {
+    /// Mean and most lights per tile or cluster.
+    pub lights_per_cell_mean: f64,
+    pub lights_per_cell_max: u32,
+    /// Lights dropped by full tiles or clusters.
+    pub overflow: u32,
+    /// Lights evaluated per shaded fragment.
+    pub evaluations_per_fragment: f64,
+}
+
+impl From<crate::renderer::light_grid::GridCounters> for GridRow {
+    fn from(c: crate::renderer::light_grid::GridCounters) -> GridRow {
+        GridRow {
+            lights_per_cell_mean: c.mean_assigned(),
+            lights_per_cell_max: c.max_assigned,
+            overflow: c.overflow,
+            evaluations_per_fragment: c.evaluations_per_fragment(),
+        }
+    }
 }
 
 /// One precision setting of one technique against the reference image.

@@ -478,6 +478,7 @@ impl SceneRun {
             frame_ms,
             fragments_shaded: sum(|p| p.fragment_invocations).filter(|_| !passes.is_empty()),
             vertex_invocations: sum(|p| p.vertex_invocations).filter(|_| !passes.is_empty()),
+            light_grid: renderer.grid_counters().map(Into::into),
             passes,
             pipeline_ms: m.pipeline_ms,
             first_frame_extra_ms: (m.first_frame_ms - frame_ms.median).max(0.0),

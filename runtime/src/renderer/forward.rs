@@ -7,7 +7,8 @@
 //!    draws (grouped by pipeline and material), then transparent ones back to front with
 //!    alpha blending and no depth writes. Each fragment evaluates docs/SHADING.md's equation with
 //!    `shaders/lighting.inc.wgsl` over its draw's light list: every directional light and
-//!    every point or spot light whose sphere touches the instance's world box, read from a
+//!    every point light whose sphere, and spot light whose cone clipped to its radius, touches
+//!    the instance's world box, read from a
 //!    storage buffer (no limit on lights per object).
 //! 2. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB output ([`super::targets::ResolvePass`]).
 //!
@@ -24,8 +25,10 @@
 //!
 //! Cost grows with (shaded fragments × lights per object): a large object touched by many
 //! small lights pays for all of them at every pixel, overdraw included — the weakness deferred
-//! techniques address. Light lists are per object, built on the CPU each frame
-//! (objects × lights tests). One pipeline per shader variant (material textures present,
+//! techniques address. Light lists are per object, built on the CPU each frame: the lights
+//! are culled against the frustum once (spot lights as cones clipped to their radius), binned
+//! in a uniform grid, and each visible object tests only the lights of the cells its box
+//! overlaps ([`crate::cull::LightBins`]). One pipeline per shader variant (material textures present,
 //! normal map, transparency, the scene's light kinds) × culling state, compiled on first use.
 //! Transparency is sorted per object, not per triangle: intersecting transparent objects can
 //! blend in the wrong order.

@@ -18,9 +18,12 @@
 //!
 //! # The frame ([`GpuScene::prepare`])
 //!
-//! 1. frustum-cull instances by their world boxes, and lights by their spheres;
-//! 2. for each visible instance, its light list: every directional light, and every point or
-//!    spot light whose sphere touches the instance's box;
+//! 1. frustum-cull instances by their world boxes, point lights by their spheres and spot
+//!    lights by their cones clipped to their radius ([`Cone`]);
+//! 2. for each visible instance, its light list: every directional light, every point light
+//!    whose sphere and every spot light whose clipped cone touches the instance's box, tested
+//!    only against the visible lights near the box ([`LightBins`]: a uniform grid built once
+//!    per frame, so the lists cost about objects × nearby lights, not objects × lights);
 //! 3. one draw per (instance, submesh), its model matrix made eye-relative in f64;
 //! 4. opaque draws first, grouped by pipeline and material; transparent ones after, back to
 //!    front by the distance of their box centre along the view;
@@ -30,7 +33,7 @@ use glam::{DMat3, DMat4, Mat4};
 use shadelab_format::ArchivedPack;
 
 use crate::camera::View;
-use crate::cull::{Counters, Frustum};
+use crate::cull::{Cone, Counters, Frustum, LightBins};
 use crate::gpu::GpuContext;
 use crate::pack::{self, GpuMesh, GpuTexture, PackFile};
 use crate::scene::{GpuLight, GpuMaterial, LightKind, Scene, SceneInstance, SceneMesh, WorldLight};
@@ -578,21 +581,54 @@ struct DrawList {
 
 impl DrawList {
     /// Step 2: the instance's light list, appended to `indices`: every directional light and
-    /// every point or spot light whose sphere touches the instance's box. Returns its
+    /// every point light whose sphere, or spot light whose cone clipped to its radius, touches
+    /// the instance's box — tested only for the lights `bins` finds near the box. Returns its
     /// (offset, count).
-    fn light_list(&mut self, inst: &SceneInstance, light_world: &[&WorldLight]) -> (u32, u32) {
+    fn light_list(
+        &mut self,
+        inst: &SceneInstance,
+        light_world: &[&WorldLight],
+        bins: &LightBins,
+        candidates: &mut Vec<u32>,
+    ) -> (u32, u32) {
         let offset = self.indices.len() as u32;
-        for (i, l) in light_world.iter().enumerate() {
+        bins.candidates(&inst.bounds, candidates);
+        for &i in candidates.iter() {
+            let l = light_world[i as usize];
             let touches = match l.kind {
                 LightKind::Directional => true,
+                LightKind::Spot => inst.bounds.touches_cone(&spot_cone(l)),
                 _ => inst.bounds.touches_sphere(l.position, l.radius as f64),
             };
             if touches {
-                self.indices.push(i as u32);
+                self.indices.push(i);
             }
         }
         (offset, self.indices.len() as u32 - offset)
     }
+}
+
+/// A spot light's cone clipped to its radius.
+fn spot_cone(l: &WorldLight) -> Cone {
+    Cone {
+        apex: l.position,
+        axis: l.direction,
+        cos_half: l.cos_outer as f64,
+        radius: l.radius as f64,
+    }
+}
+
+/// The frame's lights binned by their spheres (directional lights everywhere).
+fn light_bins(light_world: &[&WorldLight]) -> LightBins {
+    let spheres: Vec<(glam::DVec3, f64)> = light_world
+        .iter()
+        .map(|l| match l.kind {
+            LightKind::Directional => (l.position, 0.0),
+            LightKind::Spot => spot_cone(l).bounding_sphere(),
+            _ => (l.position, l.radius as f64),
+        })
+        .collect();
+    LightBins::new(&spheres)
 }
 
 /// Step 1 for lights: those that reach the view (counted), in upload order, as the GPU sees
@@ -608,9 +644,8 @@ fn cull_lights<'a>(
     for l in &scene.world_lights {
         let reaches = match l.kind {
             LightKind::Ambient | LightKind::Directional => true,
-            LightKind::Point | LightKind::Spot => {
-                frustum.intersects_sphere(l.position, l.radius as f64)
-            }
+            LightKind::Point => frustum.intersects_sphere(l.position, l.radius as f64),
+            LightKind::Spot => frustum.intersects_cone(&spot_cone(l)),
         };
         if reaches {
             counters.lights_in_view += 1;
@@ -870,6 +905,8 @@ impl GpuScene {
         let (lights, light_world) = cull_lights(scene, view, &frustum, &mut counters);
         let mut list = DrawList::default();
         let mut depth_range = [f32::INFINITY, 0.0f32];
+        let bins = light_bins(&light_world);
+        let mut candidates = Vec::new();
         for inst in &scene.instances {
             // Step 1: instances outside the frustum (or without a mesh) are skipped.
             if !frustum.intersects_box(&inst.bounds) {
@@ -884,7 +921,7 @@ impl GpuScene {
             counters.instances_visible += 1;
             counters.vertices += mesh.vertex_count as u64;
             depth_range = widen_depth_range(depth_range, &inst.bounds, view);
-            let lights = list.light_list(inst, &light_world);
+            let lights = list.light_list(inst, &light_world, &bins, &mut candidates);
             self.push_draws(
                 &mut list,
                 &mut counters,
