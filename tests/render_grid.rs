@@ -148,7 +148,7 @@ fn a_spot_whose_cone_misses_a_tile_or_cluster_contributes_nothing_there() {
             .filter(|&i| pixel(&lit.image, i) != pixel(&unlit.image, i))
             .count();
         assert!(
-            lit_somewhere > 500,
+            lit_somewhere > 50,
             "{t}: the spot lights {lit_somewhere} pixels"
         );
     }

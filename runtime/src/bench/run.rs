@@ -138,6 +138,10 @@ impl BenchOptions {
             "gbuffer_normals": self.settings.normal_encoding.to_string(),
             "light_buffers": self.settings.light_format.to_string(),
             "inferred_scale": self.settings.inferred_scale,
+            "cluster_tile": self.settings.grid.tile_size,
+            "cluster_slices": self.settings.grid.slices,
+            "cluster_budget": self.settings.grid.cluster_budget,
+            "depth_prepass": self.settings.grid.depth_prepass,
         })
     }
 }

@@ -13,6 +13,8 @@
 //! - [`light_prepass`]: the thin G-buffer, the light pass and the light buffers deferred and
 //!   inferred lighting share; [`light_volumes`]: the lights' volumes;
 //! - [`gbuffer`]: the uniform of the G-buffer passes and the attachment-size rule;
+//! - [`light_grid`]: what tiled deferred and clustered forward share: the grid uniform, the
+//!   global light list, the per-frame counters read back from the GPU, the heat-map debug view;
 //! - [`settings`]: the precision settings ([`GBufferSettings`]);
 //! - [`targets`]: the HDR colour and reversed-Z depth targets and the final sRGB resolve pass;
 //! - [`timing`]: per-pass GPU timings and pipeline statistics;
@@ -109,7 +111,7 @@ impl Technique {
     }
 
     /// True for techniques that evaluate docs/SHADING.md's sum at every output pixel (forward,
-    /// deferred shading, deferred lighting), which the image tests hold to the reference's
+    /// deferred shading, deferred lighting, clustered forward, tiled deferred), which the image tests hold to the reference's
     /// strict bounds (mean ≤ 1, p99 ≤ 2 steps). Inferred lighting evaluates lighting at a
     /// fraction of the resolution and is held to the bounds its module doc states.
     pub fn is_exact(self) -> bool {
