@@ -13,6 +13,7 @@
 @group(2) @binding(3) var<storage, read_write> cluster_counts: array<u32>;
 @group(2) @binding(4) var<storage, read_write> cluster_lights: array<u32>;
 @group(2) @binding(5) var<storage, read_write> counters: GridCounters;
+@group(2) @binding(6) var<storage, read> light_bounds: array<vec4<f32>>;
 
 // Threads per tile: at least the most slices (64).
 const ASSIGN_THREADS: u32 = 64u;
@@ -35,11 +36,13 @@ fn cs_assign(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wi
     // 1. The tile's column: side planes, and the depth range of all its slices.
     let p0 = vec2<f32>(wid.xy * grid.tiles.x);
     let p1 = min(p0 + f32(grid.tiles.x), grid.size.xy);
-    let planes = tile_planes(p0, p1);
-    let column = tile_aabb(p0, p1, slice_start(0u), slice_start(grid.tiles.w));
+    let lines = tile_lines(p0, p1);
+    let planes = tile_planes(lines);
+    let z0 = slice_start(0u);
+    let z1 = slice_start(grid.tiles.w);
     for (var i = li; i < light_count; i = i + ASSIGN_THREADS) {
-        let l = lights[i];
-        if (light_is_global(l) || light_outside_tile(l, planes) || !light_touches_aabb(l, column)) {
+        let lb = light_bounds[i];
+        if (lb.w <= 0.0 || bounds_outside_tile(lb, planes, z0, z1)) {
             continue;
         }
         if (i >= GRID_MAX_LIGHTS) {
@@ -53,7 +56,7 @@ fn cs_assign(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wi
     // 2. One thread per slice: its cluster's list.
     let slice = li;
     if (slice < grid.tiles.w) {
-        let b = tile_aabb(p0, p1, slice_start(slice), slice_start(slice + 1u));
+        let b = tile_aabb(lines, slice_start(slice), slice_start(slice + 1u));
         let cluster = (slice * grid.tiles.z + wid.y) * grid.tiles.y + wid.x;
         let base = cluster * (budget / 2u);
         var n = 0u;
@@ -65,7 +68,9 @@ fn cs_assign(@builtin(local_invocation_index) li: u32, @builtin(workgroup_id) wi
                 let bit = firstTrailingBit(bits);
                 bits = bits & (bits - 1u);
                 let i = w * 32u + bit;
-                if (!light_touches_aabb(lights[i], b)) {
+                let lb = light_bounds[i];
+                if (!sphere_touches_aabb(lb.xyz, lb.w * (1.0 + GRID_SLACK), b)
+                    || (lights[i].kind == LIGHT_SPOT && !light_touches_aabb(lights[i], b))) {
                     continue;
                 }
                 if (n < budget) {

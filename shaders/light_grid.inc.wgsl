@@ -9,8 +9,8 @@
 
 // GpuLightGrid in light_grid.rs.
 struct LightGrid {
-    inv_view_proj: mat4x4<f32>,  // clip → eye-relative world
-    view: mat4x4<f32>,           // eye-relative world → view (rotation; the view looks down −z)
+    view_from_clip: mat4x4<f32>, // clip → view space (the view looks down −z)
+    view: mat4x4<f32>,           // eye-relative world → view (rotation)
     size: vec4<f32>,             // output w, h, 1/w, 1/h
     tiles: vec4<u32>,            // tile size in pixels, tiles across, tiles down, depth slices
     slicing: vec4<f32>,          // first slice's near distance, last slice's far distance, log(far/near), near plane
@@ -48,9 +48,8 @@ fn light_is_global(l: Light) -> bool {
 // The view-space point of framebuffer pixel position `px` at reversed-Z `depth`.
 fn grid_unproject(px: vec2<f32>, depth: f32) -> vec3<f32> {
     let ndc = vec2<f32>(px.x * grid.size.z * 2.0 - 1.0, 1.0 - px.y * grid.size.w * 2.0);
-    let h = grid.inv_view_proj * vec4<f32>(ndc, depth, 1.0);
-    let world = h.xyz / max(h.w, 1e-30);
-    return (grid.view * vec4<f32>(world, 0.0)).xyz;
+    let h = grid.view_from_clip * vec4<f32>(ndc, depth, 1.0);
+    return h.xyz / max(h.w, 1e-30);
 }
 
 // The view-space line through pixel position `px` (perspective: through the eye; orthographic:
@@ -76,29 +75,41 @@ fn view_distance(px: vec2<f32>, depth: f32) -> f32 {
     return -grid_unproject(px, depth).z;
 }
 
+// The lines through the four corners of the screen rectangle [p0, p1] (pixels): top left,
+// top right, bottom left, bottom right.
+struct TileLines {
+    c00: GridLine,
+    c10: GridLine,
+    c01: GridLine,
+    c11: GridLine,
+}
+
+fn tile_lines(p0: vec2<f32>, p1: vec2<f32>) -> TileLines {
+    return TileLines(
+        grid_line(p0),
+        grid_line(vec2<f32>(p1.x, p0.y)),
+        grid_line(vec2<f32>(p0.x, p1.y)),
+        grid_line(p1),
+    );
+}
+
 // A view-space box.
 struct Aabb {
     lo: vec3<f32>,
     hi: vec3<f32>,
 }
 
-// The view-space box of the screen rectangle [p0, p1] (pixels) between view distances z0 < z1.
-fn tile_aabb(p0: vec2<f32>, p1: vec2<f32>, z0: f32, z1: f32) -> Aabb {
-    var lo = vec3<f32>(3.4e38);
-    var hi = vec3<f32>(-3.4e38);
-    for (var i = 0u; i < 4u; i = i + 1u) {
-        let px = vec2<f32>(select(p0.x, p1.x, (i & 1u) != 0u), select(p0.y, p1.y, (i & 2u) != 0u));
-        let line = grid_line(px);
-        let a = line_at(line, z0);
-        let b = line_at(line, z1);
-        lo = min(lo, min(a, b));
-        hi = max(hi, max(a, b));
-    }
+// The view-space box of a tile (its corner lines) between view distances z0 < z1.
+fn tile_aabb(t: TileLines, z0: f32, z1: f32) -> Aabb {
+    var lo = min(min(line_at(t.c00, z0), line_at(t.c00, z1)), min(line_at(t.c10, z0), line_at(t.c10, z1)));
+    var hi = max(max(line_at(t.c00, z0), line_at(t.c00, z1)), max(line_at(t.c10, z0), line_at(t.c10, z1)));
+    lo = min(lo, min(min(line_at(t.c01, z0), line_at(t.c01, z1)), min(line_at(t.c11, z0), line_at(t.c11, z1))));
+    hi = max(hi, max(max(line_at(t.c01, z0), line_at(t.c01, z1)), max(line_at(t.c11, z0), line_at(t.c11, z1))));
     return Aabb(lo, hi);
 }
 
-// The four side planes of the screen rectangle [p0, p1] (xyz: unit normal pointing inside,
-// w: offset; inside where dot(n, p) + w ≥ 0), in view space.
+// The four side planes of a tile (xyz: unit normal pointing inside, w: offset; inside where
+// dot(n, p) + w ≥ 0), in view space.
 struct TilePlanes {
     p: array<vec4<f32>, 4>,
 }
@@ -111,17 +122,14 @@ fn plane_through(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, inside: vec3<f32>) ->
     return vec4<f32>(n, -dot(n, a));
 }
 
-fn tile_planes(p0: vec2<f32>, p1: vec2<f32>) -> TilePlanes {
-    let l00 = grid_line(p0);
-    let l10 = grid_line(vec2<f32>(p1.x, p0.y));
-    let l01 = grid_line(vec2<f32>(p0.x, p1.y));
-    let l11 = grid_line(p1);
-    let centre = grid_line((p0 + p1) * 0.5).b;
+fn tile_planes(t: TileLines) -> TilePlanes {
+    // A point inside the tile's frustum: the mean of the corners at depth 0.5.
+    let centre = (t.c00.b + t.c10.b + t.c01.b + t.c11.b) * 0.25;
     var out: TilePlanes;
-    out.p[0] = plane_through(l00.a, l00.b, l01.a, centre); // left
-    out.p[1] = plane_through(l10.a, l10.b, l11.a, centre); // right
-    out.p[2] = plane_through(l00.a, l00.b, l10.a, centre); // top
-    out.p[3] = plane_through(l01.a, l01.b, l11.a, centre); // bottom
+    out.p[0] = plane_through(t.c00.a, t.c00.b, t.c01.a, centre); // left
+    out.p[1] = plane_through(t.c10.a, t.c10.b, t.c11.a, centre); // right
+    out.p[2] = plane_through(t.c00.a, t.c00.b, t.c10.a, centre); // top
+    out.p[3] = plane_through(t.c01.a, t.c01.b, t.c11.a, centre); // bottom
     return out;
 }
 
@@ -129,15 +137,12 @@ fn tile_planes(p0: vec2<f32>, p1: vec2<f32>) -> TilePlanes {
 // radius of a volume (f32 rounding of the planes must never drop a lit pixel).
 const GRID_SLACK: f32 = 1e-3;
 
-fn sphere_outside_planes(c: vec3<f32>, r: f32, tile: TilePlanes) -> bool {
-    var planes = tile;
-    for (var i = 0u; i < 4u; i = i + 1u) {
-        let pl = planes.p[i];
-        if (dot(pl.xyz, c) + pl.w < -r) {
-            return true;
-        }
-    }
-    return false;
+fn sphere_outside_planes(c: vec3<f32>, r: f32, t: TilePlanes) -> bool {
+    // Unrolled: a dynamically indexed array is slow on lavapipe.
+    return dot(t.p[0].xyz, c) + t.p[0].w < -r
+        || dot(t.p[1].xyz, c) + t.p[1].w < -r
+        || dot(t.p[2].xyz, c) + t.p[2].w < -r
+        || dot(t.p[3].xyz, c) + t.p[3].w < -r;
 }
 
 fn sphere_touches_aabb(c: vec3<f32>, r: f32, b: Aabb) -> bool {
@@ -162,15 +167,13 @@ fn cone_outside_plane(apex: vec3<f32>, axis: vec3<f32>, cos_t: f32, sin_t: f32, 
 // that cone"). Both are necessary conditions of an intersection, so the test is conservative.
 fn cone_touches_aabb(apex: vec3<f32>, axis: vec3<f32>, cos_t: f32, r: f32, b: Aabb) -> bool {
     let sin_t = sqrt(max(1.0 - cos_t * cos_t, 0.0));
-    var faces = array<vec4<f32>, 6>(
-        vec4<f32>(1.0, 0.0, 0.0, -b.lo.x), vec4<f32>(-1.0, 0.0, 0.0, b.hi.x),
-        vec4<f32>(0.0, 1.0, 0.0, -b.lo.y), vec4<f32>(0.0, -1.0, 0.0, b.hi.y),
-        vec4<f32>(0.0, 0.0, 1.0, -b.lo.z), vec4<f32>(0.0, 0.0, -1.0, b.hi.z),
-    );
-    for (var i = 0u; i < 6u; i = i + 1u) {
-        if (cone_outside_plane(apex, axis, cos_t, sin_t, r, faces[i].xyz, faces[i].w)) {
-            return false;
-        }
+    if (cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(1.0, 0.0, 0.0), -b.lo.x)
+        || cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(-1.0, 0.0, 0.0), b.hi.x)
+        || cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(0.0, 1.0, 0.0), -b.lo.y)
+        || cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(0.0, -1.0, 0.0), b.hi.y)
+        || cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(0.0, 0.0, 1.0), -b.lo.z)
+        || cone_outside_plane(apex, axis, cos_t, sin_t, r, vec3<f32>(0.0, 0.0, -1.0), b.hi.z)) {
+        return false;
     }
     let centre = (b.lo + b.hi) * 0.5;
     let radius = length(b.hi - b.lo) * 0.5 + r * GRID_SLACK;
@@ -201,9 +204,13 @@ fn light_touches_aabb(l: Light, b: Aabb) -> bool {
     return true;
 }
 
-// The screen-space part of the tests: the light's sphere against the tile's side planes.
-fn light_outside_tile(l: Light, planes: TilePlanes) -> bool {
-    return sphere_outside_planes(light_view_position(l), l.radius * (1.0 + GRID_SLACK), planes);
+// The first test of a local light against a tile, on its view-space bounding sphere
+// (light_bounds in light_grid.rs: xyz centre, w radius): outside a side plane, or beyond the
+// view distances [z0, z1].
+fn bounds_outside_tile(b: vec4<f32>, planes: TilePlanes, z0: f32, z1: f32) -> bool {
+    let r = b.w * (1.0 + GRID_SLACK);
+    let z = -b.z;
+    return z + r < z0 || z - r > z1 || sphere_outside_planes(b.xyz, r, planes);
 }
 
 // The heat-map colour of `n` lights: black for none, then blue → green → yellow → red up to

@@ -203,6 +203,7 @@ impl ClusteredForward {
                     entry::storage(3, c, false),
                     entry::storage(4, c, false),
                     entry::storage(5, c, false),
+                    entry::storage(6, c, true),
                 ],
             });
         let f = wgpu::ShaderStages::FRAGMENT;
@@ -280,6 +281,7 @@ impl ClusteredForward {
                 self.counts.buffer.as_entire_binding(),
                 self.lists.buffer.as_entire_binding(),
                 self.grid.counters.as_entire_binding(),
+                self.grid.bounds.buffer.as_entire_binding(),
             ],
         );
         let shade = passes::bind_group_at(

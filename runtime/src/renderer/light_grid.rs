@@ -71,8 +71,8 @@ pub const HEATMAP_FULL: u32 = 32;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLightGrid {
-    /// Clip → eye-relative world.
-    pub inv_view_proj: [f32; 16],
+    /// Clip → view space (the view's rotation after the inverse view-projection).
+    pub view_from_clip: [f32; 16],
     /// Eye-relative world → view (the view's rotation).
     pub view: [f32; 16],
     /// Output width, height, 1/width, 1/height.
@@ -171,6 +171,35 @@ pub fn global_list(lights: &[GpuLight]) -> Vec<u32> {
         .collect()
 }
 
+/// The view-space bounding sphere of every light of the frame (xyz centre, w radius; w = 0 for
+/// a global light), what the grid's passes test first: a spot light's is the sphere around
+/// its cone clipped to the radius ([`crate::cull::Cone::bounding_sphere`]), often much
+/// smaller than its radius.
+pub fn light_bounds(lights: &[GpuLight], rotation: glam::DMat3) -> Vec<[f32; 4]> {
+    lights
+        .iter()
+        .map(|l| {
+            if is_global(l) {
+                return [0.0; 4];
+            }
+            let p = glam::Vec3::from(l.position).as_dvec3();
+            let (c, r) = if l.kind == LightKind::Spot as u32 {
+                crate::cull::Cone {
+                    apex: p,
+                    axis: glam::Vec3::from(l.direction).as_dvec3().normalize_or_zero(),
+                    cos_half: l.spot[0] as f64,
+                    radius: l.radius as f64,
+                }
+                .bounding_sphere()
+            } else {
+                (p, l.radius as f64)
+            };
+            let v = (rotation * c).as_vec3();
+            [v.x, v.y, v.z, r as f32]
+        })
+        .collect()
+}
+
 /// The view distances `(near, far)` the depth slices span: from the near plane to the farthest
 /// visible box (at least twice the near plane).
 pub fn slice_range(frame: &FrameData) -> (f32, f32) {
@@ -197,7 +226,8 @@ pub fn grid_uniform(
     debug: DebugView,
     global: u32,
 ) -> GpuLightGrid {
-    let inv = frame.view_proj.as_dmat4().inverse();
+    let rotation = glam::DMat4::from_mat3(frame.view.rotation);
+    let inv = rotation * frame.view_proj.as_dmat4().inverse();
     let inv = if inv.is_finite() {
         inv.as_mat4()
     } else {
@@ -206,8 +236,8 @@ pub fn grid_uniform(
     let (w, h) = (frame.width.max(1) as f32, frame.height.max(1) as f32);
     let (near, far) = slice_range(frame);
     GpuLightGrid {
-        inv_view_proj: inv.to_cols_array(),
-        view: Mat4::from_mat3(frame.view.rotation.as_mat3()).to_cols_array(),
+        view_from_clip: inv.to_cols_array(),
+        view: rotation.as_mat4().to_cols_array(),
         size: [w, h, 1.0 / w, 1.0 / h],
         tiles,
         slicing: [near, far, (far / near).ln(), 0.0],
@@ -342,6 +372,8 @@ impl GrowBuffer {
 pub struct GridFrame {
     pub uniform: wgpu::Buffer,
     pub global: GrowBuffer,
+    /// [`light_bounds`] of the frame's lights.
+    pub bounds: GrowBuffer,
     pub counters: wgpu::Buffer,
     readback: wgpu::Buffer,
     /// The last frame's counters read back (headless frames wait for them).
@@ -363,6 +395,11 @@ impl GridFrame {
             global: GrowBuffer::new(
                 device,
                 &format!("{label} global lights"),
+                wgpu::BufferUsages::STORAGE,
+            ),
+            bounds: GrowBuffer::new(
+                device,
+                &format!("{label} light bounds"),
                 wgpu::BufferUsages::STORAGE,
             ),
             counters: device.create_buffer(&wgpu::BufferDescriptor {
@@ -397,6 +434,8 @@ impl GridFrame {
     ) -> u32 {
         let global = global_list(&frame.lights);
         self.global.write(ctx, &global);
+        let bounds = light_bounds(&frame.lights, frame.view.rotation);
+        self.bounds.write(ctx, bytemuck::cast_slice(&bounds));
         let n = global.len() as u32;
         let u = grid_uniform(frame, tiles, budget, debug, n);
         ctx.queue

@@ -179,6 +179,7 @@ impl TiledDeferred {
                     entry::storage(8, c, true),
                     entry::storage(9, c, false),
                     entry::storage_texture(10, targets::HDR_FORMAT),
+                    entry::storage(11, c, true),
                 ],
             });
         TiledDeferred {
@@ -269,6 +270,7 @@ impl Renderer for TiledDeferred {
                 self.grid.global.buffer.as_entire_binding(),
                 self.grid.counters.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&t.hdr.view),
+                self.grid.bounds.buffer.as_entire_binding(),
             ],
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
