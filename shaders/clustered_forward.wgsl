@@ -2,6 +2,9 @@
 // geometry pass, each fragment summing the frame's global lights and the lights of its
 // cluster (screen tile × depth slice), as cluster_assign.wgsl listed them. Transparent
 // surfaces read the same clusters.
+//
+// Defines: the surface variant's; COUNT_FRAGMENTS counts fragments and light evaluations (a
+// storage write, which turns the early depth test off: left out with the depth pre-pass).
 
 #include "scene.inc.wgsl"
 #include "light_grid.inc.wgsl"
@@ -38,8 +41,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front_facing: bool) -> @locatio
         let i = (cluster_lights[base + k / 2u] >> ((k & 1u) * 16u)) & 0xffffu;
         add_terms(&sum, light_terms(lights[i], s.p, s.n, s.v, s.s));
     }
+#ifdef COUNT_FRAGMENTS
     atomicAdd(&counters.evaluations, n + global_count);
     atomicAdd(&counters.fragments, 1u);
+#endif
     var c = shade(s.e, frame.ambient.rgb, s.m_d, s.m_s, sum);
     if (grid.params.z == DEBUG_LIGHT_HEATMAP) {
         c = heat_color(count, HEATMAP_FULL, budget);

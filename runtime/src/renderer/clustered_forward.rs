@@ -56,7 +56,10 @@
 //! # Costs and limits
 //!
 //! The geometry is drawn once (twice with the depth pre-pass); each fragment pays for the
-//! lights of its cluster, overdraw included unless the pre-pass is on. The assignment costs
+//! lights of its cluster, overdraw included unless the pre-pass is on. Fragments and light
+//! evaluations are counted with atomics, a storage write that turns the early depth test off;
+//! with the pre-pass they are not counted (the counters' fragments read 0), so that it saves
+//! the occluded fragments' shading. The assignment costs
 //! (tiles × local lights) plane tests plus (clusters × the tile's lights) box tests on the
 //! GPU, and nothing per object on the CPU. The counters of every fragment are atomics on one
 //! word, which serialises a little on some GPUs. Matches forward shading up to the order of
@@ -71,7 +74,7 @@ use crate::renderer::light_grid::{
 };
 use crate::renderer::passes::{self, profiled_pass, SurfacePass};
 use crate::renderer::settings::{GBufferSettings, GridSettings};
-use crate::renderer::targets::{self, HdrTargets, ResolvePass};
+use crate::renderer::targets::{HdrTargets, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
 use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo};
 use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
@@ -88,6 +91,17 @@ pub const INFO: TechniqueInfo = TechniqueInfo {
 
 const LABEL: &str = "clustered forward";
 const FILE: &str = "clustered_forward.wgsl";
+
+/// The forward pass's fixed defines: fragments and light evaluations are counted unless the
+/// depth pre-pass is on (the counters are storage writes, which turn the early depth test off,
+/// and without it the pre-pass would save nothing).
+pub fn pass_defines(depth_prepass: bool) -> Vec<&'static str> {
+    if depth_prepass {
+        Vec::new()
+    } else {
+        vec!["COUNT_FRAGMENTS"]
+    }
+}
 
 /// The assignment pass's program.
 pub fn assign_key() -> ShaderKey {
@@ -236,8 +250,8 @@ impl ClusteredForward {
                 scene,
                 LABEL,
                 FILE,
+                pass_defines(settings.grid.depth_prepass),
                 &shade_layout,
-                passes::depth_state(true, targets::DEPTH_COMPARE),
             ),
             program: ComputeProgram::new(ctx, "clustered forward assign", &assign_layout),
             assign_layout,
@@ -252,9 +266,13 @@ impl ClusteredForward {
 
     /// Every variant of `clustered_forward.wgsl`, the assignment and the depth pre-pass.
     pub fn shader_keys() -> Vec<ShaderKey> {
-        let mut keys: Vec<ShaderKey> = SurfaceVariant::all()
-            .map(|v| ShaderKey::new(FILE, &v.defines()))
-            .collect();
+        let mut keys = Vec::new();
+        for prepass in [false, true] {
+            keys.extend(
+                SurfaceVariant::all()
+                    .map(|v| SurfacePass::shader_key_of(FILE, &pass_defines(prepass), v)),
+            );
+        }
         keys.push(assign_key());
         keys.push(SurfacePass::forward_key(SurfaceVariant(0)));
         keys

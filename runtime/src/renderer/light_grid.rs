@@ -118,7 +118,7 @@ pub struct GridCounters {
     pub occupied: u32,
     /// Σ lights evaluated per shaded fragment (global lights included).
     pub evaluations: u32,
-    /// Fragments shaded.
+    /// Fragments shaded (0: not counted, as with clustered forward's depth pre-pass).
     pub fragments: u32,
     /// Lights in the global list.
     pub global: u32,
@@ -139,17 +139,24 @@ impl GridCounters {
 
     /// One line for reports.
     pub fn line(&self) -> String {
+        let evaluations = if self.fragments == 0 {
+            "light evaluations not counted".to_string()
+        } else {
+            format!(
+                "{:.2} light evaluations per fragment ({} fragments)",
+                self.evaluations_per_fragment(),
+                self.fragments
+            )
+        };
         format!(
             "{cells} {cell}s, lights per {cell} mean {:.2} max {} ({} occupied, budget {}), \
-             overflow {}, {} global, {:.2} light evaluations per fragment ({} fragments)",
+             overflow {}, {} global, {evaluations}",
             self.mean_assigned(),
             self.max_assigned,
             self.occupied,
             self.budget,
             self.overflow,
             self.global,
-            self.evaluations_per_fragment(),
-            self.fragments,
             cells = self.cells,
             cell = self.cell,
         )

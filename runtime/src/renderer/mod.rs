@@ -306,8 +306,9 @@ mod tests {
         // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
         // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
         // variants + 1 light pass) + 8 material variants each.
-        // Clustered forward: 256 variants + the assignment + the depth pre-pass; tiled
-        // deferred: 3 × (16 G-buffer variants + 1 light pass).
-        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 258 + 51);
+        // Clustered forward: 2 × 256 variants (with and without the fragment counters) + the
+        // assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 1 light
+        // pass).
+        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 514 + 51);
     }
 }

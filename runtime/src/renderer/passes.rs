@@ -296,21 +296,23 @@ impl SurfacePass {
     }
 
     /// A pass like [`forward`](Self::forward) (every variant, transparent variants blended)
-    /// from another program `file` with `extra` as group 2: clustered forward's pass.
+    /// from another program `file` with fixed `defines` and `extra` as group 2: clustered
+    /// forward's pass.
     pub fn forward_like(
         ctx: &GpuContext,
         scene: &GpuScene,
         label: &str,
         file: &'static str,
+        defines: Vec<&'static str>,
         extra: &wgpu::BindGroupLayout,
-        depth: wgpu::DepthStencilState,
     ) -> SurfacePass {
+        let depth = depth_state(true, targets::DEPTH_COMPARE);
         let mut p = SurfacePass::new(
             ctx,
             scene,
             label,
             file,
-            Vec::new(),
+            defines,
             u32::MAX,
             Some(extra),
             vec![target(targets::HDR_FORMAT)],
