@@ -282,7 +282,7 @@ pub struct LightBins {
     cell: f64,
     dims: [usize; 3],
     cells: Vec<Vec<u32>>,
-    /// Lights without a finite radius, or spanning too many cells.
+    /// Lights without a finite radius, far larger than the median, or spanning too many cells.
     everywhere: Vec<u32>,
     count: u32,
 }
@@ -299,22 +299,28 @@ impl LightBins {
             count: spheres.len() as u32,
             ..Default::default()
         };
-        let bounded = |r: f64| r > 0.0 && r.is_finite();
-        let mut extent = Bounds::EMPTY;
-        let mut diameters = Vec::new();
-        for (c, r) in spheres {
-            if bounded(*r) && c.is_finite() {
-                extent = extent.union(&Bounds::new(*c - *r, *c + *r));
-                diameters.push(2.0 * r);
-            }
-        }
+        let mut diameters: Vec<f64> = spheres
+            .iter()
+            .filter(|(c, r)| *r > 0.0 && r.is_finite() && c.is_finite())
+            .map(|(_, r)| 2.0 * r)
+            .collect();
         if diameters.is_empty() {
             bins.everywhere = (0..bins.count).collect();
             return bins;
         }
         diameters.sort_by(f64::total_cmp);
-        let size = extent.max - extent.min;
         let median = diameters[diameters.len() / 2];
+        // Lights much larger than the median go in `everywhere`, and do not stretch the grid.
+        let binned = |c: &DVec3, r: f64| {
+            r > 0.0 && r.is_finite() && c.is_finite() && 2.0 * r <= 8.0 * median
+        };
+        let mut extent = Bounds::EMPTY;
+        for (c, r) in spheres {
+            if binned(c, *r) {
+                extent = extent.union(&Bounds::new(*c - *r, *c + *r));
+            }
+        }
+        let size = extent.max - extent.min;
         // Cells about a median light across, no more than MAX_CELLS in all.
         let min_cell = (size.x * size.y * size.z / Self::MAX_CELLS as f64).cbrt();
         let cell = median
@@ -328,7 +334,7 @@ impl LightBins {
         bins.cells = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
         for (i, (c, r)) in spheres.iter().enumerate() {
             let i = i as u32;
-            if !bounded(*r) || !c.is_finite() {
+            if !binned(c, *r) {
                 bins.everywhere.push(i);
                 continue;
             }

@@ -455,6 +455,9 @@ mod tests {
         assert_eq!(variants(Technique::DeferredLighting).len(), 5);
         // Default, 2 normal encodings, 2 light formats, 4 scales (0.7 is the default).
         assert_eq!(variants(Technique::InferredLighting).len(), 9);
+        // Default, the depth pre-pass, 8 and 32 slices, 32-pixel tiles.
+        assert_eq!(variants(Technique::ClusteredForward).len(), 5);
+        assert_eq!(variants(Technique::TiledDeferred).len(), 3);
         let base = GBufferSettings::default();
         for t in Technique::ALL {
             let v = variants(t);
@@ -462,7 +465,10 @@ mod tests {
             for x in &v[1..] {
                 let changed = (x.settings.normal_encoding != base.normal_encoding) as u32
                     + (x.settings.light_format != base.light_format) as u32
-                    + ((x.settings.inferred_scale - base.inferred_scale).abs() > 1e-6) as u32;
+                    + ((x.settings.inferred_scale - base.inferred_scale).abs() > 1e-6) as u32
+                    + (x.settings.grid.depth_prepass != base.grid.depth_prepass) as u32
+                    + (x.settings.grid.slices != base.grid.slices) as u32
+                    + (x.settings.grid.tile_size != base.grid.tile_size) as u32;
                 assert_eq!(changed, 1, "{t} {}", x.setting);
             }
         }

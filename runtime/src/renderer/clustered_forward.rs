@@ -65,7 +65,9 @@
 //! word, which serialises a little on some GPUs. Matches forward shading up to the order of
 //! the sum. Measured (lavapipe, 320 × 180, `tests/render_techniques.rs`): held to the exact
 //! techniques' bounds against the float64 reference, and on 1 024 small lights within 1 step
-//! of forward shading at every pixel.
+//! of forward shading at every pixel. On the box field at 1 024 lights (640 × 360,
+//! docs/BENCHMARKS.md) it was 1.5 times faster than deferred shading with light volumes, 2
+//! times with the depth pre-pass.
 
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::{FrameData, GpuScene};

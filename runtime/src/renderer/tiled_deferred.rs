@@ -7,12 +7,15 @@
 //! 1. **gbuffer** — deferred shading's G-buffer pass ([`super::deferred_shading`]: the same
 //!    program and targets), its first target receiving `e + c_amb·m_d`.
 //! 2. **tiled lights** — one compute workgroup per 16 × 16 pixel tile
-//!    (`shaders/tiled_deferred.wgsl`): the tile's depth range from the G-buffer depth
-//!    (pixels without a surface left out), the frame's local lights culled against the tile's
-//!    four side planes and its view-space box between that depth range
-//!    ([`super::light_grid`]: spheres, and spot cones clipped to their radius) into a bit mask
-//!    in workgroup memory, then every pixel shaded with the global list and the tile's lights
-//!    by `light_terms` of the shared lighting include, written to the HDR target.
+//!    (`shaders/tiled_deferred.wgsl`; 8 × 8 threads of 2 × 2 pixels each, since lavapipe runs
+//!    64-thread workgroups 2.5 times faster per thread than 256-thread ones): the tile's depth
+//!    range from the G-buffer depth (pixels without a surface left out); the frame's local
+//!    lights culled against the tile's four side planes and its view-space box between that
+//!    depth range ([`super::light_grid`]: bounding spheres first, then spot cones clipped to
+//!    their radius) into a bit mask in workgroup memory; the mask walked into the tile's list
+//!    (at most [`TILE_LIST`] lights, in the frame's order) and its first [`TILE_CACHED`]
+//!    lights copied to workgroup memory; then every pixel shaded with the global list and the
+//!    tile's lights by `light_terms` of the shared lighting include, written to the HDR target.
 //! 3. **transparent** — transparent draws, back to front, with forward shading's pipelines
 //!    ([`super::passes::TransparentPass`]), as in deferred shading.
 //! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
@@ -40,9 +43,13 @@
 //! tile, so a tile spanning a depth discontinuity (a box edge against the floor far behind)
 //! gets the lights of the whole range. Culling costs (tiles × local lights) sphere tests.
 //! At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame
-//! reach the tiles (bits of workgroup memory); lights past it are counted as overflow in the
-//! frame's [`GridCounters`]. Lights are evaluated in the frame's order: the image is
-//! deterministic. The heat map ([`DebugView::LightHeatmap`]) shows lights per tile.
+//! reach the tiles (bits of workgroup memory) and [`TILE_LIST`] per tile; lights past either
+//! are counted as overflow in the frame's [`GridCounters`]. Lights are evaluated in the
+//! frame's order: the image is deterministic. The heat map ([`DebugView::LightHeatmap`]) shows
+//! lights per tile. On lavapipe the compute pass costs more per light evaluation than light
+//! volumes' fragment shaders, so at 1 024 lights on the box field it is level with deferred
+//! shading or slower (docs/BENCHMARKS.md); reading the lights from workgroup memory made it
+//! five times faster there.
 //!
 //! Matches deferred shading's G-buffer precision; the sum over a pixel's lights is kept in
 //! f32 (light volumes add in the f16 target light by light). Measured (lavapipe, 320 × 180,
@@ -76,6 +83,11 @@ const LABEL: &str = "tiled deferred";
 
 /// Pixels per tile side: the compute pass's workgroup is one tile (`TILE` in the WGSL).
 pub const TILE: u32 = 16;
+/// Most lights in one tile's list (`TILE_LIST` in the WGSL).
+pub const TILE_LIST: u32 = 1024;
+/// Lights of a tile's list read from workgroup memory while shading (`TILE_CACHED` in the
+/// WGSL); the rest are read from the frame's light buffer.
+pub const TILE_CACHED: u32 = 96;
 
 struct Targets {
     hdr: RenderTarget,
@@ -251,7 +263,7 @@ impl Renderer for TiledDeferred {
             frame,
             "tile",
             [TILE, tx, ty, 1],
-            light_grid::MAX_FRAME_LIGHTS,
+            TILE_LIST,
             self.settings.grid.debug_view,
         );
         let light_group = passes::bind_group(
