@@ -110,6 +110,10 @@ fn check(name: &str, scene: &FlatScene) {
             scene.has_headlight(),
             "{name} {technique}: the headlight shines exactly when the scene has no light"
         );
+        if let Some(g) = &report.grid {
+            // A full tile or cluster changes the picture: none may overflow here.
+            assert_eq!(g.overflow, 0, "{name} {technique}: {}", g.line());
+        }
         assert_eq!(report.counters.instances_visible, 1);
         assert_eq!(report.counters.draw_calls, 1);
         assert_eq!(

@@ -224,7 +224,8 @@ pub fn check_png_out(out: &Path) -> Result<(), OutError> {
 /// Which precision settings a technique's output depends on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SettingsUse {
-    /// `--gbuffer-normals`: the techniques with a G-buffer.
+    /// `--gbuffer-normals`: the techniques with a G-buffer (tiled deferred's is deferred
+    /// shading's).
     pub normals: bool,
     /// `--light-buffers`: the light pre-pass techniques (deferred and inferred lighting).
     pub light_buffers: bool,
@@ -242,6 +243,7 @@ impl SettingsUse {
                 Technique::DeferredShading
                     | Technique::DeferredLighting
                     | Technique::InferredLighting
+                    | Technique::TiledDeferred
             ),
             light_buffers: matches!(
                 technique,
@@ -370,6 +372,7 @@ mod tests {
             normal_encoding: NormalEncoding::Rgba8,
             light_format: LightFormat::Rg11b10Float,
             inferred_scale: 0.5,
+            ..GBufferSettings::default()
         };
         assert_eq!(SettingsUse::of(Technique::Forward).line(&s), None);
         assert_eq!(

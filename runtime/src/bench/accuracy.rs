@@ -28,7 +28,7 @@ use super::run::{BenchError, BenchOptions, BenchScene, Measured, SceneRun};
 use crate::cook;
 use crate::gpu::GpuContext;
 use crate::image::{self, Image};
-use crate::renderer::settings::{LightFormat, NormalEncoding};
+use crate::renderer::settings::{GridSettings, LightFormat, NormalEncoding};
 use crate::renderer::{GBufferSettings, Technique};
 use crate::shaders::ShaderLibrary;
 
@@ -64,11 +64,32 @@ pub fn variants(technique: Technique) -> Vec<Variant> {
         })
     };
     let (normals, lights, scale) = match technique {
-        Technique::Forward => (false, false, false),
-        Technique::DeferredShading => (true, false, false),
+        Technique::Forward | Technique::ClusteredForward => (false, false, false),
+        Technique::DeferredShading | Technique::TiledDeferred => (true, false, false),
         Technique::DeferredLighting => (true, true, false),
         Technique::InferredLighting => (true, true, true),
     };
+    if technique == Technique::ClusteredForward {
+        let g = base.grid;
+        let grid = |grid| GBufferSettings { grid, ..base };
+        push(
+            "depth-prepass=on".into(),
+            grid(GridSettings {
+                depth_prepass: true,
+                ..g
+            }),
+        );
+        for slices in [8, 32] {
+            push(
+                format!("cluster-slices={slices}"),
+                grid(GridSettings { slices, ..g }),
+            );
+        }
+        push(
+            "cluster-tile=32".into(),
+            grid(GridSettings { tile_size: 32, ..g }),
+        );
+    }
     if normals {
         for n in NormalEncoding::ALL
             .into_iter()
@@ -443,6 +464,9 @@ mod tests {
         assert_eq!(variants(Technique::DeferredLighting).len(), 5);
         // Default, 2 normal encodings, 2 light formats, 4 scales (0.7 is the default).
         assert_eq!(variants(Technique::InferredLighting).len(), 9);
+        // Default, the depth pre-pass, 8 and 32 slices, 32-pixel tiles.
+        assert_eq!(variants(Technique::ClusteredForward).len(), 5);
+        assert_eq!(variants(Technique::TiledDeferred).len(), 3);
         let base = GBufferSettings::default();
         for t in Technique::ALL {
             let v = variants(t);
@@ -450,7 +474,10 @@ mod tests {
             for x in &v[1..] {
                 let changed = (x.settings.normal_encoding != base.normal_encoding) as u32
                     + (x.settings.light_format != base.light_format) as u32
-                    + ((x.settings.inferred_scale - base.inferred_scale).abs() > 1e-6) as u32;
+                    + ((x.settings.inferred_scale - base.inferred_scale).abs() > 1e-6) as u32
+                    + (x.settings.grid.depth_prepass != base.grid.depth_prepass) as u32
+                    + (x.settings.grid.slices != base.grid.slices) as u32
+                    + (x.settings.grid.tile_size != base.grid.tile_size) as u32;
                 assert_eq!(changed, 1, "{t} {}", x.setting);
             }
         }

@@ -138,6 +138,10 @@ impl BenchOptions {
             "gbuffer_normals": self.settings.normal_encoding.to_string(),
             "light_buffers": self.settings.light_format.to_string(),
             "inferred_scale": self.settings.inferred_scale,
+            "cluster_tile": self.settings.grid.tile_size,
+            "cluster_slices": self.settings.grid.slices,
+            "cluster_budget": self.settings.grid.cluster_budget,
+            "depth_prepass": self.settings.grid.depth_prepass,
         })
     }
 }
@@ -478,6 +482,7 @@ impl SceneRun {
             frame_ms,
             fragments_shaded: sum(|p| p.fragment_invocations).filter(|_| !passes.is_empty()),
             vertex_invocations: sum(|p| p.vertex_invocations).filter(|_| !passes.is_empty()),
+            light_grid: renderer.grid_counters().map(Into::into),
             passes,
             pipeline_ms: m.pipeline_ms,
             first_frame_extra_ms: (m.first_frame_ms - frame_ms.median).max(0.0),

@@ -13,6 +13,8 @@
 //! - [`light_prepass`]: the thin G-buffer, the light pass and the light buffers deferred and
 //!   inferred lighting share; [`light_volumes`]: the lights' volumes;
 //! - [`gbuffer`]: the uniform of the G-buffer passes and the attachment-size rule;
+//! - [`light_grid`]: what tiled deferred and clustered forward share: the grid uniform, the
+//!   global light list, the per-frame counters read back from the GPU, the heat-map debug view;
 //! - [`settings`]: the precision settings ([`GBufferSettings`]);
 //! - [`targets`]: the HDR colour and reversed-Z depth targets and the final sRGB resolve pass;
 //! - [`timing`]: per-pass GPU timings and pipeline statistics;
@@ -24,17 +26,20 @@
 //! [`Technique::info`] returns that row, and its WGSL files in the one table of embedded
 //! shaders, [`crate::shaders::EMBEDDED`].
 
+pub mod clustered_forward;
 pub mod deferred_lighting;
 pub mod deferred_shading;
 pub mod forward;
 pub mod gbuffer;
 pub mod gpu_scene;
 pub mod inferred_lighting;
+pub mod light_grid;
 pub mod light_prepass;
 pub mod light_volumes;
 pub mod passes;
 pub mod settings;
 pub mod targets;
+pub mod tiled_deferred;
 pub mod timing;
 
 use std::fmt;
@@ -53,6 +58,8 @@ pub enum Technique {
     DeferredShading,
     DeferredLighting,
     InferredLighting,
+    ClusteredForward,
+    TiledDeferred,
 }
 
 /// What a technique differs in: its name, how it is built and the shaders it needs. Each
@@ -72,11 +79,13 @@ pub struct TechniqueInfo {
 
 impl Technique {
     /// Every technique, in the order of the comparison.
-    pub const ALL: [Technique; 4] = [
+    pub const ALL: [Technique; 6] = [
         Technique::Forward,
         Technique::DeferredShading,
         Technique::DeferredLighting,
         Technique::InferredLighting,
+        Technique::ClusteredForward,
+        Technique::TiledDeferred,
     ];
 
     /// The technique's row of the table.
@@ -86,6 +95,8 @@ impl Technique {
             Technique::DeferredShading => &deferred_shading::INFO,
             Technique::DeferredLighting => &deferred_lighting::INFO,
             Technique::InferredLighting => &inferred_lighting::INFO,
+            Technique::ClusteredForward => &clustered_forward::INFO,
+            Technique::TiledDeferred => &tiled_deferred::INFO,
         }
     }
 
@@ -100,7 +111,7 @@ impl Technique {
     }
 
     /// True for techniques that evaluate docs/SHADING.md's sum at every output pixel (forward,
-    /// deferred shading, deferred lighting), which the image tests hold to the reference's
+    /// deferred shading, deferred lighting, clustered forward, tiled deferred), which the image tests hold to the reference's
     /// strict bounds (mean ≤ 1, p99 ≤ 2 steps). Inferred lighting evaluates lighting at a
     /// fraction of the resolution and is held to the bounds its module doc states.
     pub fn is_exact(self) -> bool {
@@ -220,6 +231,17 @@ pub trait Renderer {
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         None
     }
+
+    /// The light grid's counters of the last frame that waited for its timings
+    /// ([`FrameInputs::wait_for_timings`]): tiled and clustered techniques only.
+    fn grid_counters(&self) -> Option<light_grid::GridCounters> {
+        None
+    }
+
+    /// The debug views ([`GBufferSettings::grid`]'s `debug_view`) this technique draws.
+    fn debug_views(&self) -> &'static [light_grid::DebugView] {
+        &[]
+    }
 }
 
 #[cfg(test)]
@@ -284,6 +306,9 @@ mod tests {
         // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
         // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
         // variants + 1 light pass) + 8 material variants each.
-        assert_eq!(validated, 256 + 2 + 51 + 17 + 17);
+        // Clustered forward: 2 × 256 variants (with and without the fragment counters) + the
+        // assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 1 light
+        // pass).
+        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 514 + 51);
     }
 }
