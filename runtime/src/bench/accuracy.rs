@@ -276,7 +276,7 @@ pub fn run(
         settings: GBufferSettings::default(),
         compressed_textures: false,
     };
-    super::step(&progress, format!("{} · accuracy · reference", run.name));
+    super::step(progress, format!("{} · accuracy · reference", run.name));
     let (_, reference) = measure_variant(ctx, &mut run, &reference_variant, options, lights, None)?;
     progress.inc(1);
     let mut rows = Vec::new();
@@ -294,7 +294,7 @@ pub fn run(
     for &t in &options.techniques {
         for v in variants(t) {
             super::step(
-                &progress,
+                progress,
                 format!("{} · accuracy · {t} {}", run.name, v.setting),
             );
             let (row, _) = measure_variant(ctx, &mut run, &v, options, lights, Some(&reference))?;
@@ -313,7 +313,7 @@ pub fn run(
         compressed.set_lights(options.lights.iter().copied().max().unwrap_or(0), options);
         for &t in &options.techniques {
             super::step(
-                &progress,
+                progress,
                 format!("{} · accuracy · {t} BC textures", run.name),
             );
             let v = Variant {
@@ -342,7 +342,7 @@ pub fn run(
         run.name
     ));
     super::step(
-        &progress,
+        progress,
         format!("{} · texture quality levels (cooker)", run.name),
     );
     let texture_quality = match texture_quality(scene, &run.name) {
