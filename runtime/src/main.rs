@@ -47,7 +47,8 @@ struct Cli {
     path: Option<PathBuf>,
     #[arg(long, default_value = "forward", value_name = "NAME", help = technique_help())]
     renderer: Technique,
-    /// Print the load timings of PATH (a pack) instead of opening a window.
+    /// Print the load timings of PATH instead of opening a window (a .dae or a folder is
+    /// cooked into --cache first; the cook is not timed, `player load` times it).
     #[arg(long)]
     measure_load: bool,
     /// With --measure-load: print one JSON object instead of the text.
@@ -391,9 +392,9 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
         Some(Cmd::Render(args)) => run_render(args, given),
         Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
         None if cli.measure_load => {
-            let pack = cli
-                .path
-                .context("--measure-load needs a pack: player PACK --measure-load")?;
+            let path = cli.path.context(
+                "--measure-load needs a pack, a .dae or a folder: player PATH --measure-load",
+            )?;
             warn_inapplicable(given, &[cli.renderer]);
             let (width, height) = headless::parse_size(&cli.size)?;
             let options = HeadlessOptions {
@@ -405,15 +406,27 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
                 headlight: cli.settings.headlight(),
                 ..HeadlessOptions::default()
             };
-            let report = Headless::new_with(&cli.gpu)?.render(&pack, &options)?;
-            print_fallbacks(&report);
+            // A .dae or a folder is cooked through the cache first, as the window does; the
+            // cook is not part of the load measured (`player load` measures it).
+            let packs = packs_of(std::slice::from_ref(&path), &cli.cache)?;
+            let session = Headless::new_with(&cli.gpu)?;
+            let mut objects = Vec::new();
+            for pack in &packs {
+                let report = session.render(pack, &options)?;
+                print_fallbacks(&report);
+                if cli.json {
+                    objects.push(report.load_json(pack));
+                } else {
+                    print!("{}", report.load_text(pack));
+                }
+            }
             if cli.json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&report.load_json(&pack))?
-                );
-            } else {
-                print!("{}", report.load_text(&pack));
+                // One pack: its object; several: an array of them.
+                let value = match objects.len() {
+                    1 => objects.remove(0),
+                    _ => serde_json::Value::Array(objects),
+                };
+                println!("{}", serde_json::to_string_pretty(&value)?);
             }
             Ok(())
         }

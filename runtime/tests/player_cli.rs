@@ -1079,3 +1079,32 @@ fn render_without_a_path_takes_the_default_scenes_and_shows_progress() {
         "one scene: --out itself"
     );
 }
+
+/// Issue 9: `--measure-load` takes what the window takes: a `.dae` is cooked through the
+/// cache first, then its pack is measured; a folder of several scenes gives a JSON array.
+#[test]
+fn measure_load_takes_a_dae_and_a_folder() {
+    if cooker_beside_player().is_none() {
+        return;
+    }
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let measure = |path: &Path| {
+        let o = Command::new(PLAYER)
+            .arg(path)
+            .args(["--measure-load", "--json", "--size", "64x36", "--cache"])
+            .arg(&cache)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{}: {stderr}", path.display());
+        serde_json::from_slice::<serde_json::Value>(&o.stdout)
+            .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stdout)))
+    };
+    let one = measure(&assets.join("light_sweep.dae"));
+    assert!(one.is_object(), "{one}");
+    let all = measure(&assets);
+    let all = all.as_array().expect("a folder of scenes: an array");
+    assert!(all.len() >= 2, "{all:?}");
+}
