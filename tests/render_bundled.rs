@@ -96,12 +96,24 @@ fn a_damaged_pack_is_refused_with_an_error_naming_it() {
         *b ^= 0x5A;
     }
     std::fs::write(&damaged, &bytes).unwrap();
-    for (path, needle) in [(&damaged, "invalid"), (&truncated, "truncated")] {
-        let err = match PackFile::open(path) {
+    // By default the content hash refuses the damage first; without it, bytecheck does.
+    let unverified = shadelab_runtime::pack::OpenOptions { verify_hash: false };
+    for (path, verify, needle) in [
+        (&damaged, true, "content hash does not match"),
+        (&damaged, false, "invalid"),
+        (&truncated, true, "truncated"),
+    ] {
+        let opened = if verify {
+            PackFile::open(path)
+        } else {
+            PackFile::open_with(path, unverified)
+        };
+        let err = match opened {
             Ok(_) => panic!("{} was accepted", path.display()),
             Err(e) => e.to_string(),
         };
         let name = path.file_name().unwrap().to_str().unwrap();
         assert!(err.contains(name) && err.contains(needle), "{err}");
+        assert!(!err.contains("without error information"), "{err}");
     }
 }
