@@ -254,6 +254,8 @@ pub fn grid_uniform(
 
 /// Layout entries of the grid's passes (group 2), visible to `visibility`.
 pub mod entry {
+    use crate::renderer::passes::entry::{buffer, texture_in};
+
     pub fn uniform(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
         buffer(binding, visibility, wgpu::BufferBindingType::Uniform)
     }
@@ -270,37 +272,11 @@ pub mod entry {
         )
     }
 
-    fn buffer(
-        binding: u32,
-        visibility: wgpu::ShaderStages,
-        ty: wgpu::BufferBindingType,
-    ) -> wgpu::BindGroupLayoutEntry {
-        wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }
-    }
-
     pub fn texture(
         binding: u32,
         sample_type: wgpu::TextureSampleType,
     ) -> wgpu::BindGroupLayoutEntry {
-        wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Texture {
-                sample_type,
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        }
+        texture_in(binding, wgpu::ShaderStages::COMPUTE, sample_type)
     }
 
     pub fn storage_texture(

@@ -20,39 +20,34 @@ use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary, SurfaceVariant};
 
 /// Bind-group layout entries of the deferred passes (group 2).
 pub mod entry {
-    pub fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
-        wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }
-    }
-
-    pub fn storage(binding: u32) -> wgpu::BindGroupLayoutEntry {
-        wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: true },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }
-    }
-
-    pub fn texture(
+    /// A buffer entry of any kind, visible to `visibility` (the light grid's compute passes
+    /// use it too).
+    pub fn buffer(
         binding: u32,
+        visibility: wgpu::ShaderStages,
+        ty: wgpu::BufferBindingType,
+    ) -> wgpu::BindGroupLayoutEntry {
+        wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }
+    }
+
+    /// A 2D, single-sampled texture entry visible to `visibility`.
+    pub fn texture_in(
+        binding: u32,
+        visibility: wgpu::ShaderStages,
         sample_type: wgpu::TextureSampleType,
     ) -> wgpu::BindGroupLayoutEntry {
         wgpu::BindGroupLayoutEntry {
             binding,
-            visibility: wgpu::ShaderStages::FRAGMENT,
+            visibility,
             ty: wgpu::BindingType::Texture {
                 sample_type,
                 view_dimension: wgpu::TextureViewDimension::D2,
@@ -60,6 +55,29 @@ pub mod entry {
             },
             count: None,
         }
+    }
+
+    pub fn uniform(binding: u32) -> wgpu::BindGroupLayoutEntry {
+        buffer(
+            binding,
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::BufferBindingType::Uniform,
+        )
+    }
+
+    pub fn storage(binding: u32) -> wgpu::BindGroupLayoutEntry {
+        buffer(
+            binding,
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::BufferBindingType::Storage { read_only: true },
+        )
+    }
+
+    pub fn texture(
+        binding: u32,
+        sample_type: wgpu::TextureSampleType,
+    ) -> wgpu::BindGroupLayoutEntry {
+        texture_in(binding, wgpu::ShaderStages::FRAGMENT, sample_type)
     }
 
     /// An unfilterable float texture (read with `textureLoad`).
