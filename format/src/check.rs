@@ -206,9 +206,9 @@ fn check_mesh_instance(
     };
     if inst.materials.len() != m.submeshes.len() {
         return Err(format!(
-            "mesh instance {i} binds {} materials to {} submeshes",
-            inst.materials.len(),
-            m.submeshes.len()
+            "mesh instance {i} binds {} to {}",
+            crate::count(inst.materials.len() as u64, "material", "materials"),
+            crate::count(m.submeshes.len() as u64, "submesh", "submeshes")
         ));
     }
     for mat in inst.materials.iter() {

@@ -416,15 +416,17 @@ pub struct Counters {
 }
 
 impl Counters {
-    /// One line, `name=value` pairs, for logs.
+    /// One line for logs and reports, with singular and plural nouns as the counts need them:
+    /// `instances 1/1 visible, 1 draw call, 12 triangles, 24 vertices, lights 1/1 in view`.
     pub fn line(&self) -> String {
+        use shadelab_format::count;
         format!(
-            "instances {}/{} visible, {} draw calls, {} triangles, {} vertices, lights {}/{} in view",
+            "instances {}/{} visible, {}, {}, {}, lights {}/{} in view",
             self.instances_visible,
             self.instances_total,
-            self.draw_calls,
-            self.triangles,
-            self.vertices,
+            count(self.draw_calls, "draw call", "draw calls"),
+            count(self.triangles, "triangle", "triangles"),
+            count(self.vertices, "vertex", "vertices"),
             self.lights_in_view,
             self.lights_total
         )
@@ -443,6 +445,36 @@ mod tests {
 
     fn b(min: [f64; 3], max: [f64; 3]) -> Bounds {
         Bounds::new(DVec3::from(min), DVec3::from(max))
+    }
+
+    #[test]
+    fn counters_line_uses_singular_and_plural_nouns() {
+        let one = Counters {
+            instances_total: 1,
+            instances_visible: 1,
+            draw_calls: 1,
+            triangles: 1,
+            vertices: 1,
+            lights_total: 1,
+            lights_in_view: 1,
+        };
+        assert_eq!(
+            one.line(),
+            "instances 1/1 visible, 1 draw call, 1 triangle, 1 vertex, lights 1/1 in view"
+        );
+        let many = Counters {
+            instances_total: 3,
+            instances_visible: 2,
+            draw_calls: 2,
+            triangles: 12,
+            vertices: 0,
+            lights_total: 5,
+            lights_in_view: 4,
+        };
+        assert_eq!(
+            many.line(),
+            "instances 2/3 visible, 2 draw calls, 12 triangles, 0 vertices, lights 4/5 in view"
+        );
     }
 
     #[test]

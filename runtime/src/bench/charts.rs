@@ -38,6 +38,7 @@ use std::sync::OnceLock;
 
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::Shift;
+use shadelab_format::count;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -198,7 +199,7 @@ pub fn draw(
             .filter(|t| t.scene == scene && t.seconds.is_finite() && t.psnr_db_mean.is_finite())
             .map(|t| ParetoPoint {
                 label: t.quality.clone(),
-                group: format!("{} textures (BC7 / BC5)", t.textures),
+                group: format!("{} (BC7 / BC5)", count(t.textures, "texture", "textures")),
                 x: t.seconds,
                 y: t.psnr_db_mean,
             })
@@ -1031,7 +1032,7 @@ fn bar_label(row: &Row, lights: u32) -> String {
     if row.lights == lights {
         row.technique.clone()
     } else {
-        format!("{} ({} lights)", row.technique, row.lights)
+        format!("{} ({})", row.technique, count(row.lights, "light", "lights"))
     }
 }
 
@@ -1135,7 +1136,7 @@ fn passes_figure(
     });
     Some(Figure {
         title: vec![
-            format!("GPU time per pass at {lights} lights — {scene}"),
+            format!("GPU time per pass at {} — {scene}", count(lights, "light", "lights")),
             subtitle.to_owned(),
         ],
         x_desc: "technique".to_owned(),
@@ -1192,7 +1193,7 @@ fn fragments_figure(scene: &str, subtitle: &str, rows: &[&Row], styles: &Styles)
         });
         return Some(Figure {
             title: vec![
-                format!("Fragments shaded at {lights} lights — {scene}"),
+                format!("Fragments shaded at {} — {scene}", count(lights, "light", "lights")),
                 subtitle.to_owned(),
             ],
             x_desc: "technique".to_owned(),
@@ -1261,7 +1262,7 @@ fn accuracy_figure(
         .collect();
     let counts: BTreeSet<u32> = rows.iter().map(|r| r.lights).collect();
     let at = match (counts.len(), counts.first()) {
-        (1, Some(n)) => format!(" at {n} lights"),
+        (1, Some(&n)) => format!(" at {}", count(n, "light", "lights")),
         _ => String::new(),
     };
     pareto_figure(
