@@ -92,6 +92,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 settings,
                 gpu: cli.gpu.clone(),
                 headlight: cli.settings.headlight(),
+                cache: cli.cache.clone(),
                 ..Default::default()
             },
         )

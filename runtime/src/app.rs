@@ -7,26 +7,38 @@
 //! | mouse, with Shift held | look around (rotation is locked otherwise) |
 //! | wheel | movement speed |
 //! | F5 / Shift+F5 | next / previous technique |
-//! | F7 | next scene camera |
-//! | E / Q | next / previous scene (when several packs are open) |
+//! | F7 / Shift+F7 | next / previous view: the scene's cameras, then a camera framing the scene |
+//! | E / Q | next / previous scene (when several are open) |
 //! | F4 | reload shaders from `shaders/` (kept as they were if a variant compiled so far no longer validates) |
+//! | F9 | save the frame as `shots/SCENE-TECHNIQUE-TIME.png` (in the current folder) |
+//! | O | orbit the scene's centre (mouse with Shift turns, W / S distance, A / D circle) or fly again |
+//! | Space | pause / resume animation |
+//! | H | print the keys |
 //! | Esc | quit |
+//!
+//! A `.dae`, a pack or a folder dropped on the window opens it (a `.dae` or folder cooked
+//! through `--cache` first) and it becomes the current scene; one that fails to open prints its
+//! error and the scene shown stays. When standard input is not a terminal, the window also reads
+//! commands from it, one a line: `open PATH` does what dropping PATH does (scripts and the window
+//! test use it).
 //!
 //! The title shows the scene, the technique, frame time, GPU pass times and the counters.
 
-use std::path::PathBuf;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Instant, SystemTime};
 
 use winit::application::ApplicationHandler;
 use winit::event::{DeviceEvent, DeviceId, ElementState, MouseScrollDelta, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
 use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::camera::{FlyCamera, FlyInput};
 use crate::cli::CameraChoice;
 use crate::gpu::{self, GpuContext, GpuOptions};
+use crate::headless::{Offscreen, OUTPUT_FORMAT};
 use crate::pack::PackFile;
 use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
 use crate::scene::Scene;
@@ -39,10 +51,15 @@ Window keys:
   mouse, with Shift held  look around (rotation is locked otherwise)
   mouse wheel             movement speed
   F5 / Shift+F5           next / previous technique
-  F7                      next scene camera
+  F7 / Shift+F7           next / previous view: the scene's cameras, then one framing the scene
   F4                      reload shaders from shaders/
+  F9                      save the frame as shots/SCENE-TECHNIQUE-TIME.png
+  O                       orbit the scene's centre / fly again
+  Space                   pause / resume animation
   E / Q                   next / previous scene (when several are open)
-  Esc                     quit";
+  H                       print these keys
+  Esc                     quit
+A .dae, pack or folder dropped on the window opens it (cooked through --cache).";
 
 /// True when a display server is reachable through the environment.
 pub fn has_display() -> bool {
@@ -82,6 +99,8 @@ pub struct WindowOptions {
     /// docs/SHADING.md's headlight for scenes without point, spot or directional light
     /// (`--no-headlight` sets `false`).
     pub headlight: bool,
+    /// Where a dropped `.dae` or folder is cooked (`--cache`).
+    pub cache: PathBuf,
 }
 
 impl Default for WindowOptions {
@@ -94,6 +113,7 @@ impl Default for WindowOptions {
             gpu: GpuOptions::default(),
             verbose: false,
             headlight: true,
+            cache: PathBuf::from("cache"),
         }
     }
 }
@@ -106,8 +126,11 @@ pub fn run(packs: Vec<PathBuf>, options: WindowOptions) -> Result<(), AppError> 
     if packs.is_empty() {
         return Err(AppError::Startup("no packs to open".into()));
     }
-    let event_loop = EventLoop::new()?;
+    let event_loop = EventLoop::<UserEvent>::with_user_event().build()?;
     event_loop.set_control_flow(ControlFlow::Poll);
+    if !std::io::stdin().is_terminal() {
+        read_commands(event_loop.create_proxy());
+    }
     let mut app = App {
         packs,
         options,
@@ -119,6 +142,37 @@ pub fn run(packs: Vec<PathBuf>, options: WindowOptions) -> Result<(), AppError> 
         Some(e) => Err(AppError::Startup(e)),
         None => Ok(()),
     }
+}
+
+/// What reaches the event loop from outside the window system.
+#[derive(Debug)]
+enum UserEvent {
+    /// Open a path as if it were dropped on the window (`open PATH` on standard input).
+    Open(PathBuf),
+}
+
+/// Reads `open PATH` lines from standard input on a thread of its own, until it closes.
+fn read_commands(proxy: EventLoopProxy<UserEvent>) {
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            let Ok(line) = line else { break };
+            let line = line.trim();
+            if line.is_empty() {
+                continue;
+            }
+            match line.split_once(' ') {
+                Some(("open", path)) if !path.trim().is_empty() => {
+                    if proxy
+                        .send_event(UserEvent::Open(PathBuf::from(path.trim())))
+                        .is_err()
+                    {
+                        break;
+                    }
+                }
+                _ => eprintln!("unknown command {line:?} on standard input (known: open PATH)"),
+            }
+        }
+    });
 }
 
 /// An open pack: the map, the scene read from it and its GPU uploads.
@@ -143,7 +197,9 @@ struct State {
     input: FlyInput,
     modifiers: ModifiersState,
     camera_index: Option<usize>,
-    start: Instant,
+    /// Animation time, seconds; it stands still while `paused`.
+    anim_time: f64,
+    paused: bool,
     last: Instant,
     frame_ms: f64,
     passes: Vec<PassTiming>,
@@ -157,7 +213,7 @@ struct App {
     error: Option<String>,
 }
 
-fn load(ctx: &GpuContext, path: &std::path::Path, headlight: bool) -> Result<Loaded, String> {
+fn load(ctx: &GpuContext, path: &Path, headlight: bool) -> Result<Loaded, String> {
     let file = PackFile::open(path).map_err(|e| e.to_string())?;
     let mut scene = Scene::from_pack(file.pack());
     scene.headlight = headlight;
@@ -165,12 +221,18 @@ fn load(ctx: &GpuContext, path: &std::path::Path, headlight: bool) -> Result<Loa
         eprintln!("{}: {}", path.display(), crate::headless::HEADLIGHT_NOTE);
     }
     let gpu = GpuScene::from_file(ctx, &file, &scene);
+    let t = &file.timings;
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    let hash = match t.hash {
+        Some(h) => format!("hash {:.1} ms", ms(h)),
+        None => "hash skipped: --no-verify-hash".to_string(),
+    };
     eprintln!(
-        "opened {} in {:.1} ms (map {:.1} ms, validate {:.1} ms)",
+        "opened {} in {:.1} ms (map {:.1} ms, {hash}, validate {:.1} ms)",
         path.display(),
-        (file.timings.map + file.timings.validate).as_secs_f64() * 1e3,
-        file.timings.map.as_secs_f64() * 1e3,
-        file.timings.validate.as_secs_f64() * 1e3
+        ms(t.map + t.hash.unwrap_or_default() + t.validate),
+        ms(t.map),
+        ms(t.validate)
     );
     Ok(Loaded { gpu, scene, file })
 }
@@ -190,8 +252,12 @@ fn build(
     renderer
 }
 
+/// The fly camera at scene camera `camera`, or at the framing view for `None`.
 fn fly_for(scene: &Scene, aspect: f32, camera: Option<usize>) -> FlyCamera {
-    let view = scene.view_or_default(camera.unwrap_or(0), aspect);
+    let view = match camera {
+        Some(i) => scene.view_or_default(i, aspect),
+        None => scene.framing_view(aspect),
+    };
     FlyCamera::from_view(&view, fly_speed(scene))
 }
 
@@ -296,7 +362,8 @@ impl State {
             input: FlyInput::default(),
             modifiers: ModifiersState::empty(),
             camera_index,
-            start: now,
+            anim_time: 0.0,
+            paused: false,
             last: now,
             frame_ms: 0.0,
             passes: Vec::new(),
@@ -335,32 +402,141 @@ impl State {
             return;
         }
         let i = (self.scene_index as i32 + step).rem_euclid(packs.len() as i32) as usize;
-        match load(&self.ctx, &packs[i], self.headlight) {
-            Ok(l) => {
-                let t = self.renderer.technique();
-                self.renderer = build(&self.ctx, &l.gpu, t, &self.config, &self.settings);
-                self.loaded = l;
-                self.scene_index = i;
-                // The default view: camera 0 (so F7 goes on to camera 1), or the framing one.
-                self.camera_index = (!self.loaded.scene.cameras.is_empty()).then_some(0);
-                self.fly = fly_for(&self.loaded.scene, self.aspect(), self.camera_index);
-            }
-            Err(e) => eprintln!("{e}"),
+        if let Err(e) = self.show_scene(&packs[i], i) {
+            eprintln!("{e}");
         }
     }
 
-    fn next_camera(&mut self) {
-        let n = self.loaded.scene.cameras.len();
-        if n == 0 {
-            println!("{} has no cameras", self.loaded.file.path().display());
+    /// Opens `path` as the current scene (number `index` of the list), from its default view;
+    /// on failure the scene shown stays.
+    fn show_scene(&mut self, path: &Path, index: usize) -> Result<(), String> {
+        let l = load(&self.ctx, path, self.headlight)?;
+        let t = self.renderer.technique();
+        self.renderer = build(&self.ctx, &l.gpu, t, &self.config, &self.settings);
+        self.loaded = l;
+        self.scene_index = index;
+        self.anim_time = 0.0;
+        // The default view: camera 0 (so F7 goes on to camera 1), or the framing one.
+        self.camera_index = (!self.loaded.scene.cameras.is_empty()).then_some(0);
+        self.fly = fly_for(&self.loaded.scene, self.aspect(), self.camera_index);
+        println!("scene: {}", self.loaded.scene.name);
+        Ok(())
+    }
+
+    /// A dropped (or `open`ed) path: cooked through the cache unless it is a pack, added to
+    /// the scene list and shown. Whatever fails is printed, and the scene shown stays.
+    fn open_path(&mut self, path: &Path, cache: &Path, packs: &mut Vec<PathBuf>) {
+        println!("opening {}", path.display());
+        let found = match crate::cook::packs_for(Some(path), cache) {
+            Ok(found) if found.is_empty() => {
+                eprintln!("cannot open {}: no scene in it", path.display());
+                return;
+            }
+            Ok(found) => found,
+            Err(e) => {
+                eprintln!("cannot open {}: {e}", path.display());
+                return;
+            }
+        };
+        let first = &found[0];
+        // Already in the list: show that entry instead of adding it again.
+        let index = packs.iter().position(|p| p == first).unwrap_or(packs.len());
+        if let Err(e) = self.show_scene(first, index) {
+            eprintln!("cannot open {}: {e}", path.display());
             return;
         }
-        let i = self.camera_index.map(|i| (i + 1) % n).unwrap_or(0);
-        self.camera_index = Some(i);
+        for p in found {
+            if !packs.contains(&p) {
+                packs.push(p);
+            }
+        }
+    }
+
+    /// F7 (`step` 1) and Shift+F7 (−1): the scene's cameras in document order, then the
+    /// framing view, then around again. The first press leaves the view shown.
+    fn cycle_camera(&mut self, step: i32) {
+        let n = self.loaded.scene.cameras.len();
+        self.camera_index = cycle_view(self.camera_index, n, step);
         let speed = self.fly.speed;
-        self.fly = fly_for(&self.loaded.scene, self.aspect(), Some(i));
+        self.fly = fly_for(&self.loaded.scene, self.aspect(), self.camera_index);
         self.fly.speed = speed;
-        println!("camera {i}: {}", self.loaded.scene.cameras[i].name);
+        match self.camera_index {
+            Some(i) => println!("camera {i}: {}", self.loaded.scene.cameras[i].name),
+            None if n == 0 => println!(
+                "camera: framing the scene ({} has no cameras)",
+                self.loaded.file.path().display()
+            ),
+            None => println!("camera: framing the scene"),
+        }
+    }
+
+    fn toggle_orbit(&mut self) {
+        if self.fly.orbit.is_some() {
+            self.fly.stop_orbit();
+            println!("camera: flying");
+        } else {
+            let bounds = self.loaded.scene.instance_bounds();
+            let center = if bounds.center().is_finite() {
+                bounds.center()
+            } else {
+                self.fly.position + self.fly.forward()
+            };
+            self.fly
+                .start_orbit(center, (bounds.diagonal() / 2.0).max(1.0));
+            println!("camera: orbiting the scene's centre (O flies again)");
+        }
+    }
+
+    /// F9: renders the current view again into an offscreen image and writes it to
+    /// `shots/SCENE-TECHNIQUE-TIME.png` (through a temporary file, so a reader never sees a
+    /// part of it).
+    fn screenshot(&mut self) {
+        match self.save_screenshot() {
+            Ok(path) => println!("saved {}", path.display()),
+            Err(e) => eprintln!("screenshot failed: {e}"),
+        }
+    }
+
+    fn save_screenshot(&mut self) -> Result<PathBuf, String> {
+        let (w, h) = (self.config.width, self.config.height);
+        let offscreen = Offscreen::new(&self.ctx, w, h);
+        let frame = self.loaded.gpu.prepare(
+            &self.ctx,
+            &self.loaded.scene,
+            &self.fly.view(),
+            w,
+            h,
+            self.anim_time as f32,
+        );
+        self.renderer
+            .render(
+                &self.ctx,
+                &mut self.shaders,
+                &FrameInputs {
+                    scene: &self.loaded.gpu,
+                    frame: &frame,
+                    output: &offscreen.view,
+                    output_format: OUTPUT_FORMAT,
+                    wait_for_timings: false,
+                },
+            )
+            .map_err(|e| e.to_string())?;
+        let image = offscreen.read(&self.ctx).map_err(|e| e.to_string())?;
+        let dir = PathBuf::from("shots");
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        // The scene's source name without its `.dae`.
+        let scene = Path::new(&self.loaded.scene.name).file_stem().map_or_else(
+            || self.loaded.scene.name.clone(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        let name = shot_name(&scene, self.renderer.technique().name(), SystemTime::now());
+        let path = dir.join(&name);
+        let tmp = dir.join(format!(".{name}.tmp"));
+        image
+            .save_png_as(&tmp)
+            .map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(path)
     }
 
     fn reload_shaders(&mut self) {
@@ -383,7 +559,10 @@ impl State {
         self.input.mouse_dx = 0.0;
         self.input.mouse_dy = 0.0;
         self.input.wheel = 0.0;
-        let time = (now - self.start).as_secs_f64();
+        if !self.paused && dt.is_finite() && dt > 0.0 {
+            self.anim_time += dt;
+        }
+        let time = self.anim_time;
         if self.loaded.scene.is_animated() {
             self.loaded.scene.update(time);
         }
@@ -449,7 +628,59 @@ impl State {
     }
 }
 
-impl ApplicationHandler for App {
+/// The view after `current` (`None`: the framing view) among `cameras` scene cameras and the
+/// framing view, `step` 1 forward or −1 back, wrapping around.
+fn cycle_view(current: Option<usize>, cameras: usize, step: i32) -> Option<usize> {
+    // Views 0..cameras are the scene's cameras; view `cameras` is the framing one.
+    let views = cameras as i64 + 1;
+    let at = current.map_or(cameras as i64, |i| i.min(cameras) as i64);
+    let next = (at + step.signum() as i64).rem_euclid(views) as usize;
+    (next < cameras).then_some(next)
+}
+
+/// `SCENE-TECHNIQUE-YYYYMMDD-HHMMSS.mmm.png` (UTC), with the scene's name made safe for a file
+/// name.
+fn shot_name(scene: &str, technique: &str, at: SystemTime) -> String {
+    let safe: String = scene
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let since = at
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .unwrap_or_default();
+    let secs = since.as_secs();
+    let (y, m, d) = civil_from_days((secs / 86_400) as i64);
+    let s = secs % 86_400;
+    format!(
+        "{safe}-{technique}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}.{:03}.png",
+        s / 3600,
+        s / 60 % 60,
+        s % 60,
+        since.subsec_millis()
+    )
+}
+
+/// Days since 1970-01-01 to a proleptic Gregorian (year, month, day) (H. Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+impl ApplicationHandler<UserEvent> for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.state.is_some() {
             return;
@@ -463,6 +694,15 @@ impl ApplicationHandler for App {
         }
     }
 
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, event: UserEvent) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        match event {
+            UserEvent::Open(path) => state.open_path(&path, &self.options.cache, &mut self.packs),
+        }
+    }
+
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
         let Some(state) = self.state.as_mut() else {
             return;
@@ -470,6 +710,9 @@ impl ApplicationHandler for App {
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => state.resize(size.width, size.height),
+            WindowEvent::DroppedFile(path) => {
+                state.open_path(&path, &self.options.cache, &mut self.packs)
+            }
             WindowEvent::ModifiersChanged(m) => {
                 state.modifiers = m.state();
                 state.input.rotate = state.modifiers.shift_key();
@@ -496,10 +739,35 @@ impl ApplicationHandler for App {
                         let step = if state.modifiers.shift_key() { -1 } else { 1 };
                         state.switch_technique(step);
                     }
-                    KeyCode::F7 => state.next_camera(),
+                    KeyCode::F7 => {
+                        let step = if state.modifiers.shift_key() { -1 } else { 1 };
+                        state.cycle_camera(step);
+                    }
                     KeyCode::F4 => state.reload_shaders(),
+                    KeyCode::F9 => state.screenshot(),
+                    KeyCode::KeyO => state.toggle_orbit(),
+                    KeyCode::Space => {
+                        state.paused = !state.paused;
+                        println!(
+                            "animation {}",
+                            if state.paused { "paused" } else { "running" }
+                        );
+                    }
+                    KeyCode::KeyH => println!("{WINDOW_KEYS}"),
                     KeyCode::KeyE => state.switch_scene(&self.packs, 1),
                     KeyCode::KeyQ => state.switch_scene(&self.packs, -1),
+                    KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 | KeyCode::F11 => {
+                        println!(
+                            "{code:?} ({}) is not available in this build yet; H lists the keys",
+                            match code {
+                                KeyCode::F1 => "wireframe view",
+                                KeyCode::F2 => "bounding boxes",
+                                KeyCode::F3 => "light volumes",
+                                KeyCode::F6 => "vertex properties",
+                                _ => "light sweep",
+                            }
+                        );
+                    }
                     _ => {}
                 }
             }
@@ -519,5 +787,39 @@ impl ApplicationHandler for App {
         if let Some(state) = &self.state {
             state.window.request_redraw();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn f7_moves_on_from_the_view_shown_and_reaches_the_framing_view() {
+        // Two cameras: 0 → 1 → framing → 0, and back.
+        assert_eq!(cycle_view(Some(0), 2, 1), Some(1));
+        assert_eq!(cycle_view(Some(1), 2, 1), None);
+        assert_eq!(cycle_view(None, 2, 1), Some(0));
+        assert_eq!(cycle_view(Some(0), 2, -1), None);
+        assert_eq!(cycle_view(None, 2, -1), Some(1));
+        // One camera: the first press leaves it for the framing view.
+        assert_eq!(cycle_view(Some(0), 1, 1), None);
+        // No cameras: the framing view stays.
+        assert_eq!(cycle_view(None, 0, 1), None);
+        assert_eq!(cycle_view(None, 0, -1), None);
+    }
+
+    #[test]
+    fn shot_names_carry_scene_technique_and_utc_time() {
+        // 2026-12-18 21:05:09.042 UTC.
+        let at = SystemTime::UNIX_EPOCH + Duration::from_millis(1_797_627_909_042);
+        assert_eq!(
+            shot_name("show room/1", "deferred-shading", at),
+            "show_room_1-deferred-shading-20261218-210509.042.png"
+        );
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(-1), (1969, 12, 31));
     }
 }

@@ -286,6 +286,21 @@ pub struct FlyCamera {
     pub sensitivity: f64,
     pub yfov_deg: f32,
     pub near: f32,
+    /// Orbit mode, as model viewers have it: the view turns about this point and always looks
+    /// at it; W / S move towards and away from it, A / D circle it. `None`: free flight.
+    pub orbit: Option<Orbit>,
+}
+
+/// The point an orbiting camera turns about, and its distance from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orbit {
+    pub center: DVec3,
+    /// Metres from the centre, at least [`Orbit::MIN_DISTANCE`].
+    pub distance: f64,
+}
+
+impl Orbit {
+    pub const MIN_DISTANCE: f64 = 1e-3;
 }
 
 const PITCH_LIMIT: f64 = 89.0 * std::f64::consts::PI / 180.0;
@@ -312,6 +327,36 @@ impl FlyCamera {
             sensitivity: 0.003,
             yfov_deg,
             near: view.near,
+            orbit: None,
+        }
+    }
+
+    /// Starts orbiting `center`: the camera stays where it is and turns to look at the centre
+    /// (a camera on the centre backs off by `fallback_distance` first).
+    pub fn start_orbit(&mut self, center: DVec3, fallback_distance: f64) {
+        let mut to = center - self.position;
+        let length = to.length();
+        if length.is_nan() || length < Orbit::MIN_DISTANCE {
+            let d = fallback_distance.max(Orbit::MIN_DISTANCE);
+            self.position = center - self.forward() * d;
+            to = center - self.position;
+        }
+        let distance = to.length();
+        let f = to / distance;
+        self.pitch = f.y.clamp(-1.0, 1.0).asin().clamp(-PITCH_LIMIT, PITCH_LIMIT);
+        self.yaw = (-f.x).atan2(-f.z);
+        self.orbit = Some(Orbit { center, distance });
+        self.place_on_orbit();
+    }
+
+    /// Back to free flight, from where the orbit left the camera.
+    pub fn stop_orbit(&mut self) {
+        self.orbit = None;
+    }
+
+    fn place_on_orbit(&mut self) {
+        if let Some(o) = self.orbit {
+            self.position = o.center - self.forward() * o.distance;
         }
     }
 
@@ -331,6 +376,33 @@ impl FlyCamera {
         }
         if input.wheel != 0.0 && input.wheel.is_finite() {
             self.speed = (self.speed * 1.25f64.powf(input.wheel as f64)).clamp(1e-3, 1e7);
+        }
+        if let Some(mut o) = self.orbit {
+            let dt = if dt.is_finite() && dt > 0.0 {
+                dt.min(0.25)
+            } else {
+                0.0
+            };
+            // A / D circle the centre at a quarter turn a second; W / S change the distance
+            // at the flight speed, never through the centre.
+            let turn = std::f64::consts::FRAC_PI_2 * dt;
+            if input.left {
+                self.yaw += turn;
+            }
+            if input.right {
+                self.yaw -= turn;
+            }
+            let step = self.speed * dt;
+            if input.forward {
+                o.distance -= step;
+            }
+            if input.back {
+                o.distance += step;
+            }
+            o.distance = o.distance.max(Orbit::MIN_DISTANCE);
+            self.orbit = Some(o);
+            self.place_on_orbit();
+            return;
         }
         let f = self.forward();
         let right = f.cross(DVec3::Y).try_normalize().unwrap_or(DVec3::X);
@@ -373,6 +445,54 @@ mod tests {
     fn ndc(m: Mat4, p: Vec3) -> Vec3 {
         let c = m * p.extend(1.0);
         c.truncate() / c.w
+    }
+
+    #[test]
+    fn orbit_looks_at_the_centre_keeps_the_distance_and_never_passes_it() {
+        let view = View::looking(DVec3::new(0.0, 0.0, 10.0), DVec3::X, DVec3::Y, 60.0, 0.1);
+        let mut cam = FlyCamera::from_view(&view, 4.0);
+        cam.start_orbit(DVec3::new(0.0, 0.0, 0.0), 5.0);
+        assert!((cam.position - DVec3::new(0.0, 0.0, 10.0)).length() < 1e-9);
+        assert!(
+            (cam.forward() - DVec3::NEG_Z).length() < 1e-9,
+            "{:?}",
+            cam.forward()
+        );
+        // Turning: the distance stays, the view still looks at the centre.
+        let turn = FlyInput {
+            rotate: true,
+            mouse_dx: 300.0,
+            mouse_dy: -100.0,
+            ..FlyInput::default()
+        };
+        cam.update(&turn, 0.016);
+        assert!((cam.position.length() - 10.0).abs() < 1e-9);
+        assert!((cam.forward() + cam.position / 10.0).length() < 1e-9);
+        let circle = FlyInput {
+            left: true,
+            ..FlyInput::default()
+        };
+        let before = cam.position;
+        cam.update(&circle, 0.1);
+        assert!((cam.position - before).length() > 0.1);
+        assert!((cam.position.length() - 10.0).abs() < 1e-9);
+        // W at 4 m/s for 10 s would pass the centre: it stops short of it.
+        let closer = FlyInput {
+            forward: true,
+            ..FlyInput::default()
+        };
+        for _ in 0..40 {
+            cam.update(&closer, 0.25);
+        }
+        assert!(cam.position.length() >= Orbit::MIN_DISTANCE * 0.999);
+        assert!(cam.position.is_finite());
+        // A camera on the centre backs off along its view first.
+        let mut on = FlyCamera::from_view(&view, 1.0);
+        on.start_orbit(view.eye, 2.0);
+        assert!(((on.position - view.eye).length() - 2.0).abs() < 1e-9);
+        on.stop_orbit();
+        on.update(&closer, 0.1);
+        assert!(on.orbit.is_none());
     }
 
     #[test]

@@ -30,6 +30,18 @@ impl Image {
         )
     }
 
+    /// Writes PNG to `path` whatever its extension (a temporary name, say).
+    pub fn save_png_as(&self, path: &Path) -> Result<(), ::image::ImageError> {
+        ::image::save_buffer_with_format(
+            path,
+            &self.rgba,
+            self.width,
+            self.height,
+            ::image::ColorType::Rgba8,
+            ::image::ImageFormat::Png,
+        )
+    }
+
     pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
         let i = (y as usize * self.width as usize + x as usize) * 4;
         match self.rgba.get(i..i + 4) {

@@ -445,6 +445,7 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
                     gpu: cli.gpu,
                     verbose: cli.verbose,
                     headlight: cli.settings.headlight(),
+                    cache: cli.cache.clone(),
                 },
             )?;
             Ok(())

@@ -1,7 +1,8 @@
 //! The `player` executable: `player render` writes an image and prints the adapter, counters
 //! and pass timings; a damaged pack is an error naming it; without a display the window says
 //! so and points to `player render`; on an X server (Xvfb, as in `.ci/run`) the window opens,
-//! renders, takes F5 / F7 / F4 and quits on Esc.
+//! renders, takes F5 / F7 / F4 / F9 / Space / H / O, opens a scene sent to it as a dropped file
+//! is, saves screenshots that differ where the view differs, and quits on Esc.
 //!
 //! The window test needs `Xvfb` and `xdotool`. Outside CI it is skipped (with a message) when
 //! they are missing; under CI (`CI` set) their absence is a failure.
@@ -367,19 +368,30 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     );
     let dir = tempfile::tempdir().unwrap();
     let pack = analytic_pack(dir.path());
+    // A second scene, as a .dae the window cooks when it is "dropped" (`open PATH` on stdin,
+    // the event the drop handler receives).
+    let dae = dir.path().join("second.dae");
+    std::fs::write(&dae, SECOND_DAE).unwrap();
     let log = dir.path().join("player.log");
     let log_file = std::fs::File::create(&log).unwrap();
     let player = Command::new(PLAYER)
         .arg(&pack)
         // The first view by name, in another case (issue 9).
         .args(["--camera", "CAMERA"])
+        .arg("--cache")
+        .arg(dir.path().join("cache"))
+        // F9 writes into shots/ of the current folder.
+        .current_dir(dir.path())
         .env("DISPLAY", &display)
         .env_remove("WAYLAND_DISPLAY")
+        .stdin(Stdio::piped())
         .stdout(log_file.try_clone().unwrap())
         .stderr(log_file)
         .spawn()
         .unwrap();
     let mut player = Killed(player);
+    let mut stdin = player.0.stdin.take().unwrap();
+    let output = || std::fs::read_to_string(&log).unwrap_or_default();
     // The title shows frame times once frames have been rendered and presented.
     let window = wait_for(Duration::from_secs(90), || {
         let id = xdotool(&display, &["search", "--name", "analytic"])?;
@@ -387,38 +399,192 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         let title = xdotool(&display, &["getwindowname", &id])?;
         title.contains("ms/frame").then_some(id)
     })
-    .unwrap_or_else(|| {
-        panic!(
-            "no rendered window; player output:\n{}",
-            std::fs::read_to_string(&log).unwrap_or_default()
-        )
-    });
+    .unwrap_or_else(|| panic!("no rendered window; player output:\n{}", output()));
     let key = |k: &str| {
         let _ = xdotool(&display, &["windowfocus", &window]);
         let _ = xdotool(&display, &["key", k]);
         std::thread::sleep(Duration::from_millis(700));
     };
-    key("F7");
+    let shots = dir.path().join("shots");
+    let shot_files = || -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(&shots)
+            .map(|d| {
+                d.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|e| e == "png"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    // F9 and wait for the file (renamed into place whole) rather than sleeping.
+    let shoot = |n: usize| -> PathBuf {
+        key("F9");
+        wait_for(Duration::from_secs(60), || {
+            let files = shot_files();
+            (files.len() >= n).then_some(files)
+        })
+        .unwrap_or_else(|| panic!("F9 wrote no screenshot {n}:\n{}", output()));
+        // The newest by the log's order: names sort by time, ties broken by technique.
+        let line = output()
+            .lines()
+            .filter_map(|l| l.strip_prefix("saved "))
+            .nth(n - 1)
+            .map(str::to_owned)
+            .unwrap_or_else(|| panic!("no 'saved' line {n}:\n{}", output()));
+        dir.path().join(line)
+    };
+    let shot_forward = shoot(1);
     key("F5");
+    let shot_deferred = shoot(2);
+    key("F7");
     key("F4");
+    key("space");
+    key("h");
+    key("o");
+    key("F1");
+    // Open the second scene, then a path that does not exist: the second scene stays.
+    use std::io::Write as _;
+    writeln!(stdin, "open {}", dae.display()).unwrap();
+    let opened = wait_for(Duration::from_secs(120), || {
+        output().contains("scene: second").then_some(())
+    });
+    assert!(
+        opened.is_some(),
+        "open did not show the dropped scene:\n{}",
+        output()
+    );
+    writeln!(stdin, "open {}", dir.path().join("missing.dae").display()).unwrap();
+    let refused = wait_for(Duration::from_secs(30), || {
+        output().contains("cannot open").then_some(())
+    });
+    assert!(
+        refused.is_some(),
+        "a missing path was not refused:\n{}",
+        output()
+    );
+    let shot_second = shoot(3);
+    // The second scene's camera is not its framing view.
+    key("F7");
+    let shot_framing = shoot(4);
     key("Escape");
     let status = wait_for(Duration::from_secs(30), || {
         player.0.try_wait().ok().flatten()
     });
-    let out = std::fs::read_to_string(&log).unwrap_or_default();
+    let out = output();
     let status = status.unwrap_or_else(|| panic!("the player did not quit on Escape:\n{out}"));
     assert!(status.success(), "{status}\n{out}");
     assert!(out.contains("adapter:"), "{out}");
     assert!(out.contains("camera: 0 \"camera\""), "{out}");
+    // One camera: the first F7 leaves it for the framing view.
     assert!(
-        out.contains("camera 0: camera"),
-        "F7 did not select camera 0:\n{out}"
+        out.contains("camera: framing the scene"),
+        "F7 did not move on to the framing view:\n{out}"
     );
     assert!(
         out.contains("shaders reloaded"),
         "F4 did not reload:\n{out}"
     );
+    assert!(out.contains("animation paused"), "Space:\n{out}");
+    assert!(out.contains("Window keys:"), "H:\n{out}");
+    assert!(out.contains("orbiting the scene's centre"), "O:\n{out}");
+    assert!(
+        out.contains("F1 (wireframe view)"),
+        "F1 said nothing:\n{out}"
+    );
+    // The screenshots: named for scene and technique, not blank, and different where the
+    // view differs.
+    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(
+        name(&shot_forward).contains("-forward-"),
+        "{shot_forward:?}"
+    );
+    assert!(
+        name(&shot_deferred).contains("-deferred-shading-"),
+        "{shot_deferred:?}"
+    );
+    assert!(name(&shot_second).starts_with("second-"), "{shot_second:?}");
+    let pixels = |p: &Path| image::open(p).unwrap().to_rgba8();
+    let colours = |p: &Path| {
+        let mut c: Vec<[u8; 4]> = pixels(p).pixels().map(|px| px.0).collect();
+        c.sort_unstable();
+        c.dedup();
+        c.len()
+    };
+    for shot in [&shot_forward, &shot_deferred, &shot_framing, &shot_second] {
+        assert!(colours(shot) > 10, "{} is nearly blank", shot.display());
+    }
+    let differing = |a: &Path, b: &Path| {
+        let (a, b) = (pixels(a), pixels(b));
+        assert_eq!(a.dimensions(), b.dimensions());
+        a.pixels()
+            .zip(b.pixels())
+            .filter(|(x, y)| x.0.iter().zip(y.0).any(|(p, q)| p.abs_diff(q) > 8))
+            .count() as f64
+            / (a.width() * a.height()) as f64
+    };
+    // Two techniques, one picture (the contract's): under 1 % of pixels apart by more than 8
+    // steps. Another view, or another scene: more than 5 %.
+    let same = differing(&shot_forward, &shot_deferred);
+    assert!(
+        same < 0.01,
+        "forward and deferred differ at {:.1} %",
+        same * 100.0
+    );
+    let other = differing(&shot_deferred, &shot_second);
+    assert!(
+        other > 0.05,
+        "the dropped scene looks like the first ({:.1} %)",
+        other * 100.0
+    );
+    let moved = differing(&shot_second, &shot_framing);
+    assert!(
+        moved > 0.05,
+        "the framing view looks like camera 0 ({:.1} %)",
+        moved * 100.0
+    );
 }
+
+/// A small scene for the window's open test: a grey floor under a point light, a camera.
+const SECOND_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
+  <library_cameras><camera id="cam"><optics><technique_common><perspective>
+    <yfov>60</yfov><aspect_ratio>1.777</aspect_ratio><znear>0.1</znear><zfar>100</zfar>
+  </perspective></technique_common></optics></camera></library_cameras>
+  <library_lights><light id="lamp"><technique_common><point>
+    <color>1 0.6 0.3</color><constant_attenuation>1</constant_attenuation>
+    <linear_attenuation>0</linear_attenuation><quadratic_attenuation>0.05</quadratic_attenuation>
+  </point></technique_common></light></library_lights>
+  <library_effects><effect id="grey"><profile_COMMON><technique sid="t"><lambert>
+    <diffuse><color>0.8 0.8 0.8 1</color></diffuse>
+  </lambert></technique></profile_COMMON></effect></library_effects>
+  <library_materials><material id="m"><instance_effect url="#grey"/></material></library_materials>
+  <library_geometries><geometry id="floor"><mesh>
+    <source id="p"><float_array id="pa" count="12">-5 0 -5  5 0 -5  5 0 5  -5 0 5</float_array>
+      <technique_common><accessor source="#pa" count="4" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <source id="n"><float_array id="na" count="3">0 1 0</float_array>
+      <technique_common><accessor source="#na" count="1" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles material="m" count="2">
+      <input semantic="VERTEX" source="#v" offset="0"/><input semantic="NORMAL" source="#n" offset="1"/>
+      <p>0 0 3 0 2 0  0 0 2 0 1 0</p>
+    </triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s">
+    <node id="floor_node"><instance_geometry url="#floor">
+      <bind_material><technique_common><instance_material symbol="m" target="#m"/></technique_common></bind_material>
+    </instance_geometry></node>
+    <node id="lamp_node"><translate>1 1.5 0</translate><instance_light url="#lamp"/></node>
+    <node id="cam_node"><translate>0 4 8</translate><rotate>1 0 0 -25</rotate><instance_camera url="#cam"/></node>
+  </visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>
+"##;
 
 /// The `cooker` beside the player, or `None` (with a message) outside CI when it is not built.
 fn cooker_beside_player() -> Option<PathBuf> {
