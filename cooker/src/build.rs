@@ -31,6 +31,9 @@ pub struct Options {
     /// Worker threads; 0 means one per core.
     pub jobs: usize,
     pub settings: Settings,
+    /// Rehash every input and check every pack instead of trusting the recorded stats
+    /// (`--verify`, see [`cache::Entry::open_with`]).
+    pub verify: bool,
 }
 
 impl Default for Options {
@@ -40,6 +43,7 @@ impl Default for Options {
             force: false,
             jobs: 0,
             settings: Settings::default(),
+            verify: false,
         }
     }
 }
@@ -97,6 +101,9 @@ pub struct Report {
     /// In the order of [`find_scenes`].
     pub scenes: Vec<SceneReport>,
     pub timings: Timings,
+    /// Temporary files of interrupted cooks removed from the output folder before cooking
+    /// ([`cache::remove_orphans`]).
+    pub orphans: cache::Orphans,
 }
 
 impl Report {
@@ -234,6 +241,8 @@ pub fn build_scenes(
             jobs: options.jobs,
             message: e.to_string(),
         })?;
+    // Temporary files whose writer was killed: nothing else would ever remove them.
+    let orphans = cache::remove_orphans(&options.out_dir);
     let timings = Timings::new();
     let reports = pool.install(|| {
         scenes
@@ -248,6 +257,7 @@ pub fn build_scenes(
     Ok(Report {
         scenes: reports,
         timings,
+        orphans,
     })
 }
 
@@ -308,9 +318,17 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
     // Hash: an up-to-date scene is never read into memory; a scene to cook is then read, and
     // its bytes checked against the key.
     let hashed = timings.time(Stage::Hash, || -> Result<_> {
-        let mut entry = Entry::open(&options.out_dir, path, &options.settings).map_err(io)?;
+        let mut entry = Entry::open_with(&options.out_dir, path, &options.settings, options.verify)
+            .map_err(io)?;
         let decision = entry.decide(options.force);
-        let details = entry.details(&decision);
+        let mut details = entry.details(&decision);
+        // A no-op that rehashed or verified something records the stats it found, so the
+        // next one trusts them.
+        if !decision.cook() && entry.needs_record() {
+            if let Err(e) = entry.record_stats() {
+                details.push(format!("cannot update the cache manifest: {e}"));
+            }
+        }
         let bytes = match decision {
             Decision::UpToDate => Vec::new(),
             Decision::Cook(_) => entry.read().map_err(io)?,
@@ -392,6 +410,11 @@ fn encoded(
         let bytes = format::to_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
             message: e.to_string(),
+        })?;
+        // Never write a pack the player refuses: its checks, on the bytes about to be written.
+        format::check_pack_bytes(&bytes).map_err(|what| CookError::Unplayable {
+            file: path.to_path_buf(),
+            what,
         })?;
         Ok(Encoded {
             bytes,

@@ -113,49 +113,188 @@ pub fn name_relative_to(dir: &Path, file: &Path) -> String {
         .join("/")
 }
 
-fn hash_file(path: &Path) -> Option<[u8; 32]> {
-    // Checked before opening: opening a FIFO blocks until someone writes to it.
-    if !std::fs::metadata(path).ok()?.is_file() {
-        return None;
+/// What `stat` says of a file: enough to see that it changed without reading it. Recorded for
+/// every input and pack in the manifest (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stat {
+    pub size: u64,
+    /// Modification time, nanoseconds since the Unix epoch.
+    pub mtime_ns: i64,
+    /// Inode number (0 where the platform has none).
+    pub inode: u64,
+}
+
+/// An input whose modification time is this close to (or after) the moment its stat was taken
+/// is not trusted from its stat: a write in the same tick of the file system's clock (up to 2 s
+/// on FAT, a few ms elsewhere) would leave the stat unchanged ("racy git").
+pub const RACY_NS: i64 = 2_000_000_000;
+
+impl Stat {
+    pub fn of(meta: &std::fs::Metadata) -> Stat {
+        let mtime_ns =
+            meta.modified()
+                .ok()
+                .map_or(0, |t| match t.duration_since(std::time::UNIX_EPOCH) {
+                    Ok(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+                    Err(e) => i64::try_from(e.duration().as_nanos()).map_or(i64::MIN, |n| -n),
+                });
+        #[cfg(unix)]
+        let inode = std::os::unix::fs::MetadataExt::ino(meta);
+        #[cfg(not(unix))]
+        let inode = 0;
+        Stat {
+            size: meta.len(),
+            mtime_ns,
+            inode,
+        }
     }
-    let file = std::fs::File::open(path).ok()?;
+
+    /// The stat of a regular file at `path`; None when it is missing or not a file.
+    pub fn of_path(path: &Path) -> Option<Stat> {
+        std::fs::metadata(path)
+            .ok()
+            .filter(|m| m.is_file())
+            .map(|m| Stat::of(&m))
+    }
+
+    /// Whether the stat cannot vouch for the content, having been taken at `at_ns` (see
+    /// [`RACY_NS`]).
+    pub fn racy(&self, at_ns: i64) -> bool {
+        self.mtime_ns >= at_ns.saturating_sub(RACY_NS)
+    }
+
+    /// The fields that differ from `other`'s, for the log (`mtime, inode`).
+    pub fn differences(&self, other: &Stat) -> String {
+        let mut out = Vec::new();
+        if self.size != other.size {
+            out.push("size");
+        }
+        if self.mtime_ns != other.mtime_ns {
+            out.push("mtime");
+        }
+        if self.inode != other.inode {
+            out.push("inode");
+        }
+        out.join(", ")
+    }
+
+    fn to_json(self) -> Value {
+        json!({ "size": self.size, "mtime_ns": self.mtime_ns, "inode": self.inode })
+    }
+
+    fn from_json(v: &Value) -> Option<Stat> {
+        Some(Stat {
+            size: v.get("size")?.as_u64()?,
+            mtime_ns: v.get("mtime_ns")?.as_i64()?,
+            inode: v.get("inode")?.as_u64()?,
+        })
+    }
+}
+
+/// Now, in nanoseconds since the Unix epoch (the clock stats are compared with).
+pub fn now_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+}
+
+/// The hash of a regular file and its stat, taken before it is read (so a write during the read
+/// leaves a stat that no longer matches, never the reverse). None for both when it is missing,
+/// unreadable or not a regular file.
+fn hash_file(path: &Path) -> (Option<[u8; 32]>, Option<Stat>) {
+    // Checked before opening: opening a FIFO blocks until someone writes to it.
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return (None, None);
+    }
+    let Ok(file) = std::fs::File::open(path) else {
+        return (None, None);
+    };
+    let Ok(meta) = file.metadata() else {
+        return (None, None);
+    };
     let mut h = blake3::Hasher::new();
-    h.update_reader(file).ok()?;
-    Some(*h.finalize().as_bytes())
+    match h.update_reader(file) {
+        Ok(_) => (Some(*h.finalize().as_bytes()), Some(Stat::of(&meta))),
+        Err(_) => (None, None),
+    }
+}
+
+/// A key and what the cache records beside it for the next build's stat comparison.
+#[derive(Debug, Clone)]
+pub struct Scanned {
+    pub key: Key,
+    /// The document may hold images: the settings are part of the key.
+    pub textured: bool,
+    /// The document's file URIs ([`collada::referenced_uris`]).
+    pub uris: Vec<String>,
+    /// Per input, as in `key.inputs`: the path it was read from, and its stat before it was
+    /// read (None when missing).
+    pub files: Vec<(PathBuf, Option<Stat>)>,
 }
 
 /// The cache key of a `.dae` whose bytes are `bytes` (see the module doc).
 pub fn key(dae: &Path, bytes: &[u8], settings: &Settings) -> Key {
+    scan(dae, bytes, None, settings).key
+}
+
+/// [`key`], and what the record of the cook keeps; `dae_stat` is the document's stat, taken
+/// before `bytes` were read.
+pub fn scan(dae: &Path, bytes: &[u8], dae_stat: Option<Stat>, settings: &Settings) -> Scanned {
     use rayon::prelude::*;
     let dir = dae.parent().unwrap_or(Path::new(""));
-    // The two costs of a no-op build, side by side: hashing the document, and finding and
+    // The two costs of a full key, side by side: hashing the document, and finding and
     // hashing the files it references.
-    let (dae_hash, (mut refs, textured)) = rayon::join(
+    let (dae_hash, (mut refs, uris, textured)) = rayon::join(
         || *blake3::hash(bytes).as_bytes(),
         || {
-            let (referenced, textured): (Vec<PathBuf>, bool) =
-                match collada::text::decode(dae, bytes) {
-                    Ok(text) => (
-                        collada::referenced_files(dae, &text),
-                        collada::may_have_images(&text),
-                    ),
-                    // Not text: the cook fails anyway, and the key covers the bytes.
-                    Err(_) => (Vec::new(), true),
-                };
+            let (uris, textured): (Vec<String>, bool) = match collada::text::decode(dae, bytes) {
+                Ok(text) => (
+                    collada::referenced_uris(&text),
+                    collada::may_have_images(&text),
+                ),
+                // Not text: the cook fails anyway, and the key covers the bytes.
+                Err(_) => (Vec::new(), true),
+            };
+            let referenced = collada::resolve_references(dae, &uris);
             let refs = referenced
                 .par_iter()
-                .map(|p| Input {
-                    name: name_relative_to(dir, p),
-                    hash: hash_file(p),
+                .map(|p| {
+                    let (hash, stat) = hash_file(p);
+                    (
+                        Input {
+                            name: name_relative_to(dir, p),
+                            hash,
+                        },
+                        (p.clone(), stat),
+                    )
                 })
-                .collect::<Vec<Input>>();
+                .collect::<Vec<_>>();
             let textured = textured || !refs.is_empty();
-            (refs, textured)
+            (refs, uris, textured)
         },
     );
-    refs.sort_by(|a, b| a.name.cmp(&b.name));
-    refs.dedup_by(|a, b| a.name == b.name);
+    refs.sort_by(|a, b| a.0.name.cmp(&b.0.name));
+    refs.dedup_by(|a, b| a.0.name == b.0.name);
+    let (inputs, files): (Vec<Input>, Vec<(PathBuf, Option<Stat>)>) = refs.into_iter().unzip();
+    let mut all_files = vec![(dae.to_path_buf(), dae_stat)];
+    all_files.extend(files);
+    Scanned {
+        key: compose(dae, dae_hash, inputs, textured, settings),
+        textured,
+        uris,
+        files: all_files,
+    }
+}
 
+/// The key from its parts: the document's hash, its references' names and hashes (sorted by
+/// name), whether it may hold images.
+fn compose(
+    dae: &Path,
+    dae_hash: [u8; 32],
+    refs: Vec<Input>,
+    textured: bool,
+    settings: &Settings,
+) -> Key {
     // The settings only change textures: a document without images keys with the default
     // settings whatever they are, so that no texture option re-cooks it (and its key is the
     // one a default cook always gave it).
@@ -250,16 +389,34 @@ const MAP_AT: u64 = 1 << 20;
 /// by renaming, as editors and exporters do, are safe. The cook itself never reads through a
 /// map: [`crate::build`] reads the bytes it cooks and checks them against this key's hash.
 pub fn key_of_file(dae: &Path, settings: &Settings) -> std::io::Result<Key> {
+    Ok(scan_file(dae, settings)?.key)
+}
+
+/// [`key_of_file`] with the record's parts ([`scan`]).
+pub fn scan_file(dae: &Path, settings: &Settings) -> std::io::Result<Scanned> {
     let file = std::fs::File::open(dae)?;
-    if file.metadata()?.len() < MAP_AT {
+    let meta = file.metadata()?;
+    let stat = Some(Stat::of(&meta));
+    if meta.len() < MAP_AT {
         drop(file);
-        return Ok(key(dae, &std::fs::read(dae)?, settings));
+        return Ok(scan(dae, &std::fs::read(dae)?, stat, settings));
     }
     // SAFETY: the map is only read, by this function, while `file` is open; mapping a regular
     // file read-only is sound as long as no one truncates it meanwhile (see above: the accepted
     // risk of every mapped reader, limited here to the hashing of one file).
     let map = unsafe { memmap2::Mmap::map(&file)? };
-    Ok(key(dae, &map, settings))
+    Ok(scan(dae, &map, stat, settings))
+}
+
+/// The blake3 hash of a file, through a memory map for big ones (as [`key_of_file`] reads).
+fn hash_mapped(path: &Path) -> std::io::Result<[u8; 32]> {
+    let file = std::fs::File::open(path)?;
+    if file.metadata()?.len() < MAP_AT {
+        return Ok(*blake3::hash(&std::fs::read(path)?).as_bytes());
+    }
+    // SAFETY: as in `scan_file`: read-only, only while `file` is open, only hashed.
+    let map = unsafe { memmap2::Mmap::map(&file)? };
+    Ok(*blake3::hash(&map).as_bytes())
 }
 
 /// The file stem of a `.dae` (`scene` for `scene.DAE`).
@@ -317,10 +474,60 @@ pub fn pack_state(path: &Path) -> PackState {
 
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// Whether two handles name the same file (device and inode; always true where the platform
+/// has neither).
+fn same_file(a: &std::fs::Metadata, b: &std::fs::Metadata) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        a.dev() == b.dev() && a.ino() == b.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (a, b);
+        true
+    }
+}
+
+/// Creates a temporary file for `name` in `dir` and takes an exclusive advisory lock on it,
+/// held until the returned file is closed: [`remove_orphans`] removes only temporary files
+/// whose lock it can take, that is whose writer is gone. Between the creation and the lock a
+/// cleaner may take the lock and remove the file; the writer sees that (its path no longer
+/// names its file) and starts again under another name.
+fn locked_temp(dir: &Path, name: &str) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let mut last = None;
+    for _ in 0..8 {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let tmp = dir.join(format!(
+            ".{name}.{}-{}-{nanos:08x}.tmp",
+            std::process::id(),
+            TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.lock()?;
+        match (f.metadata(), std::fs::metadata(&tmp)) {
+            (Ok(a), Ok(b)) if same_file(&a, &b) => return Ok((tmp, f)),
+            _ => last = Some(tmp),
+        }
+    }
+    Err(std::io::Error::other(format!(
+        "{}: temporary files keep disappearing (another process removes them)",
+        last.unwrap_or_default().display()
+    )))
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder (named from the
-/// target, the process id, a counter and the clock, so concurrent writers never share one),
-/// fsync, rename over `path`. On any error the temporary file is removed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+/// target, the process id, a counter and the clock, so concurrent writers never share one, and
+/// locked while it is written, see [`locked_temp`]), fsync, rename over `path`. On any error the
+/// temporary file is removed. Returns the stat of the file written (taken from the written
+/// handle, so it describes these bytes even if another writer replaces the file meanwhile).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -330,24 +537,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    let tmp = dir.join(format!(
-        ".{name}.{}-{}-{nanos:08x}.tmp",
-        std::process::id(),
-        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
+    let (tmp, mut f) = locked_temp(dir, &name)?;
     let result = (|| {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
+        let stat = Stat::of(&f.metadata()?);
+        // Renamed while still open and locked: the lock goes with the file, which is no longer
+        // a temporary one.
+        std::fs::rename(&tmp, path)?;
+        Ok(stat)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -357,7 +555,70 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
             let _ = d.sync_all();
         }
     }
+    drop(f);
     result
+}
+
+/// Whether `name` is one of [`write_atomic`]'s temporary files: `.TARGET.PID-N-NANOS.tmp`.
+pub fn is_temp_name(name: &str) -> bool {
+    let Some(inner) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")) else {
+        return false;
+    };
+    let Some((target, tag)) = inner.rsplit_once('.') else {
+        return false;
+    };
+    let parts: Vec<&str> = tag.split('-').collect();
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    !target.is_empty()
+        && parts.len() == 3
+        && digits(parts[0])
+        && digits(parts[1])
+        && parts[2].len() == 8
+        && parts[2].bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// What [`remove_orphans`] removed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Orphans {
+    pub files: u64,
+    pub bytes: u64,
+}
+
+/// Removes the temporary files of [`write_atomic`] in `dir` whose writer is gone (killed
+/// during the write): those whose advisory lock can be taken. A file whose writer is alive is
+/// locked and kept, whatever its process id (ids are reused, and other machines share folders).
+/// Errors (a folder that cannot be read, a file that cannot be removed) leave files in place.
+pub fn remove_orphans(dir: &Path) -> Orphans {
+    let mut removed = Orphans::default();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return removed;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if !name.to_str().is_some_and(is_temp_name) {
+            continue;
+        }
+        let path = e.path();
+        // Not a regular file (or a link to one): not ours. Checked before opening (a FIFO).
+        if !e.file_type().is_ok_and(|t| t.is_file()) {
+            continue;
+        }
+        let Ok(f) = std::fs::File::open(&path) else {
+            continue;
+        };
+        if f.try_lock().is_err() {
+            continue; // a live writer holds it (or locks are not available: keep it)
+        }
+        // Locked by us now: still the file of that name (not renamed into a pack since)?
+        let (Ok(held), Ok(named)) = (f.metadata(), std::fs::symlink_metadata(&path)) else {
+            continue;
+        };
+        if same_file(&held, &named) && std::fs::remove_file(&path).is_ok() {
+            removed.files += 1;
+            removed.bytes += held.len();
+        }
+    }
+    removed
 }
 
 /// What the manifest remembers of a source's last cook.
@@ -370,10 +631,56 @@ pub struct Record {
     pub settings: String,
     /// (name, hex hash or `None` for missing), the `.dae` first.
     pub inputs: Vec<(String, Option<String>)>,
+    /// What a later build compares instead of hashing (None in manifests of older cookers, or
+    /// for paths that are not UTF-8): then it hashes everything, and verifies the pack once.
+    pub stats: Option<Stats>,
+}
+
+/// The stat part of a [`Record`] (see the module doc).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Stats {
+    /// The document may hold images (the settings are in the key).
+    pub textured: bool,
+    /// The document's file URIs, resolved again by a build that does not read the document.
+    pub uris: Vec<String>,
+    /// The clock when the stats were taken (ns since the epoch), for [`Stat::racy`].
+    pub at_ns: i64,
+    /// Per input, in the order of `inputs`: the path it was read from and its stat (None:
+    /// missing).
+    pub files: Vec<(String, Option<Stat>)>,
+    /// The pack's stat as written (or as last verified).
+    pub pack: Stat,
+}
+
+fn unhex(s: &str) -> Option<[u8; 32]> {
+    if s.len() != 64 || !s.is_ascii() {
+        return None;
+    }
+    let mut out = [0u8; 32];
+    for (i, b) in out.iter_mut().enumerate() {
+        *b = u8::from_str_radix(&s[2 * i..2 * i + 2], 16).ok()?;
+    }
+    Some(out)
 }
 
 impl Record {
-    fn new(key: &Key, pack: &Path) -> Record {
+    fn new(scanned: &Scanned, pack: &Path, pack_stat: Option<Stat>, at_ns: i64) -> Record {
+        let key = &scanned.key;
+        let files: Option<Vec<(String, Option<Stat>)>> = scanned
+            .files
+            .iter()
+            .map(|(p, st)| p.to_str().map(|p| (p.to_string(), *st)))
+            .collect();
+        let stats = match (files, pack_stat) {
+            (Some(files), Some(pack)) if files.len() == key.inputs.len() => Some(Stats {
+                textured: scanned.textured,
+                uris: scanned.uris.clone(),
+                at_ns,
+                files,
+                pack,
+            }),
+            _ => None,
+        };
         Record {
             key: key.hex(),
             pack: pack
@@ -388,6 +695,7 @@ impl Record {
                 .iter()
                 .map(|i| (i.name.clone(), i.hash.map(|h| hex(&h))))
                 .collect(),
+            stats,
         }
     }
 
@@ -395,23 +703,37 @@ impl Record {
         let inputs: Vec<Value> = self
             .inputs
             .iter()
-            .map(|(n, h)| json!({ "path": n, "hash": h }))
+            .enumerate()
+            .map(|(k, (n, h))| {
+                let mut v = json!({ "path": n, "hash": h });
+                if let Some((file, stat)) = self.stats.as_ref().and_then(|s| s.files.get(k)) {
+                    v["file"] = json!(file);
+                    v["stat"] = stat.map_or(Value::Null, Stat::to_json);
+                }
+                v
+            })
             .collect();
-        json!({
+        let mut v = json!({
             "key": self.key,
             "pack": self.pack,
             "format_version": self.format_version,
             "cooker_version": self.cooker_version,
             "settings": self.settings,
             "inputs": inputs,
-        })
+        });
+        if let Some(s) = &self.stats {
+            v["textured"] = json!(s.textured);
+            v["uris"] = json!(s.uris);
+            v["stats_at_ns"] = json!(s.at_ns);
+            v["pack_stat"] = s.pack.to_json();
+        }
+        v
     }
 
     fn from_json(v: &Value) -> Option<Record> {
         let s = |k: &str| v.get(k)?.as_str().map(str::to_string);
-        let inputs = v
-            .get("inputs")?
-            .as_array()?
+        let list = v.get("inputs")?.as_array()?;
+        let inputs = list
             .iter()
             .map(|i| {
                 let name = i.get("path")?.as_str()?.to_string();
@@ -419,6 +741,34 @@ impl Record {
                 Some((name, hash))
             })
             .collect::<Option<Vec<_>>>()?;
+        let stats = (|| {
+            let files = list
+                .iter()
+                .map(|i| {
+                    let file = i.get("file")?.as_str()?.to_string();
+                    let stat = i.get("stat")?;
+                    let stat = if stat.is_null() {
+                        None
+                    } else {
+                        Some(Stat::from_json(stat)?)
+                    };
+                    Some((file, stat))
+                })
+                .collect::<Option<Vec<_>>>()?;
+            let uris = v
+                .get("uris")?
+                .as_array()?
+                .iter()
+                .map(|u| u.as_str().map(str::to_string))
+                .collect::<Option<Vec<_>>>()?;
+            Some(Stats {
+                textured: v.get("textured")?.as_bool()?,
+                uris,
+                at_ns: v.get("stats_at_ns")?.as_i64()?,
+                files,
+                pack: Stat::from_json(v.get("pack_stat")?)?,
+            })
+        })();
         Some(Record {
             key: s("key")?,
             pack: s("pack")?,
@@ -426,6 +776,7 @@ impl Record {
             cooker_version: s("cooker_version")?,
             settings: s("settings")?,
             inputs,
+            stats,
         })
     }
 }
@@ -470,26 +821,26 @@ fn previous(out: &Path, dae: &Path, settings: &Settings) -> Option<Record> {
         .and_then(Record::from_json)
 }
 
+/// The last cook of `dae` with exactly the variant of `settings`.
+fn previous_exact(out: &Path, dae: &Path, settings: &Settings) -> Option<Record> {
+    read_manifest(&manifest_path(out, dae))
+        .get(&record_id(dae, settings))
+        .and_then(Record::from_json)
+}
+
 /// Serialises read-modify-write of manifests within this process (scenes of the same stem can
 /// cook at the same time). Across processes the last writer wins, which loses at most a log
-/// detail.
+/// detail and the stats of one cook (the next build then hashes and verifies once more).
 static MANIFEST_LOCK: Mutex<()> = Mutex::new(());
 
-/// Records a finished cook in the manifest and removes the pack it replaces, the previous pack
-/// of the same source and variant (see the module doc). Errors here are returned for the log;
-/// the pack itself is already in place.
-fn record(
-    out: &Path,
-    dae: &Path,
-    settings: &Settings,
-    key: &Key,
-    pack: &Path,
-) -> std::io::Result<()> {
+/// Records a cook (or a verification) in the manifest and removes the pack it replaces, the
+/// previous pack of the same source and variant (see the module doc). Errors here are returned
+/// for the log; the pack itself is already in place.
+fn record(out: &Path, dae: &Path, settings: &Settings, new: Record) -> std::io::Result<()> {
     let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let path = manifest_path(out, dae);
     let mut scenes = read_manifest(&path);
     let id = record_id(dae, settings);
-    let new = Record::new(key, pack);
     let old = scenes.get(&id).and_then(Record::from_json);
     scenes.insert(id.clone(), new.to_json());
     if let Some(old) = old {
@@ -503,38 +854,94 @@ fn record(
     }
     let text = serde_json::to_string_pretty(&json!({ "version": 1, "scenes": scenes }))
         .map_err(std::io::Error::other)?;
-    write_atomic(&path, text.as_bytes())
+    write_atomic(&path, text.as_bytes()).map(|_| ())
 }
 
-/// One cook's way through the cache: [`Entry::open`] keys the source, [`Entry::decide`] says
-/// whether to cook and why, [`Entry::read`] reads the bytes to cook, and [`Entry::commit`]
-/// writes the pack and records it in the manifest.
+/// Everything the player checks on a pack when it opens it: the header, the content hash, the
+/// structure, the references and the ranges. The error says what failed.
+pub fn verify_pack(path: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    // SAFETY: read-only, only while `file` is open, only read by the checks below (the same
+    // accepted risk as `key_of_file`: a truncation meanwhile would fault).
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| e.to_string())?;
+    shadelab_format::verify_hash(&map).map_err(|e| e.to_string())?;
+    shadelab_format::check_pack_bytes(&map)
+}
+
+/// One cook's way through the cache: [`Entry::open_with`] keys the source (from the recorded
+/// stats where they still hold), [`Entry::decide`] says whether to cook and why,
+/// [`Entry::read`] reads the bytes to cook, and [`Entry::commit`] writes the pack and records
+/// it in the manifest ([`Entry::record_stats`] records a no-op that found new stats).
 #[derive(Debug, Clone)]
 pub struct Entry {
     out: PathBuf,
     dae: PathBuf,
     settings: Settings,
-    key: Key,
+    verify: bool,
+    scanned: Scanned,
     pack: PathBuf,
+    /// The clock before any stat was taken.
+    at_ns: i64,
+    /// The manifest's record of this source and variant.
+    prev: Option<Record>,
+    /// What was rehashed or verified, and why, for `--why`.
+    notes: Vec<String>,
+    /// The record no longer describes the files: a no-op rewrites it.
+    refresh: bool,
+    /// The pack's stat, when [`Entry::decide`] found it valid.
+    pack_stat: Option<Stat>,
 }
 
 impl Entry {
-    /// Keys `dae` from the file on disk ([`key_of_file`]: big files through a memory map, so an
-    /// up-to-date scene is never read into memory); its pack would be in `out`.
+    /// [`Entry::open_with`] without `--verify`.
     pub fn open(out: &Path, dae: &Path, settings: &Settings) -> std::io::Result<Entry> {
-        let key = key_of_file(dae, settings)?;
+        Entry::open_with(out, dae, settings, false)
+    }
+
+    /// Keys `dae`. Where the manifest records its last cook with stats, the stats decide: an
+    /// input whose size, mtime and inode are as recorded (and not [`Stat::racy`]) keeps its
+    /// recorded hash, the others are rehashed; `verify` rehashes every input. Without a usable
+    /// record, or when the document's content changed, the key is computed afresh
+    /// ([`scan_file`]: big files through a memory map, so an up-to-date scene is never read
+    /// into memory). Its pack would be in `out`.
+    pub fn open_with(
+        out: &Path,
+        dae: &Path,
+        settings: &Settings,
+        verify: bool,
+    ) -> std::io::Result<Entry> {
+        let at_ns = now_ns();
+        let prev = previous_exact(out, dae, settings);
+        let mut notes = Vec::new();
+        let mut refresh = false;
+        let fast = prev
+            .as_ref()
+            .and_then(|p| fast_scan(dae, settings, p, verify, at_ns, &mut notes, &mut refresh));
+        let scanned = match fast {
+            Some(s) => s,
+            None => {
+                refresh = true;
+                scan_file(dae, settings)?
+            }
+        };
         Ok(Entry {
-            pack: pack_path(out, dae, &key),
+            pack: pack_path(out, dae, &scanned.key),
             out: out.to_path_buf(),
             dae: dae.to_path_buf(),
             settings: *settings,
-            key,
+            verify,
+            scanned,
+            at_ns,
+            prev,
+            notes,
+            refresh,
+            pack_stat: None,
         })
     }
 
     /// The key (see the module doc).
     pub fn key(&self) -> &Key {
-        &self.key
+        &self.scanned.key
     }
 
     /// The pack's path, `<out>/<stem>-<key16>.pack`.
@@ -542,41 +949,98 @@ impl Entry {
         &self.pack
     }
 
-    /// Whether the pack must be cooked, and why: from the pack's header and, when it is
-    /// missing, the source's previous manifest record.
-    pub fn decide(&self, force: bool) -> Decision {
+    /// Whether the pack must be cooked, and why. A pack whose stat is the one recorded when it
+    /// was written is up to date if its header is valid; any other pack (its stat changed, no
+    /// record describes it, or `--verify`) is up to date only if it passes every check of the
+    /// player's ([`verify_pack`]), and is cooked again otherwise. A missing pack is explained
+    /// from the source's previous manifest record.
+    pub fn decide(&mut self, force: bool) -> Decision {
         if force {
             return Decision::Cook(Reason::Forced);
         }
-        let name = || {
-            self.pack
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        };
+        let name = self
+            .pack
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         match pack_state(&self.pack) {
-            PackState::Valid => return Decision::UpToDate,
-            PackState::Damaged => return Decision::Cook(Reason::Damaged { pack: name() }),
+            PackState::Valid => return self.check_pack(name),
+            PackState::Damaged => return Decision::Cook(Reason::Damaged { pack: name }),
             PackState::Missing => {}
         }
-        let key = self.key.short();
+        let key = self.key().short();
         let Some(prev) = previous(&self.out, &self.dae, &self.settings) else {
             return Decision::Cook(Reason::FirstCook { key });
         };
-        if prev.key == self.key.hex() {
-            return Decision::Cook(Reason::Removed { pack: name() });
+        if prev.key == self.key().hex() {
+            return Decision::Cook(Reason::Removed { pack: name });
         }
         Decision::Cook(Reason::Changed {
             key,
-            changes: changes(&prev, &self.key),
+            changes: changes(&prev, self.key()),
             previous: prev.key,
         })
     }
 
-    /// The lines `--why` adds to a decision: the key, and for [`Reason::Changed`] the previous
-    /// key and each changed input with its old and new hash.
+    /// [`Entry::decide`] for a pack with a valid header.
+    fn check_pack(&mut self, name: String) -> Decision {
+        let now = Stat::of_path(&self.pack);
+        let written = self
+            .prev
+            .as_ref()
+            .filter(|p| p.key == self.key().hex() && p.pack == name)
+            .and_then(|p| p.stats.as_ref())
+            .map(|s| s.pack);
+        if let (Some(was), Some(now)) = (written, now) {
+            if was == now && !self.verify {
+                self.pack_stat = Some(now);
+                return Decision::UpToDate;
+            }
+        }
+        let how = match (written, now) {
+            (Some(was), Some(now)) if was != now => {
+                format!("changed since it was written ({})", now.differences(&was))
+            }
+            (Some(_), Some(_)) => {
+                "was checked by --verify (its size, mtime and inode are as written)".to_string()
+            }
+            _ => "has no record of its writing".to_string(),
+        };
+        match verify_pack(&self.pack) {
+            Ok(()) => {
+                self.notes
+                    .push(format!("pack {name} {how}: verified, it is intact"));
+                if written != now {
+                    self.refresh = true;
+                }
+                self.pack_stat = now;
+                Decision::UpToDate
+            }
+            Err(error) => Decision::Cook(Reason::Corrupt {
+                pack: name,
+                how,
+                error,
+            }),
+        }
+    }
+
+    /// Whether an up-to-date entry's record should be rewritten: its stats changed (inputs
+    /// rehashed to the same content, a pack verified) or it had none.
+    pub fn needs_record(&self) -> bool {
+        self.refresh && self.pack_stat.is_some()
+    }
+
+    /// Records the stats of an up-to-date entry, so the next build trusts them.
+    pub fn record_stats(&self) -> std::io::Result<()> {
+        let new = Record::new(&self.scanned, &self.pack, self.pack_stat, self.at_ns);
+        record(&self.out, &self.dae, &self.settings, new)
+    }
+
+    /// The lines `--why` adds to a decision: the key, what was rehashed or verified, and for
+    /// [`Reason::Changed`] the previous key and each changed input with its old and new hash.
     pub fn details(&self, decision: &Decision) -> Vec<String> {
-        let mut out = vec![format!("key {}", self.key.hex())];
+        let mut out = vec![format!("key {}", self.key().hex())];
+        out.extend(self.notes.iter().cloned());
         if let Decision::Cook(Reason::Changed {
             previous, changes, ..
         }) = decision
@@ -591,34 +1055,136 @@ impl Entry {
     /// it was keyed, the key and the pack's path follow the bytes read: the pack is named after
     /// what it holds.
     pub fn read(&mut self) -> std::io::Result<Vec<u8>> {
+        let stat = Stat::of_path(&self.dae);
         let bytes = read_file(&self.dae)?;
-        let hash = self.key.inputs.first().and_then(|i| i.hash);
+        let hash = self.key().inputs.first().and_then(|i| i.hash);
         if hash != Some(*blake3::hash(&bytes).as_bytes()) {
-            self.key = key(&self.dae, &bytes, &self.settings);
-            self.pack = pack_path(&self.out, &self.dae, &self.key);
+            self.scanned = scan(&self.dae, &bytes, stat, &self.settings);
+            self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
         }
         Ok(bytes)
     }
 
     /// Writes the cooked pack atomically under its name ([`write_atomic`]) and records the
-    /// cook in the manifest, which removes the pack it replaces. Failing to update
-    /// the manifest only costs a log detail: it is returned as a warning.
+    /// cook in the manifest, with the stats of the inputs and of the pack written, which removes
+    /// the pack it replaces. Failing to update the manifest only costs a log detail (and a
+    /// verification of the pack by the next build): it is returned as a warning.
     pub fn commit(&self, pack_bytes: &[u8]) -> crate::Result<Option<String>> {
-        write_atomic(&self.pack, pack_bytes).map_err(|e| crate::CookError::Write {
+        let stat = write_atomic(&self.pack, pack_bytes).map_err(|e| crate::CookError::Write {
             file: self.pack.clone(),
             message: e.to_string(),
         })?;
-        Ok(
-            record(&self.out, &self.dae, &self.settings, &self.key, &self.pack)
-                .err()
-                .map(|e| {
-                    format!(
-                        "{}: cannot update the cache manifest: {e}",
-                        self.out.display()
-                    )
-                }),
-        )
+        let new = Record::new(&self.scanned, &self.pack, Some(stat), self.at_ns);
+        Ok(record(&self.out, &self.dae, &self.settings, new)
+            .err()
+            .map(|e| {
+                format!(
+                    "{}: cannot update the cache manifest: {e}",
+                    self.out.display()
+                )
+            }))
     }
+}
+
+/// Keys `dae` from its record `prev` where the stats allow (see [`Entry::open_with`]); None
+/// when a full scan is needed: no stats, other versions, or the document's content changed.
+fn fast_scan(
+    dae: &Path,
+    settings: &Settings,
+    prev: &Record,
+    verify: bool,
+    at_ns: i64,
+    notes: &mut Vec<String>,
+    refresh: &mut bool,
+) -> Option<Scanned> {
+    let st = prev.stats.as_ref()?;
+    if prev.format_version != shadelab_format::FORMAT_VERSION
+        || prev.cooker_version != env!("CARGO_PKG_VERSION")
+        || st.files.len() != prev.inputs.len()
+    {
+        return None;
+    }
+    // Whether a recorded stat vouches for the file now, and if not why not.
+    let doubt = |was: Option<Stat>, now: Option<Stat>| -> Option<String> {
+        match (was, now) {
+            _ if verify => Some("--verify".to_string()),
+            (Some(w), Some(n)) if w != n => Some(format!("{} changed", n.differences(&w))),
+            (Some(w), Some(_)) if w.racy(st.at_ns) => {
+                Some("modified too close to its last hash to trust its stat".to_string())
+            }
+            (Some(_), Some(_)) | (None, None) => None,
+            (None, Some(_)) => Some("appeared".to_string()),
+            (Some(_), None) => Some("disappeared".to_string()),
+        }
+    };
+    // A rehash that found the same content is worth recording when the stats change, or a
+    // racy stat would now be trusted: not when the new record would be as racy.
+    let worth_recording = |was: Option<Stat>, now: Option<Stat>| {
+        (was != now || was.is_some_and(|w| w.racy(st.at_ns))) && now.is_none_or(|n| !n.racy(at_ns))
+    };
+    let (dae_name, dae_was) = prev.inputs.first()?;
+    let dae_was = unhex(dae_was.as_deref()?)?;
+    let dae_now = Stat::of_path(dae)?;
+    let mut files = vec![(dae.to_path_buf(), Some(dae_now))];
+    let dae_hash = match doubt(st.files[0].1, Some(dae_now)) {
+        None => dae_was,
+        Some(why) => {
+            let h = hash_mapped(dae).ok()?;
+            if h != dae_was {
+                return None; // changed: a full scan finds its references
+            }
+            notes.push(format!("{dae_name}: rehashed ({why}): content unchanged"));
+            *refresh |= worth_recording(st.files[0].1, Some(dae_now));
+            h
+        }
+    };
+    // Which files the URIs name can depend on which files exist: resolved again, they must be
+    // the recorded ones.
+    let dir = dae.parent().unwrap_or(Path::new(""));
+    let mut now_files = collada::resolve_references(dae, &st.uris);
+    let mut recorded: Vec<PathBuf> = st.files[1..].iter().map(|(f, _)| f.into()).collect();
+    now_files.sort();
+    recorded.sort();
+    if now_files != recorded {
+        return None;
+    }
+    let mut refs = Vec::with_capacity(st.files.len() - 1);
+    for ((file, was), (name, hash)) in st.files[1..].iter().zip(&prev.inputs[1..]) {
+        let path = PathBuf::from(file);
+        if name_relative_to(dir, &path) != *name {
+            return None;
+        }
+        let recorded_hash = match hash {
+            Some(h) => Some(unhex(h)?),
+            None => None,
+        };
+        let now = Stat::of_path(&path);
+        let (hash, stat) = match doubt(*was, now) {
+            None => (recorded_hash, now),
+            Some(why) => {
+                let (h, stat) = hash_file(&path);
+                let verdict = if h == recorded_hash {
+                    *refresh |= worth_recording(*was, stat);
+                    "content unchanged"
+                } else {
+                    "content changed"
+                };
+                notes.push(format!("{name}: rehashed ({why}): {verdict}"));
+                (h, stat)
+            }
+        };
+        refs.push(Input {
+            name: name.clone(),
+            hash,
+        });
+        files.push((path, stat));
+    }
+    Some(Scanned {
+        key: compose(dae, dae_hash, refs, st.textured, settings),
+        textured: st.textured,
+        uris: st.uris.clone(),
+        files,
+    })
 }
 
 /// Whether to cook.
@@ -652,6 +1218,13 @@ pub enum Reason {
     Forced,
     /// The pack's header is not valid ([`PackState::Damaged`]).
     Damaged { pack: String },
+    /// The pack fails the player's checks ([`verify_pack`]), found because its stat changed
+    /// since it was written, no record describes it, or `--verify` (`how` says which).
+    Corrupt {
+        pack: String,
+        how: String,
+        error: String,
+    },
     /// No pack with the key (`key`: its 16 digits), and no record of an earlier cook.
     FirstCook { key: String },
     /// The manifest's last cook had this key, but its pack is gone.
@@ -669,6 +1242,9 @@ impl fmt::Display for Reason {
         match self {
             Reason::Forced => f.write_str("--force"),
             Reason::Damaged { pack } => write!(f, "pack {pack} is damaged (bad header)"),
+            Reason::Corrupt { pack, how, error } => {
+                write!(f, "pack {pack} {how}, and fails its check: {error}")
+            }
             Reason::FirstCook { key } => write!(f, "no pack for key {key} (first cook)"),
             Reason::Removed { pack } => write!(f, "pack {pack} was removed"),
             Reason::Changed {
@@ -982,7 +1558,7 @@ mod tests {
         let s = Settings::default();
         std::fs::write(dir.path().join("t.png"), b"v1").unwrap();
         let (path, bytes) = dae(dir.path(), "t.png");
-        let e1 = Entry::open(&out, &path, &s).unwrap();
+        let mut e1 = Entry::open(&out, &path, &s).unwrap();
         let (k1, p1) = (e1.key().clone(), e1.pack().to_path_buf());
         assert_eq!(k1, key(&path, &bytes, &s));
         let d = e1.decide(false);
@@ -1016,7 +1592,7 @@ mod tests {
             texture_format: TextureEncoding::Rgba8,
             ..s
         };
-        let e3 = Entry::open(&out, &path, &rgba8).unwrap();
+        let mut e3 = Entry::open(&out, &path, &rgba8).unwrap();
         let d = e3.decide(false);
         assert_eq!(
             d.to_string(),

@@ -27,6 +27,10 @@ pub enum CookError {
         element: String,
         message: String,
     },
+    /// The cooked pack fails a check of the player's ([`shadelab_format::check_pack_bytes`]): a
+    /// value out of range that no repair of the cooker's caught. Nothing is written.
+    #[error("{}: {what}: the player would refuse this pack, so none was written", file.display())]
+    Unplayable { file: PathBuf, what: String },
     /// Writing the pack failed.
     #[error("{}: cannot write pack: {message}", file.display())]
     Write { file: PathBuf, message: String },

@@ -60,6 +60,11 @@ struct BuildArgs {
     /// Cook even the scenes whose pack is up to date.
     #[arg(long)]
     force: bool,
+    /// Rehash every input and check every pack (content hash, structure, ranges) instead of
+    /// trusting the size, modification time and inode recorded when they were last read or
+    /// written; a pack that fails is cooked again.
+    #[arg(long)]
+    verify: bool,
     /// Worker threads (default: one per core).
     #[arg(long, short = 'j', value_name = "N")]
     jobs: Option<usize>,
@@ -251,6 +256,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     let options = Options {
         out_dir: args.out.clone(),
         force: args.force,
+        verify: args.verify,
         jobs: args.jobs.unwrap_or(0),
         settings: Settings {
             texture_quality: args.texture_quality,
@@ -290,6 +296,18 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     };
     let report = build::build_scenes(&scenes, &options, &on_scene)?;
     bar.finish_and_clear();
+    if report.orphans.files > 0 {
+        out(&format!(
+            "removed {} of interrupted cooks from {} ({})\n",
+            shadelab_format::count(
+                report.orphans.files,
+                "orphaned temporary file",
+                "orphaned temporary files"
+            ),
+            args.out.display(),
+            bytes(report.orphans.bytes)
+        ));
+    }
     let (cooked, skipped, failed) = (
         report.count(Status::Cooked),
         report.count(Status::Skipped),
@@ -396,6 +414,16 @@ fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {
         })?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A byte count for the log: `512 B`, `12.3 kB`, `132.0 MB`.
+fn bytes(n: u64) -> String {
+    match n {
+        0..1_000 => format!("{n} B"),
+        1_000..1_000_000 => format!("{:.1} kB", n as f64 / 1e3),
+        1_000_000..1_000_000_000 => format!("{:.1} MB", n as f64 / 1e6),
+        _ => format!("{:.2} GB", n as f64 / 1e9),
+    }
 }
 
 /// Writes to stdout; a closed pipe (`cooker inspect --json | head`) ends the program quietly

@@ -66,6 +66,7 @@ pub const KINDS: &[(&str, &str, &str)] = &[
         "external references",
     ),
     ("NaN or infinite", "non-finite value", "non-finite values"),
+    ("clamped to", "clamped value", "clamped values"),
     ("decimal comma", "decimal comma", "decimal commas"),
     (
         "placeholder stands in",

@@ -774,3 +774,126 @@ fn progress_on_a_terminal_plain_lines_otherwise() {
     );
     assert!(tty.contains("2 scenes: 2 cooked"), "{tty}");
 }
+
+/// One triangle with a material whose diffuse is `diffuse`, on a node with the transform
+/// elements `transform`, and one light (`light`, a `<light id="l">` element) above it.
+fn hostile(transform: &str, diffuse: &str, light: &str) -> String {
+    let positions = "<source id=\"g-p\"><float_array id=\"g-pa\" count=\"9\">0 0 0 1 0 0 0 1 0</float_array>\
+        <technique_common><accessor source=\"#g-pa\" count=\"3\" stride=\"3\">\
+        <param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" type=\"float\"/>\
+        </accessor></technique_common></source><vertices id=\"g-v\"><input semantic=\"POSITION\" source=\"#g-p\"/></vertices>";
+    format!(
+        "<?xml version=\"1.0\"?>\n<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n\
+         <asset><unit meter=\"1\"/><up_axis>Y_UP</up_axis></asset>\n\
+         <library_effects><effect id=\"fx\"><profile_COMMON><technique sid=\"t\"><phong>\
+         <diffuse><color>{diffuse}</color></diffuse></phong></technique></profile_COMMON></effect></library_effects>\n\
+         <library_materials><material id=\"m\"><instance_effect url=\"#fx\"/></material></library_materials>\n\
+         <library_lights>{light}</library_lights>\n\
+         <library_geometries><geometry id=\"g\"><mesh>{positions}<triangles count=\"1\" material=\"m\">\
+         <input semantic=\"VERTEX\" source=\"#g-v\" offset=\"0\"/><p>0 1 2</p></triangles></mesh></geometry></library_geometries>\n\
+         <library_visual_scenes><visual_scene id=\"s\">\n\
+         <node id=\"tri\">{transform}<instance_geometry url=\"#g\"><bind_material><technique_common>\
+         <instance_material symbol=\"m\" target=\"#m\"/></technique_common></bind_material></instance_geometry></node>\n\
+         <node id=\"lamp\"><translate>0 1 0</translate><instance_light url=\"#l\"/></node>\n\
+         </visual_scene></library_visual_scenes>\n\
+         <scene><instance_visual_scene url=\"#s\"/></scene>\n</COLLADA>\n"
+    )
+}
+
+const POINT: &str = "<light id=\"l\"><technique_common><point><color>1 1 1</color></point></technique_common></light>";
+
+// Issue 10: the cooker never writes a pack that the player refuses. A hostile value is either
+// repaired with a counted warning (a NaN colour, a cone wider than a full turn), or an error that
+// names the file and the element (a node scaled by 1e30), with no pack written.
+#[test]
+fn the_cooker_writes_no_pack_the_player_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let grey = "0.8 0.8 0.8 1";
+    let cases: [(&str, String, &str); 4] = [
+        (
+            "nan_light.dae",
+            hostile(
+                "",
+                grey,
+                "<light id=\"l\"><technique_common><point><color>NaN 1 inf</color></point></technique_common></light>",
+            ),
+            "1 non-finite value",
+        ),
+        ("nan_material.dae", hostile("", "NaN 0.5 0.5 1", POINT), "1 non-finite value"),
+        (
+            "wide_cone.dae",
+            hostile(
+                "",
+                grey,
+                "<light id=\"l\"><technique_common><spot><color>1 1 1</color>\
+                 <falloff_angle>400</falloff_angle></spot></technique_common></light>",
+            ),
+            "1 invalid spot cone",
+        ),
+        ("clamped.dae", hostile("", "2e5 0.5 -1 1", POINT), "1 clamped value"),
+    ];
+    for (name, doc, kind) in &cases {
+        let scene = write(&dir.path().join(name), doc);
+        let o = build(&[&scene], &out, &["--verbose"], true);
+        let log = stdout(&o);
+        assert!(
+            log.contains(&format!("; 1 warning: {kind}")),
+            "{name}: {log}"
+        );
+        let pack = packs(&out)
+            .into_iter()
+            .find(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with(&name[..name.len() - 4])
+            })
+            .unwrap();
+        // What the player checks on open: the content hash, then structure and ranges.
+        let bytes = std::fs::read(&pack).unwrap();
+        shadelab_format::verify_hash(&bytes).unwrap();
+        shadelab_format::check_pack_bytes(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    let o = build(
+        &[&dir.path().join("wide_cone.dae")],
+        &out,
+        &["--verbose", "--force"],
+        true,
+    );
+    assert!(
+        stdout(&o).contains("falloff_angle 400 is more than 360°: using 360"),
+        "{}",
+        stdout(&o)
+    );
+
+    // Out of the player's range and not repairable: an error naming the file and the node.
+    for (name, transform, what) in [
+        (
+            "huge_scale.dae",
+            "<scale>1e30 1e30 1e30</scale>",
+            "node 0 \"tri\": op 0 (scale)[0] is 1e30",
+        ),
+        (
+            "far.dae",
+            "<translate>0 2e8 0</translate>",
+            "node 0 \"tri\": op 0 (translate)[1] is 2e8",
+        ),
+    ] {
+        let scene = write(&dir.path().join(name), &hostile(transform, grey, POINT));
+        let before = packs(&out).len();
+        let o = build(&[&scene], &out, &[], false);
+        let err = stderr(&o);
+        assert!(
+            err.contains(&format!("{}: {what}", scene.display()))
+                && err.contains("the player would refuse this pack, so none was written"),
+            "{name}: {err}"
+        );
+        assert_eq!(packs(&out).len(), before, "{name}: no pack written");
+        assert!(
+            stdout(&o).contains("0 cooked, 0 up to date, 1 failed"),
+            "{}",
+            stdout(&o)
+        );
+    }
+}

@@ -192,6 +192,26 @@ pub fn access(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
         .map_err(|e| PackError::Invalid(e.to_string()))
 }
 
+/// Everything the player checks on a pack after its content hash, on bytes anywhere in memory:
+/// the header, bytecheck ([`access`]), [`check_references`] and [`check_ranges`]. Bytes that are
+/// not 16-byte aligned are copied into an aligned buffer first. The cooker runs this on every
+/// pack before writing it, so it never writes one the player refuses; the error is the first
+/// check that failed, in the words the player uses (`light 2 "Lamp": color[0] is NaN`).
+pub fn check_pack_bytes(bytes: &[u8]) -> Result<(), String> {
+    let copy;
+    let bytes = if (bytes.as_ptr() as usize).is_multiple_of(16) {
+        bytes
+    } else {
+        let mut v = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
+        v.extend_from_slice(bytes);
+        copy = v;
+        &copy[..]
+    };
+    let pack = access(bytes).map_err(|e| e.to_string())?;
+    check_references(pack)?;
+    check_ranges(pack)
+}
+
 /// Checks the archive's blake3 hash against the header.
 pub fn verify_hash(bytes: &[u8]) -> Result<(), PackError> {
     verify_hash_in_pieces(bytes, usize::MAX, |_| {})

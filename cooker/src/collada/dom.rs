@@ -175,6 +175,38 @@ impl<'a, 'i> Ctx<'a, 'i> {
         self.warnings.lock().unwrap().push(w);
     }
 
+    /// Repairs colour channels in place: a NaN or infinite channel becomes 0, one outside
+    /// `[0, max]` is clamped; one warning at `n` counts what was repaired (nothing is repaired
+    /// silently). `what` names the values (`colour`, `alpha`).
+    pub fn clean_channels(&self, n: Node, what: &str, values: &mut [f32], max: f32) {
+        let (mut bad, mut clamped) = (0, 0);
+        let before: Vec<f32> = values.to_vec();
+        for v in values.iter_mut() {
+            if !v.is_finite() {
+                *v = 0.0;
+                bad += 1;
+            } else if *v < 0.0 || *v > max {
+                *v = v.clamp(0.0, max);
+                clamped += 1;
+            }
+        }
+        if bad + clamped == 0 {
+            return;
+        }
+        let shown: Vec<String> = before.iter().map(|v| v.to_string()).collect();
+        let mut parts = Vec::new();
+        if bad > 0 {
+            parts.push(format!("{bad} NaN or infinite set to 0"));
+        }
+        if clamped > 0 {
+            parts.push(format!("{clamped} clamped to [0, {max}]"));
+        }
+        self.warn(
+            n,
+            format!("{what} {}: {}", shown.join(" "), parts.join(", ")),
+        );
+    }
+
     /// The id that `url` names in this document: `#id`, a bare `id`, or `doc#id` where `doc`
     /// resolves, per RFC 3986 against the document's own location, to this very file
     /// (`self.dae#floor` in `self.dae`, see [`super::uri::names_document`]). None when the url is

@@ -306,20 +306,11 @@ impl<'a, 'i> Lowering<'_, 'a, 'i> {
                 .ctx
                 .err(e, format!("expected 3 or 4 numbers, found {}", v.len())));
         }
-        let clean = |x: f32, max: f32| {
-            if x.is_finite() {
-                x.clamp(0.0, max)
-            } else {
-                0.0
-            }
-        };
-        let alpha = v.get(3).copied().unwrap_or(1.0);
-        Ok([
-            clean(v[0], 65504.0),
-            clean(v[1], 65504.0),
-            clean(v[2], 65504.0),
-            clean(alpha, 1.0),
-        ])
+        let mut rgb = [v[0], v[1], v[2]];
+        self.ctx.clean_channels(e, "colour", &mut rgb, 65504.0);
+        let mut alpha = [v.get(3).copied().unwrap_or(1.0)];
+        self.ctx.clean_channels(e, "alpha", &mut alpha, 1.0);
+        Ok([rgb[0], rgb[1], rgb[2], alpha[0]])
     }
 
     /// The `<newparam>` a `<param ref>` names, or None with a warning.
@@ -771,12 +762,25 @@ mod tests {
         assert!(warnings.is_empty(), "{warnings:?}");
 
         // No shininess: the default; colours with NaN, negative and huge values are cleaned.
-        let (_, m, _) = one(
+        // Each repair is counted in a warning (issue 10: nothing is repaired silently).
+        let (_, m, warnings) = one(
             &technique("blinn", "<diffuse><color>NaN -1 1e9 2</color></diffuse>"),
             "",
         );
         assert_eq!(m.shininess, DEFAULT_SHININESS);
         assert_eq!(m.diffuse.color, [0.0, 0.0, 65504.0, 1.0]);
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert!(
+            warnings[0].ends_with(
+                "diffuse/color: colour NaN -1 1000000000: 1 NaN or infinite set to 0, \
+                 2 clamped to [0, 65504]"
+            ),
+            "{warnings:?}"
+        );
+        assert!(
+            warnings[1].ends_with("alpha 2: 1 clamped to [0, 1]"),
+            "{warnings:?}"
+        );
 
         // Decimal commas (FBX COLLADA in some locales).
         let (_, m, _) = one(

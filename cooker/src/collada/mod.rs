@@ -93,6 +93,14 @@ fn lower(path: &Path, doc: &roxmltree::Document) -> Result<Scene> {
 /// Files a document references (images), found by a cheap text scan rather than a parse, for
 /// the cache key. Missing files are included (their absence is part of the key).
 pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
+    resolve_references(dae, &referenced_uris(text))
+}
+
+/// The file URIs of a document's `<init_from>` elements (unescaped, in document order), the
+/// text half of [`referenced_files`]. The cache records them, so that a build whose document
+/// is unchanged resolves them again ([`resolve_references`]: which file a URI names can depend
+/// on which files exist) without reading the document.
+pub fn referenced_uris(text: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut rest = text;
     while let Some(start) = rest.find("<init_from") {
@@ -113,12 +121,17 @@ pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
         // extension or path separator, file URIs practically always do.
         let looks_like_file = inner.contains(['.', '/', '\\', ':']);
         if !inner.is_empty() && !inner.starts_with('<') && looks_like_file {
-            if let Some(p) = uri::resolve(dae, &roxmltree_unescape(inner)) {
-                out.push(p);
-            }
+            out.push(roxmltree_unescape(inner));
         }
         rest = &body[close..];
     }
+    out
+}
+
+/// The files that `uris` ([`referenced_uris`]) name, resolved against `dae` ([`uri::resolve`]),
+/// sorted, without duplicates.
+pub fn resolve_references(dae: &Path, uris: &[String]) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = uris.iter().filter_map(|u| uri::resolve(dae, u)).collect();
     out.sort();
     out.dedup();
     out

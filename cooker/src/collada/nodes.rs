@@ -479,13 +479,9 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
                 if v.len() < 3 {
                     return Err(ctx.err(c, format!("expected 3 numbers, found {}", v.len())));
                 }
-                [v[0], v[1], v[2]].map(|x| {
-                    if x.is_finite() {
-                        x.clamp(0.0, 1e9)
-                    } else {
-                        0.0
-                    }
-                })
+                let mut rgb = [v[0], v[1], v[2]];
+                ctx.clean_channels(c, "light colour", &mut rgb, 1e9);
+                rgb
             }
             None => {
                 ctx.warn(params, "light without <color>: white");
@@ -532,6 +528,14 @@ impl<'a, 'i> Walker<'_, 'a, 'i> {
                     format!("falloff_angle {falloff_angle} is not a positive angle: using 180"),
                 );
                 falloff_angle = 180.0;
+            } else if falloff_angle > 360.0 {
+                // Past a full turn the cone's inner edge passes its outer one (cos(0.9·θ/2) <
+                // cos(θ/2)): no cone is wider than the whole sphere.
+                ctx.warn(
+                    params,
+                    format!("falloff_angle {falloff_angle} is more than 360°: using 360"),
+                );
+                falloff_angle = 360.0;
             }
             if !falloff_exponent.is_finite() || falloff_exponent < 0.0 {
                 ctx.warn(
