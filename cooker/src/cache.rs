@@ -18,20 +18,51 @@
 //!
 //! # The cache folder
 //!
-//! A scene cooks to `<out>/<stem>-<first 16 hex digits of the key>.pack`. When that file exists
-//! and its header is valid (magic, version, length), the scene is up to date and nothing is
-//! written. Packs are written atomically ([`write_atomic`]): a temporary file with a unique
-//! name in the same folder, fsync, rename; so a crash or a second cooker running at the same
-//! time never leaves a partial pack under a pack's name.
+//! A scene cooks to `<out>/<stem>-<first 16 hex digits of the key>.pack`. Packs are written
+//! atomically ([`write_atomic`]): a temporary file with a unique name in the same folder, held
+//! under an exclusive advisory lock while it is written, fsync, rename; so a crash or a second
+//! cooker running at the same time never leaves a partial pack under a pack's name. A writer
+//! killed during the write leaves its temporary file behind, unlocked: the next build of that
+//! folder removes such orphans before it cooks ([`remove_orphans`]), and keeps those whose
+//! writer still holds the lock (process ids are not used: they are reused, and folders shared).
 //!
 //! Next to the packs, `<stem>.manifest.json` remembers, per source file (by canonical path,
 //! since two folders may hold scenes of the same stem) and cache variant
-//! ([`Settings::variant`]: BC or RGBA8 textures), the key, pack name and per-input hashes
-//! of its last cook. It serves the log only: it lets [`Entry::decide`] say *which* input changed, and
-//! lets the cooker remove the pack that a re-cook replaces (the previous pack of the same
-//! source, unless another source's entry names it). Packs of other sources are never touched.
-//! A lost or damaged manifest costs a less precise log line and one stale pack, never a wrong
-//! pack: the key alone decides whether to cook.
+//! ([`Settings::variant`]: BC or RGBA8 textures), the key, pack name and per-input hashes of its
+//! last cook, and the stats (size, modification time in ns, inode: [`Stat`]) of every input,
+//! taken before it was read, and of the pack, taken from the written handle. The manifest is
+//! written atomically after the pack is renamed into place, so a kill leaves either the old
+//! record or the new one; a record's pack stat describes the bytes that record's cook wrote, and
+//! a pack replaced since (another cooker, an editor) has another inode or mtime.
+//!
+//! # The no-op build
+//!
+//! [`Entry::open_with`] keys a source from its record where the stats allow: an input whose
+//! stat is the recorded one keeps its recorded hash; one whose stat changed is rehashed (same
+//! content: not cooked again, and the new stat recorded; other content: a new key). A stat
+//! whose mtime lies within [`RACY_NS`] of the moment it was taken is not trusted (a second write
+//! in the same tick of the file system's clock would not show). The document's URIs are
+//! resolved again (which file a URI names can depend on which files exist) and must name the
+//! recorded files; when the document itself changed, or there is no usable record, the key is
+//! computed from scratch as above. [`Entry::decide`] then trusts a pack whose stat is the one
+//! recorded when it was written (and whose header is valid), and runs the player's checks on any
+//! other ([`verify_pack`]: content hash, structure, references, ranges): an intact one is up to
+//! date and its stat recorded, one that fails is cooked again, with a line that says why
+//! (`pack s-….pack changed since it was written (mtime), and fails its check: …`). `--verify`
+//! rehashes every input and checks every pack whatever the stats say.
+//!
+//! What the stats cannot see: an edit in place that keeps the size and puts the mtime back
+//! (inode and size unchanged) is trusted by a plain build; `--verify` catches it. The ctime,
+//! which no user can set back, is not compared: a copy of the cache or a `chmod` would make
+//! every pack look changed.
+//!
+//! Cost: a no-op build of a scene is a read of its manifest and one `stat` per input and pack,
+//! instead of a blake3 pass over every input (see docs/BENCHMARKS.md). The manifest also serves
+//! the log: it lets [`Entry::decide`] say *which* input changed, and lets the cooker remove the
+//! pack that a re-cook replaces (the previous pack of the same source, unless another source's
+//! entry names it). Packs of other sources are never touched. A lost or damaged manifest costs a
+//! less precise log line, a full hash and a verification of the pack, and one stale pack, never
+//! a wrong pack: the key alone decides whether to cook.
 
 use crate::collada;
 use crate::settings::Settings;
@@ -539,7 +570,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
         .unwrap_or_default();
     let (tmp, mut f) = locked_temp(dir, &name)?;
     let result = (|| {
-        f.write_all(bytes)?;
+        if let Some(ms) = write_stall_ms() {
+            // The kill tests' hook: half the bytes, then a pause while the file is locked.
+            let half = bytes.len() / 2;
+            f.write_all(&bytes[..half])?;
+            f.flush()?;
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+            f.write_all(&bytes[half..])?;
+        } else {
+            f.write_all(bytes)?;
+        }
         f.sync_all()?;
         let stat = Stat::of(&f.metadata()?);
         // Renamed while still open and locked: the lock goes with the file, which is no longer
@@ -557,6 +597,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
     }
     drop(f);
     result
+}
+
+/// `SHADELAB_COOKER_WRITE_STALL_MS`: a test hook that makes [`write_atomic`] stop half way
+/// through each write for that long, so that tests can kill a cooker in the middle of one.
+fn write_stall_ms() -> Option<u64> {
+    std::env::var("SHADELAB_COOKER_WRITE_STALL_MS")
+        .ok()?
+        .parse()
+        .ok()
 }
 
 /// Whether `name` is one of [`write_atomic`]'s temporary files: `.TARGET.PID-N-NANOS.tmp`.
@@ -1518,6 +1567,47 @@ mod tests {
             names,
             vec![std::ffi::OsString::from("blocked.pack"), "x.pack".into()]
         );
+    }
+
+    // Issue 10: a temporary file whose writer is gone (its lock can be taken) is removed; one
+    // whose writer holds its lock (another open file description) is kept, whatever its pid.
+    #[test]
+    fn orphaned_temporary_files_are_removed_live_ones_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let orphan = d.join(".s-0123456789abcdef.pack.4242-0-0badcafe.tmp");
+        let live = d.join(".s-0123456789abcdef.pack.4242-1-0badcafe.tmp");
+        std::fs::write(&orphan, vec![7u8; 1000]).unwrap();
+        std::fs::write(&live, vec![7u8; 10]).unwrap();
+        // Not ours: other hidden temporary files, a folder of the pattern's name.
+        std::fs::write(d.join(".notes.tmp"), b"keep").unwrap();
+        std::fs::write(d.join(".x.pack.12-3-nothex!!.tmp"), b"keep").unwrap();
+        std::fs::create_dir(d.join(".y.pack.1-2-00000000.tmp")).unwrap();
+        let writer = std::fs::OpenOptions::new().write(true).open(&live).unwrap();
+        writer.lock().unwrap();
+        assert_eq!(
+            remove_orphans(d),
+            Orphans {
+                files: 1,
+                bytes: 1000
+            }
+        );
+        assert!(!orphan.exists() && live.exists());
+        assert!(d.join(".notes.tmp").exists() && d.join(".x.pack.12-3-nothex!!.tmp").exists());
+        assert!(d.join(".y.pack.1-2-00000000.tmp").is_dir());
+        // The writer is gone (its handle closed without a rename): now an orphan.
+        drop(writer);
+        assert_eq!(
+            remove_orphans(d),
+            Orphans {
+                files: 1,
+                bytes: 10
+            }
+        );
+        assert_eq!(remove_orphans(d), Orphans::default());
+        assert!(is_temp_name(".a.manifest.json.1-0-0000abcd.tmp"));
+        assert!(!is_temp_name("a.pack.1-0-0000abcd.tmp"));
+        assert!(!is_temp_name(".a.pack.1-0-0000abcd"));
     }
 
     #[test]

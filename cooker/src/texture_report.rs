@@ -459,7 +459,7 @@ mod tests {
         assert_eq!(json["textures"][0]["levels"][2]["quality"], "best");
         let table = r.table();
         assert!(
-            table.contains("g.png") && table.contains("total (1 textures)"),
+            table.contains("g.png") && table.contains("total (1 texture)"),
             "{table}"
         );
     }

@@ -2,7 +2,10 @@
 
 mod common;
 
-use common::{build, cooker, cube_dae, inspect, listing, packs, png, stderr, stdout, write, Look};
+use common::{
+    backdate, build, cooker, cube_dae, inspect, listing, packs, png, stderr, stdout, temporaries,
+    write, Look,
+};
 use std::path::Path;
 
 fn textured(dir: &Path, name: &str, texture: &str) -> std::path::PathBuf {
@@ -21,6 +24,11 @@ fn second_build_skips_and_writes_nothing() {
     png(&src.join("t.png"), 8, 8, [1, 2, 3, 255]);
     textured(&src, "a.dae", "t.png");
     write(&src.join("b.dae"), &cube_dae(false, false, Look::default()));
+    // Inputs older than the cache's 2 s of doubt: their recorded stats are trusted, so a no-op
+    // has nothing to record, whatever the time between the builds.
+    for f in ["t.png", "a.dae", "b.dae"] {
+        backdate(&src.join(f), 3600);
+    }
     let first = build(&[&src], &out, &[], true);
     assert!(
         stdout(&first).contains("2 scenes: 2 cooked, 0 up to date, 0 failed"),
@@ -896,4 +904,245 @@ fn the_cooker_writes_no_pack_the_player_refuses() {
             stdout(&o)
         );
     }
+}
+
+/// Flips one byte of a file's body in place (same size, same inode), then sets its
+/// modification time to `mtime` when given (as a careful vandal would).
+fn edit_in_place(path: &Path, mtime: Option<std::time::SystemTime>) {
+    use std::io::{Read, Seek, SeekFrom, Write};
+    let mut f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)
+        .unwrap();
+    let len = f.metadata().unwrap().len();
+    let at = len - 16;
+    let mut b = [0u8; 1];
+    f.seek(SeekFrom::Start(at)).unwrap();
+    f.read_exact(&mut b).unwrap();
+    f.seek(SeekFrom::Start(at)).unwrap();
+    f.write_all(&[b[0] ^ 0x5a]).unwrap();
+    if let Some(t) = mtime {
+        f.set_modified(t).unwrap();
+    }
+    drop(f);
+    assert_eq!(std::fs::metadata(path).unwrap().len(), len);
+}
+
+fn mtime(path: &Path) -> std::time::SystemTime {
+    std::fs::metadata(path).unwrap().modified().unwrap()
+}
+
+fn pack_is_intact(pack: &Path) {
+    let bytes = std::fs::read(pack).unwrap();
+    shadelab_format::verify_hash(&bytes).unwrap();
+    shadelab_format::check_pack_bytes(&bytes).unwrap();
+}
+
+// Issue 10: a pack whose body was edited in place (size kept) is cooked again by the next build,
+// whose line says why; with its mtime put back, a plain build trusts the recorded stat and
+// `--verify` catches it.
+#[test]
+fn a_pack_edited_in_place_is_recooked_and_the_line_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(
+        &dir.path().join("s.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    backdate(&scene, 3600);
+    build(&[&scene], &out, &[], true);
+    let pack = packs(&out).pop().unwrap();
+    let original = std::fs::read(&pack).unwrap();
+    let name = pack.file_name().unwrap().to_string_lossy().into_owned();
+
+    // Edited in place: the mtime moves, so the stat says so.
+    edit_in_place(&pack, None);
+    let o = build(&[&scene], &out, &[], true);
+    let line = stdout(&o).lines().next().unwrap().to_string();
+    assert!(
+        line.starts_with("cooked ")
+            && line.contains(&format!("pack {name} changed since it was written (mtime"))
+            && line.contains("fails its check: pack archive hash does not match its header"),
+        "{line}"
+    );
+    assert_eq!(std::fs::read(&pack).unwrap(), original, "healed");
+
+    // Edited in place with the mtime put back: size, mtime and inode are as recorded, so a plain
+    // build trusts them (the cost of not reading the pack); --verify reads it and re-cooks it.
+    let written = mtime(&pack);
+    edit_in_place(&pack, Some(written));
+    assert_eq!(mtime(&pack), written);
+    let o = build(&[&scene], &out, &[], true);
+    assert!(stdout(&o).starts_with("up to date "), "{}", stdout(&o));
+    let o = build(&[&scene], &out, &["--verify", "--why"], true);
+    let log = stdout(&o);
+    let line = log.lines().next().unwrap();
+    assert!(
+        line.starts_with("cooked ")
+            && line.contains(&format!(
+                "pack {name} was checked by --verify (its size, mtime and inode are as written), \
+                 and fails its check: pack archive hash does not match its header"
+            )),
+        "{log}"
+    );
+    assert!(
+        log.contains("why: s.dae: rehashed (--verify): content unchanged"),
+        "{log}"
+    );
+    pack_is_intact(&pack);
+    assert_eq!(std::fs::read(&pack).unwrap(), original);
+    // An intact pack passes --verify, and the plain build after it trusts the stats again.
+    let o = build(&[&scene], &out, &["--verify", "--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ")
+            && stdout(&o).contains("checked by --verify (its size, mtime and inode are as written): verified, it is intact"),
+        "{}",
+        stdout(&o)
+    );
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ") && !stdout(&o).contains("rehashed"),
+        "{}",
+        stdout(&o)
+    );
+    // A pack no record describes (the manifest lost) is verified once, then trusted.
+    std::fs::remove_file(out.join("s.manifest.json")).unwrap();
+    edit_in_place(&pack, Some(written));
+    let o = build(&[&scene], &out, &[], true);
+    assert!(
+        stdout(&o).contains("has no record of its writing, and fails its check"),
+        "{}",
+        stdout(&o)
+    );
+    pack_is_intact(&pack);
+}
+
+// Issue 10: an input whose stat changed but not its content is rehashed, not cooked again, and
+// its new stat recorded; one whose content changed behind a restored stat is trusted by a plain
+// build and caught by --verify.
+#[test]
+fn an_input_with_a_new_stat_and_the_same_content_is_rehashed_not_recooked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let texture = dir.path().join("t.png");
+    png(&texture, 8, 8, [1, 2, 3, 255]);
+    let scene = textured(dir.path(), "a.dae", "t.png");
+    backdate(&texture, 7200);
+    backdate(&scene, 7200);
+    build(&[&scene], &out, &[], true);
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ") && !stdout(&o).contains("rehashed"),
+        "the stats are trusted: {}",
+        stdout(&o)
+    );
+    let before = listing(&out);
+
+    // Same bytes written again: a new mtime.
+    let bytes = std::fs::read(&texture).unwrap();
+    std::fs::write(&texture, &bytes).unwrap();
+    backdate(&texture, 3600);
+    let o = build(&[&scene], &out, &["--why"], true);
+    let log = stdout(&o);
+    assert!(log.starts_with("up to date "), "{log}");
+    assert!(
+        log.contains("why: t.png: rehashed (mtime changed): content unchanged"),
+        "{log}"
+    );
+    let after = listing(&out);
+    let packs_of = |l: &[(String, u64, std::time::SystemTime)]| -> Vec<_> {
+        l.iter()
+            .filter(|(n, _, _)| n.ends_with(".pack"))
+            .cloned()
+            .collect()
+    };
+    assert_eq!(packs_of(&after), packs_of(&before), "not cooked again");
+    // The new stat was recorded: the next build trusts it.
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(!stdout(&o).contains("rehashed"), "{}", stdout(&o));
+
+    // Other content behind the same size and mtime: a plain build trusts the stat, --verify
+    // rehashes and cooks.
+    let was = mtime(&texture);
+    png(&texture, 8, 8, [9, 2, 3, 255]);
+    assert_eq!(std::fs::read(&texture).unwrap().len(), bytes.len());
+    std::fs::File::options()
+        .write(true)
+        .open(&texture)
+        .unwrap()
+        .set_modified(was)
+        .unwrap();
+    let o = build(&[&scene], &out, &[], true);
+    assert!(stdout(&o).starts_with("up to date "), "{}", stdout(&o));
+    let o = build(&[&scene], &out, &["--verify"], true);
+    let line = stdout(&o).lines().next().unwrap().to_string();
+    assert!(
+        line.starts_with("cooked ") && line.contains("inputs changed: t.png (was key "),
+        "{line}"
+    );
+}
+
+// Issue 10: a cooker killed (SIGKILL) in the middle of writing a pack leaves a temporary file;
+// a cook running beside a live writer keeps that writer's file (it is locked), and the next
+// cook after the kill removes the orphan and says so.
+#[cfg(unix)]
+#[test]
+fn a_cooker_killed_mid_write_leaves_no_temporary_file_after_the_next_cook() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(
+        &dir.path().join("k.dae"),
+        &cube_dae(true, true, Look::default()),
+    );
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_cooker"))
+        .args(["build", &scene.display().to_string(), "--out"])
+        .arg(&out)
+        .env("SHADELAB_COOKER_WRITE_STALL_MS", "60000")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for its half-written, locked temporary file.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let temp = loop {
+        if let Some(t) = temporaries(&out).pop() {
+            break t;
+        }
+        assert!(Instant::now() < deadline, "no temporary file appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // A cook beside the live writer keeps its file.
+    let o = build(&[&scene], &out, &[], true);
+    assert!(!stdout(&o).contains("orphaned"), "{}", stdout(&o));
+    assert_eq!(
+        temporaries(&out),
+        vec![temp.clone()],
+        "the live writer's file is kept"
+    );
+    let size = std::fs::metadata(&temp).unwrap().len();
+    assert!(size > 0, "half written");
+
+    // SIGKILL: no handler runs, the file stays behind, unlocked.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(temp.exists());
+    let o = build(&[&scene], &out, &[], true);
+    let log = stdout(&o);
+    let shown = if size < 1000 {
+        format!("{size} B")
+    } else {
+        format!("{:.1} kB", size as f64 / 1e3)
+    };
+    assert!(
+        log.contains(&format!(
+            "removed 1 orphaned temporary file of interrupted cooks from {} ({shown})",
+            out.display()
+        )),
+        "{log}"
+    );
+    assert!(temporaries(&out).is_empty(), "{:?}", temporaries(&out));
+    assert!(log.contains("1 up to date"), "{log}");
+    pack_is_intact(&packs(&out).pop().unwrap());
 }

@@ -165,14 +165,26 @@ fn load(ctx: &GpuContext, path: &std::path::Path, headlight: bool) -> Result<Loa
         eprintln!("{}: {}", path.display(), crate::headless::HEADLIGHT_NOTE);
     }
     let gpu = GpuScene::from_file(ctx, &file, &scene);
-    eprintln!(
-        "opened {} in {:.1} ms (map {:.1} ms, validate {:.1} ms)",
-        path.display(),
-        (file.timings.map + file.timings.validate).as_secs_f64() * 1e3,
-        file.timings.map.as_secs_f64() * 1e3,
-        file.timings.validate.as_secs_f64() * 1e3
-    );
+    eprintln!("{}", open_line(path, &file.timings));
     Ok(Loaded { gpu, scene, file })
+}
+
+/// The console's load line: the time to open a pack and its steps, the content hash among them
+/// as in `player render`'s report (`opened PACK in 3.1 ms (map 0.1 ms, hash 2.5 ms, validate
+/// 0.5 ms)`, or `hash skipped: --no-verify-hash`).
+fn open_line(path: &std::path::Path, t: &crate::pack::OpenTimings) -> String {
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    let hash = match t.hash {
+        Some(h) => format!("hash {:.1} ms", ms(h)),
+        None => "hash skipped: --no-verify-hash".to_string(),
+    };
+    format!(
+        "opened {} in {:.1} ms (map {:.1} ms, {hash}, validate {:.1} ms)",
+        path.display(),
+        ms(t.map + t.hash.unwrap_or_default() + t.validate),
+        ms(t.map),
+        ms(t.validate)
+    )
 }
 
 /// Builds `technique` for the surface, printing the fallbacks its settings needed.
@@ -519,5 +531,31 @@ impl ApplicationHandler for App {
         if let Some(state) = &self.state {
             state.window.request_redraw();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    // Issue 10: the window's load line has the hash time that `player render`'s report has.
+    #[test]
+    fn the_load_line_states_the_hash_time() {
+        let mut t = crate::pack::OpenTimings {
+            map: Duration::from_micros(100),
+            hash: Some(Duration::from_micros(2500)),
+            validate: Duration::from_micros(500),
+        };
+        let p = std::path::Path::new("cache/s.pack");
+        assert_eq!(
+            open_line(p, &t),
+            "opened cache/s.pack in 3.1 ms (map 0.1 ms, hash 2.5 ms, validate 0.5 ms)"
+        );
+        t.hash = None;
+        assert_eq!(
+            open_line(p, &t),
+            "opened cache/s.pack in 0.6 ms (map 0.1 ms, hash skipped: --no-verify-hash, validate 0.5 ms)"
+        );
     }
 }

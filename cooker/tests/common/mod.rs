@@ -220,3 +220,25 @@ pub fn inspect(pack: &Path) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&o.stdout).unwrap()
 }
+
+/// Sets a file's modification time `seconds` into the past, so that the cache trusts its stat
+/// (a file modified within 2 s of being hashed is rehashed every time: `cache::RACY_NS`).
+pub fn backdate(path: &Path, seconds: u64) {
+    let f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+    f.set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(seconds))
+        .unwrap();
+}
+
+/// Hidden temporary files of the cooker's writes in a folder (`.NAME.PID-N-NANOS.tmp`).
+pub fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|r| r.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    out.retain(|p| {
+        p.file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with('.') && n.ends_with(".tmp"))
+    });
+    out.sort();
+    out
+}
