@@ -610,6 +610,8 @@ fn check_cooked(bytes: &[u8]) -> Result<(), String> {
     format::verify_hash(&bytes).map_err(|e| format!("hash: {e}"))?;
     let pack = format::access(&bytes).map_err(|e| format!("access: {e}"))?;
     shadelab_format::check_references(pack).map_err(|e| format!("check_references: {e}"))?;
+    // Issue 10: the cooker never writes a pack that the player refuses.
+    shadelab_format::check_ranges(pack).map_err(|e| format!("check_ranges: {e}"))?;
     let w = walk(pack);
     if !w.problems.is_empty() || w.bad_index_values > 0 || w.non_finite > 0 {
         return Err(format!(
@@ -1566,32 +1568,51 @@ fn extreme_coordinates_stay_finite() {
                 &format!("<node>{node}<instance_geometry url=\"#t\"/><instance_light url=\"#l\"/><instance_camera url=\"#c\"/><instance_camera url=\"#o\"/></node>"),
             )
     };
-    // Finite in the file, infinite once converted to metres: nothing is left to draw, and the
-    // cameras' planes and the light's attenuation stay finite (a quadratic attenuation per
-    // square metre once overflowed here, and one in a file of 1e-30 m was 0/0).
-    let pack = cooked(
-        "huge",
-        with("<unit meter=\"100\"/>", "0 0 0 3e38 0 0 0 3e38 0", ""),
+    // Finite in the file, out of the player's range once converted to metres (issue 10: the
+    // cooker never writes a pack the player refuses): each is an error naming the file and the
+    // element, where the cooker once wrote a pack whose values were finite but out of range.
+    // Cameras whose planes overflow once in metres.
+    let huge = with("<unit meter=\"100\"/>", "0 0 0 3e38 0 0 0 3e38 0", "");
+    // Below f32's range once converted: the node's matrix in metres is not finite.
+    let tiny = with("<unit meter=\"1e-30\"/>", "0 0 0 1e-20 0 0 0 1e-20 0", "");
+    // As wide as f32 allows.
+    let wide = with("", "-3e38 0 0 3e38 0 0 0 3e38 0", "");
+    // A transform that scales by 1e30.
+    let scaled = with(
+        "",
+        TRI,
+        "<scale>1e30 1e30 1e30</scale><translate>3e38 3e38 0</translate>",
     );
-    assert_eq!(mesh_counts(&pack), [(0, 0)]);
-    // Below f32's range once converted.
-    let pack = cooked(
-        "tiny",
-        with("<unit meter=\"1e-30\"/>", "0 0 0 1e-20 0 0 0 1e-20 0", ""),
-    );
-    assert_eq!(mesh_counts(&pack), [(0, 0)]);
-    // As wide as f32 allows, the light's fallback radius (the diagonal) overflowing, a
-    // transform that scales by 1e30: every value in the pack stays finite (checked by
-    // `cooked`).
-    let pack = cooked("wide", with("", "-3e38 0 0 3e38 0 0 0 3e38 0", ""));
-    assert_eq!(mesh_counts(&pack), [(3, 1)]);
-    let pack = cooked(
-        "scaled",
-        with(
-            "",
-            TRI,
-            "<scale>1e30 1e30 1e30</scale><translate>3e38 3e38 0</translate>",
+    for (name, doc, what) in [
+        (
+            "huge",
+            huge,
+            "camera 0 \"c\": znear is 3.4028235e38, outside [-1e8, 1e8]",
         ),
+        ("tiny", tiny, "node 0 \"\": local matrix element 0 is NaN"),
+        (
+            "wide",
+            wide,
+            "mesh 0 \"t\": bounds min[0] is -3e38, outside [-1e8, 1e8]",
+        ),
+        (
+            "scaled",
+            scaled,
+            "node 0 \"\": op 0 (scale)[0] is 1e30, outside [-1e8, 1e8]",
+        ),
+    ] {
+        let m = refused(name, doc);
+        assert!(
+            m.contains(what)
+                && m.ends_with("the player would refuse this pack, so none was written"),
+            "{name}: {m}"
+        );
+    }
+    // 10 000 km wide, without the cameras: in range, so it cooks, every value finite and in
+    // range (checked by `cooked`).
+    let pack = cooked(
+        "ten-thousand-km",
+        TRIANGLE.replace(">0 0 0 1 0 0 0 1 0<", ">-1e7 0 0 1e7 0 0 0 1e7 0<"),
     );
     assert_eq!(mesh_counts(&pack), [(3, 1)]);
 }
