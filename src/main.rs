@@ -150,6 +150,18 @@ fn cook(cli: &Cli) -> Result<(Vec<BenchScene>, bool)> {
     };
     let report =
         shadelab_cooker::build::build(&paths, &options, &log).context("cooking the scenes")?;
+    if report.orphans.files > 0 {
+        eprintln!(
+            "removed {} of interrupted cooks from {} ({} bytes)",
+            shadelab_format::count(
+                report.orphans.files,
+                "orphaned temporary file",
+                "orphaned temporary files"
+            ),
+            cli.cache.display(),
+            report.orphans.bytes
+        );
+    }
     let packs: Vec<BenchScene> = report
         .scenes
         .iter()

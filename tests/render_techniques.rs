@@ -624,3 +624,41 @@ fn resizing_gives_the_image_of_a_fresh_renderer() {
         assert_eq!(c.max, 0, "{t}: {c}");
     }
 }
+
+/// Issue 10: the hard cases that held before it, kept as named scenes generated here, each
+/// against the float64 reference within the technique's bounds: a near plane of 1e-4 m with the
+/// far plane at 1e6 m, the camera exactly on a point light (distance 0: the light's volume holds
+/// the camera and crosses the near plane), light radii of 1e-4 m (0.05 mm above the floor) and
+/// 1e5 m, and the scene 10 000 km from the origin (every coordinate an integer there, so exact in
+/// f32; 100 km is in [`every_technique_matches_the_reference_on_the_analytic_scenes`]). The
+/// camera inside a light's volume is in [`mixed_lights`].
+#[test]
+fn the_hard_cases_that_held_before_issue_10_still_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut near_far = FlatScene::analytic();
+    near_far.znear = 1e-4;
+    near_far.zfar = 1e6;
+    let mut on_light = FlatScene::analytic();
+    on_light.eye = on_light.lights[1].position;
+    on_light.target = on_light.eye + DVec3::new(0.0, -1.5, -3.0);
+    let mut radii = FlatScene::analytic();
+    radii.lights.push(generated(
+        DVec3::new(0.5, 5e-5, -4.0),
+        [1.0, 1.0, 1.0],
+        1e-4,
+    ));
+    radii.lights.push(generated(
+        DVec3::new(0.0, 40.0, -10.0),
+        [0.02, 0.02, 0.02],
+        1e5,
+    ));
+    let far = FlatScene::analytic().moved(DVec3::new(1e7, 0.0, -1e7));
+    for (name, scene) in [
+        ("near_1e-4_far_1e6", near_far),
+        ("camera_on_a_light", on_light),
+        ("radii_1e-4_and_1e5", radii),
+        ("analytic_10000km", far),
+    ] {
+        check_against_reference(dir.path(), name, &scene);
+    }
+}

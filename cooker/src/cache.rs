@@ -1076,7 +1076,17 @@ impl Entry {
     /// Whether an up-to-date entry's record should be rewritten: its stats changed (inputs
     /// rehashed to the same content, a pack verified) or it had none.
     pub fn needs_record(&self) -> bool {
-        self.refresh && self.pack_stat.is_some()
+        // A record that would say what the manifest already says (no stats to record, as for
+        // a path that is not UTF-8) is not written again.
+        self.refresh
+            && self.pack_stat.is_some()
+            && self.prev.as_ref()
+                != Some(&Record::new(
+                    &self.scanned,
+                    &self.pack,
+                    self.pack_stat,
+                    self.at_ns,
+                ))
     }
 
     /// Records the stats of an up-to-date entry, so the next build trusts them.

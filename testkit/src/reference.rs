@@ -111,6 +111,9 @@ pub struct FlatScene {
     pub target: DVec3,
     pub yfov_deg: f64,
     pub znear: f64,
+    /// The camera's far plane, in the pack only (the reference clips nothing: every scene lies
+    /// well inside it).
+    pub zfar: f64,
     /// docs/SHADING.md's headlight is allowed (the player's default; `--no-headlight` is
     /// `false`). It shines only when the scene has no point, spot or directional light.
     pub headlight: bool,
@@ -260,6 +263,7 @@ impl FlatScene {
             target: DVec3::new(0.0, 0.0, -4.0),
             yfov_deg: 40.0,
             znear: 0.05,
+            zfar: 1000.0,
             headlight: true,
         }
     }
@@ -858,7 +862,7 @@ impl FlatScene {
                     aspect: None,
                 },
                 znear: s.znear as f32,
-                zfar: 1000.0,
+                zfar: s.zfar as f32,
                 forward: [0.0, 0.0, -1.0],
                 up: [0.0, 1.0, 0.0],
             }],
