@@ -6,8 +6,10 @@
 //! the next ones need:
 //!
 //! 1. **hash** ([`cache`], [`Stage::Hash`]): the cache key, blake3 over the `.dae` bytes, every
-//!    file it references, the cook settings and the format and cooker versions. An existing
-//!    pack with that key means there is nothing to do ([`cache::Entry::decide`]).
+//!    file it references, the cook settings and the format and cooker versions; on a no-op, the
+//!    recorded hashes of the inputs whose size, mtime and inode are unchanged. An existing
+//!    pack with that key, as written or intact, means there is nothing to do
+//!    ([`cache::Entry::decide`]).
 //! 2. **parse** ([`collada`], [`Stage::Parse`]): bytes → text ([`collada::text`]), the DOCTYPE
 //!    check ([`collada::dtd`]), text → DOM.
 //! 3. **lower** ([`collada`], [`Stage::Lower`]): DOM → [`scene::Scene`] (Y up, metres,
@@ -18,10 +20,11 @@
 //!    the pack holds.
 //! 5. **textures** ([`textures`], [`Stage::Textures`]): decode, mip chains in linear light,
 //!    BC7/BC5, for those materials.
-//! 6. **encode** ([`encode`], [`Stage::Encode`]): assemble the [`shadelab_format::Pack`] and
-//!    serialise it.
-//! 7. **write** ([`cache`], [`Stage::Write`]): atomically, temporary file then rename, and the
-//!    manifest ([`cache::Entry::commit`]).
+//! 6. **encode** ([`encode`], [`Stage::Encode`]): assemble the [`shadelab_format::Pack`],
+//!    serialise it, and run the player's checks on it ([`shadelab_format::check_pack_bytes`]):
+//!    a pack the player would refuse is an error, never written.
+//! 7. **write** ([`cache`], [`Stage::Write`]): atomically, a locked temporary file then rename,
+//!    and the manifest with the stats ([`cache::Entry::commit`]).
 //!
 //! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
 //! is deterministic: the same inputs give the same bytes.
