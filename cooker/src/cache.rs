@@ -555,9 +555,10 @@ fn locked_temp(dir: &Path, name: &str) -> std::io::Result<(PathBuf, std::fs::Fil
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder (named from the
 /// target, the process id, a counter and the clock, so concurrent writers never share one, and
-/// locked while it is written, see [`locked_temp`]), fsync, rename over `path`. On any error the
-/// temporary file is removed. Returns the stat of the file written (taken from the written
-/// handle, so it describes these bytes even if another writer replaces the file meanwhile).
+/// locked while it is written, so that [`remove_orphans`] leaves it alone), fsync, rename over
+/// `path`. On any error the temporary file is removed. Returns the stat of the file written
+/// (taken from the written handle, so it describes these bytes even if another writer replaces
+/// the file meanwhile).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
