@@ -1580,6 +1580,62 @@ mod tests {
         );
     }
 
+    fn backdate(path: &Path, seconds: u64) {
+        let f = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+        f.set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(seconds))
+            .unwrap();
+    }
+
+    // Issue 10: the key of a no-op built from the recorded stats is the key computed from
+    // scratch, whatever changed: nothing, a file that appears and changes which file a URI
+    // names, a document rewritten with the same bytes.
+    #[test]
+    fn keys_from_recorded_stats_agree_with_full_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cache");
+        let s = Settings::default();
+        // `maps/t.png` is missing, so the URI resolves to the `t.png` beside the document.
+        std::fs::write(dir.path().join("t.png"), b"beside").unwrap();
+        let (path, bytes) = dae(dir.path(), "maps/t.png");
+        backdate(&path, 7200);
+        backdate(&dir.path().join("t.png"), 7200);
+        let full = || key(&path, &bytes, &s);
+        let e = Entry::open(&out, &path, &s).unwrap();
+        assert_eq!(e.key(), &full());
+        assert_eq!(e.key().inputs[1].name, "t.png");
+        e.commit(b"a pack").unwrap();
+        let stats = previous_exact(&out, &path, &s).unwrap().stats.unwrap();
+        assert_eq!(stats.uris, vec!["maps/t.png".to_string()]);
+        assert_eq!(stats.files.len(), 2);
+
+        // Nothing changed: the recorded hashes, nothing rehashed.
+        let e = Entry::open(&out, &path, &s).unwrap();
+        assert_eq!(e.key(), &full());
+        assert!(e.notes.is_empty(), "{:?}", e.notes);
+
+        // The document rewritten with the same bytes: rehashed, same key.
+        std::fs::write(&path, &bytes).unwrap();
+        backdate(&path, 3600);
+        let e = Entry::open(&out, &path, &s).unwrap();
+        assert_eq!(e.key(), &full());
+        assert_eq!(e.notes.len(), 1, "{:?}", e.notes);
+        assert!(e.notes[0].starts_with("s.dae: rehashed (mtime changed)"));
+
+        // The literal path appears: the URI now names it, and the key follows.
+        let before = full();
+        std::fs::create_dir(dir.path().join("maps")).unwrap();
+        std::fs::write(dir.path().join("maps/t.png"), b"in maps").unwrap();
+        backdate(&dir.path().join("maps/t.png"), 3600);
+        let e = Entry::open(&out, &path, &s).unwrap();
+        assert_eq!(e.key(), &full());
+        assert_ne!(e.key().hash, before.hash);
+        assert_eq!(e.key().inputs[1].name, "maps/t.png");
+
+        // --verify rehashes every input and still agrees.
+        let e = Entry::open_with(&out, &path, &s, true).unwrap();
+        assert_eq!(e.key(), &full());
+    }
+
     // Issue 10: a temporary file whose writer is gone (its lock can be taken) is removed; one
     // whose writer holds its lock (another open file description) is kept, whatever its pid.
     #[test]
