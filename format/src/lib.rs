@@ -767,6 +767,29 @@ mod tests {
         v
     }
 
+    // Issue 10: what the cooker runs before writing a pack, at any address (a `Vec<u8>` need not
+    // be 16-byte aligned: the bytes are copied then).
+    #[test]
+    fn check_pack_bytes_runs_the_players_checks_at_any_address() {
+        let good = to_bytes(&sample()).unwrap();
+        let mut buf = vec![0u8; good.len() + 16];
+        let k = (1..16)
+            .find(|k| !(buf.as_ptr() as usize + k).is_multiple_of(16))
+            .unwrap();
+        buf[k..k + good.len()].copy_from_slice(&good);
+        let misaligned = &buf[k..k + good.len()];
+        assert!(access(misaligned).is_err(), "access itself needs alignment");
+        check_pack_bytes(misaligned).unwrap();
+        check_pack_bytes(&good).unwrap();
+        let mut bad = sample();
+        bad.meshes[0].aabb.max[1] = f32::NAN;
+        let err = check_pack_bytes(&to_bytes(&bad).unwrap()).unwrap_err();
+        assert_eq!(err, "mesh 0 \"m\": bounds max[1] is NaN");
+        let mut refs = sample();
+        refs.meshes[0].index_count = 6;
+        assert!(check_pack_bytes(&to_bytes(&refs).unwrap()).is_err());
+    }
+
     #[test]
     fn round_trip_and_zero_copy_bytes() {
         let bytes = aligned(&to_bytes(&sample()).unwrap());
