@@ -2,7 +2,10 @@
 
 mod common;
 
-use common::{build, cooker, cube_dae, inspect, listing, packs, png, stderr, stdout, write, Look};
+use common::{
+    backdate, build, cooker, cube_dae, inspect, listing, packs, png, stderr, stdout, temporaries,
+    write, Look,
+};
 use std::path::Path;
 
 fn textured(dir: &Path, name: &str, texture: &str) -> std::path::PathBuf {
@@ -21,6 +24,11 @@ fn second_build_skips_and_writes_nothing() {
     png(&src.join("t.png"), 8, 8, [1, 2, 3, 255]);
     textured(&src, "a.dae", "t.png");
     write(&src.join("b.dae"), &cube_dae(false, false, Look::default()));
+    // Inputs older than the cache's 2 s of doubt: their recorded stats are trusted, so a no-op
+    // has nothing to record, whatever the time between the builds.
+    for f in ["t.png", "a.dae", "b.dae"] {
+        backdate(&src.join(f), 3600);
+    }
     let first = build(&[&src], &out, &[], true);
     assert!(
         stdout(&first).contains("2 scenes: 2 cooked, 0 up to date, 0 failed"),
@@ -773,4 +781,368 @@ fn progress_on_a_terminal_plain_lines_otherwise() {
         "a progress bar on a terminal: {tty}"
     );
     assert!(tty.contains("2 scenes: 2 cooked"), "{tty}");
+}
+
+/// One triangle with a material whose diffuse is `diffuse`, on a node with the transform
+/// elements `transform`, and one light (`light`, a `<light id="l">` element) above it.
+fn hostile(transform: &str, diffuse: &str, light: &str) -> String {
+    let positions = "<source id=\"g-p\"><float_array id=\"g-pa\" count=\"9\">0 0 0 1 0 0 0 1 0</float_array>\
+        <technique_common><accessor source=\"#g-pa\" count=\"3\" stride=\"3\">\
+        <param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" type=\"float\"/>\
+        </accessor></technique_common></source><vertices id=\"g-v\"><input semantic=\"POSITION\" source=\"#g-p\"/></vertices>";
+    format!(
+        "<?xml version=\"1.0\"?>\n<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n\
+         <asset><unit meter=\"1\"/><up_axis>Y_UP</up_axis></asset>\n\
+         <library_effects><effect id=\"fx\"><profile_COMMON><technique sid=\"t\"><phong>\
+         <diffuse><color>{diffuse}</color></diffuse></phong></technique></profile_COMMON></effect></library_effects>\n\
+         <library_materials><material id=\"m\"><instance_effect url=\"#fx\"/></material></library_materials>\n\
+         <library_lights>{light}</library_lights>\n\
+         <library_geometries><geometry id=\"g\"><mesh>{positions}<triangles count=\"1\" material=\"m\">\
+         <input semantic=\"VERTEX\" source=\"#g-v\" offset=\"0\"/><p>0 1 2</p></triangles></mesh></geometry></library_geometries>\n\
+         <library_visual_scenes><visual_scene id=\"s\">\n\
+         <node id=\"tri\">{transform}<instance_geometry url=\"#g\"><bind_material><technique_common>\
+         <instance_material symbol=\"m\" target=\"#m\"/></technique_common></bind_material></instance_geometry></node>\n\
+         <node id=\"lamp\"><translate>0 1 0</translate><instance_light url=\"#l\"/></node>\n\
+         </visual_scene></library_visual_scenes>\n\
+         <scene><instance_visual_scene url=\"#s\"/></scene>\n</COLLADA>\n"
+    )
+}
+
+const POINT: &str = "<light id=\"l\"><technique_common><point><color>1 1 1</color></point></technique_common></light>";
+
+// Issue 10: the cooker never writes a pack that the player refuses. A hostile value is either
+// repaired with a counted warning (a NaN colour, a cone wider than a full turn), or an error that
+// names the file and the element (a node scaled by 1e30), with no pack written.
+#[test]
+fn the_cooker_writes_no_pack_the_player_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let grey = "0.8 0.8 0.8 1";
+    let cases: [(&str, String, &str); 4] = [
+        (
+            "nan_light.dae",
+            hostile(
+                "",
+                grey,
+                "<light id=\"l\"><technique_common><point><color>NaN 1 inf</color></point></technique_common></light>",
+            ),
+            "1 non-finite value",
+        ),
+        ("nan_material.dae", hostile("", "NaN 0.5 0.5 1", POINT), "1 non-finite value"),
+        (
+            "wide_cone.dae",
+            hostile(
+                "",
+                grey,
+                "<light id=\"l\"><technique_common><spot><color>1 1 1</color>\
+                 <falloff_angle>400</falloff_angle></spot></technique_common></light>",
+            ),
+            "1 invalid spot cone",
+        ),
+        ("clamped.dae", hostile("", "2e5 0.5 -1 1", POINT), "1 clamped value"),
+    ];
+    for (name, doc, kind) in &cases {
+        let scene = write(&dir.path().join(name), doc);
+        let o = build(&[&scene], &out, &["--verbose"], true);
+        let log = stdout(&o);
+        assert!(
+            log.contains(&format!("; 1 warning: {kind}")),
+            "{name}: {log}"
+        );
+        let pack = packs(&out)
+            .into_iter()
+            .find(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with(&name[..name.len() - 4])
+            })
+            .unwrap();
+        // What the player checks on open: the content hash, then structure and ranges.
+        let bytes = std::fs::read(&pack).unwrap();
+        shadelab_format::verify_hash(&bytes).unwrap();
+        shadelab_format::check_pack_bytes(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    let o = build(
+        &[&dir.path().join("wide_cone.dae")],
+        &out,
+        &["--verbose", "--force"],
+        true,
+    );
+    assert!(
+        stdout(&o).contains("falloff_angle 400 is more than 360°: using 360"),
+        "{}",
+        stdout(&o)
+    );
+
+    // Out of the player's range and not repairable: an error naming the file and the node.
+    for (name, transform, what) in [
+        (
+            "huge_scale.dae",
+            "<scale>1e30 1e30 1e30</scale>",
+            "node 0 \"tri\": op 0 (scale)[0] is 1e30",
+        ),
+        (
+            "far.dae",
+            "<translate>0 2e8 0</translate>",
+            "node 0 \"tri\": op 0 (translate)[1] is 2e8",
+        ),
+    ] {
+        let scene = write(&dir.path().join(name), &hostile(transform, grey, POINT));
+        let before = packs(&out).len();
+        let o = build(&[&scene], &out, &[], false);
+        let err = stderr(&o);
+        assert!(
+            err.contains(&format!("{}: {what}", scene.display()))
+                && err.contains("the player would refuse this pack, so none was written"),
+            "{name}: {err}"
+        );
+        assert_eq!(packs(&out).len(), before, "{name}: no pack written");
+        assert!(
+            stdout(&o).contains("0 cooked, 0 up to date, 1 failed"),
+            "{}",
+            stdout(&o)
+        );
+    }
+}
+
+/// Flips one byte of a file's body in place (same size, same inode), then sets its
+/// modification time to `mtime` when given (as a careful vandal would).
+fn edit_in_place(path: &Path, mtime: Option<std::time::SystemTime>) {
+    use std::io::{Read, Seek, SeekFrom, Write};
+    let mut f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)
+        .unwrap();
+    let len = f.metadata().unwrap().len();
+    let at = len - 16;
+    let mut b = [0u8; 1];
+    f.seek(SeekFrom::Start(at)).unwrap();
+    f.read_exact(&mut b).unwrap();
+    f.seek(SeekFrom::Start(at)).unwrap();
+    f.write_all(&[b[0] ^ 0x5a]).unwrap();
+    if let Some(t) = mtime {
+        f.set_modified(t).unwrap();
+    }
+    drop(f);
+    assert_eq!(std::fs::metadata(path).unwrap().len(), len);
+}
+
+fn mtime(path: &Path) -> std::time::SystemTime {
+    std::fs::metadata(path).unwrap().modified().unwrap()
+}
+
+fn pack_is_intact(pack: &Path) {
+    let bytes = std::fs::read(pack).unwrap();
+    shadelab_format::verify_hash(&bytes).unwrap();
+    shadelab_format::check_pack_bytes(&bytes).unwrap();
+}
+
+// Issue 10: a pack whose body was edited in place (size kept) is cooked again by the next build,
+// whose line says why; with its mtime put back, a plain build trusts the recorded stat and
+// `--verify` catches it.
+#[test]
+fn a_pack_edited_in_place_is_recooked_and_the_line_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(
+        &dir.path().join("s.dae"),
+        &cube_dae(true, false, Look::default()),
+    );
+    backdate(&scene, 3600);
+    build(&[&scene], &out, &[], true);
+    let pack = packs(&out).pop().unwrap();
+    let original = std::fs::read(&pack).unwrap();
+    let name = pack.file_name().unwrap().to_string_lossy().into_owned();
+
+    // Edited in place: the mtime moves, so the stat says so.
+    edit_in_place(&pack, None);
+    let o = build(&[&scene], &out, &[], true);
+    let line = stdout(&o).lines().next().unwrap().to_string();
+    assert!(
+        line.starts_with("cooked ")
+            && line.contains(&format!("pack {name} changed since it was written (mtime"))
+            && line.contains("fails its check: pack archive hash does not match its header"),
+        "{line}"
+    );
+    assert_eq!(std::fs::read(&pack).unwrap(), original, "healed");
+
+    // Edited in place with the mtime put back: size, mtime and inode are as recorded, so a plain
+    // build trusts them (the cost of not reading the pack); --verify reads it and re-cooks it.
+    let written = mtime(&pack);
+    edit_in_place(&pack, Some(written));
+    assert_eq!(mtime(&pack), written);
+    let o = build(&[&scene], &out, &[], true);
+    assert!(stdout(&o).starts_with("up to date "), "{}", stdout(&o));
+    let o = build(&[&scene], &out, &["--verify", "--why"], true);
+    let log = stdout(&o);
+    let line = log.lines().next().unwrap();
+    assert!(
+        line.starts_with("cooked ")
+            && line.contains(&format!(
+                "pack {name} was checked by --verify (its size, mtime and inode are as written), \
+                 and fails its check: pack archive hash does not match its header"
+            )),
+        "{log}"
+    );
+    assert!(
+        log.contains("why: s.dae: rehashed (--verify): content unchanged"),
+        "{log}"
+    );
+    pack_is_intact(&pack);
+    assert_eq!(std::fs::read(&pack).unwrap(), original);
+    // An intact pack passes --verify, and the plain build after it trusts the stats again.
+    let o = build(&[&scene], &out, &["--verify", "--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ")
+            && stdout(&o).contains("checked by --verify (its size, mtime and inode are as written): verified, it is intact"),
+        "{}",
+        stdout(&o)
+    );
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ") && !stdout(&o).contains("rehashed"),
+        "{}",
+        stdout(&o)
+    );
+    // A pack no record describes (the manifest lost) is verified once, then trusted.
+    std::fs::remove_file(out.join("s.manifest.json")).unwrap();
+    edit_in_place(&pack, Some(written));
+    let o = build(&[&scene], &out, &[], true);
+    assert!(
+        stdout(&o).contains("has no record of its writing, and fails its check"),
+        "{}",
+        stdout(&o)
+    );
+    pack_is_intact(&pack);
+}
+
+// Issue 10: an input whose stat changed but not its content is rehashed, not cooked again, and
+// its new stat recorded; one whose content changed behind a restored stat is trusted by a plain
+// build and caught by --verify.
+#[test]
+fn an_input_with_a_new_stat_and_the_same_content_is_rehashed_not_recooked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let texture = dir.path().join("t.png");
+    png(&texture, 8, 8, [1, 2, 3, 255]);
+    let scene = textured(dir.path(), "a.dae", "t.png");
+    backdate(&texture, 7200);
+    backdate(&scene, 7200);
+    build(&[&scene], &out, &[], true);
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(
+        stdout(&o).starts_with("up to date ") && !stdout(&o).contains("rehashed"),
+        "the stats are trusted: {}",
+        stdout(&o)
+    );
+    let before = listing(&out);
+
+    // Same bytes written again: a new mtime.
+    let bytes = std::fs::read(&texture).unwrap();
+    std::fs::write(&texture, &bytes).unwrap();
+    backdate(&texture, 3600);
+    let o = build(&[&scene], &out, &["--why"], true);
+    let log = stdout(&o);
+    assert!(log.starts_with("up to date "), "{log}");
+    assert!(
+        log.contains("why: t.png: rehashed (mtime changed): content unchanged"),
+        "{log}"
+    );
+    let after = listing(&out);
+    let packs_of = |l: &[(String, u64, std::time::SystemTime)]| -> Vec<_> {
+        l.iter()
+            .filter(|(n, _, _)| n.ends_with(".pack"))
+            .cloned()
+            .collect()
+    };
+    assert_eq!(packs_of(&after), packs_of(&before), "not cooked again");
+    // The new stat was recorded: the next build trusts it.
+    let o = build(&[&scene], &out, &["--why"], true);
+    assert!(!stdout(&o).contains("rehashed"), "{}", stdout(&o));
+
+    // Other content behind the same size and mtime: a plain build trusts the stat, --verify
+    // rehashes and cooks.
+    let was = mtime(&texture);
+    png(&texture, 8, 8, [9, 2, 3, 255]);
+    assert_eq!(std::fs::read(&texture).unwrap().len(), bytes.len());
+    std::fs::File::options()
+        .write(true)
+        .open(&texture)
+        .unwrap()
+        .set_modified(was)
+        .unwrap();
+    let o = build(&[&scene], &out, &[], true);
+    assert!(stdout(&o).starts_with("up to date "), "{}", stdout(&o));
+    let o = build(&[&scene], &out, &["--verify"], true);
+    let line = stdout(&o).lines().next().unwrap().to_string();
+    assert!(
+        line.starts_with("cooked ") && line.contains("inputs changed: t.png (was key "),
+        "{line}"
+    );
+}
+
+// Issue 10: a cooker killed (SIGKILL) in the middle of writing a pack leaves a temporary file;
+// a cook running beside a live writer keeps that writer's file (it is locked), and the next
+// cook after the kill removes the orphan and says so.
+#[cfg(unix)]
+#[test]
+fn a_cooker_killed_mid_write_leaves_no_temporary_file_after_the_next_cook() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let scene = write(
+        &dir.path().join("k.dae"),
+        &cube_dae(true, true, Look::default()),
+    );
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_cooker"))
+        .args(["build", &scene.display().to_string(), "--out"])
+        .arg(&out)
+        .env("SHADELAB_COOKER_WRITE_STALL_MS", "60000")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for its half-written, locked temporary file.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let temp = loop {
+        if let Some(t) = temporaries(&out).pop() {
+            break t;
+        }
+        assert!(Instant::now() < deadline, "no temporary file appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // A cook beside the live writer keeps its file.
+    let o = build(&[&scene], &out, &[], true);
+    assert!(!stdout(&o).contains("orphaned"), "{}", stdout(&o));
+    assert_eq!(
+        temporaries(&out),
+        vec![temp.clone()],
+        "the live writer's file is kept"
+    );
+    let size = std::fs::metadata(&temp).unwrap().len();
+    assert!(size > 0, "half written");
+
+    // SIGKILL: no handler runs, the file stays behind, unlocked.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(temp.exists());
+    let o = build(&[&scene], &out, &[], true);
+    let log = stdout(&o);
+    let shown = if size < 1000 {
+        format!("{size} B")
+    } else {
+        format!("{:.1} kB", size as f64 / 1e3)
+    };
+    assert!(
+        log.contains(&format!(
+            "removed 1 orphaned temporary file of interrupted cooks from {} ({shown})",
+            out.display()
+        )),
+        "{log}"
+    );
+    assert!(temporaries(&out).is_empty(), "{:?}", temporaries(&out));
+    assert!(log.contains("1 up to date"), "{log}");
+    pack_is_intact(&packs(&out).pop().unwrap());
 }

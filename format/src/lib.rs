@@ -192,6 +192,26 @@ pub fn access(bytes: &[u8]) -> Result<&ArchivedPack, PackError> {
         .map_err(|e| PackError::Invalid(e.to_string()))
 }
 
+/// Everything the player checks on a pack after its content hash, on bytes anywhere in memory:
+/// the header, bytecheck ([`access`]), [`check_references`] and [`check_ranges`]. Bytes that are
+/// not 16-byte aligned are copied into an aligned buffer first. The cooker runs this on every
+/// pack before writing it, so it never writes one the player refuses; the error is the first
+/// check that failed, in the words the player uses (`light 2 "Lamp": color[0] is NaN`).
+pub fn check_pack_bytes(bytes: &[u8]) -> Result<(), String> {
+    let copy;
+    let bytes = if (bytes.as_ptr() as usize).is_multiple_of(16) {
+        bytes
+    } else {
+        let mut v = rkyv::util::AlignedVec::<16>::with_capacity(bytes.len());
+        v.extend_from_slice(bytes);
+        copy = v;
+        &copy[..]
+    };
+    let pack = access(bytes).map_err(|e| e.to_string())?;
+    check_references(pack)?;
+    check_ranges(pack)
+}
+
 /// Checks the archive's blake3 hash against the header.
 pub fn verify_hash(bytes: &[u8]) -> Result<(), PackError> {
     verify_hash_in_pieces(bytes, usize::MAX, |_| {})
@@ -745,6 +765,29 @@ mod tests {
         let mut v = rkyv::util::AlignedVec::<16>::new();
         v.extend_from_slice(bytes);
         v
+    }
+
+    // Issue 10: what the cooker runs before writing a pack, at any address (a `Vec<u8>` need not
+    // be 16-byte aligned: the bytes are copied then).
+    #[test]
+    fn check_pack_bytes_runs_the_players_checks_at_any_address() {
+        let good = to_bytes(&sample()).unwrap();
+        let mut buf = vec![0u8; good.len() + 16];
+        let k = (1..16)
+            .find(|k| !(buf.as_ptr() as usize + k).is_multiple_of(16))
+            .unwrap();
+        buf[k..k + good.len()].copy_from_slice(&good);
+        let misaligned = &buf[k..k + good.len()];
+        assert!(access(misaligned).is_err(), "access itself needs alignment");
+        check_pack_bytes(misaligned).unwrap();
+        check_pack_bytes(&good).unwrap();
+        let mut bad = sample();
+        bad.meshes[0].aabb.max[1] = f32::NAN;
+        let err = check_pack_bytes(&to_bytes(&bad).unwrap()).unwrap_err();
+        assert_eq!(err, "mesh 0 \"m\": bounds max[1] is NaN");
+        let mut refs = sample();
+        refs.meshes[0].index_count = 6;
+        assert!(check_pack_bytes(&to_bytes(&refs).unwrap()).is_err());
     }
 
     #[test]
