@@ -837,7 +837,7 @@ mod tests {
             hash: Some(Duration::from_micros(2500)),
             validate: Duration::from_micros(500),
         };
-        let p = std::path::Path::new("cache/s.pack");
+        let p = Path::new("cache/s.pack");
         assert_eq!(
             open_line(p, &t),
             "opened cache/s.pack in 3.1 ms (map 0.1 ms, hash 2.5 ms, validate 0.5 ms)"
