@@ -25,6 +25,10 @@
 @group(2) @binding(9) var<storage, read_write> counters: GridCounters;
 @group(2) @binding(10) var hdr_out: texture_storage_2d<rgba16float, write>;
 @group(2) @binding(11) var<storage, read> light_bounds: array<vec4<f32>>;
+// screen_table in light_grid.rs: [entries, chunks, -, -]; per chunk of TILE_THREADS entries the
+// union of their tile rectangles (x0, y0, x1, y1); per entry (light index, x0 | y0 << 16,
+// x1 | y1 << 16, -), for the local lights that cover a tile.
+@group(2) @binding(12) var<storage, read> screen: array<vec4<u32>>;
 
 const TILE: u32 = 16u;
 // 8 × 8 threads per tile, each for 2 × 2 pixels 8 apart: lavapipe runs 64-thread workgroups
@@ -67,32 +71,48 @@ fn tile_pixel(tile: vec2<u32>, local: vec2<u32>, k: u32) -> vec2<u32> {
     return tile * TILE + local + vec2<u32>(k & 1u, k >> 1u) * 8u;
 }
 
-// The pixel's lit colour: e + c_amb·m_d (from the G-buffer pass) + m_d·D + m_s·S over the
-// global list and the tile's lights.
-fn shade_pixel(px: vec2<u32>, depth: f32, light_count: u32, global_count: u32) -> vec3<f32> {
-    let coord = vec2<i32>(px);
-    var c = textureLoad(gbuffer_emissive, coord, 0).rgb;
-    if (depth <= 0.0) {
-        return c;
+// A pixel's surface, read from the G-buffer once (`live` false for a pixel without a surface
+// or outside the target): eye-relative position, unit normal, unit view vector, exponent.
+struct Surface {
+    p: vec3<f32>,
+    n: vec3<f32>,
+    v: vec3<f32>,
+    s: f32,
+    live: bool,
+}
+
+fn load_surface(px: vec2<u32>, depth: f32, size: vec2<u32>) -> Surface {
+    if (depth <= 0.0 || px.x >= size.x || px.y >= size.y) {
+        return Surface(vec3<f32>(0.0), vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0, 0.0, 1.0), 0.0, false);
     }
+    let coord = vec2<i32>(px);
     let p = reconstruct_position(vec2<f32>(px) + 0.5, depth, deferred.gbuffer_size);
     let v = safe_normalize(-p, vec3<f32>(0.0, 0.0, 1.0));
-    let nrm = load_normal(coord);
-    let spec = textureLoad(gbuffer_specular, coord, 0);
-    let m_d = textureLoad(gbuffer_albedo, coord, 0).rgb;
-    var sum = LightSum(vec3<f32>(0.0), vec3<f32>(0.0));
-    for (var g = 0u; g < global_count; g = g + 1u) {
-        add_terms(&sum, light_terms(lights[global_lights[g]], p, nrm, v, spec.w));
+    return Surface(p, load_normal(coord), v, textureLoad(gbuffer_specular, coord, 0).w, true);
+}
+
+// Beyond its radius a local light's window is exactly 0 (docs/SHADING.md), so its terms are
+// zeros: a pixel farther than this factor of r² from the light skips it, which changes no bit
+// of the sum (the factor covers the rounding of the squared distance).
+const REACH2: f32 = 1.002;
+
+// Adds a local light's terms to a pixel's sum when the pixel is within the light's radius.
+fn add_local(sum: ptr<function, LightSum>, l: Light, s: Surface) {
+    let to_light = l.position - s.p;
+    if (s.live && dot(to_light, to_light) <= l.radius * l.radius * REACH2) {
+        add_terms(sum, light_terms(l, s.p, s.n, s.v, s.s));
     }
-    let n = tile_listed;
-    let cached = min(n, TILE_CACHED);
-    for (var j = 0u; j < cached; j = j + 1u) {
-        add_terms(&sum, light_terms(tile_lights[j], p, nrm, v, spec.w));
+}
+
+// Adds a global light's terms to a pixel's sum (every pixel with a surface).
+fn add_global(sum: ptr<function, LightSum>, l: Light, s: Surface) {
+    if (s.live) {
+        add_terms(sum, light_terms(l, s.p, s.n, s.v, s.s));
     }
-    for (var j = cached; j < n; j = j + 1u) {
-        add_terms(&sum, light_terms(lights[tile_list[j]], p, nrm, v, spec.w));
-    }
-    return c + m_d * sum.diffuse + spec.rgb * sum.specular;
+}
+
+fn no_light() -> LightSum {
+    return LightSum(vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
 // The depth at a pixel (0 outside the target).
@@ -108,12 +128,19 @@ fn depth_bits(d: f32, none: u32) -> u32 {
     return select(none, bitcast<u32>(d), d > 0.0);
 }
 
-// Shades and writes a pixel (nothing outside the target); the heat map shows `heat` lights.
-fn store_pixel(px: vec2<u32>, depth: f32, size: vec2<u32>, light_count: u32, global_count: u32, heat: u32) {
+// Writes a pixel's lit colour, e + c_amb·m_d (from the G-buffer pass) + m_d·D + m_s·S
+// (nothing outside the target); the heat map shows `heat` lights instead.
+fn store_pixel(px: vec2<u32>, sum: LightSum, s: Surface, size: vec2<u32>, heat: u32) {
     if (px.x >= size.x || px.y >= size.y) {
         return;
     }
-    var c = shade_pixel(px, depth, light_count, global_count);
+    let coord = vec2<i32>(px);
+    var c = textureLoad(gbuffer_emissive, coord, 0).rgb;
+    if (s.live) {
+        let m_s = textureLoad(gbuffer_specular, coord, 0).rgb;
+        let m_d = textureLoad(gbuffer_albedo, coord, 0).rgb;
+        c = c + m_d * sum.diffuse + m_s * sum.specular;
+    }
     if (grid.params.z == DEBUG_LIGHT_HEATMAP) {
         c = heat_color(heat, HEATMAP_FULL, GRID_MAX_LIGHTS);
     }
@@ -176,9 +203,26 @@ fn cs_main(
         let lines = tile_lines(p0, p1);
         let box = tile_aabb(lines, z_near - slack, z_far + slack);
         let planes = tile_planes(lines);
-        for (var i = li; i < light_count; i = i + TILE_THREADS) {
+        // The screen table's chunks whose rectangle holds the tile (the same for every
+        // thread), then each thread the chunk's light of its index when its own rectangle
+        // holds the tile.
+        let tile = wid.xy;
+        let head = screen[0];
+        let chunks = head.y;
+        for (var k = 0u; k < chunks; k = k + 1u) {
+            let cr = screen[1u + k];
+            let e = k * TILE_THREADS + li;
+            if (any(tile < cr.xy) || any(tile > cr.zw) || e >= head.x) {
+                continue;
+            }
+            let row = screen[1u + chunks + e];
+            if (any(tile < vec2<u32>(row.y & 0xffffu, row.y >> 16u))
+                || any(tile > vec2<u32>(row.z & 0xffffu, row.z >> 16u))) {
+                continue;
+            }
+            let i = row.x;
             let lb = light_bounds[i];
-            if (lb.w <= 0.0 || bounds_outside_tile(lb, planes, z_near - slack, z_far + slack)
+            if (bounds_outside_tile(lb, planes, z_near - slack, z_far + slack)
                 || !light_touches_aabb(lights[i], box)) {
                 continue;
             }
@@ -227,10 +271,41 @@ fn cs_main(
         atomicAdd(&counters.fragments, pixels);
     }
 
-    // 4. Shade the thread's pixels.
+    // 4. Shade the thread's four pixels, light by light: each light is read once for the four
+    //    (global list first, then the tile's, in the frame's order).
+    let s0 = load_surface(px0, d0, size);
+    let s1 = load_surface(px1, d1, size);
+    let s2 = load_surface(px2, d2, size);
+    let s3 = load_surface(px3, d3, size);
+    var sum0 = no_light();
+    var sum1 = no_light();
+    var sum2 = no_light();
+    var sum3 = no_light();
+    for (var g = 0u; g < global_count; g = g + 1u) {
+        let l = lights[global_lights[g]];
+        add_global(&sum0, l, s0);
+        add_global(&sum1, l, s1);
+        add_global(&sum2, l, s2);
+        add_global(&sum3, l, s3);
+    }
+    let cached = min(listed, TILE_CACHED);
+    for (var j = 0u; j < cached; j = j + 1u) {
+        let l = tile_lights[j];
+        add_local(&sum0, l, s0);
+        add_local(&sum1, l, s1);
+        add_local(&sum2, l, s2);
+        add_local(&sum3, l, s3);
+    }
+    for (var j = cached; j < listed; j = j + 1u) {
+        let l = lights[tile_list[j]];
+        add_local(&sum0, l, s0);
+        add_local(&sum1, l, s1);
+        add_local(&sum2, l, s2);
+        add_local(&sum3, l, s3);
+    }
     let heat = select(listed, 0xffffffffu, overflow > 0u);
-    store_pixel(px0, d0, size, light_count, global_count, heat);
-    store_pixel(px1, d1, size, light_count, global_count, heat);
-    store_pixel(px2, d2, size, light_count, global_count, heat);
-    store_pixel(px3, d3, size, light_count, global_count, heat);
+    store_pixel(px0, sum0, s0, size, heat);
+    store_pixel(px1, sum1, s1, size, heat);
+    store_pixel(px2, sum2, s2, size, heat);
+    store_pixel(px3, sum3, s3, size, heat);
 }

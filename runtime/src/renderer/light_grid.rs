@@ -207,6 +207,119 @@ pub fn light_bounds(lights: &[GpuLight], rotation: glam::DMat3) -> Vec<[f32; 4]>
         .collect()
 }
 
+/// Lights per chunk of the tiled pass's screen table ([`screen_table`]): one per thread of a
+/// tile's workgroup (`TILE_THREADS` in `shaders/tiled_deferred.wgsl`).
+pub const SCREEN_CHUNK: usize = 64;
+
+/// The tiles `[x0, y0, x1, y1]` (inclusive) that the view-space sphere `b` (xyz centre, w
+/// radius, as [`light_bounds`]) can cover on a `size` output cut into `tiles` of `tile`
+/// pixels, or `None` when it covers none. Conservative: the corners of the sphere's view-space
+/// box (radius grown by the grid's slack) are projected by `clip_from_view`, the rectangle is
+/// grown by a pixel, and a box reaching behind the eye covers every tile.
+pub fn sphere_tiles(
+    b: [f32; 4],
+    clip_from_view: glam::DMat4,
+    size: (u32, u32),
+    tile: u32,
+    tiles: (u32, u32),
+) -> Option<[u32; 4]> {
+    let (tx, ty) = (tiles.0.max(1), tiles.1.max(1));
+    let all = Some([0, 0, tx - 1, ty - 1]);
+    let c = glam::Vec3::new(b[0], b[1], b[2]).as_dvec3();
+    let r = b[3] as f64 * (1.0 + 2e-3) + 1e-6 * c.length();
+    if !(c.is_finite() && r.is_finite()) {
+        return all;
+    }
+    let (w, h) = (size.0.max(1) as f64, size.1.max(1) as f64);
+    let (mut lo, mut hi) = (glam::DVec2::splat(f64::INFINITY), glam::DVec2::splat(-f64::INFINITY));
+    for k in 0..8 {
+        let corner = c + glam::DVec3::new(
+            if k & 1 == 0 { -r } else { r },
+            if k & 2 == 0 { -r } else { r },
+            if k & 4 == 0 { -r } else { r },
+        );
+        let p = clip_from_view * corner.extend(1.0);
+        if !(p.w > 1e-9 * (1.0 + p.w.abs()) && p.is_finite()) {
+            return all;
+        }
+        let ndc = glam::DVec2::new(p.x / p.w, p.y / p.w);
+        let px = glam::DVec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h);
+        lo = lo.min(px);
+        hi = hi.max(px);
+    }
+    let (lo, hi) = (lo - 1.0, hi + 1.0);
+    if hi.x < 0.0 || hi.y < 0.0 || lo.x > w || lo.y > h {
+        return None;
+    }
+    let t = tile.max(1) as f64;
+    let cell = |v: f64, n: u32| ((v / t).floor().max(0.0) as u64).min(n as u64 - 1) as u32;
+    Some([cell(lo.x, tx), cell(lo.y, ty), cell(hi.x, tx), cell(hi.y, ty)])
+}
+
+/// The tiled pass's screen table (`ScreenTable` in `shaders/tiled_deferred.wgsl`), one
+/// `[u32; 4]` row each: a header `[entries, chunks, 0, 0]`; then per chunk of
+/// [`SCREEN_CHUNK`] entries the union of their tiles `[x0, y0, x1, y1]`; then the entries, one
+/// per local light that covers a tile (by [`sphere_tiles`] of its `bounds`),
+/// `[light index, x0 | y0 << 16, x1 | y1 << 16, 0]`, in the Morton order of their tiles'
+/// centres so that a chunk's lights lie close together on the screen. A tile tests a chunk's
+/// lights only when the chunk's rectangle holds it, and a light only when its own does; the
+/// lists it builds stay in the frame's order (a bit mask by light index).
+pub fn screen_table(
+    bounds: &[[f32; 4]],
+    clip_from_view: glam::DMat4,
+    size: (u32, u32),
+    tile: u32,
+    tiles: (u32, u32),
+) -> Vec<[u32; 4]> {
+    let mut entries: Vec<(u64, [u32; 4])> = bounds
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b[3] > 0.0)
+        .filter_map(|(i, b)| {
+            let [x0, y0, x1, y1] = sphere_tiles(*b, clip_from_view, size, tile, tiles)?;
+            let key = morton((x0 + x1) / 2, (y0 + y1) / 2);
+            Some((key, [i as u32, x0 | (y0 << 16), x1 | (y1 << 16), 0]))
+        })
+        .collect();
+    entries.sort_by_key(|&(key, e)| (key, e[0]));
+    let chunks = entries.len().div_ceil(SCREEN_CHUNK);
+    let mut table = Vec::with_capacity(1 + chunks + entries.len());
+    table.push([entries.len() as u32, chunks as u32, 0, 0]);
+    for chunk in entries.chunks(SCREEN_CHUNK) {
+        let mut r = [u32::MAX, u32::MAX, 0, 0];
+        for (_, e) in chunk {
+            r = [
+                r[0].min(e[1] & 0xffff),
+                r[1].min(e[1] >> 16),
+                r[2].max(e[2] & 0xffff),
+                r[3].max(e[2] >> 16),
+            ];
+        }
+        table.push(r);
+    }
+    table.extend(entries.iter().map(|(_, e)| *e));
+    table
+}
+
+/// The Morton (Z-order) code of a tile.
+fn morton(x: u32, y: u32) -> u64 {
+    fn spread(v: u32) -> u64 {
+        let mut v = v as u64 & 0xffff_ffff;
+        v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
+        v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+        (v | (v << 1)) & 0x5555_5555_5555_5555
+    }
+    spread(x) | (spread(y) << 1)
+}
+
+/// Clip space from view space: the frame's eye-relative view-projection after the inverse of
+/// the view's rotation.
+pub fn clip_from_view(frame: &FrameData) -> glam::DMat4 {
+    frame.view_proj.as_dmat4() * glam::DMat4::from_mat3(frame.view.rotation.inverse())
+}
+
 /// The view distances `(near, far)` the depth slices span: from the near plane to the farthest
 /// visible box (at least twice the near plane).
 pub fn slice_range(frame: &FrameData) -> (f32, f32) {
@@ -357,6 +470,8 @@ pub struct GridFrame {
     pub global: GrowBuffer,
     /// [`light_bounds`] of the frame's lights.
     pub bounds: GrowBuffer,
+    /// The frame's [`light_bounds`] as written to `bounds`.
+    pub frame_bounds: Vec<[f32; 4]>,
     pub counters: wgpu::Buffer,
     readback: wgpu::Buffer,
     /// The last frame's counters read back (headless frames wait for them).
@@ -385,6 +500,7 @@ impl GridFrame {
                 &format!("{label} light bounds"),
                 wgpu::BufferUsages::STORAGE,
             ),
+            frame_bounds: Vec::new(),
             counters: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(&format!("{label} light grid counters")),
                 size: counters_size,
@@ -417,8 +533,9 @@ impl GridFrame {
     ) -> u32 {
         let global = global_list(&frame.lights);
         self.global.write(ctx, &global);
-        let bounds = light_bounds(&frame.lights, frame.view.rotation);
-        self.bounds.write(ctx, bytemuck::cast_slice(&bounds));
+        self.frame_bounds = light_bounds(&frame.lights, frame.view.rotation);
+        self.bounds
+            .write(ctx, bytemuck::cast_slice(&self.frame_bounds));
         let n = global.len() as u32;
         let u = grid_uniform(frame, tiles, budget, debug, n);
         ctx.queue

@@ -145,6 +145,8 @@ pub struct TiledDeferred {
     program: ComputeProgram,
     uniform: DeferredUniform,
     grid: GridFrame,
+    /// The frame's [`light_grid::screen_table`].
+    screen: light_grid::GrowBuffer,
     resolve: ResolvePass,
     profiler: GpuProfiler,
 }
@@ -192,6 +194,7 @@ impl TiledDeferred {
                     entry::storage(9, c, false),
                     entry::storage_texture(10, targets::HDR_FORMAT),
                     entry::storage(11, c, true),
+                    entry::storage(12, c, true),
                 ],
             });
         TiledDeferred {
@@ -204,6 +207,11 @@ impl TiledDeferred {
             layout,
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             grid: GridFrame::new(&ctx.device, LABEL),
+            screen: light_grid::GrowBuffer::new(
+                &ctx.device,
+                "tiled deferred screen table",
+                wgpu::BufferUsages::STORAGE,
+            ),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
         }
@@ -266,6 +274,14 @@ impl Renderer for TiledDeferred {
             TILE_LIST,
             self.settings.grid.debug_view,
         );
+        let table = light_grid::screen_table(
+            &self.grid.frame_bounds,
+            light_grid::clip_from_view(frame),
+            (t.hdr.width, t.hdr.height),
+            TILE,
+            (tx, ty),
+        );
+        self.screen.write(ctx, bytemuck::cast_slice(&table));
         let light_group = passes::bind_group(
             &ctx.device,
             "tiled deferred light bind group",
@@ -283,6 +299,7 @@ impl Renderer for TiledDeferred {
                 self.grid.counters.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&t.hdr.view),
                 self.grid.bounds.buffer.as_entire_binding(),
+                self.screen.buffer.as_entire_binding(),
             ],
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
