@@ -4,6 +4,8 @@
 // clipped to the radius), the per-frame counters and the heat-map colour. Needs
 // lighting.inc.wgsl (Light) before it.
 //
+// Defines: GRID_NO_SPOTS leaves the spot cone test out (for a frame without spot lights).
+//
 // Conventions: a light with radius 0 (no finite radius) and a directional light reach
 // everything; they are never culled here and go in the frame's global list instead.
 
@@ -197,10 +199,12 @@ fn light_touches_aabb(l: Light, b: Aabb) -> bool {
     if (!sphere_touches_aabb(c, r, b)) {
         return false;
     }
+#ifndef GRID_NO_SPOTS
     if (l.kind == LIGHT_SPOT && l.spot.x > 0.0) {
         let axis = safe_normalize((grid.view * vec4<f32>(l.direction, 0.0)).xyz, vec3<f32>(0.0, 0.0, -1.0));
         return cone_touches_aabb(c, axis, min(l.spot.x, 1.0), l.radius, b);
     }
+#endif
     return true;
 }
 

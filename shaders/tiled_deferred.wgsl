@@ -5,8 +5,12 @@
 // global list and the tile's lights (light_terms of lighting.inc.wgsl) in the same dispatch,
 // writing the HDR target.
 //
-// Defines: NORMAL_*; the light kinds.
+// Defines: NORMAL_*; the light kinds of the frame (tiled_deferred::light_kinds): lavapipe runs
+// every case of a switch and both sides of a branch, so kinds the frame lacks are left out.
 
+#ifndef SPOT_LIGHTS
+#define GRID_NO_SPOTS
+#endif
 #include "lighting.inc.wgsl"
 #include "gbuffer.inc.wgsl"
 #include "light_grid.inc.wgsl"
@@ -115,6 +119,11 @@ fn no_light() -> LightSum {
     return LightSum(vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
+// True when the tile rectangle r (x0, y0, x1, y1, inclusive) holds tile t.
+fn rect_holds(r: vec4<u32>, t: vec2<u32>) -> bool {
+    return all(t >= r.xy) && all(t <= r.zw);
+}
+
 // The depth at a pixel (0 outside the target).
 fn load_depth(px: vec2<u32>, size: vec2<u32>) -> f32 {
     if (px.x >= size.x || px.y >= size.y) {
@@ -203,16 +212,24 @@ fn cs_main(
         let lines = tile_lines(p0, p1);
         let box = tile_aabb(lines, z_near - slack, z_far + slack);
         let planes = tile_planes(lines);
-        // The screen table's chunks whose rectangle holds the tile (the same for every
-        // thread), then each thread the chunk's light of its index when its own rectangle
-        // holds the tile.
+        // The screen table's chunks whose rectangle holds the tile, found by a loop of a few
+        // compares (the same for every thread: lavapipe runs every statement of a loop body
+        // whatever its branches, so skipped chunks must not enter the body), then each thread
+        // the chunk's light of its index when its own rectangle holds the tile.
         let tile = wid.xy;
         let head = screen[0];
         let chunks = head.y;
-        for (var k = 0u; k < chunks; k = k + 1u) {
-            let cr = screen[1u + k];
+        var k = 0u;
+        loop {
+            while (k < chunks && !rect_holds(screen[1u + k], tile)) {
+                k = k + 1u;
+            }
+            if (k >= chunks) {
+                break;
+            }
             let e = k * TILE_THREADS + li;
-            if (any(tile < cr.xy) || any(tile > cr.zw) || e >= head.x) {
+            k = k + 1u;
+            if (e >= head.x) {
                 continue;
             }
             let row = screen[1u + chunks + e];
@@ -239,10 +256,11 @@ fn cs_main(
     // 3. The tile's list, in the frame's order (one thread walks the mask), and its first
     //    lights copied to workgroup memory.
     if (li == 0u) {
+        let budget = min(grid.params.y, TILE_LIST);
         var listed = 0u;
         for (var w = 0u; w < words; w = w + 1u) {
             var bits = atomicLoad(&tile_mask[w]);
-            while (bits != 0u && listed < TILE_LIST) {
+            while (bits != 0u && listed < budget) {
                 let b = firstTrailingBit(bits);
                 bits = bits & (bits - 1u);
                 tile_list[listed] = w * 32u + b;

@@ -141,6 +141,7 @@ impl BenchOptions {
             "cluster_tile": self.settings.grid.tile_size,
             "cluster_slices": self.settings.grid.slices,
             "cluster_budget": self.settings.grid.cluster_budget,
+            "tile_budget": self.settings.grid.tile_budget,
             "depth_prepass": self.settings.grid.depth_prepass,
         })
     }

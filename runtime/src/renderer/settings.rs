@@ -11,6 +11,7 @@
 //! | [`GridSettings`] `tile_size` | 4 ..= 256 pixels | 16 | clustered forward's screen tiles |
 //! | [`GridSettings`] `slices` | 1 ..= 64 | 16 | clustered forward's exponential depth slices |
 //! | [`GridSettings`] `cluster_budget` | 2 ..= 1024, even | 128 | lights one cluster holds (more are counted as overflow) |
+//! | [`GridSettings`] `tile_budget` | 1 ..= 1024 | 1024 | lights one tile of tiled deferred holds (more are counted as overflow) |
 //! | [`GridSettings`] `depth_prepass` | on, off | off | clustered forward draws opaque depth first |
 //! | [`GridSettings`] `debug_view` | `none`, `light-heatmap` | `none` | tiled and clustered techniques: lights per tile or cluster instead of the picture |
 //!
@@ -71,6 +72,10 @@ pub struct SettingsArgs {
     #[arg(long, default_value_t = GridSettings::DEFAULT.cluster_budget,
           value_parser = clap::value_parser!(u32).range(2..=1024))]
     pub cluster_budget: u32,
+    /// Lights one tile of tiled deferred holds (1–1024); more are counted as overflow.
+    #[arg(long, default_value_t = GridSettings::DEFAULT.tile_budget,
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub tile_budget: u32,
     /// Clustered forward: draw the opaque depth first, then shade only the visible fragments.
     #[arg(long)]
     pub depth_prepass: bool,
@@ -110,6 +115,7 @@ impl SettingsArgs {
                 tile_size: self.cluster_tile,
                 slices: self.cluster_slices,
                 cluster_budget: self.cluster_budget,
+                tile_budget: self.tile_budget,
                 depth_prepass: self.depth_prepass,
                 debug_view: self.debug_view,
             },
@@ -127,6 +133,9 @@ pub struct GridSettings {
     pub slices: u32,
     /// Lights one cluster holds.
     pub cluster_budget: u32,
+    /// Lights one tile of tiled deferred holds (its list in workgroup memory has room for
+    /// [`TILE_LIST`](super::tiled_deferred::TILE_LIST)).
+    pub tile_budget: u32,
     /// Clustered forward draws the opaque depth first.
     pub depth_prepass: bool,
     /// What the tiled and clustered techniques show.
@@ -138,6 +147,7 @@ impl GridSettings {
         tile_size: 16,
         slices: 16,
         cluster_budget: 128,
+        tile_budget: 1024,
         depth_prepass: false,
         debug_view: DebugView::None,
     };
@@ -148,6 +158,7 @@ impl GridSettings {
             tile_size: self.tile_size.clamp(4, 256),
             slices: self.slices.clamp(1, 64),
             cluster_budget: self.cluster_budget.clamp(2, 1024).next_multiple_of(2),
+            tile_budget: self.tile_budget.clamp(1, 1024),
             ..*self
         }
     }

@@ -67,7 +67,8 @@ use crate::renderer::timing::GpuProfiler;
 use crate::renderer::{
     deferred_shading, FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo,
 };
-use crate::shaders::{ShaderKey, ShaderLibrary};
+use crate::scene::{GpuLight, LightKind};
+use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
 
 /// The row of [`Technique::info`].
 pub const INFO: TechniqueInfo = TechniqueInfo {
@@ -83,7 +84,8 @@ const LABEL: &str = "tiled deferred";
 
 /// Pixels per tile side: the compute pass's workgroup is one tile (`TILE` in the WGSL).
 pub const TILE: u32 = 16;
-/// Most lights in one tile's list (`TILE_LIST` in the WGSL).
+/// Room for lights in one tile's list (`TILE_LIST` in the WGSL): the most
+/// [`GridSettings::tile_budget`](crate::renderer::settings::GridSettings::tile_budget) may ask.
 pub const TILE_LIST: u32 = 1024;
 /// Lights of a tile's list read from workgroup memory while shading (`TILE_CACHED` in the
 /// WGSL); the rest are read from the frame's light buffer.
@@ -151,17 +153,27 @@ pub struct TiledDeferred {
     profiler: GpuProfiler,
 }
 
-/// The tiled light pass's program for a normal encoding.
-pub fn shader_key(normals: NormalEncoding) -> ShaderKey {
-    ShaderKey::new(
-        "tiled_deferred.wgsl",
-        &[
-            normals.define(),
-            "POINT_LIGHTS",
-            "SPOT_LIGHTS",
-            "DIRECTIONAL_LIGHTS",
-        ],
-    )
+/// The tiled light pass's program for a normal encoding and the light kinds of the frame
+/// (the light-kind bits of `kinds`): lavapipe runs every case of `light_terms`'s switch for
+/// every light, so the kinds a frame lacks are left out.
+pub fn shader_key(normals: NormalEncoding, kinds: SurfaceVariant) -> ShaderKey {
+    let mut defines = vec![normals.define()];
+    defines.extend(kinds.lights().defines());
+    ShaderKey::new("tiled_deferred.wgsl", &defines)
+}
+
+/// The light-kind bits of a frame's lights.
+pub fn light_kinds(lights: &[GpuLight]) -> SurfaceVariant {
+    let mut bits = 0;
+    for l in lights {
+        bits |= match l.kind {
+            k if k == LightKind::Point as u32 => SurfaceVariant::POINT_LIGHTS,
+            k if k == LightKind::Spot as u32 => SurfaceVariant::SPOT_LIGHTS,
+            k if k == LightKind::Directional as u32 => SurfaceVariant::DIRECTIONAL_LIGHTS,
+            _ => 0,
+        };
+    }
+    SurfaceVariant(bits)
 }
 
 impl TiledDeferred {
@@ -222,7 +234,17 @@ impl TiledDeferred {
         let mut keys = Vec::new();
         for n in NormalEncoding::ALL {
             keys.extend(deferred_shading::gbuffer_keys(n));
-            keys.push(shader_key(n));
+            let kinds = [
+                SurfaceVariant::POINT_LIGHTS,
+                SurfaceVariant::SPOT_LIGHTS,
+                SurfaceVariant::DIRECTIONAL_LIGHTS,
+            ];
+            for mask in 0..1u32 << kinds.len() {
+                let bits = (0..kinds.len())
+                    .filter(|k| mask & (1 << k) != 0)
+                    .fold(0, |b, k| b | kinds[k]);
+                keys.push(shader_key(n, SurfaceVariant(bits)));
+            }
         }
         keys
     }
@@ -258,7 +280,7 @@ impl Renderer for TiledDeferred {
         self.resize(ctx, frame.width, frame.height);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
         self.transparent.prepare(ctx, shaders, inputs)?;
-        let key = shader_key(self.settings.normal_encoding);
+        let key = shader_key(self.settings.normal_encoding, light_kinds(&frame.lights));
         let pipeline = self.program.get(ctx, shaders, &key, "cs_main")?.clone();
         let (tx, ty) = self.tiles();
         let t = &self.targets;
@@ -271,7 +293,7 @@ impl Renderer for TiledDeferred {
             frame,
             "tile",
             [TILE, tx, ty, 1],
-            TILE_LIST,
+            self.settings.grid.tile_budget.min(TILE_LIST),
             self.settings.grid.debug_view,
         );
         let table = light_grid::screen_table(
