@@ -29,10 +29,9 @@
 @group(2) @binding(9) var<storage, read_write> counters: GridCounters;
 @group(2) @binding(10) var hdr_out: texture_storage_2d<rgba16float, write>;
 @group(2) @binding(11) var<storage, read> light_bounds: array<vec4<f32>>;
-// screen_table in light_grid.rs: [entries, chunks, -, -]; per chunk of TILE_THREADS entries the
-// union of their tile rectangles (x0, y0, x1, y1); per entry (light index, x0 | y0 << 16,
-// x1 | y1 << 16, -), for the local lights that cover a tile.
-@group(2) @binding(12) var<storage, read> screen: array<vec4<u32>>;
+// tile_bins in light_grid.rs: per tile (row by row) the offsets of its entries, then the
+// entries: the local lights whose screen rectangle holds the tile, in the frame's order.
+@group(2) @binding(12) var<storage, read> bins: array<u32>;
 
 const TILE: u32 = 16u;
 // 8 × 8 threads per tile, each for 2 × 2 pixels 8 apart: lavapipe runs 64-thread workgroups
@@ -83,16 +82,18 @@ struct Surface {
     v: vec3<f32>,
     s: f32,
     live: bool,
+    m_s: vec3<f32>,
 }
 
 fn load_surface(px: vec2<u32>, depth: f32, size: vec2<u32>) -> Surface {
     if (depth <= 0.0 || px.x >= size.x || px.y >= size.y) {
-        return Surface(vec3<f32>(0.0), vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0, 0.0, 1.0), 0.0, false);
+        return Surface(vec3<f32>(0.0), vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0, 0.0, 1.0), 0.0, false, vec3<f32>(0.0));
     }
     let coord = vec2<i32>(px);
     let p = reconstruct_position(vec2<f32>(px) + 0.5, depth, deferred.gbuffer_size);
     let v = safe_normalize(-p, vec3<f32>(0.0, 0.0, 1.0));
-    return Surface(p, load_normal(coord), v, textureLoad(gbuffer_specular, coord, 0).w, true);
+    let spec = textureLoad(gbuffer_specular, coord, 0);
+    return Surface(p, load_normal(coord), v, spec.w, true, spec.rgb);
 }
 
 // Beyond its radius a local light's window is exactly 0 (docs/SHADING.md), so its terms are
@@ -119,11 +120,6 @@ fn no_light() -> LightSum {
     return LightSum(vec3<f32>(0.0), vec3<f32>(0.0));
 }
 
-// True when the tile rectangle r (x0, y0, x1, y1, inclusive) holds tile t.
-fn rect_holds(r: vec4<u32>, t: vec2<u32>) -> bool {
-    return all(t >= r.xy) && all(t <= r.zw);
-}
-
 // The depth at a pixel (0 outside the target).
 fn load_depth(px: vec2<u32>, size: vec2<u32>) -> f32 {
     if (px.x >= size.x || px.y >= size.y) {
@@ -146,9 +142,8 @@ fn store_pixel(px: vec2<u32>, sum: LightSum, s: Surface, size: vec2<u32>, heat: 
     let coord = vec2<i32>(px);
     var c = textureLoad(gbuffer_emissive, coord, 0).rgb;
     if (s.live) {
-        let m_s = textureLoad(gbuffer_specular, coord, 0).rgb;
         let m_d = textureLoad(gbuffer_albedo, coord, 0).rgb;
-        c = c + m_d * sum.diffuse + m_s * sum.specular;
+        c = c + m_d * sum.diffuse + s.m_s * sum.specular;
     }
     if (grid.params.z == DEBUG_LIGHT_HEATMAP) {
         c = heat_color(heat, HEATMAP_FULL, GRID_MAX_LIGHTS);
@@ -212,32 +207,13 @@ fn cs_main(
         let lines = tile_lines(p0, p1);
         let box = tile_aabb(lines, z_near - slack, z_far + slack);
         let planes = tile_planes(lines);
-        // The screen table's chunks whose rectangle holds the tile, found by a loop of a few
-        // compares (the same for every thread: lavapipe runs every statement of a loop body
-        // whatever its branches, so skipped chunks must not enter the body), then each thread
-        // the chunk's light of its index when its own rectangle holds the tile.
-        let tile = wid.xy;
-        let head = screen[0];
-        let chunks = head.y;
-        var k = 0u;
-        loop {
-            while (k < chunks && !rect_holds(screen[1u + k], tile)) {
-                k = k + 1u;
-            }
-            if (k >= chunks) {
-                break;
-            }
-            let e = k * TILE_THREADS + li;
-            k = k + 1u;
-            if (e >= head.x) {
-                continue;
-            }
-            let row = screen[1u + chunks + e];
-            if (any(tile < vec2<u32>(row.y & 0xffffu, row.y >> 16u))
-                || any(tile > vec2<u32>(row.z & 0xffffu, row.z >> 16u))) {
-                continue;
-            }
-            let i = row.x;
+        // The lights binned to the tile on the CPU (coarse screen rectangles), each tested
+        // against the tile's planes and depth range.
+        let tiles = grid.tiles.y * grid.tiles.z;
+        let tile = wid.y * grid.tiles.y + wid.x;
+        let end = tiles + 1u + bins[tile + 1u];
+        for (var e = tiles + 1u + bins[tile] + li; e < end; e = e + TILE_THREADS) {
+            let i = bins[e];
             let lb = light_bounds[i];
             if (bounds_outside_tile(lb, planes, z_near - slack, z_far + slack)
                 || !light_touches_aabb(lights[i], box)) {

@@ -5,6 +5,8 @@
 //!   empty than sphere culling of the same light would.
 //! - An overflowing cluster budget is counted in the frame's counters and shown in magenta
 //!   by the heat map; at the default budget the same scene has no overflow.
+//! - Tiled deferred's tile budget overflows exactly where it falls below the fullest tile's
+//!   lights: counted, shown in magenta, and the picture changes.
 //! - The counters of a frame are consistent; a debug view a technique does not draw is
 //!   refused with an error naming both.
 //!
@@ -187,6 +189,52 @@ fn an_overflowing_cluster_budget_is_counted_and_shown() {
     assert_eq!(f.overflow, 0, "{}", f.line());
     assert!(f.max_assigned <= f.budget);
     assert_ne!(fine.image.rgba, over.image.rgba);
+}
+
+#[test]
+fn the_tile_budget_overflows_below_the_fullest_tile() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = write(dir.path(), "many", &FlatScene::analytic_many_lights(32));
+    let tiled = |tile_budget: u32, debug_view: DebugView| {
+        render(
+            &pack,
+            Technique::TiledDeferred,
+            GridSettings {
+                tile_budget,
+                debug_view,
+                ..GridSettings::DEFAULT
+            },
+        )
+    };
+    let fine = tiled(GridSettings::DEFAULT.tile_budget, DebugView::None);
+    let f = fine.grid.expect("grid counters");
+    println!("default budget: {}", f.line());
+    assert_eq!((f.overflow, f.budget), (0, 1024), "{}", f.line());
+    let full = f.max_assigned;
+    assert!(full > 2, "{}", f.line());
+    // A budget of the fullest tile's lights holds every tile: the same picture.
+    let at = tiled(full, DebugView::None);
+    let a = at.grid.expect("grid counters");
+    println!("budget {full}: {}", a.line());
+    assert_eq!((a.overflow, a.budget), (0, full), "{}", a.line());
+    assert_eq!(at.image.rgba, fine.image.rgba);
+    // One light fewer overflows that tile (at least one light dropped), and changes the picture.
+    let below = tiled(full - 1, DebugView::None);
+    let b = below.grid.expect("grid counters");
+    println!("budget {}: {}", full - 1, b.line());
+    assert!(b.overflow >= 1 && b.max_assigned == full, "{}", b.line());
+    assert!(b.assigned <= b.cells * (full - 1), "{}", b.line());
+    assert_ne!(below.image.rgba, fine.image.rgba);
+    let heat = tiled(full - 1, DebugView::LightHeatmap).image;
+    let magenta = (0..(heat.width * heat.height) as usize)
+        .filter(|&i| pixel(&heat, i) == [255, 0, 255])
+        .count();
+    assert!(magenta > 0, "the heat map shows no overflowing tile");
+    let heat = tiled(full, DebugView::LightHeatmap).image;
+    assert!(
+        (0..(heat.width * heat.height) as usize).all(|i| pixel(&heat, i) != [255, 0, 255]),
+        "the heat map shows an overflow at a budget of {full}"
+    );
 }
 
 #[test]

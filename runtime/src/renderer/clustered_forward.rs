@@ -425,17 +425,15 @@ impl Renderer for ClusteredForward {
                 self.pass.draw(pass, scene, &frame.items);
             },
         );
-        self.grid.copy_out(&mut encoder);
-        let timings = self.resolve.finish_frame(
+        self.grid.finish_frame(
             ctx,
             shaders,
             encoder,
             &mut self.profiler,
+            &mut self.resolve,
             &t.color.view,
             inputs,
-        )?;
-        self.grid.read(ctx, inputs.wait_for_timings);
-        Ok(timings)
+        )
     }
 
     fn target_bytes(&self) -> u64 {

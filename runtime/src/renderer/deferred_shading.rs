@@ -269,24 +269,20 @@ impl Renderer for DeferredShading {
             ],
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, "deferred shading");
-        let black = Some(wgpu::Color::BLACK);
-        let zero = Some(wgpu::Color::TRANSPARENT);
-        profiled_pass(
+        passes::record_gbuffer(
             &mut encoder,
             &mut self.profiler,
-            "gbuffer",
             "deferred shading gbuffer pass",
-            &[
-                passes::color_attachment(&t.hdr.view, black),
-                passes::color_attachment(&t.albedo.view, zero),
-                passes::color_attachment(&t.specular.view, zero),
-                passes::color_attachment(&t.normal.view, zero),
-            ],
-            passes::depth_clear(&t.depth.view),
-            |pass| {
-                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-                self.gbuffer.draw(pass, scene, frame.opaque());
+            &self.gbuffer,
+            passes::GBufferTargets {
+                first: &t.hdr.view,
+                albedo: &t.albedo.view,
+                specular: &t.specular.view,
+                normal: &t.normal.view,
+                depth: &t.depth.view,
             },
+            scene,
+            frame.opaque(),
         );
         profiled_pass(
             &mut encoder,

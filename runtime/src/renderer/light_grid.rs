@@ -23,6 +23,10 @@ use glam::Mat4;
 
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::FrameData;
+use crate::renderer::targets::ResolvePass;
+use crate::renderer::timing::GpuProfiler;
+use crate::renderer::{FrameInputs, PassTiming, RenderError};
+use crate::shaders::ShaderLibrary;
 use crate::scene::{GpuLight, LightKind};
 
 /// Lights a frame may have for the tile masks (`GRID_MAX_LIGHTS` in the WGSL include): one
@@ -207,9 +211,54 @@ pub fn light_bounds(lights: &[GpuLight], rotation: glam::DMat3) -> Vec<[f32; 4]>
         .collect()
 }
 
-/// Lights per chunk of the tiled pass's screen table ([`screen_table`]): one per thread of a
-/// tile's workgroup (`TILE_THREADS` in `shaders/tiled_deferred.wgsl`).
-pub const SCREEN_CHUNK: usize = 64;
+/// The tiled pass's screen bins (`bins` in `shaders/tiled_deferred.wgsl`): for each of the
+/// `tiles` (row by row) the local lights whose bounding sphere (`bounds`, as [`light_bounds`])
+/// can cover it by [`sphere_tiles`], in the frame's order. Laid out as `tiles + 1` offsets
+/// (tile t's lights are entries `offsets[t] .. offsets[t + 1]`), then the entries (light
+/// indices). A coarse, conservative screen-space binning on the CPU: the tiled pass still
+/// culls each binned light against its tile's frustum and depth range; a tile only no longer
+/// loops over the lights that cannot reach it.
+pub fn tile_bins(
+    bounds: &[[f32; 4]],
+    clip_from_view: glam::DMat4,
+    size: (u32, u32),
+    tile: u32,
+    tiles: (u32, u32),
+) -> Vec<u32> {
+    let (tx, ty) = (tiles.0.max(1) as usize, tiles.1.max(1) as usize);
+    let rects: Vec<(u32, [u32; 4])> = bounds
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b[3] > 0.0)
+        .filter_map(|(i, b)| Some((i as u32, sphere_tiles(*b, clip_from_view, size, tile, tiles)?)))
+        .collect();
+    let mut counts = vec![0u32; tx * ty + 1];
+    for (_, [x0, y0, x1, y1]) in &rects {
+        for y in *y0 as usize..=*y1 as usize {
+            for x in *x0 as usize..=*x1 as usize {
+                counts[y * tx + x + 1] += 1;
+            }
+        }
+    }
+    for t in 1..counts.len() {
+        counts[t] += counts[t - 1];
+    }
+    let total = counts[tx * ty] as usize;
+    let mut out = counts.clone();
+    out.resize(counts.len() + total, 0);
+    let mut next = counts;
+    let base = tx * ty + 1;
+    for (i, [x0, y0, x1, y1]) in &rects {
+        for y in *y0 as usize..=*y1 as usize {
+            for x in *x0 as usize..=*x1 as usize {
+                let t = y * tx + x;
+                out[base + next[t] as usize] = *i;
+                next[t] += 1;
+            }
+        }
+    }
+    out
+}
 
 /// The tiles `[x0, y0, x1, y1]` (inclusive) that the view-space sphere `b` (xyz centre, w
 /// radius, as [`light_bounds`]) can cover on a `size` output cut into `tiles` of `tile`
@@ -254,64 +303,6 @@ pub fn sphere_tiles(
     let t = tile.max(1) as f64;
     let cell = |v: f64, n: u32| ((v / t).floor().max(0.0) as u64).min(n as u64 - 1) as u32;
     Some([cell(lo.x, tx), cell(lo.y, ty), cell(hi.x, tx), cell(hi.y, ty)])
-}
-
-/// The tiled pass's screen table (`ScreenTable` in `shaders/tiled_deferred.wgsl`), one
-/// `[u32; 4]` row each: a header `[entries, chunks, 0, 0]`; then per chunk of
-/// [`SCREEN_CHUNK`] entries the union of their tiles `[x0, y0, x1, y1]`; then the entries, one
-/// per local light that covers a tile (by [`sphere_tiles`] of its `bounds`),
-/// `[light index, x0 | y0 << 16, x1 | y1 << 16, 0]`, in the Morton order of their tiles'
-/// centres so that a chunk's lights lie close together on the screen. A tile tests a chunk's
-/// lights only when the chunk's rectangle holds it, and a light only when its own does; the
-/// lists it builds stay in the frame's order (a bit mask by light index).
-pub fn screen_table(
-    bounds: &[[f32; 4]],
-    clip_from_view: glam::DMat4,
-    size: (u32, u32),
-    tile: u32,
-    tiles: (u32, u32),
-) -> Vec<[u32; 4]> {
-    let mut entries: Vec<(u64, [u32; 4])> = bounds
-        .iter()
-        .enumerate()
-        .filter(|(_, b)| b[3] > 0.0)
-        .filter_map(|(i, b)| {
-            let [x0, y0, x1, y1] = sphere_tiles(*b, clip_from_view, size, tile, tiles)?;
-            let key = morton((x0 + x1) / 2, (y0 + y1) / 2);
-            Some((key, [i as u32, x0 | (y0 << 16), x1 | (y1 << 16), 0]))
-        })
-        .collect();
-    entries.sort_by_key(|&(key, e)| (key, e[0]));
-    let chunks = entries.len().div_ceil(SCREEN_CHUNK);
-    let mut table = Vec::with_capacity(1 + chunks + entries.len());
-    table.push([entries.len() as u32, chunks as u32, 0, 0]);
-    for chunk in entries.chunks(SCREEN_CHUNK) {
-        let mut r = [u32::MAX, u32::MAX, 0, 0];
-        for (_, e) in chunk {
-            r = [
-                r[0].min(e[1] & 0xffff),
-                r[1].min(e[1] >> 16),
-                r[2].max(e[2] & 0xffff),
-                r[3].max(e[2] >> 16),
-            ];
-        }
-        table.push(r);
-    }
-    table.extend(entries.iter().map(|(_, e)| *e));
-    table
-}
-
-/// The Morton (Z-order) code of a tile.
-fn morton(x: u32, y: u32) -> u64 {
-    fn spread(v: u32) -> u64 {
-        let mut v = v as u64 & 0xffff_ffff;
-        v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
-        v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
-        v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
-        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
-        (v | (v << 1)) & 0x5555_5555_5555_5555
-    }
-    spread(x) | (spread(y) << 1)
 }
 
 /// Clip space from view space: the frame's eye-relative view-projection after the inverse of
@@ -554,6 +545,28 @@ impl GridFrame {
         encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback, 0, None);
     }
 
+    /// Ends a grid technique's frame: copies the counters out, resolves `hdr` into the output
+    /// and submits ([`ResolvePass::finish_frame`]), then reads the counters back.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the resolve's arguments (ResolvePass::finish_frame) and the resolve itself"
+    )]
+    pub fn finish_frame(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut ShaderLibrary,
+        mut encoder: wgpu::CommandEncoder,
+        profiler: &mut GpuProfiler,
+        resolve: &mut ResolvePass,
+        hdr: &wgpu::TextureView,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<Vec<PassTiming>, RenderError> {
+        self.copy_out(&mut encoder);
+        let timings = resolve.finish_frame(ctx, shaders, encoder, profiler, hdr, inputs)?;
+        self.read(ctx, inputs.wait_for_timings);
+        Ok(timings)
+    }
+
     /// After the submission: when `wait`, maps the read-back and keeps the frame's counters
     /// (the window does not wait and keeps none).
     pub fn read(&mut self, ctx: &GpuContext, wait: bool) {
@@ -621,7 +634,7 @@ impl ComputeProgram {
     pub fn get(
         &mut self,
         ctx: &GpuContext,
-        shaders: &mut crate::shaders::ShaderLibrary,
+        shaders: &mut ShaderLibrary,
         key: &crate::shaders::ShaderKey,
         entry_point: &str,
     ) -> Result<&wgpu::ComputePipeline, crate::shaders::ShaderError> {

@@ -528,6 +528,49 @@ pub fn profiled_pass(
     profiler.end_stats(&mut pass, slot);
 }
 
+/// The targets of the deferred techniques' G-buffer pass ([`record_gbuffer`]).
+pub struct GBufferTargets<'a> {
+    /// The first colour target: `e + c_amb·m_d`, cleared to black.
+    pub first: &'a wgpu::TextureView,
+    pub albedo: &'a wgpu::TextureView,
+    pub specular: &'a wgpu::TextureView,
+    pub normal: &'a wgpu::TextureView,
+    pub depth: &'a wgpu::TextureView,
+}
+
+/// Deferred shading's G-buffer pass (shared by deferred shading and tiled deferred), timed as
+/// `gbuffer`: clears the targets (the first to black, the others to zero, depth to the far
+/// plane) and draws `items` with `gbuffer`.
+pub fn record_gbuffer(
+    encoder: &mut wgpu::CommandEncoder,
+    profiler: &mut GpuProfiler,
+    label: &str,
+    gbuffer: &SurfacePass,
+    targets: GBufferTargets<'_>,
+    scene: &GpuScene,
+    items: &[DrawItem],
+) {
+    let black = Some(wgpu::Color::BLACK);
+    let zero = Some(wgpu::Color::TRANSPARENT);
+    profiled_pass(
+        encoder,
+        profiler,
+        "gbuffer",
+        label,
+        &[
+            color_attachment(targets.first, black),
+            color_attachment(targets.albedo, zero),
+            color_attachment(targets.specular, zero),
+            color_attachment(targets.normal, zero),
+        ],
+        depth_clear(targets.depth),
+        |pass| {
+            pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+            gbuffer.draw(pass, scene, items);
+        },
+    );
+}
+
 /// One compute pass, timed as `name` by `profiler` (compute passes have no pipeline
 /// statistics here: their `stats` read 0).
 pub fn profiled_compute_pass(

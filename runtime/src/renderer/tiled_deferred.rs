@@ -60,7 +60,7 @@ use crate::gpu::GpuContext;
 use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
-use crate::renderer::passes::{self, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::passes::{self, SurfacePass, TransparentPass};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -147,8 +147,8 @@ pub struct TiledDeferred {
     program: ComputeProgram,
     uniform: DeferredUniform,
     grid: GridFrame,
-    /// The frame's [`light_grid::screen_table`].
-    screen: light_grid::GrowBuffer,
+    /// The frame's [`light_grid::tile_bins`].
+    bins: light_grid::GrowBuffer,
     resolve: ResolvePass,
     profiler: GpuProfiler,
 }
@@ -219,9 +219,9 @@ impl TiledDeferred {
             layout,
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             grid: GridFrame::new(&ctx.device, LABEL),
-            screen: light_grid::GrowBuffer::new(
+            bins: light_grid::GrowBuffer::new(
                 &ctx.device,
-                "tiled deferred screen table",
+                "tiled deferred light bins",
                 wgpu::BufferUsages::STORAGE,
             ),
             resolve: ResolvePass::new(&ctx.device),
@@ -296,14 +296,14 @@ impl Renderer for TiledDeferred {
             self.settings.grid.tile_budget.min(TILE_LIST),
             self.settings.grid.debug_view,
         );
-        let table = light_grid::screen_table(
+        let bins = light_grid::tile_bins(
             &self.grid.frame_bounds,
             light_grid::clip_from_view(frame),
             (t.hdr.width, t.hdr.height),
             TILE,
             (tx, ty),
         );
-        self.screen.write(ctx, bytemuck::cast_slice(&table));
+        self.bins.write(ctx, &bins);
         let light_group = passes::bind_group(
             &ctx.device,
             "tiled deferred light bind group",
@@ -321,29 +321,25 @@ impl Renderer for TiledDeferred {
                 self.grid.counters.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&t.hdr.view),
                 self.grid.bounds.buffer.as_entire_binding(),
-                self.screen.buffer.as_entire_binding(),
+                self.bins.buffer.as_entire_binding(),
             ],
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
         self.grid.clear(&mut encoder);
-        let black = Some(wgpu::Color::BLACK);
-        let zero = Some(wgpu::Color::TRANSPARENT);
-        profiled_pass(
+        passes::record_gbuffer(
             &mut encoder,
             &mut self.profiler,
-            "gbuffer",
             "tiled deferred gbuffer pass",
-            &[
-                passes::color_attachment(&t.emissive.view, black),
-                passes::color_attachment(&t.albedo.view, zero),
-                passes::color_attachment(&t.specular.view, zero),
-                passes::color_attachment(&t.normal.view, zero),
-            ],
-            passes::depth_clear(&t.depth.view),
-            |pass| {
-                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-                self.gbuffer.draw(pass, scene, frame.opaque());
+            &self.gbuffer,
+            passes::GBufferTargets {
+                first: &t.emissive.view,
+                albedo: &t.albedo.view,
+                specular: &t.specular.view,
+                normal: &t.normal.view,
+                depth: &t.depth.view,
             },
+            scene,
+            frame.opaque(),
         );
         passes::profiled_compute_pass(
             &mut encoder,
@@ -358,17 +354,15 @@ impl Renderer for TiledDeferred {
         );
         self.transparent
             .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
-        self.grid.copy_out(&mut encoder);
-        let timings = self.resolve.finish_frame(
+        self.grid.finish_frame(
             ctx,
             shaders,
             encoder,
             &mut self.profiler,
+            &mut self.resolve,
             &t.hdr.view,
             inputs,
-        )?;
-        self.grid.read(ctx, inputs.wait_for_timings);
-        Ok(timings)
+        )
     }
 
     fn target_bytes(&self) -> u64 {
