@@ -1,9 +1,10 @@
 // Tiled deferred shading's light pass (runtime/src/renderer/tiled_deferred.rs): one workgroup
 // per 16 × 16 screen tile over deferred shading's G-buffer. The tile's depth range comes from
-// the G-buffer depth, the local lights are culled against the tile's side planes and depth
-// range into a bit mask in workgroup memory, and every pixel of the tile is shaded with the
-// global list and the tile's lights (light_terms of lighting.inc.wgsl) in the same dispatch,
-// writing the HDR target.
+// the G-buffer depth, the local lights of the tile's bin (binned on the CPU by conservative
+// screen rectangles) are culled against the tile's side planes and depth range into a bit mask
+// in workgroup memory, and every pixel of the tile is shaded with the global list and the
+// tile's lights (light_terms of lighting.inc.wgsl) in the same dispatch, writing the HDR
+// target.
 //
 // Defines: NORMAL_*; the light kinds of the frame (tiled_deferred::light_kinds): lavapipe runs
 // every case of a switch and both sides of a branch, so kinds the frame lacks are left out.
@@ -234,7 +235,18 @@ fn cs_main(
     if (li == 0u) {
         let budget = min(grid.params.y, TILE_LIST);
         var listed = 0u;
-        for (var w = 0u; w < words; w = w + 1u) {
+        // Only the words of the bin's lights (a bin is in the frame's order).
+        let tiles = grid.tiles.y * grid.tiles.z;
+        let tile = wid.y * grid.tiles.y + wid.x;
+        let begin = tiles + 1u + bins[tile];
+        let end = tiles + 1u + bins[tile + 1u];
+        var w_end = 0u;
+        var w = 0u;
+        if (end > begin) {
+            w = bins[begin] / 32u;
+            w_end = min(bins[end - 1u] / 32u + 1u, words);
+        }
+        for (; w < w_end; w = w + 1u) {
             var bits = atomicLoad(&tile_mask[w]);
             while (bits != 0u && listed < budget) {
                 let b = firstTrailingBit(bits);

@@ -212,19 +212,32 @@ fn the_tile_budget_overflows_below_the_fullest_tile() {
     assert_eq!((f.overflow, f.budget), (0, 1024), "{}", f.line());
     let full = f.max_assigned;
     assert!(full > 2, "{}", f.line());
-    // A budget of the fullest tile's lights holds every tile: the same picture.
+    // A budget of the fullest tile's lights holds every tile: no overflow, and the same
+    // picture (tolerance: none, the lists are the same).
     let at = tiled(full, DebugView::None);
     let a = at.grid.expect("grid counters");
     println!("budget {full}: {}", a.line());
     assert_eq!((a.overflow, a.budget), (0, full), "{}", a.line());
-    assert_eq!(at.image.rgba, fine.image.rgba);
-    // One light fewer overflows that tile (at least one light dropped), and changes the picture.
+    if at.image.rgba != fine.image.rgba {
+        let written = write_failure_images("tile_budget_at_fullest", &at.image, &fine.image);
+        panic!("a budget of {full} changed the picture: {written}");
+    }
+    // One light fewer overflows that tile: at least one light dropped and counted (the
+    // dropped light may light none of the tile's pixels: the lists are conservative).
     let below = tiled(full - 1, DebugView::None);
     let b = below.grid.expect("grid counters");
     println!("budget {}: {}", full - 1, b.line());
     assert!(b.overflow >= 1 && b.max_assigned == full, "{}", b.line());
     assert!(b.assigned <= b.cells * (full - 1), "{}", b.line());
-    assert_ne!(below.image.rgba, fine.image.rgba);
+    // A budget of one light per tile drops lights that do light pixels.
+    let one = tiled(1, DebugView::None);
+    let o = one.grid.expect("grid counters");
+    println!("budget 1: {}", o.line());
+    assert!(o.overflow > b.overflow, "{}", o.line());
+    assert!(
+        one.image.rgba != fine.image.rgba,
+        "a budget of 1 light per tile left the picture as it was"
+    );
     let heat = tiled(full - 1, DebugView::LightHeatmap).image;
     let magenta = (0..(heat.width * heat.height) as usize)
         .filter(|&i| pixel(&heat, i) == [255, 0, 255])

@@ -689,6 +689,87 @@ mod tests {
         assert_eq!(global_list(&lights), vec![1, 2, 4]);
     }
 
+    const SIZE: (u32, u32) = (320, 180);
+    const TILES: (u32, u32) = (20, 12);
+
+    fn camera() -> glam::DMat4 {
+        glam::DMat4::perspective_rh(1.0, 320.0 / 180.0, 0.1, 100.0)
+    }
+
+    /// The tile of a view-space point, when it is in front of the eye and on the screen.
+    fn tile_of(clip_from_view: glam::DMat4, p: glam::DVec3) -> Option<(u32, u32)> {
+        let c = clip_from_view * p.extend(1.0);
+        if c.w <= 0.0 {
+            return None;
+        }
+        let x = (c.x / c.w + 1.0) * 0.5 * SIZE.0 as f64;
+        let y = (1.0 - c.y / c.w) * 0.5 * SIZE.1 as f64;
+        let inside = (0.0..SIZE.0 as f64).contains(&x) && (0.0..SIZE.1 as f64).contains(&y);
+        inside.then(|| ((x / 16.0) as u32, (y / 16.0) as u32))
+    }
+
+    #[test]
+    fn a_sphere_s_tiles_hold_every_point_of_it_on_the_screen() {
+        let m = camera();
+        // A deterministic spread of spheres: near and far, centred and off the screen's edges,
+        // small and large, some through the eye plane.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..400 {
+            let c = glam::DVec3::new(next() * 16.0 - 8.0, next() * 10.0 - 5.0, -next() * 20.0 + 1.0);
+            let r = 0.05 + next() * 3.0;
+            let b = [c.x as f32, c.y as f32, c.z as f32, r as f32];
+            let rect = sphere_tiles(b, m, SIZE, 16, TILES);
+            for k in 0..200 {
+                // Points on the sphere's surface and inside it.
+                let (u, v, s) = (next() * 2.0 - 1.0, next() * std::f64::consts::TAU, next());
+                let d = glam::DVec3::new((1.0 - u * u).sqrt() * v.cos(), (1.0 - u * u).sqrt() * v.sin(), u);
+                let p = c + d * r * if k % 2 == 0 { 1.0 } else { s };
+                if let Some((x, y)) = tile_of(m, p) {
+                    let [x0, y0, x1, y1] = rect.unwrap_or_else(|| panic!("{b:?} covers no tile, but {p} is on tile {x}, {y}"));
+                    assert!((x0..=x1).contains(&x) && (y0..=y1).contains(&y), "{b:?}: {p} on tile {x}, {y} outside {:?}", [x0, y0, x1, y1]);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked} points on the screen");
+        // Behind the eye: no tile; around the eye: every tile; far to the side: none.
+        assert_eq!(sphere_tiles([0.0, 0.0, 5.0, 1.0], m, SIZE, 16, TILES), None);
+        assert_eq!(sphere_tiles([0.0, 0.0, 0.5, 1.0], m, SIZE, 16, TILES), Some([0, 0, 19, 11]));
+        assert_eq!(sphere_tiles([100.0, 0.0, -5.0, 1.0], m, SIZE, 16, TILES), None);
+        // A small sphere straight ahead covers a few tiles at the centre.
+        let [x0, y0, x1, y1] = sphere_tiles([0.0, 0.0, -10.0, 0.1], m, SIZE, 16, TILES).unwrap();
+        assert!(x0 >= 8 && x1 <= 11 && y0 >= 4 && y1 <= 7, "{:?}", [x0, y0, x1, y1]);
+    }
+
+    #[test]
+    fn tile_bins_list_each_tile_s_lights_in_the_frame_s_order() {
+        let m = camera();
+        let bounds = [
+            [0.0, 0.0, -10.0, 0.1],  // centre
+            [0.0, 0.0, 0.0, 0.0],    // global: never binned
+            [0.0, 0.0, 5.0, 1.0],    // behind the eye
+            [0.0, 0.0, -10.0, 20.0], // everywhere
+            [0.0, 0.0, -10.0, 0.2],  // centre again
+        ];
+        let bins = tile_bins(&bounds, m, SIZE, 16, TILES);
+        let tiles = (TILES.0 * TILES.1) as usize;
+        assert_eq!(bins[0], 0);
+        let lights = |t: usize| &bins[tiles + 1 + bins[t] as usize..tiles + 1 + bins[t + 1] as usize];
+        assert_eq!(bins.len(), tiles + 1 + bins[tiles] as usize);
+        let centre = 5 * TILES.0 as usize + 10;
+        assert_eq!(lights(centre), &[0, 3, 4]);
+        assert_eq!(lights(0), &[3]);
+        for t in 0..tiles {
+            assert!(lights(t).windows(2).all(|w| w[0] < w[1]), "tile {t}: {:?}", lights(t));
+            assert!(lights(t).contains(&3), "tile {t}");
+        }
+    }
+
     #[test]
     fn counters_line_names_the_cells_and_the_overflow() {
         let c = GridCounters {

@@ -9,16 +9,26 @@
 //! 2. **tiled lights** — one compute workgroup per 16 × 16 pixel tile
 //!    (`shaders/tiled_deferred.wgsl`; 8 × 8 threads of 2 × 2 pixels each, since lavapipe runs
 //!    64-thread workgroups 2.5 times faster per thread than 256-thread ones): the tile's depth
-//!    range from the G-buffer depth (pixels without a surface left out); the frame's local
-//!    lights culled against the tile's four side planes and its view-space box between that
-//!    depth range ([`super::light_grid`]: bounding spheres first, then spot cones clipped to
-//!    their radius) into a bit mask in workgroup memory; the mask walked into the tile's list
-//!    (at most [`TILE_LIST`] lights, in the frame's order) and its first [`TILE_CACHED`]
-//!    lights copied to workgroup memory; then every pixel shaded with the global list and the
-//!    tile's lights by `light_terms` of the shared lighting include, written to the HDR target.
+//!    range from the G-buffer depth (pixels without a surface left out); the local lights of
+//!    the tile's bin (below) culled against the tile's four side planes and its view-space box
+//!    between that depth range ([`super::light_grid`]: bounding spheres first, then spot cones
+//!    clipped to their radius) into a bit mask in workgroup memory; the mask walked into the
+//!    tile's list (at most `--tile-budget` lights, in the frame's order) and its first
+//!    [`TILE_CACHED`] lights copied to workgroup memory; then every pixel shaded with the
+//!    global list and the tile's lights by `light_terms` of the shared lighting include,
+//!    written to the HDR target. Each thread reads a light once for its four pixels, and a
+//!    pixel farther from a light than its radius skips it (the window is exactly 0 there, so
+//!    no bit of the sum changes).
 //! 3. **transparent** — transparent draws, back to front, with forward shading's pipelines
 //!    ([`super::passes::TransparentPass`]), as in deferred shading.
 //! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
+//!
+//! Before the passes, the CPU bins the frame's local lights to tiles
+//! ([`light_grid::tile_bins`]): each light's view-space bounding sphere is projected to a
+//! conservative rectangle of tiles ([`light_grid::sphere_tiles`]), and a tile's workgroup
+//! loops over its bin only, instead of over every light of the frame. The program is compiled
+//! for the light kinds the frame has ([`light_kinds`]): lavapipe executes every case of
+//! `light_terms`'s switch for every light, whatever the light's kind.
 //!
 //! # Render targets (output size)
 //!
@@ -43,8 +53,12 @@
 //! tile, so a tile spanning a depth discontinuity (a box edge against the floor far behind)
 //! gets the lights of the whole range. Culling costs (tiles × local lights) sphere tests.
 //! At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame
-//! reach the tiles (bits of workgroup memory) and [`TILE_LIST`] per tile; lights past either
-//! are counted as overflow in the frame's [`GridCounters`]. Lights are evaluated in the
+//! reach the tiles (bits of workgroup memory) and
+//! [`GridSettings::tile_budget`](crate::renderer::settings::GridSettings::tile_budget) per tile
+//! (`--tile-budget`, 1 to [`TILE_LIST`], default 1 024: the room of the list in workgroup
+//! memory); lights past either are counted as overflow in the frame's [`GridCounters`] and
+//! shown magenta by the heat map. The counters' light evaluations are the tile's list per
+//! pixel with a surface, the pixels that skip a light beyond its radius included. Lights are evaluated in the
 //! frame's order: the image is deterministic. The heat map ([`DebugView::LightHeatmap`]) shows
 //! lights per tile. On lavapipe the compute pass costs more per light evaluation than light
 //! volumes' fragment shaders, so at 1 024 lights on the box field it is level with deferred
