@@ -26,8 +26,8 @@ use crate::renderer::gpu_scene::FrameData;
 use crate::renderer::targets::ResolvePass;
 use crate::renderer::timing::GpuProfiler;
 use crate::renderer::{FrameInputs, PassTiming, RenderError};
-use crate::shaders::ShaderLibrary;
 use crate::scene::{GpuLight, LightKind};
+use crate::shaders::ShaderLibrary;
 
 /// Lights a frame may have for the tile masks (`GRID_MAX_LIGHTS` in the WGSL include): one
 /// bit each in the workgroup memory of a tile (1 KiB).
@@ -230,7 +230,12 @@ pub fn tile_bins(
         .iter()
         .enumerate()
         .filter(|(_, b)| b[3] > 0.0)
-        .filter_map(|(i, b)| Some((i as u32, sphere_tiles(*b, clip_from_view, size, tile, tiles)?)))
+        .filter_map(|(i, b)| {
+            Some((
+                i as u32,
+                sphere_tiles(*b, clip_from_view, size, tile, tiles)?,
+            ))
+        })
         .collect();
     let mut counts = vec![0u32; tx * ty + 1];
     for (_, [x0, y0, x1, y1]) in &rects {
@@ -280,7 +285,10 @@ pub fn sphere_tiles(
         return all;
     }
     let (w, h) = (size.0.max(1) as f64, size.1.max(1) as f64);
-    let (mut lo, mut hi) = (glam::DVec2::splat(f64::INFINITY), glam::DVec2::splat(-f64::INFINITY));
+    let (mut lo, mut hi) = (
+        glam::DVec2::splat(f64::INFINITY),
+        glam::DVec2::splat(-f64::INFINITY),
+    );
     for k in 0..8 {
         let corner = c + glam::DVec3::new(
             if k & 1 == 0 { -r } else { r },
@@ -302,7 +310,12 @@ pub fn sphere_tiles(
     }
     let t = tile.max(1) as f64;
     let cell = |v: f64, n: u32| ((v / t).floor().max(0.0) as u64).min(n as u64 - 1) as u32;
-    Some([cell(lo.x, tx), cell(lo.y, ty), cell(hi.x, tx), cell(hi.y, ty)])
+    Some([
+        cell(lo.x, tx),
+        cell(lo.y, ty),
+        cell(hi.x, tx),
+        cell(hi.y, ty),
+    ])
 }
 
 /// Clip space from view space: the frame's eye-relative view-projection after the inverse of
@@ -715,23 +728,39 @@ mod tests {
         // small and large, some through the eye plane.
         let mut seed = 12345u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let mut checked = 0;
         for _ in 0..400 {
-            let c = glam::DVec3::new(next() * 16.0 - 8.0, next() * 10.0 - 5.0, -next() * 20.0 + 1.0);
+            let c = glam::DVec3::new(
+                next() * 16.0 - 8.0,
+                next() * 10.0 - 5.0,
+                -next() * 20.0 + 1.0,
+            );
             let r = 0.05 + next() * 3.0;
             let b = [c.x as f32, c.y as f32, c.z as f32, r as f32];
             let rect = sphere_tiles(b, m, SIZE, 16, TILES);
             for k in 0..200 {
                 // Points on the sphere's surface and inside it.
                 let (u, v, s) = (next() * 2.0 - 1.0, next() * std::f64::consts::TAU, next());
-                let d = glam::DVec3::new((1.0 - u * u).sqrt() * v.cos(), (1.0 - u * u).sqrt() * v.sin(), u);
+                let d = glam::DVec3::new(
+                    (1.0 - u * u).sqrt() * v.cos(),
+                    (1.0 - u * u).sqrt() * v.sin(),
+                    u,
+                );
                 let p = c + d * r * if k % 2 == 0 { 1.0 } else { s };
                 if let Some((x, y)) = tile_of(m, p) {
-                    let [x0, y0, x1, y1] = rect.unwrap_or_else(|| panic!("{b:?} covers no tile, but {p} is on tile {x}, {y}"));
-                    assert!((x0..=x1).contains(&x) && (y0..=y1).contains(&y), "{b:?}: {p} on tile {x}, {y} outside {:?}", [x0, y0, x1, y1]);
+                    let [x0, y0, x1, y1] = rect.unwrap_or_else(|| {
+                        panic!("{b:?} covers no tile, but {p} is on tile {x}, {y}")
+                    });
+                    assert!(
+                        (x0..=x1).contains(&x) && (y0..=y1).contains(&y),
+                        "{b:?}: {p} on tile {x}, {y} outside {:?}",
+                        [x0, y0, x1, y1]
+                    );
                     checked += 1;
                 }
             }
@@ -739,11 +768,21 @@ mod tests {
         assert!(checked > 10_000, "{checked} points on the screen");
         // Behind the eye: no tile; around the eye: every tile; far to the side: none.
         assert_eq!(sphere_tiles([0.0, 0.0, 5.0, 1.0], m, SIZE, 16, TILES), None);
-        assert_eq!(sphere_tiles([0.0, 0.0, 0.5, 1.0], m, SIZE, 16, TILES), Some([0, 0, 19, 11]));
-        assert_eq!(sphere_tiles([100.0, 0.0, -5.0, 1.0], m, SIZE, 16, TILES), None);
+        assert_eq!(
+            sphere_tiles([0.0, 0.0, 0.5, 1.0], m, SIZE, 16, TILES),
+            Some([0, 0, 19, 11])
+        );
+        assert_eq!(
+            sphere_tiles([100.0, 0.0, -5.0, 1.0], m, SIZE, 16, TILES),
+            None
+        );
         // A small sphere straight ahead covers a few tiles at the centre.
         let [x0, y0, x1, y1] = sphere_tiles([0.0, 0.0, -10.0, 0.1], m, SIZE, 16, TILES).unwrap();
-        assert!(x0 >= 8 && x1 <= 11 && y0 >= 4 && y1 <= 7, "{:?}", [x0, y0, x1, y1]);
+        assert!(
+            x0 >= 8 && x1 <= 11 && y0 >= 4 && y1 <= 7,
+            "{:?}",
+            [x0, y0, x1, y1]
+        );
     }
 
     #[test]
@@ -759,13 +798,18 @@ mod tests {
         let bins = tile_bins(&bounds, m, SIZE, 16, TILES);
         let tiles = (TILES.0 * TILES.1) as usize;
         assert_eq!(bins[0], 0);
-        let lights = |t: usize| &bins[tiles + 1 + bins[t] as usize..tiles + 1 + bins[t + 1] as usize];
+        let lights =
+            |t: usize| &bins[tiles + 1 + bins[t] as usize..tiles + 1 + bins[t + 1] as usize];
         assert_eq!(bins.len(), tiles + 1 + bins[tiles] as usize);
         let centre = 5 * TILES.0 as usize + 10;
         assert_eq!(lights(centre), &[0, 3, 4]);
         assert_eq!(lights(0), &[3]);
         for t in 0..tiles {
-            assert!(lights(t).windows(2).all(|w| w[0] < w[1]), "tile {t}: {:?}", lights(t));
+            assert!(
+                lights(t).windows(2).all(|w| w[0] < w[1]),
+                "tile {t}: {:?}",
+                lights(t)
+            );
             assert!(lights(t).contains(&3), "tile {t}");
         }
     }
