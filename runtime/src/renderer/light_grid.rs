@@ -269,7 +269,8 @@ pub fn tile_bins(
 /// radius, as [`light_bounds`]) can cover on a `size` output cut into `tiles` of `tile`
 /// pixels, or `None` when it covers none. Conservative: the corners of the sphere's view-space
 /// box (radius grown by the grid's slack) are projected by `clip_from_view`, the rectangle is
-/// grown by a pixel, and a box reaching behind the eye covers every tile.
+/// grown by a pixel; a box reaching behind the eye covers every tile, one wholly behind it
+/// none.
 pub fn sphere_tiles(
     b: [f32; 4],
     clip_from_view: glam::DMat4,
@@ -289,6 +290,7 @@ pub fn sphere_tiles(
         glam::DVec2::splat(f64::INFINITY),
         glam::DVec2::splat(-f64::INFINITY),
     );
+    let mut behind = 0;
     for k in 0..8 {
         let corner = c + glam::DVec3::new(
             if k & 1 == 0 { -r } else { r },
@@ -296,13 +298,24 @@ pub fn sphere_tiles(
             if k & 4 == 0 { -r } else { r },
         );
         let p = clip_from_view * corner.extend(1.0);
-        if !(p.w > 1e-9 * (1.0 + p.w.abs()) && p.is_finite()) {
+        if !p.is_finite() {
             return all;
+        }
+        if p.w <= 1e-9 * (1.0 + p.w.abs()) {
+            // At or behind the eye: w is affine, so a box with every corner there has no
+            // visible point; one with some corners in front reaches every tile.
+            behind += 1;
+            continue;
         }
         let ndc = glam::DVec2::new(p.x / p.w, p.y / p.w);
         let px = glam::DVec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h);
         lo = lo.min(px);
         hi = hi.max(px);
+    }
+    match behind {
+        0 => {}
+        8 => return None,
+        _ => return all,
     }
     let (lo, hi) = (lo - 1.0, hi + 1.0);
     if hi.x < 0.0 || hi.y < 0.0 || lo.x > w || lo.y > h {
