@@ -307,8 +307,8 @@ mod tests {
         // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
         // variants + 1 light pass) + 8 material variants each.
         // Clustered forward: 2 × 256 variants (with and without the fragment counters) + the
-        // assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 1 light
-        // pass).
-        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 514 + 51);
+        // assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 8 light
+        // passes, one per set of light kinds).
+        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 514 + 72);
     }
 }
