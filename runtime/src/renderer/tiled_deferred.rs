@@ -51,19 +51,21 @@
 //! The G-buffer is written once and read once per pixel, whatever the number of lights (light
 //! volumes read it once per light per covered pixel); each pixel pays for the lights of its
 //! tile, so a tile spanning a depth discontinuity (a box edge against the floor far behind)
-//! gets the lights of the whole range. Culling costs (tiles × local lights) sphere tests.
+//! gets the lights of the whole range. Culling costs a sphere test per light of each tile's
+//! bin; the CPU's binning, a rectangle per local light and an entry per tile it covers.
 //! At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame
 //! reach the tiles (bits of workgroup memory) and
 //! [`GridSettings::tile_budget`](crate::renderer::settings::GridSettings::tile_budget) per tile
 //! (`--tile-budget`, 1 to [`TILE_LIST`], default 1 024: the room of the list in workgroup
 //! memory); lights past either are counted as overflow in the frame's [`GridCounters`] and
 //! shown magenta by the heat map. The counters' light evaluations are the tile's list per
-//! pixel with a surface, the pixels that skip a light beyond its radius included. Lights are evaluated in the
-//! frame's order: the image is deterministic. The heat map ([`DebugView::LightHeatmap`]) shows
-//! lights per tile. On lavapipe the compute pass costs more per light evaluation than light
-//! volumes' fragment shaders, so at 1 024 lights on the box field it is level with deferred
-//! shading or slower (docs/BENCHMARKS.md); reading the lights from workgroup memory made it
-//! five times faster there.
+//! pixel with a surface, the pixels that skip a light beyond its radius included. Lights are
+//! evaluated in the frame's order: the image is deterministic. The heat map
+//! ([`DebugView::LightHeatmap`]) shows lights per tile. On lavapipe, at 1 024 lights on the box
+//! field, the pass makes tiled deferred about 1.5 times faster than deferred shading with light
+//! volumes (docs/BENCHMARKS.md, which also lists what each change above was worth there: most
+//! of all, reading a light once for a thread's four pixels, and the CPU binning). The binning
+//! costs the CPU about 0.25 ms a frame at 1 024 lights.
 //!
 //! Matches deferred shading's G-buffer precision; the sum over a pixel's lights is kept in
 //! f32 (light volumes add in the f16 target light by light). Measured (lavapipe, 320 × 180,
