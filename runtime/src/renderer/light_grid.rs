@@ -23,7 +23,11 @@ use glam::Mat4;
 
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::FrameData;
+use crate::renderer::targets::ResolvePass;
+use crate::renderer::timing::GpuProfiler;
+use crate::renderer::{FrameInputs, PassTiming, RenderError};
 use crate::scene::{GpuLight, LightKind};
+use crate::shaders::ShaderLibrary;
 
 /// Lights a frame may have for the tile masks (`GRID_MAX_LIGHTS` in the WGSL include): one
 /// bit each in the workgroup memory of a tile (1 KiB).
@@ -207,6 +211,132 @@ pub fn light_bounds(lights: &[GpuLight], rotation: glam::DMat3) -> Vec<[f32; 4]>
         .collect()
 }
 
+/// The tiled pass's screen bins (`bins` in `shaders/tiled_deferred.wgsl`): for each of the
+/// `tiles` (row by row) the local lights whose bounding sphere (`bounds`, as [`light_bounds`])
+/// can cover it by [`sphere_tiles`], in the frame's order. Laid out as `tiles + 1` offsets
+/// (tile t's lights are entries `offsets[t] .. offsets[t + 1]`), then the entries (light
+/// indices). A coarse, conservative screen-space binning on the CPU: the tiled pass still
+/// culls each binned light against its tile's frustum and depth range; a tile only no longer
+/// loops over the lights that cannot reach it.
+pub fn tile_bins(
+    bounds: &[[f32; 4]],
+    clip_from_view: glam::DMat4,
+    size: (u32, u32),
+    tile: u32,
+    tiles: (u32, u32),
+) -> Vec<u32> {
+    let (tx, ty) = (tiles.0.max(1) as usize, tiles.1.max(1) as usize);
+    let rects: Vec<(u32, [u32; 4])> = bounds
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b[3] > 0.0)
+        .filter_map(|(i, b)| {
+            Some((
+                i as u32,
+                sphere_tiles(*b, clip_from_view, size, tile, tiles)?,
+            ))
+        })
+        .collect();
+    let mut counts = vec![0u32; tx * ty + 1];
+    for (_, [x0, y0, x1, y1]) in &rects {
+        for y in *y0 as usize..=*y1 as usize {
+            for x in *x0 as usize..=*x1 as usize {
+                counts[y * tx + x + 1] += 1;
+            }
+        }
+    }
+    for t in 1..counts.len() {
+        counts[t] += counts[t - 1];
+    }
+    let total = counts[tx * ty] as usize;
+    let mut out = counts.clone();
+    out.resize(counts.len() + total, 0);
+    let mut next = counts;
+    let base = tx * ty + 1;
+    for (i, [x0, y0, x1, y1]) in &rects {
+        for y in *y0 as usize..=*y1 as usize {
+            for x in *x0 as usize..=*x1 as usize {
+                let t = y * tx + x;
+                out[base + next[t] as usize] = *i;
+                next[t] += 1;
+            }
+        }
+    }
+    out
+}
+
+/// The tiles `[x0, y0, x1, y1]` (inclusive) that the view-space sphere `b` (xyz centre, w
+/// radius, as [`light_bounds`]) can cover on a `size` output cut into `tiles` of `tile`
+/// pixels, or `None` when it covers none. Conservative: the corners of the sphere's view-space
+/// box (radius grown by the grid's slack) are projected by `clip_from_view`, the rectangle is
+/// grown by a pixel; a box reaching behind the eye covers every tile, one wholly behind it
+/// none.
+pub fn sphere_tiles(
+    b: [f32; 4],
+    clip_from_view: glam::DMat4,
+    size: (u32, u32),
+    tile: u32,
+    tiles: (u32, u32),
+) -> Option<[u32; 4]> {
+    let (tx, ty) = (tiles.0.max(1), tiles.1.max(1));
+    let all = Some([0, 0, tx - 1, ty - 1]);
+    let c = glam::Vec3::new(b[0], b[1], b[2]).as_dvec3();
+    let r = b[3] as f64 * (1.0 + 2e-3) + 1e-6 * c.length();
+    if !(c.is_finite() && r.is_finite()) {
+        return all;
+    }
+    let (w, h) = (size.0.max(1) as f64, size.1.max(1) as f64);
+    let (mut lo, mut hi) = (
+        glam::DVec2::splat(f64::INFINITY),
+        glam::DVec2::splat(-f64::INFINITY),
+    );
+    let mut behind = 0;
+    for k in 0..8 {
+        let corner = c + glam::DVec3::new(
+            if k & 1 == 0 { -r } else { r },
+            if k & 2 == 0 { -r } else { r },
+            if k & 4 == 0 { -r } else { r },
+        );
+        let p = clip_from_view * corner.extend(1.0);
+        if !p.is_finite() {
+            return all;
+        }
+        if p.w <= 1e-9 * (1.0 + p.w.abs()) {
+            // At or behind the eye: w is affine, so a box with every corner there has no
+            // visible point; one with some corners in front reaches every tile.
+            behind += 1;
+            continue;
+        }
+        let ndc = glam::DVec2::new(p.x / p.w, p.y / p.w);
+        let px = glam::DVec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h);
+        lo = lo.min(px);
+        hi = hi.max(px);
+    }
+    match behind {
+        0 => {}
+        8 => return None,
+        _ => return all,
+    }
+    let (lo, hi) = (lo - 1.0, hi + 1.0);
+    if hi.x < 0.0 || hi.y < 0.0 || lo.x > w || lo.y > h {
+        return None;
+    }
+    let t = tile.max(1) as f64;
+    let cell = |v: f64, n: u32| ((v / t).floor().max(0.0) as u64).min(n as u64 - 1) as u32;
+    Some([
+        cell(lo.x, tx),
+        cell(lo.y, ty),
+        cell(hi.x, tx),
+        cell(hi.y, ty),
+    ])
+}
+
+/// Clip space from view space: the frame's eye-relative view-projection after the inverse of
+/// the view's rotation.
+pub fn clip_from_view(frame: &FrameData) -> glam::DMat4 {
+    frame.view_proj.as_dmat4() * glam::DMat4::from_mat3(frame.view.rotation.inverse())
+}
+
 /// The view distances `(near, far)` the depth slices span: from the near plane to the farthest
 /// visible box (at least twice the near plane).
 pub fn slice_range(frame: &FrameData) -> (f32, f32) {
@@ -357,6 +487,8 @@ pub struct GridFrame {
     pub global: GrowBuffer,
     /// [`light_bounds`] of the frame's lights.
     pub bounds: GrowBuffer,
+    /// The frame's [`light_bounds`] as written to `bounds`.
+    pub frame_bounds: Vec<[f32; 4]>,
     pub counters: wgpu::Buffer,
     readback: wgpu::Buffer,
     /// The last frame's counters read back (headless frames wait for them).
@@ -385,6 +517,7 @@ impl GridFrame {
                 &format!("{label} light bounds"),
                 wgpu::BufferUsages::STORAGE,
             ),
+            frame_bounds: Vec::new(),
             counters: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(&format!("{label} light grid counters")),
                 size: counters_size,
@@ -417,8 +550,9 @@ impl GridFrame {
     ) -> u32 {
         let global = global_list(&frame.lights);
         self.global.write(ctx, &global);
-        let bounds = light_bounds(&frame.lights, frame.view.rotation);
-        self.bounds.write(ctx, bytemuck::cast_slice(&bounds));
+        self.frame_bounds = light_bounds(&frame.lights, frame.view.rotation);
+        self.bounds
+            .write(ctx, bytemuck::cast_slice(&self.frame_bounds));
         let n = global.len() as u32;
         let u = grid_uniform(frame, tiles, budget, debug, n);
         ctx.queue
@@ -435,6 +569,28 @@ impl GridFrame {
     /// Copies the counters to the read-back buffer (last command before the submission).
     pub fn copy_out(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.copy_buffer_to_buffer(&self.counters, 0, &self.readback, 0, None);
+    }
+
+    /// Ends a grid technique's frame: copies the counters out, resolves `hdr` into the output
+    /// and submits ([`ResolvePass::finish_frame`]), then reads the counters back.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the resolve's arguments (ResolvePass::finish_frame) and the resolve itself"
+    )]
+    pub fn finish_frame(
+        &mut self,
+        ctx: &GpuContext,
+        shaders: &mut ShaderLibrary,
+        mut encoder: wgpu::CommandEncoder,
+        profiler: &mut GpuProfiler,
+        resolve: &mut ResolvePass,
+        hdr: &wgpu::TextureView,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<Vec<PassTiming>, RenderError> {
+        self.copy_out(&mut encoder);
+        let timings = resolve.finish_frame(ctx, shaders, encoder, profiler, hdr, inputs)?;
+        self.read(ctx, inputs.wait_for_timings);
+        Ok(timings)
     }
 
     /// After the submission: when `wait`, maps the read-back and keeps the frame's counters
@@ -504,7 +660,7 @@ impl ComputeProgram {
     pub fn get(
         &mut self,
         ctx: &GpuContext,
-        shaders: &mut crate::shaders::ShaderLibrary,
+        shaders: &mut ShaderLibrary,
         key: &crate::shaders::ShaderKey,
         entry_point: &str,
     ) -> Result<&wgpu::ComputePipeline, crate::shaders::ShaderError> {
@@ -557,6 +713,118 @@ mod tests {
             light(LightKind::Spot, 0.0),
         ];
         assert_eq!(global_list(&lights), vec![1, 2, 4]);
+    }
+
+    const SIZE: (u32, u32) = (320, 180);
+    const TILES: (u32, u32) = (20, 12);
+
+    fn camera() -> glam::DMat4 {
+        glam::DMat4::perspective_rh(1.0, 320.0 / 180.0, 0.1, 100.0)
+    }
+
+    /// The tile of a view-space point, when it is in front of the eye and on the screen.
+    fn tile_of(clip_from_view: glam::DMat4, p: glam::DVec3) -> Option<(u32, u32)> {
+        let c = clip_from_view * p.extend(1.0);
+        if c.w <= 0.0 {
+            return None;
+        }
+        let x = (c.x / c.w + 1.0) * 0.5 * SIZE.0 as f64;
+        let y = (1.0 - c.y / c.w) * 0.5 * SIZE.1 as f64;
+        let inside = (0.0..SIZE.0 as f64).contains(&x) && (0.0..SIZE.1 as f64).contains(&y);
+        inside.then(|| ((x / 16.0) as u32, (y / 16.0) as u32))
+    }
+
+    #[test]
+    fn a_sphere_s_tiles_hold_every_point_of_it_on_the_screen() {
+        let m = camera();
+        // A deterministic spread of spheres: near and far, centred and off the screen's edges,
+        // small and large, some through the eye plane.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..400 {
+            let c = glam::DVec3::new(
+                next() * 16.0 - 8.0,
+                next() * 10.0 - 5.0,
+                -next() * 20.0 + 1.0,
+            );
+            let r = 0.05 + next() * 3.0;
+            let b = [c.x as f32, c.y as f32, c.z as f32, r as f32];
+            let rect = sphere_tiles(b, m, SIZE, 16, TILES);
+            for k in 0..200 {
+                // Points on the sphere's surface and inside it.
+                let (u, v, s) = (next() * 2.0 - 1.0, next() * std::f64::consts::TAU, next());
+                let d = glam::DVec3::new(
+                    (1.0 - u * u).sqrt() * v.cos(),
+                    (1.0 - u * u).sqrt() * v.sin(),
+                    u,
+                );
+                let p = c + d * r * if k % 2 == 0 { 1.0 } else { s };
+                if let Some((x, y)) = tile_of(m, p) {
+                    let [x0, y0, x1, y1] = rect.unwrap_or_else(|| {
+                        panic!("{b:?} covers no tile, but {p} is on tile {x}, {y}")
+                    });
+                    assert!(
+                        (x0..=x1).contains(&x) && (y0..=y1).contains(&y),
+                        "{b:?}: {p} on tile {x}, {y} outside {:?}",
+                        [x0, y0, x1, y1]
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked} points on the screen");
+        // Behind the eye: no tile; around the eye: every tile; far to the side: none.
+        assert_eq!(sphere_tiles([0.0, 0.0, 5.0, 1.0], m, SIZE, 16, TILES), None);
+        assert_eq!(
+            sphere_tiles([0.0, 0.0, 0.5, 1.0], m, SIZE, 16, TILES),
+            Some([0, 0, 19, 11])
+        );
+        assert_eq!(
+            sphere_tiles([100.0, 0.0, -5.0, 1.0], m, SIZE, 16, TILES),
+            None
+        );
+        // A small sphere straight ahead covers a few tiles at the centre.
+        let [x0, y0, x1, y1] = sphere_tiles([0.0, 0.0, -10.0, 0.1], m, SIZE, 16, TILES).unwrap();
+        assert!(
+            x0 >= 8 && x1 <= 11 && y0 >= 4 && y1 <= 7,
+            "{:?}",
+            [x0, y0, x1, y1]
+        );
+    }
+
+    #[test]
+    fn tile_bins_list_each_tile_s_lights_in_the_frame_s_order() {
+        let m = camera();
+        let bounds = [
+            [0.0, 0.0, -10.0, 0.1],  // centre
+            [0.0, 0.0, 0.0, 0.0],    // global: never binned
+            [0.0, 0.0, 5.0, 1.0],    // behind the eye
+            [0.0, 0.0, -10.0, 20.0], // everywhere
+            [0.0, 0.0, -10.0, 0.2],  // centre again
+        ];
+        let bins = tile_bins(&bounds, m, SIZE, 16, TILES);
+        let tiles = (TILES.0 * TILES.1) as usize;
+        assert_eq!(bins[0], 0);
+        let lights =
+            |t: usize| &bins[tiles + 1 + bins[t] as usize..tiles + 1 + bins[t + 1] as usize];
+        assert_eq!(bins.len(), tiles + 1 + bins[tiles] as usize);
+        let centre = 5 * TILES.0 as usize + 10;
+        assert_eq!(lights(centre), &[0, 3, 4]);
+        assert_eq!(lights(0), &[3]);
+        for t in 0..tiles {
+            assert!(
+                lights(t).windows(2).all(|w| w[0] < w[1]),
+                "tile {t}: {:?}",
+                lights(t)
+            );
+            assert!(lights(t).contains(&3), "tile {t}");
+        }
     }
 
     #[test]

@@ -9,16 +9,26 @@
 //! 2. **tiled lights** — one compute workgroup per 16 × 16 pixel tile
 //!    (`shaders/tiled_deferred.wgsl`; 8 × 8 threads of 2 × 2 pixels each, since lavapipe runs
 //!    64-thread workgroups 2.5 times faster per thread than 256-thread ones): the tile's depth
-//!    range from the G-buffer depth (pixels without a surface left out); the frame's local
-//!    lights culled against the tile's four side planes and its view-space box between that
-//!    depth range ([`super::light_grid`]: bounding spheres first, then spot cones clipped to
-//!    their radius) into a bit mask in workgroup memory; the mask walked into the tile's list
-//!    (at most [`TILE_LIST`] lights, in the frame's order) and its first [`TILE_CACHED`]
-//!    lights copied to workgroup memory; then every pixel shaded with the global list and the
-//!    tile's lights by `light_terms` of the shared lighting include, written to the HDR target.
+//!    range from the G-buffer depth (pixels without a surface left out); the local lights of
+//!    the tile's bin (below) culled against the tile's four side planes and its view-space box
+//!    between that depth range ([`super::light_grid`]: bounding spheres first, then spot cones
+//!    clipped to their radius) into a bit mask in workgroup memory; the mask walked into the
+//!    tile's list (at most `--tile-budget` lights, in the frame's order) and its first
+//!    [`TILE_CACHED`] lights copied to workgroup memory; then every pixel shaded with the
+//!    global list and the tile's lights by `light_terms` of the shared lighting include,
+//!    written to the HDR target. Each thread reads a light once for its four pixels, and a
+//!    pixel farther from a light than its radius skips it (the window is exactly 0 there, so
+//!    no bit of the sum changes).
 //! 3. **transparent** — transparent draws, back to front, with forward shading's pipelines
 //!    ([`super::passes::TransparentPass`]), as in deferred shading.
 //! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
+//!
+//! Before the passes, the CPU bins the frame's local lights to tiles
+//! ([`light_grid::tile_bins`]): each light's view-space bounding sphere is projected to a
+//! conservative rectangle of tiles ([`light_grid::sphere_tiles`]), and a tile's workgroup
+//! loops over its bin only, instead of over every light of the frame. The program is compiled
+//! for the light kinds the frame has ([`light_kinds`]): lavapipe executes every case of
+//! `light_terms`'s switch for every light, whatever the light's kind.
 //!
 //! # Render targets (output size)
 //!
@@ -41,15 +51,21 @@
 //! The G-buffer is written once and read once per pixel, whatever the number of lights (light
 //! volumes read it once per light per covered pixel); each pixel pays for the lights of its
 //! tile, so a tile spanning a depth discontinuity (a box edge against the floor far behind)
-//! gets the lights of the whole range. Culling costs (tiles × local lights) sphere tests.
+//! gets the lights of the whole range. Culling costs a sphere test per light of each tile's
+//! bin; the CPU's binning, a rectangle per local light and an entry per tile it covers.
 //! At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame
-//! reach the tiles (bits of workgroup memory) and [`TILE_LIST`] per tile; lights past either
-//! are counted as overflow in the frame's [`GridCounters`]. Lights are evaluated in the
-//! frame's order: the image is deterministic. The heat map ([`DebugView::LightHeatmap`]) shows
-//! lights per tile. On lavapipe the compute pass costs more per light evaluation than light
-//! volumes' fragment shaders, so at 1 024 lights on the box field it is level with deferred
-//! shading or slower (docs/BENCHMARKS.md); reading the lights from workgroup memory made it
-//! five times faster there.
+//! reach the tiles (bits of workgroup memory) and
+//! [`GridSettings::tile_budget`](crate::renderer::settings::GridSettings::tile_budget) per tile
+//! (`--tile-budget`, 1 to [`TILE_LIST`], default 1 024: the room of the list in workgroup
+//! memory); lights past either are counted as overflow in the frame's [`GridCounters`] and
+//! shown magenta by the heat map. The counters' light evaluations are the tile's list per
+//! pixel with a surface, the pixels that skip a light beyond its radius included. Lights are
+//! evaluated in the frame's order: the image is deterministic. The heat map
+//! ([`DebugView::LightHeatmap`]) shows lights per tile. On lavapipe, at 1 024 lights on the box
+//! field, the pass makes tiled deferred about 1.5 times faster than deferred shading with light
+//! volumes (docs/BENCHMARKS.md, which also lists what each change above was worth there: most
+//! of all, reading a light once for a thread's four pixels, and the CPU binning). The binning
+//! costs the CPU about 0.25 ms a frame at 1 024 lights.
 //!
 //! Matches deferred shading's G-buffer precision; the sum over a pixel's lights is kept in
 //! f32 (light volumes add in the f16 target light by light). Measured (lavapipe, 320 × 180,
@@ -60,14 +76,15 @@ use crate::gpu::GpuContext;
 use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
-use crate::renderer::passes::{self, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::passes::{self, SurfacePass, TransparentPass};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
 use crate::renderer::{
     deferred_shading, FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo,
 };
-use crate::shaders::{ShaderKey, ShaderLibrary};
+use crate::scene::{GpuLight, LightKind};
+use crate::shaders::{ShaderKey, ShaderLibrary, SurfaceVariant};
 
 /// The row of [`Technique::info`].
 pub const INFO: TechniqueInfo = TechniqueInfo {
@@ -83,7 +100,8 @@ const LABEL: &str = "tiled deferred";
 
 /// Pixels per tile side: the compute pass's workgroup is one tile (`TILE` in the WGSL).
 pub const TILE: u32 = 16;
-/// Most lights in one tile's list (`TILE_LIST` in the WGSL).
+/// Room for lights in one tile's list (`TILE_LIST` in the WGSL): the most
+/// [`GridSettings::tile_budget`](crate::renderer::settings::GridSettings::tile_budget) may ask.
 pub const TILE_LIST: u32 = 1024;
 /// Lights of a tile's list read from workgroup memory while shading (`TILE_CACHED` in the
 /// WGSL); the rest are read from the frame's light buffer.
@@ -145,21 +163,33 @@ pub struct TiledDeferred {
     program: ComputeProgram,
     uniform: DeferredUniform,
     grid: GridFrame,
+    /// The frame's [`light_grid::tile_bins`].
+    bins: light_grid::GrowBuffer,
     resolve: ResolvePass,
     profiler: GpuProfiler,
 }
 
-/// The tiled light pass's program for a normal encoding.
-pub fn shader_key(normals: NormalEncoding) -> ShaderKey {
-    ShaderKey::new(
-        "tiled_deferred.wgsl",
-        &[
-            normals.define(),
-            "POINT_LIGHTS",
-            "SPOT_LIGHTS",
-            "DIRECTIONAL_LIGHTS",
-        ],
-    )
+/// The tiled light pass's program for a normal encoding and the light kinds of the frame
+/// (the light-kind bits of `kinds`): lavapipe runs every case of `light_terms`'s switch for
+/// every light, so the kinds a frame lacks are left out.
+pub fn shader_key(normals: NormalEncoding, kinds: SurfaceVariant) -> ShaderKey {
+    let mut defines = vec![normals.define()];
+    defines.extend(kinds.lights().defines());
+    ShaderKey::new("tiled_deferred.wgsl", &defines)
+}
+
+/// The light-kind bits of a frame's lights.
+pub fn light_kinds(lights: &[GpuLight]) -> SurfaceVariant {
+    let mut bits = 0;
+    for l in lights {
+        bits |= match l.kind {
+            k if k == LightKind::Point as u32 => SurfaceVariant::POINT_LIGHTS,
+            k if k == LightKind::Spot as u32 => SurfaceVariant::SPOT_LIGHTS,
+            k if k == LightKind::Directional as u32 => SurfaceVariant::DIRECTIONAL_LIGHTS,
+            _ => 0,
+        };
+    }
+    SurfaceVariant(bits)
 }
 
 impl TiledDeferred {
@@ -192,6 +222,7 @@ impl TiledDeferred {
                     entry::storage(9, c, false),
                     entry::storage_texture(10, targets::HDR_FORMAT),
                     entry::storage(11, c, true),
+                    entry::storage(12, c, true),
                 ],
             });
         TiledDeferred {
@@ -204,6 +235,11 @@ impl TiledDeferred {
             layout,
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             grid: GridFrame::new(&ctx.device, LABEL),
+            bins: light_grid::GrowBuffer::new(
+                &ctx.device,
+                "tiled deferred light bins",
+                wgpu::BufferUsages::STORAGE,
+            ),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
         }
@@ -214,7 +250,17 @@ impl TiledDeferred {
         let mut keys = Vec::new();
         for n in NormalEncoding::ALL {
             keys.extend(deferred_shading::gbuffer_keys(n));
-            keys.push(shader_key(n));
+            let kinds = [
+                SurfaceVariant::POINT_LIGHTS,
+                SurfaceVariant::SPOT_LIGHTS,
+                SurfaceVariant::DIRECTIONAL_LIGHTS,
+            ];
+            for mask in 0..1u32 << kinds.len() {
+                let bits = (0..kinds.len())
+                    .filter(|k| mask & (1 << k) != 0)
+                    .fold(0, |b, k| b | kinds[k]);
+                keys.push(shader_key(n, SurfaceVariant(bits)));
+            }
         }
         keys
     }
@@ -250,7 +296,7 @@ impl Renderer for TiledDeferred {
         self.resize(ctx, frame.width, frame.height);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
         self.transparent.prepare(ctx, shaders, inputs)?;
-        let key = shader_key(self.settings.normal_encoding);
+        let key = shader_key(self.settings.normal_encoding, light_kinds(&frame.lights));
         let pipeline = self.program.get(ctx, shaders, &key, "cs_main")?.clone();
         let (tx, ty) = self.tiles();
         let t = &self.targets;
@@ -263,9 +309,17 @@ impl Renderer for TiledDeferred {
             frame,
             "tile",
             [TILE, tx, ty, 1],
-            TILE_LIST,
+            self.settings.grid.tile_budget.min(TILE_LIST),
             self.settings.grid.debug_view,
         );
+        let bins = light_grid::tile_bins(
+            &self.grid.frame_bounds,
+            light_grid::clip_from_view(frame),
+            (t.hdr.width, t.hdr.height),
+            TILE,
+            (tx, ty),
+        );
+        self.bins.write(ctx, &bins);
         let light_group = passes::bind_group(
             &ctx.device,
             "tiled deferred light bind group",
@@ -283,28 +337,25 @@ impl Renderer for TiledDeferred {
                 self.grid.counters.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&t.hdr.view),
                 self.grid.bounds.buffer.as_entire_binding(),
+                self.bins.buffer.as_entire_binding(),
             ],
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
         self.grid.clear(&mut encoder);
-        let black = Some(wgpu::Color::BLACK);
-        let zero = Some(wgpu::Color::TRANSPARENT);
-        profiled_pass(
+        passes::record_gbuffer(
             &mut encoder,
             &mut self.profiler,
-            "gbuffer",
             "tiled deferred gbuffer pass",
-            &[
-                passes::color_attachment(&t.emissive.view, black),
-                passes::color_attachment(&t.albedo.view, zero),
-                passes::color_attachment(&t.specular.view, zero),
-                passes::color_attachment(&t.normal.view, zero),
-            ],
-            passes::depth_clear(&t.depth.view),
-            |pass| {
-                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-                self.gbuffer.draw(pass, scene, frame.opaque());
+            &self.gbuffer,
+            passes::GBufferTargets {
+                first: &t.emissive.view,
+                albedo: &t.albedo.view,
+                specular: &t.specular.view,
+                normal: &t.normal.view,
+                depth: &t.depth.view,
             },
+            scene,
+            frame.opaque(),
         );
         passes::profiled_compute_pass(
             &mut encoder,
@@ -319,17 +370,15 @@ impl Renderer for TiledDeferred {
         );
         self.transparent
             .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
-        self.grid.copy_out(&mut encoder);
-        let timings = self.resolve.finish_frame(
+        self.grid.finish_frame(
             ctx,
             shaders,
             encoder,
             &mut self.profiler,
+            &mut self.resolve,
             &t.hdr.view,
             inputs,
-        )?;
-        self.grid.read(ctx, inputs.wait_for_timings);
-        Ok(timings)
+        )
     }
 
     fn target_bytes(&self) -> u64 {
