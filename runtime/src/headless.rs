@@ -85,6 +85,9 @@ pub struct HeadlessOptions {
     /// docs/SHADING.md's headlight for a scene without point, spot or directional light
     /// (`--no-headlight` sets `false`).
     pub headlight: bool,
+    /// Every feature forced on (`--all-features`, docs/FEATURES.md): every variant bit the
+    /// meshes' streams allow, every light kind, no pass skipped.
+    pub all_features: bool,
 }
 
 impl Default for HeadlessOptions {
@@ -98,6 +101,7 @@ impl Default for HeadlessOptions {
             check_finite: false,
             settings: GBufferSettings::default(),
             headlight: true,
+            all_features: false,
         }
     }
 }
@@ -192,6 +196,13 @@ pub struct RenderReport {
     pub headlight: bool,
     /// The light grid's counters (tiled and clustered techniques).
     pub grid: Option<crate::renderer::light_grid::GridCounters>,
+    /// The passes the frame recorded, in order ([`crate::renderer::plan`]).
+    pub passes_recorded: Vec<&'static str>,
+    /// The passes it skipped because they had nothing to do, and why.
+    pub skipped: Vec<crate::renderer::plan::Skipped>,
+    /// Every shader variant compiled for the frame (the session's library starts empty for
+    /// each render), sorted: `file[DEFINE,…]`.
+    pub shader_variants: Vec<String>,
 }
 
 /// How the player announces the headlight, in every command and the window.
@@ -223,6 +234,20 @@ impl RenderReport {
             s += &format!("lighting: {HEADLIGHT_NOTE}\n");
         }
         s += &format!("counters: {}\n", self.counters.line());
+        s += &format!("passes: {}\n", self.passes_recorded.join(", "));
+        if !self.skipped.is_empty() {
+            let list: Vec<String> = self
+                .skipped
+                .iter()
+                .map(|k| format!("{} ({})", k.pass, k.why))
+                .collect();
+            s += &format!(
+                "skipped: {}: {}\n",
+                shadelab_format::count(self.skipped.len() as u64, "pass", "passes"),
+                list.join(", ")
+            );
+        }
+        s += &format!("shader variants compiled: {}\n", self.shader_variants.len());
         if let Some(g) = &self.grid {
             s += &format!("light grid: {}\n", g.line());
         }
@@ -323,6 +348,12 @@ impl RenderReport {
                 "lights_in_view": c.lights_in_view,
             },
             "passes": passes,
+            "passes_recorded": self.passes_recorded,
+            "passes_skipped": self.skipped.iter().map(|k| serde_json::json!({
+                "pass": k.pass,
+                "why": k.why,
+            })).collect::<Vec<_>>(),
+            "shader_variants": self.shader_variants,
             "gpu_ms_total": self.passes.iter().map(|p| p.gpu_ms).sum::<f64>(),
             "render_target_bytes": self.target_bytes,
             "uploaded_bytes": self.uploaded_bytes,
@@ -577,6 +608,7 @@ struct Rendered {
     time: Duration,
     /// The part of `time` spent creating shader modules and pipelines.
     pipelines: Duration,
+    shader_variants: Vec<String>,
 }
 
 impl Headless {
@@ -623,7 +655,7 @@ impl Headless {
         step("open and upload");
         let pack = PackFile::open(path)?;
         memory::trace("opened");
-        let mut uploaded = self.upload(&pack, options.time, options.headlight)?;
+        let mut uploaded = self.upload(&pack, options)?;
         let frame = self.render_frame(&pack, &mut uploaded, options, step)?;
         let mut report = self.report(&pack, &uploaded, frame, options)?;
         report.memory.before_open = before_open;
@@ -667,19 +699,20 @@ impl Headless {
         pack: &PackFile,
         options: &HeadlessOptions,
     ) -> Result<RenderReport, PlayerError> {
-        let mut uploaded = self.upload(pack, options.time, options.headlight)?;
+        let mut uploaded = self.upload(pack, options)?;
         let frame = self.render_frame(pack, &mut uploaded, options, &|_| {})?;
         self.report(pack, &uploaded, frame, options)
     }
 
     /// Reads the scene, animates it to `time` and uploads it (waiting for the GPU).
-    fn upload(&self, pack: &PackFile, time: f64, headlight: bool) -> Result<Uploaded, PlayerError> {
+    fn upload(&self, pack: &PackFile, options: &HeadlessOptions) -> Result<Uploaded, PlayerError> {
         let t0 = Instant::now();
         let mut scene = Scene::from_pack(pack.pack());
-        scene.headlight = headlight;
-        scene.update(time);
+        scene.headlight = options.headlight;
+        scene.update(options.time);
         memory::trace("scene read");
-        let gpu = GpuScene::from_file(&self.ctx, pack, &scene);
+        let mut gpu = GpuScene::from_file(&self.ctx, pack, &scene);
+        gpu.all_features = options.all_features;
         memory::trace("uploads submitted");
         self.ctx.wait();
         memory::trace("uploads finished");
@@ -752,6 +785,11 @@ impl Headless {
             image,
             time,
             pipelines: shaders.creation_time(),
+            shader_variants: shaders
+                .compiled_keys()
+                .iter()
+                .map(|k| k.to_string())
+                .collect(),
         })
     }
 
@@ -804,6 +842,17 @@ impl Headless {
             fallbacks: frame.renderer.fallbacks().to_vec(),
             nonfinite,
             grid: frame.renderer.grid_counters(),
+            passes_recorded: frame
+                .renderer
+                .last_plan()
+                .map(|p| p.pass_names())
+                .unwrap_or_default(),
+            skipped: frame
+                .renderer
+                .last_plan()
+                .map(|p| p.skipped.clone())
+                .unwrap_or_default(),
+            shader_variants: frame.shader_variants,
         })
     }
 }

@@ -26,6 +26,7 @@
 //! | [`renderer`] | `Renderer` trait, `Technique` table, GPU scene, shared passes, settings, the techniques |
 //! | [`headless`] | the headless session: `player render`, `--measure-load`, the `shadelab` shots |
 //! | [`bench`](mod@bench) | `player bench`: light sweeps in steady state, `--accuracy`, CSV, JSON and charts |
+//! | [`info`] | `player info`: a scene's features and, per technique, the passes and shader variants a frame would need, without a GPU |
 //! | [`load_table`] | `player load`: cold cook and load of each scene in a child process, the per-scene table, `load.csv`, `load.json` |
 //! | [`memory`] | resident memory from `/proc/self/status`: the peak and baseline of `--measure-load`, `SHADELAB_MEMTRACE` |
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
@@ -44,6 +45,7 @@ pub mod cull;
 pub mod gpu;
 pub mod headless;
 pub mod image;
+pub mod info;
 pub mod load_table;
 pub mod memory;
 pub mod pack;

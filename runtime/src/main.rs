@@ -9,6 +9,8 @@
 //!              [--size WxH] [--frames N] [--warmup N] [--camera N|NAME|frame] [--jitter]
 //!              [--animate] [--keep-lights] [--out DIR] [--accuracy] [--quick] [--compare OLD.json]
 //! player load PATH... [--size WxH] [--renderer NAME|all] [--out DIR] [--json]   cook + load table
+//! player info [PATH...] [--json] [--camera N|NAME|frame] [--size WxH] [--all-features]
+//!             features, and per technique the passes and shader variants (no GPU)
 //!
 //! PATH: packs, .dae files or folders (cooked into --cache first); none: the default scenes
 //! (assets/ here, else the build's, `cook::default_scenes`). Each also takes the precision
@@ -86,6 +88,36 @@ enum Cmd {
     /// Cook each scene cold and measure its load in a fresh process: one table per scene
     /// (cook phases, load steps, peak memory), written to OUT/load.csv and OUT/load.json.
     Load(shadelab_runtime::load_table::LoadArgs),
+    /// Print each scene's features and, per technique, the passes it would record and the
+    /// shader variants it would compile for a view that sees the whole scene, with each
+    /// mesh's vertex layout (no GPU needed; docs/FEATURES.md).
+    Info(InfoArgs),
+}
+
+#[derive(clap::Args)]
+struct InfoArgs {
+    /// Packs, .dae files or folders of them (.dae files are cooked into --cache first);
+    /// default: assets/ of the current folder, else the bundled scenes of the build.
+    #[arg(value_name = "PATH")]
+    paths: Vec<PathBuf>,
+    /// Print one JSON object (an array of them for several scenes) instead of the text.
+    #[arg(long)]
+    json: bool,
+    /// The view planned for (default: `frame`, a view framing the whole scene).
+    #[arg(long, value_name = "N|NAME|frame")]
+    camera: Option<CameraChoice>,
+    /// The frame size planned for, WIDTHxHEIGHT (the view's aspect).
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    size: String,
+    /// Plan with every feature forced on (every material and light variant the meshes'
+    /// streams allow, no pass skipped), as `player render --all-features` draws.
+    #[arg(long)]
+    all_features: bool,
+    /// Folder for cooked packs.
+    #[arg(long, default_value = "cache", value_name = "DIR")]
+    cache: PathBuf,
+    #[command(flatten)]
+    settings: SettingsArgs,
 }
 
 #[derive(clap::Args)]
@@ -116,6 +148,10 @@ struct RenderArgs {
     /// Also list every optional GPU feature of the adapter (otherwise only the missing ones).
     #[arg(short, long)]
     verbose: bool,
+    /// Force every feature on: every material and light variant the meshes' streams allow,
+    /// no pass skipped (the everything-on build of docs/FEATURES.md).
+    #[arg(long)]
+    all_features: bool,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -332,6 +368,7 @@ fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
         check_finite: false,
         settings: args.settings.settings(),
         headlight: args.settings.headlight(),
+        all_features: args.all_features,
     };
     // Before cooking or rendering anything: can the images be written?
     shared::check_png_out(&args.out)?;
@@ -382,6 +419,39 @@ fn run_render(args: RenderArgs, given: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `player info`: each scene's features, and per technique its passes and shader variants.
+fn run_info(args: InfoArgs) -> anyhow::Result<()> {
+    let (width, height) = headless::parse_size(&args.size)?;
+    let options = shadelab_runtime::info::InfoOptions {
+        camera: args.camera.unwrap_or(CameraChoice::Frame),
+        width,
+        height,
+        settings: args.settings.settings(),
+        headlight: args.settings.headlight(),
+        all_features: args.all_features,
+    };
+    let paths = shadelab_runtime::cook::scene_paths(&args.paths)?;
+    let packs = packs_of(&paths, &args.cache)?;
+    let mut objects = Vec::new();
+    for path in &packs {
+        let pack = shadelab_runtime::pack::PackFile::open(path)?;
+        let v = shadelab_runtime::info::info(path, pack.pack(), &options)?;
+        if args.json {
+            objects.push(v);
+        } else {
+            print!("{}", shadelab_runtime::info::text(&v));
+        }
+    }
+    if args.json {
+        let value = match objects.len() {
+            1 => objects.remove(0),
+            _ => serde_json::Value::Array(objects),
+        };
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    }
+    Ok(())
+}
+
 fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
     shadelab_runtime::pack::set_verify_hash_default(!cli.no_verify_hash);
     match cli.command {
@@ -391,6 +461,7 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
         }
         Some(Cmd::Render(args)) => run_render(args, given),
         Some(Cmd::Load(args)) => shadelab_runtime::load_table::run(&args),
+        Some(Cmd::Info(args)) => run_info(args),
         None if cli.measure_load => {
             let path = cli.path.context(
                 "--measure-load needs a pack, a .dae or a folder: player PATH --measure-load",

@@ -485,9 +485,7 @@ impl ShaderLibrary {
     /// Checks that every variant compiled so far still expands and validates from the current
     /// files: what F4 runs before [`reload`](Self::reload) drops the working modules.
     pub fn check_compiled(&self) -> Result<(), ShaderError> {
-        let mut keys: Vec<ShaderKey> = self.modules.keys().cloned().collect();
-        keys.sort();
-        self.check(&keys)
+        self.check(&self.compiled_keys())
     }
 
     /// Incremented by every [`reload`](Self::reload).
@@ -515,6 +513,15 @@ impl ShaderLibrary {
     /// Number of compiled modules held.
     pub fn compiled(&self) -> usize {
         self.modules.len()
+    }
+
+    /// The keys of every module compiled since the last [`reload`](Self::reload), sorted:
+    /// what `player info` predicts for a frame (docs/FEATURES.md), and what the tests
+    /// compare it with.
+    pub fn compiled_keys(&self) -> Vec<ShaderKey> {
+        let mut keys: Vec<ShaderKey> = self.modules.keys().cloned().collect();
+        keys.sort();
+        keys
     }
 }
 

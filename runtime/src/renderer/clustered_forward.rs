@@ -75,6 +75,7 @@ use crate::renderer::light_grid::{
     self, ComputeProgram, DebugView, GridCounters, GridFrame, GrowBuffer,
 };
 use crate::renderer::passes::{self, profiled_pass, SurfacePass};
+use crate::renderer::plan::{self, FramePlan, SurfaceSpec};
 use crate::renderer::settings::{GBufferSettings, GridSettings};
 use crate::renderer::targets::{HdrTargets, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -102,6 +103,24 @@ pub fn pass_defines(depth_prepass: bool) -> Vec<&'static str> {
         Vec::new()
     } else {
         vec!["COUNT_FRAGMENTS"]
+    }
+}
+
+/// The program of the forward pass (the frame plan's, [`super::plan`]).
+pub fn pass_spec(depth_prepass: bool) -> SurfaceSpec {
+    SurfaceSpec {
+        file: FILE,
+        defines: pass_defines(depth_prepass),
+        mask: u32::MAX,
+    }
+}
+
+/// The program of the depth pre-pass: forward shading's vertex stage at variant 0.
+pub fn prepass_spec() -> SurfaceSpec {
+    SurfaceSpec {
+        file: "forward.wgsl",
+        defines: Vec::new(),
+        mask: 0,
     }
 }
 
@@ -187,6 +206,7 @@ pub struct ClusteredForward {
     grid: GridFrame,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 impl ClusteredForward {
@@ -245,14 +265,14 @@ impl ClusteredForward {
                 ctx,
                 scene,
                 "clustered forward depth prepass",
-                "forward.wgsl",
+                prepass_spec().file,
             ),
             pass: SurfacePass::forward_like(
                 ctx,
                 scene,
                 LABEL,
                 FILE,
-                pass_defines(settings.grid.depth_prepass),
+                pass_spec(settings.grid.depth_prepass).defines,
                 &shade_layout,
             ),
             program: ComputeProgram::new(ctx, "clustered forward assign", &assign_layout),
@@ -263,6 +283,7 @@ impl ClusteredForward {
             grid: GridFrame::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -364,15 +385,28 @@ impl Renderer for ClusteredForward {
         let frame = inputs.frame;
         let scene = inputs.scene;
         self.resize(ctx, frame.width, frame.height);
+        let plan = plan::plan(
+            Technique::ClusteredForward,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
+        let assign = plan.records("cluster assign");
+        self.plan = Some(plan);
         let prepass = self.settings.grid.depth_prepass;
         if prepass {
             self.prepass.prepare(ctx, shaders, frame.opaque())?;
         }
         self.pass.prepare(ctx, shaders, &frame.items)?;
-        let pipeline = self
-            .program
-            .get(ctx, shaders, &assign_key(), "cs_assign")?
-            .clone();
+        let pipeline = if assign {
+            Some(
+                self.program
+                    .get(ctx, shaders, &assign_key(), "cs_assign")?
+                    .clone(),
+            )
+        } else {
+            None
+        };
         self.write_grid(ctx, frame);
         let (assign_group, shade_group) = self.bind_groups(ctx, scene);
         let g = self.grid_size;
@@ -393,17 +427,22 @@ impl Renderer for ClusteredForward {
                 },
             );
         }
-        passes::profiled_compute_pass(
-            &mut encoder,
-            &mut self.profiler,
-            "cluster assign",
-            "clustered forward assign pass",
-            |pass| {
-                pass.set_pipeline(&pipeline);
-                pass.set_bind_group(2, &assign_group, &[]);
-                pass.dispatch_workgroups(g.tiles_x, g.tiles_y, 1);
-            },
-        );
+        if let Some(pipeline) = &pipeline {
+            passes::profiled_compute_pass(
+                &mut encoder,
+                &mut self.profiler,
+                "cluster assign",
+                "clustered forward assign pass",
+                |pass| {
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(2, &assign_group, &[]);
+                    pass.dispatch_workgroups(g.tiles_x, g.tiles_y, 1);
+                },
+            );
+        } else {
+            // No point or spot light in view: every cluster is empty.
+            encoder.clear_buffer(&self.counts.buffer, 0, None);
+        }
         let depth = if prepass {
             passes::depth_load(&t.depth.view)
         } else {
@@ -456,6 +495,10 @@ impl Renderer for ClusteredForward {
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.color.texture)
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 
     fn grid_counters(&self) -> Option<GridCounters> {

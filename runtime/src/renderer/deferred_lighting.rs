@@ -54,6 +54,7 @@ use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_prepass::{LightPrepass, MaterialPass};
 use crate::renderer::light_volumes::LightPlan;
 use crate::renderer::passes::{self, entry, TransparentPass};
+use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::GBufferSettings;
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -71,7 +72,8 @@ pub const INFO: TechniqueInfo = TechniqueInfo {
 };
 
 const LABEL: &str = "deferred lighting";
-const MATERIAL_FILE: &str = "deferred_material.wgsl";
+/// The material pass's program.
+pub const MATERIAL_FILE: &str = "deferred_material.wgsl";
 
 pub struct DeferredLighting {
     settings: GBufferSettings,
@@ -83,6 +85,7 @@ pub struct DeferredLighting {
     uniform: DeferredUniform,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 fn hdr_target(device: &wgpu::Device, width: u32, height: u32) -> RenderTarget {
@@ -123,6 +126,7 @@ impl DeferredLighting {
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -159,15 +163,33 @@ impl Renderer for DeferredLighting {
     ) -> Result<Vec<PassTiming>, RenderError> {
         let frame = inputs.frame;
         self.resize(ctx, frame.width, frame.height);
-        self.prepass.prepare(ctx, shaders, inputs)?;
+        let plan = plan::plan(
+            Technique::DeferredLighting,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
+        let lights = plan.light_shader().cloned();
+        let transparent = plan.records("transparent");
+        self.plan = Some(plan);
+        self.prepass
+            .prepare(ctx, shaders, inputs, lights.as_ref())?;
         self.material.prepare(ctx, shaders, inputs)?;
-        self.transparent.prepare(ctx, shaders, inputs)?;
+        if transparent {
+            self.transparent.prepare(ctx, shaders, inputs)?;
+        }
         let t = self.prepass.targets();
         self.uniform
             .write(ctx, &GpuDeferredFrame::new(frame, t.size(), [0.0; 4]));
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, "deferred lighting");
-        self.prepass
-            .record(ctx, &mut encoder, &mut self.profiler, inputs, &self.uniform);
+        self.prepass.record(
+            ctx,
+            &mut encoder,
+            &mut self.profiler,
+            inputs,
+            &self.uniform,
+            lights.is_some(),
+        );
         self.material.record(
             ctx,
             &mut encoder,
@@ -180,13 +202,15 @@ impl Renderer for DeferredLighting {
             &self.hdr,
             passes::depth_read_only(&t.depth.view),
         );
-        self.transparent.record(
-            &mut encoder,
-            &mut self.profiler,
-            inputs,
-            &self.hdr,
-            &t.depth,
-        );
+        if transparent {
+            self.transparent.record(
+                &mut encoder,
+                &mut self.profiler,
+                inputs,
+                &self.hdr,
+                &t.depth,
+            );
+        }
         self.resolve.finish_frame(
             ctx,
             shaders,
@@ -211,6 +235,10 @@ impl Renderer for DeferredLighting {
 
     fn fallbacks(&self) -> &[String] {
         &self.fallbacks
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {

@@ -50,6 +50,7 @@ use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_volumes::{self, LightVolumes};
 use crate::renderer::passes::{self, entry, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::plan::{self, FramePlan, SurfaceSpec};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -128,10 +129,20 @@ pub struct DeferredShading {
     uniform: DeferredUniform,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 fn gbuffer_defines(normals: NormalEncoding) -> Vec<&'static str> {
     vec!["GBUFFER_FULL", normals.define()]
+}
+
+/// The program of [`gbuffer_pass`] (the frame plan's, [`super::plan`]).
+pub fn gbuffer_spec(normals: NormalEncoding) -> SurfaceSpec {
+    SurfaceSpec {
+        file: "gbuffer.wgsl",
+        defines: gbuffer_defines(normals),
+        mask: MATERIAL_BITS,
+    }
 }
 
 /// The G-buffer pass (`gbuffer.wgsl` with `GBUFFER_FULL`): HDR (e + c_amb·m_d), albedo,
@@ -142,13 +153,14 @@ pub fn gbuffer_pass(
     label: &str,
     normals: NormalEncoding,
 ) -> SurfacePass {
+    let spec = gbuffer_spec(normals);
     SurfacePass::new(
         ctx,
         scene,
         label,
-        "gbuffer.wgsl",
-        gbuffer_defines(normals),
-        MATERIAL_BITS,
+        spec.file,
+        spec.defines,
+        spec.mask,
         None,
         vec![
             passes::target(targets::HDR_FORMAT),
@@ -189,14 +201,7 @@ impl DeferredShading {
                     entry::float(5),
                 ],
             });
-        let lights = LightVolumes::new(
-            ctx,
-            scene,
-            LABEL,
-            &light_layout,
-            light_volumes::shader_key(true, normals),
-            &[targets::HDR_FORMAT],
-        );
+        let lights = LightVolumes::new(ctx, scene, LABEL, &light_layout, &[targets::HDR_FORMAT]);
         DeferredShading {
             settings,
             fallbacks: fallbacks.iter().map(|w| format!("{LABEL}: {w}")).collect(),
@@ -208,6 +213,7 @@ impl DeferredShading {
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -216,7 +222,7 @@ impl DeferredShading {
         let mut keys = Vec::new();
         for n in NormalEncoding::ALL {
             keys.extend(gbuffer_keys(n));
-            keys.push(light_volumes::shader_key(true, n));
+            keys.extend(light_volumes::shader_keys(true, n));
         }
         keys
     }
@@ -247,9 +253,20 @@ impl Renderer for DeferredShading {
         let frame = inputs.frame;
         let scene = inputs.scene;
         self.resize(ctx, frame.width, frame.height);
+        let plan = plan::plan(
+            Technique::DeferredShading,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
-        self.transparent.prepare(ctx, shaders, inputs)?;
-        self.lights.prepare(ctx, shaders, frame)?;
+        if plan.records("transparent") {
+            self.transparent.prepare(ctx, shaders, inputs)?;
+        }
+        let light_shader = plan.light_shader().cloned();
+        if let Some(key) = &light_shader {
+            self.lights.prepare(ctx, shaders, frame, key)?;
+        }
         let t = &self.targets;
         self.uniform.write(
             ctx,
@@ -288,22 +305,27 @@ impl Renderer for DeferredShading {
                 self.gbuffer.draw(pass, scene, frame.opaque());
             },
         );
-        profiled_pass(
-            &mut encoder,
-            &mut self.profiler,
-            "lights",
-            "deferred shading light pass",
-            &[passes::color_attachment(&t.hdr.view, None)],
-            passes::depth_read_only(&t.depth.view),
-            |pass| {
-                pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-                pass.set_bind_group(1, &scene.empty_material_bind_group, &[]);
-                pass.set_bind_group(2, &light_group, &[]);
-                self.lights.record(pass);
-            },
-        );
-        self.transparent
-            .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        if light_shader.is_some() {
+            profiled_pass(
+                &mut encoder,
+                &mut self.profiler,
+                "lights",
+                "deferred shading light pass",
+                &[passes::color_attachment(&t.hdr.view, None)],
+                passes::depth_read_only(&t.depth.view),
+                |pass| {
+                    pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                    pass.set_bind_group(1, &scene.empty_material_bind_group, &[]);
+                    pass.set_bind_group(2, &light_group, &[]);
+                    self.lights.record(pass);
+                },
+            );
+        }
+        if plan.records("transparent") {
+            self.transparent
+                .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        }
+        self.plan = Some(plan);
         self.resolve.finish_frame(
             ctx,
             shaders,
@@ -332,5 +354,9 @@ impl Renderer for DeferredShading {
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.hdr.texture)
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 }

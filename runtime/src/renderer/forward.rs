@@ -36,6 +36,7 @@
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::passes::{self, profiled_pass, SurfacePass};
+use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::targets::{HdrTargets, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
 use crate::renderer::{FrameInputs, PassTiming, RenderError, Renderer, Technique, TechniqueInfo};
@@ -54,6 +55,7 @@ pub struct Forward {
     pass: SurfacePass,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 impl Forward {
@@ -63,6 +65,7 @@ impl Forward {
             pass: SurfacePass::forward(ctx, scene, "forward", true),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, "forward"),
+            plan: None,
         }
     }
 
@@ -93,6 +96,12 @@ impl Renderer for Forward {
     ) -> Result<Vec<PassTiming>, RenderError> {
         let frame = inputs.frame;
         self.resize(ctx, frame.width, frame.height);
+        self.plan = Some(plan::plan(
+            Technique::Forward,
+            &Default::default(),
+            frame,
+            inputs.output_format,
+        ));
         self.pass.prepare(ctx, shaders, &frame.items)?;
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, "forward");
         let t = &self.targets;
@@ -131,5 +140,9 @@ impl Renderer for Forward {
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.color.texture)
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 }

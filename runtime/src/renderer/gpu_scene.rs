@@ -221,6 +221,8 @@ pub struct FrameData {
     pub lights: Vec<GpuLight>,
     /// Light-kind bits of the scene (every draw's variant includes them).
     pub light_variant: SurfaceVariant,
+    /// Every feature forced on (`--all-features`): the renderers skip no pass.
+    pub all_features: bool,
     /// The nearest and farthest view distance of the visible instances' boxes (corners along
     /// the view direction; `[0, 0]` when nothing is visible): clustered shading's depth slices
     /// end there.
@@ -259,6 +261,9 @@ pub struct GpuScene {
     pub warnings: Vec<String>,
     /// Light-kind bits of the scene.
     pub light_variant: SurfaceVariant,
+    /// Every feature forced on (`--all-features`, docs/FEATURES.md): every draw's variant
+    /// has every material and light bit its mesh's streams allow, and no pass is skipped.
+    pub all_features: bool,
 }
 
 fn solid_texture(
@@ -557,7 +562,7 @@ fn material_buffer(device: &wgpu::Device, materials: &[GpuMaterial]) -> wgpu::Bu
 }
 
 /// The light-kind bits of the scene's lights (directional for the headlight).
-fn light_variant(scene: &Scene) -> SurfaceVariant {
+pub fn light_variant(scene: &Scene) -> SurfaceVariant {
     let mut bits = if scene.has_headlight() {
         SurfaceVariant::DIRECTIONAL_LIGHTS
     } else {
@@ -576,7 +581,7 @@ fn light_variant(scene: &Scene) -> SurfaceVariant {
 
 /// The draws of a frame as [`GpuScene::prepare`] builds them.
 #[derive(Default)]
-struct DrawList {
+pub struct DrawList {
     draws: Vec<GpuDraw>,
     /// Per-draw light lists: indices into the frame's lights.
     indices: Vec<u32>,
@@ -708,6 +713,242 @@ fn sort_items(items: &mut [DrawItem]) -> usize {
     items.iter().take_while(|i| !i.transparent).count()
 }
 
+/// What the frame's shader variants are chosen from: the scene's light kinds, and whether
+/// every feature is forced on (`--all-features`, the everything-on build of
+/// docs/FEATURES.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameFeatures {
+    pub light_variant: SurfaceVariant,
+    pub all_features: bool,
+}
+
+/// Every material bit of [`SurfaceVariant`] (textures and normal map; not blending).
+pub const ALL_MATERIAL_BITS: u32 = SurfaceVariant::DIFFUSE_TEXTURE
+    | SurfaceVariant::SPECULAR_TEXTURE
+    | SurfaceVariant::EMISSION_TEXTURE
+    | SurfaceVariant::NORMAL_MAP;
+/// Every light-kind bit of [`SurfaceVariant`].
+pub const ALL_LIGHT_BITS: u32 =
+    SurfaceVariant::POINT_LIGHTS | SurfaceVariant::SPOT_LIGHTS | SurfaceVariant::DIRECTIONAL_LIGHTS;
+
+/// The variant a submesh of `mesh` with `material` draws with: the material's features
+/// limited to the streams the mesh has, plus the scene's light kinds `light_variant`. With
+/// `all_features`, every material and light bit the mesh's streams allow (the placeholders
+/// stand in for missing textures).
+pub fn surface_variant(
+    scene: &Scene,
+    light_variant: SurfaceVariant,
+    all_features: bool,
+    mesh: usize,
+    material: u32,
+) -> SurfaceVariant {
+    let (uvs, tangents) = scene
+        .meshes
+        .get(mesh)
+        .map(|m| (m.has_uvs, m.has_tangents))
+        .unwrap_or((false, false));
+    let Some(m) = scene.materials.get(material as usize) else {
+        return light_variant;
+    };
+    let mut v = light_variant.0;
+    if all_features {
+        v |= ALL_LIGHT_BITS;
+        if uvs {
+            v |= ALL_MATERIAL_BITS & !SurfaceVariant::NORMAL_MAP;
+            if tangents {
+                v |= SurfaceVariant::NORMAL_MAP;
+            }
+        }
+    }
+    if uvs {
+        if m.diffuse.texture.is_some() {
+            v |= SurfaceVariant::DIFFUSE_TEXTURE;
+        }
+        if m.specular.texture.is_some() {
+            v |= SurfaceVariant::SPECULAR_TEXTURE;
+        }
+        if m.emission.texture.is_some() {
+            v |= SurfaceVariant::EMISSION_TEXTURE;
+        }
+        if m.normal_map.is_some() && tangents {
+            v |= SurfaceVariant::NORMAL_MAP;
+        }
+    }
+    if m.is_transparent() {
+        v |= SurfaceVariant::ALPHA_BLEND;
+    }
+    SurfaceVariant(v)
+}
+
+/// Steps 1 to 4 of the module doc, on the CPU: the frame's culled, sorted draw list, light
+/// lists and constants for `view`, without touching the GPU. `drawable(i)` says whether mesh
+/// `i` is on the GPU (meshes without vertices or indices are not uploaded).
+/// [`GpuScene::prepare`] uploads what this returns; `player info` plans from it.
+pub fn build_frame(
+    scene: &Scene,
+    view: &View,
+    width: u32,
+    height: u32,
+    time: f32,
+    features: FrameFeatures,
+    drawable: &dyn Fn(usize) -> bool,
+) -> (FrameData, DrawList, GpuFrame) {
+    let (width, height) = (width.max(1), height.max(1));
+    let aspect = width as f32 / height as f32;
+    let view_proj = view.view_projection(aspect);
+    let frustum = Frustum::of_view(view, aspect);
+    let headlight = scene.headlight_for(view);
+    let mut counters = Counters {
+        instances_total: scene.instances.len() as u32,
+        lights_total: scene.lights.len() as u32 + u32::from(headlight.is_some()),
+        ..Default::default()
+    };
+    let (lights, light_world) =
+        cull_lights(scene, view, &frustum, headlight.as_ref(), &mut counters);
+    let mut list = DrawList::default();
+    let mut depth_range = [f32::INFINITY, 0.0f32];
+    let bins = light_bins(&light_world);
+    let mut candidates = Vec::new();
+    for inst in &scene.instances {
+        // Step 1: instances outside the frustum (or without a mesh) are skipped.
+        if !frustum.intersects_box(&inst.bounds) {
+            continue;
+        }
+        if !drawable(inst.mesh) {
+            continue;
+        }
+        let Some(scene_mesh) = scene.meshes.get(inst.mesh) else {
+            continue;
+        };
+        counters.instances_visible += 1;
+        counters.vertices += scene_mesh.vertex_count as u64;
+        depth_range = widen_depth_range(depth_range, &inst.bounds, view);
+        let lights = list.light_list(inst, &light_world, &bins, &mut candidates);
+        push_draws(
+            features,
+            &mut list,
+            &mut counters,
+            scene,
+            view,
+            inst,
+            scene_mesh,
+            lights,
+        );
+    }
+    let opaque_count = sort_items(&mut list.items);
+    let light_variant = if features.all_features {
+        SurfaceVariant(features.light_variant.0 | ALL_LIGHT_BITS)
+    } else {
+        features.light_variant
+    };
+    let gpu_frame = GpuFrame {
+        view_proj: view_proj.to_cols_array(),
+        ambient: scene.shading_ambient().extend(0.0).to_array(),
+        viewport: [
+            width as f32,
+            height as f32,
+            1.0 / width as f32,
+            1.0 / height as f32,
+        ],
+        light_count: lights.len() as u32,
+        draw_count: list.draws.len() as u32,
+        time,
+        flags: 0,
+    };
+    let frame = FrameData {
+        view: *view,
+        width,
+        height,
+        view_proj,
+        items: std::mem::take(&mut list.items),
+        opaque_count,
+        counters,
+        lights,
+        light_variant,
+        all_features: features.all_features,
+        depth_range: if depth_range[0] <= depth_range[1] {
+            depth_range
+        } else {
+            [0.0, 0.0]
+        },
+    };
+    (frame, list, gpu_frame)
+}
+
+/// Step 3: one draw per submesh of a visible instance, its model matrix made eye-relative
+/// in f64, sharing the instance's light list `(offset, count)`.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the frame's accumulators, then the instance and what it is drawn from"
+)]
+fn push_draws(
+    features: FrameFeatures,
+    list: &mut DrawList,
+    counters: &mut Counters,
+    scene: &Scene,
+    view: &View,
+    inst: &SceneInstance,
+    scene_mesh: &SceneMesh,
+    (light_offset, light_count): (u32, u32),
+) {
+    let world: DMat4 = scene.world[inst.node];
+    let model = view.relative_matrix(&world);
+    let m3 = DMat3::from_mat4(world);
+    let det = m3.determinant();
+    let normal = if det.abs() > 1e-300 && det.is_finite() {
+        m3.inverse().transpose()
+    } else {
+        DMat3::IDENTITY
+    }
+    .as_mat3();
+    let mirrored = det < 0.0;
+    let depth = (inst.bounds.center() - view.eye).dot(view.forward()) as f32;
+    for (s, sub) in scene_mesh.submeshes.iter().enumerate() {
+        if sub.index_count == 0 {
+            continue;
+        }
+        let material = inst.materials.get(s).copied().unwrap_or(0);
+        let draw = list.draws.len() as u32;
+        list.draws.push(GpuDraw {
+            model: model.to_cols_array(),
+            normal_matrix: [
+                normal.x_axis.extend(0.0).to_array(),
+                normal.y_axis.extend(0.0).to_array(),
+                normal.z_axis.extend(0.0).to_array(),
+            ],
+            material,
+            light_offset,
+            light_count,
+            flags: if mirrored {
+                DRAW_NEGATIVE_DETERMINANT
+            } else {
+                0
+            },
+        });
+        let m = scene.materials.get(material as usize);
+        list.items.push(DrawItem {
+            draw,
+            mesh: inst.mesh as u32,
+            first_index: sub.first_index,
+            index_count: sub.index_count,
+            material,
+            variant: surface_variant(
+                scene,
+                features.light_variant,
+                features.all_features,
+                inst.mesh,
+                material,
+            ),
+            double_sided: m.is_some_and(|m| m.double_sided),
+            mirrored,
+            transparent: m.is_some_and(|m| m.is_transparent()),
+            depth,
+        });
+        counters.draw_calls += 1;
+        counters.triangles += sub.index_count as u64 / 3;
+    }
+}
+
 impl GpuScene {
     /// Uploads the pack and builds what every frame binds, in order:
     ///
@@ -792,6 +1033,7 @@ impl GpuScene {
             uploaded_bytes,
             warnings,
             light_variant: light_variant(scene),
+            all_features: false,
         }
     }
 
@@ -856,40 +1098,14 @@ impl GpuScene {
         &self.frame_bind_group
     }
 
-    /// The variant a submesh of `mesh` with `material` draws with (material features limited
-    /// to the streams the mesh has, plus the scene's light kinds).
+    /// The variant a submesh of `mesh` with `material` draws with ([`surface_variant`] with
+    /// the scene's light kinds).
     pub fn variant(&self, scene: &Scene, mesh: usize, material: u32) -> SurfaceVariant {
-        let Some(m) = scene.materials.get(material as usize) else {
-            return self.light_variant;
-        };
-        let (uvs, tangents) = scene
-            .meshes
-            .get(mesh)
-            .map(|m| (m.has_uvs, m.has_tangents))
-            .unwrap_or((false, false));
-        let mut v = self.light_variant.0;
-        if uvs {
-            if m.diffuse.texture.is_some() {
-                v |= SurfaceVariant::DIFFUSE_TEXTURE;
-            }
-            if m.specular.texture.is_some() {
-                v |= SurfaceVariant::SPECULAR_TEXTURE;
-            }
-            if m.emission.texture.is_some() {
-                v |= SurfaceVariant::EMISSION_TEXTURE;
-            }
-            if m.normal_map.is_some() && tangents {
-                v |= SurfaceVariant::NORMAL_MAP;
-            }
-        }
-        if m.is_transparent() {
-            v |= SurfaceVariant::ALPHA_BLEND;
-        }
-        SurfaceVariant(v)
+        surface_variant(scene, self.light_variant, self.all_features, mesh, material)
     }
 
-    /// Culls, builds the draw list and light lists, and uploads the frame: the five steps of
-    /// the module doc, one function each. `time` is passed to the shaders.
+    /// Culls, builds the draw list and light lists ([`build_frame`], on the CPU), and uploads
+    /// the frame. `time` is passed to the shaders.
     pub fn prepare(
         &mut self,
         ctx: &GpuContext,
@@ -899,153 +1115,27 @@ impl GpuScene {
         height: u32,
         time: f32,
     ) -> FrameData {
-        let (width, height) = (width.max(1), height.max(1));
-        let aspect = width as f32 / height as f32;
-        let view_proj = view.view_projection(aspect);
-        let frustum = Frustum::of_view(view, aspect);
-        let headlight = scene.headlight_for(view);
-        let mut counters = Counters {
-            instances_total: scene.instances.len() as u32,
-            lights_total: scene.lights.len() as u32 + u32::from(headlight.is_some()),
-            ..Default::default()
-        };
-        let (lights, light_world) =
-            cull_lights(scene, view, &frustum, headlight.as_ref(), &mut counters);
-        let mut list = DrawList::default();
-        let mut depth_range = [f32::INFINITY, 0.0f32];
-        let bins = light_bins(&light_world);
-        let mut candidates = Vec::new();
-        for inst in &scene.instances {
-            // Step 1: instances outside the frustum (or without a mesh) are skipped.
-            if !frustum.intersects_box(&inst.bounds) {
-                continue;
-            }
-            let Some(Some(mesh)) = self.meshes.get(inst.mesh) else {
-                continue;
-            };
-            let Some(scene_mesh) = scene.meshes.get(inst.mesh) else {
-                continue;
-            };
-            counters.instances_visible += 1;
-            counters.vertices += mesh.vertex_count as u64;
-            depth_range = widen_depth_range(depth_range, &inst.bounds, view);
-            let lights = list.light_list(inst, &light_world, &bins, &mut candidates);
-            self.push_draws(
-                &mut list,
-                &mut counters,
-                scene,
-                view,
-                inst,
-                scene_mesh,
-                lights,
-            );
-        }
-        let opaque_count = sort_items(&mut list.items);
-        let frame = GpuFrame {
-            view_proj: view_proj.to_cols_array(),
-            ambient: scene.shading_ambient().extend(0.0).to_array(),
-            viewport: [
-                width as f32,
-                height as f32,
-                1.0 / width as f32,
-                1.0 / height as f32,
-            ],
-            light_count: lights.len() as u32,
-            draw_count: list.draws.len() as u32,
-            time,
-            flags: 0,
-        };
-        self.upload_frame(ctx, &frame, &list, &lights);
-        FrameData {
-            view: *view,
+        let meshes = &self.meshes;
+        let (frame, list, gpu_frame) = build_frame(
+            scene,
+            view,
             width,
             height,
-            view_proj,
-            items: list.items,
-            opaque_count,
-            counters,
-            lights,
-            light_variant: self.light_variant,
-            depth_range: if depth_range[0] <= depth_range[1] {
-                depth_range
-            } else {
-                [0.0, 0.0]
+            time,
+            FrameFeatures {
+                light_variant: self.light_variant,
+                all_features: self.all_features,
             },
-        }
+            &|i| matches!(meshes.get(i), Some(Some(_))),
+        );
+        self.upload_frame(ctx, &gpu_frame, &list, &frame.lights);
+        frame
     }
 
     /// The frame's light buffer (group 0, binding 2), for passes that bind it themselves (the
     /// light grid's compute passes).
     pub fn lights_buffer(&self) -> &wgpu::Buffer {
         &self.lights.buffer
-    }
-
-    /// Step 3: one draw per submesh of a visible instance, its model matrix made eye-relative
-    /// in f64, sharing the instance's light list `(offset, count)`.
-    #[allow(
-        clippy::too_many_arguments,
-        reason = "the frame's accumulators, then the instance and what it is drawn from"
-    )]
-    fn push_draws(
-        &self,
-        list: &mut DrawList,
-        counters: &mut Counters,
-        scene: &Scene,
-        view: &View,
-        inst: &SceneInstance,
-        scene_mesh: &SceneMesh,
-        (light_offset, light_count): (u32, u32),
-    ) {
-        let world: DMat4 = scene.world[inst.node];
-        let model = view.relative_matrix(&world);
-        let m3 = DMat3::from_mat4(world);
-        let det = m3.determinant();
-        let normal = if det.abs() > 1e-300 && det.is_finite() {
-            m3.inverse().transpose()
-        } else {
-            DMat3::IDENTITY
-        }
-        .as_mat3();
-        let mirrored = det < 0.0;
-        let depth = (inst.bounds.center() - view.eye).dot(view.forward()) as f32;
-        for (s, sub) in scene_mesh.submeshes.iter().enumerate() {
-            if sub.index_count == 0 {
-                continue;
-            }
-            let material = inst.materials.get(s).copied().unwrap_or(0);
-            let draw = list.draws.len() as u32;
-            list.draws.push(GpuDraw {
-                model: model.to_cols_array(),
-                normal_matrix: [
-                    normal.x_axis.extend(0.0).to_array(),
-                    normal.y_axis.extend(0.0).to_array(),
-                    normal.z_axis.extend(0.0).to_array(),
-                ],
-                material,
-                light_offset,
-                light_count,
-                flags: if mirrored {
-                    DRAW_NEGATIVE_DETERMINANT
-                } else {
-                    0
-                },
-            });
-            let m = scene.materials.get(material as usize);
-            list.items.push(DrawItem {
-                draw,
-                mesh: inst.mesh as u32,
-                first_index: sub.first_index,
-                index_count: sub.index_count,
-                material,
-                variant: self.variant(scene, inst.mesh, material),
-                double_sided: m.is_some_and(|m| m.double_sided),
-                mirrored,
-                transparent: m.is_some_and(|m| m.is_transparent()),
-                depth,
-            });
-            counters.draw_calls += 1;
-            counters.triangles += sub.index_count as u64 / 3;
-        }
     }
 
     /// Step 5: writes the frame's buffers (rebuilding group 0 when one grew).

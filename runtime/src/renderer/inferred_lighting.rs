@@ -77,6 +77,7 @@ use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_prepass::{LightPrepass, MaterialPass};
 use crate::renderer::light_volumes::LightPlan;
 use crate::renderer::passes::{self, entry, TransparentPass};
+use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::GBufferSettings;
 use crate::renderer::targets::{HdrTargets, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -111,10 +112,12 @@ pub struct InferredLighting {
     uniform: DeferredUniform,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 const LABEL: &str = "inferred lighting";
-const MATERIAL_FILE: &str = "inferred_material.wgsl";
+/// The material pass's program.
+pub const MATERIAL_FILE: &str = "inferred_material.wgsl";
 
 impl InferredLighting {
     pub fn new(
@@ -151,6 +154,7 @@ impl InferredLighting {
             uniform: DeferredUniform::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -195,9 +199,21 @@ impl Renderer for InferredLighting {
     ) -> Result<Vec<PassTiming>, RenderError> {
         let frame = inputs.frame;
         self.resize(ctx, frame.width, frame.height);
-        self.prepass.prepare(ctx, shaders, inputs)?;
+        let plan = plan::plan(
+            Technique::InferredLighting,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
+        let lights = plan.light_shader().cloned();
+        let transparent = plan.records("transparent");
+        self.plan = Some(plan);
+        self.prepass
+            .prepare(ctx, shaders, inputs, lights.as_ref())?;
         self.material.prepare(ctx, shaders, inputs)?;
-        self.transparent.prepare(ctx, shaders, inputs)?;
+        if transparent {
+            self.transparent.prepare(ctx, shaders, inputs)?;
+        }
         let t = self.prepass.targets();
         let id =
             t.id.as_ref()
@@ -211,8 +227,14 @@ impl Renderer for InferredLighting {
             ),
         );
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, "inferred lighting");
-        self.prepass
-            .record(ctx, &mut encoder, &mut self.profiler, inputs, &self.uniform);
+        self.prepass.record(
+            ctx,
+            &mut encoder,
+            &mut self.profiler,
+            inputs,
+            &self.uniform,
+            lights.is_some(),
+        );
         let out = &self.output;
         self.material.record(
             ctx,
@@ -229,13 +251,15 @@ impl Renderer for InferredLighting {
             &out.color,
             passes::depth_clear(&out.depth.view),
         );
-        self.transparent.record(
-            &mut encoder,
-            &mut self.profiler,
-            inputs,
-            &out.color,
-            &out.depth,
-        );
+        if transparent {
+            self.transparent.record(
+                &mut encoder,
+                &mut self.profiler,
+                inputs,
+                &out.color,
+                &out.depth,
+            );
+        }
         self.resolve.finish_frame(
             ctx,
             shaders,
@@ -260,6 +284,10 @@ impl Renderer for InferredLighting {
 
     fn fallbacks(&self) -> &[String] {
         &self.fallbacks
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {

@@ -18,6 +18,7 @@ use crate::renderer::gbuffer::DeferredUniform;
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_volumes::{self, LightPlan, LightVolumes};
 use crate::renderer::passes::{self, entry, profiled_pass, SurfacePass};
+use crate::renderer::plan::SurfaceSpec;
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget};
 use crate::renderer::timing::GpuProfiler;
@@ -98,6 +99,24 @@ fn gbuffer_defines(normals: NormalEncoding, with_id: bool) -> Vec<&'static str> 
     d
 }
 
+/// The program of the thin G-buffer pass (the frame plan's, [`super::plan`]).
+pub fn gbuffer_spec(normals: NormalEncoding, with_id: bool) -> SurfaceSpec {
+    SurfaceSpec {
+        file: "gbuffer.wgsl",
+        defines: gbuffer_defines(normals, with_id),
+        mask: SurfaceVariant::NORMAL_MAP,
+    }
+}
+
+/// The program of a [`MaterialPass`] drawing with `file`.
+pub fn material_spec(file: &'static str) -> SurfaceSpec {
+    SurfaceSpec {
+        file,
+        defines: Vec::new(),
+        mask: COLOUR_BITS,
+    }
+}
+
 /// The thin G-buffer pass, the light pass and their targets.
 pub struct LightPrepass {
     label: &'static str,
@@ -128,13 +147,14 @@ impl LightPrepass {
         if with_id {
             colour.push(passes::target(ID_FORMAT));
         }
+        let spec = gbuffer_spec(normals, with_id);
         let gbuffer = SurfacePass::new(
             ctx,
             scene,
             &format!("{label} gbuffer"),
-            "gbuffer.wgsl",
-            gbuffer_defines(normals, with_id),
-            SurfaceVariant::NORMAL_MAP,
+            spec.file,
+            spec.defines,
+            spec.mask,
             None,
             colour,
             passes::depth_state(true, targets::DEPTH_COMPARE),
@@ -152,14 +172,7 @@ impl LightPrepass {
                 ],
             });
         let light = settings.light_format.format();
-        let lights = LightVolumes::new(
-            ctx,
-            scene,
-            label,
-            &layout,
-            light_volumes::shader_key(false, normals),
-            &[light, light],
-        );
+        let lights = LightVolumes::new(ctx, scene, label, &layout, &[light, light]);
         LightPrepass {
             label,
             settings: *settings,
@@ -180,7 +193,7 @@ impl LightPrepass {
                 SurfaceVariant::NORMAL_MAP,
                 &gbuffer_defines(n, with_id),
             ));
-            keys.push(light_volumes::shader_key(false, n));
+            keys.extend(light_volumes::shader_keys(false, n));
         }
         keys
     }
@@ -199,20 +212,25 @@ impl LightPrepass {
         self.lights.plan()
     }
 
-    /// Builds the pipelines of the frame's opaque draws and lights, and uploads the light
-    /// lists.
+    /// Builds the pipelines of the frame's opaque draws and, when the frame plan has a light
+    /// pass (`light_shader`, its program), of its lights, and uploads the light lists.
     pub fn prepare(
         &mut self,
         ctx: &GpuContext,
         shaders: &mut ShaderLibrary,
         inputs: &FrameInputs<'_>,
+        light_shader: Option<&ShaderKey>,
     ) -> Result<(), ShaderError> {
         self.gbuffer.prepare(ctx, shaders, inputs.frame.opaque())?;
-        self.lights.prepare(ctx, shaders, inputs.frame)
+        match light_shader {
+            Some(key) => self.lights.prepare(ctx, shaders, inputs.frame, key),
+            None => Ok(()),
+        }
     }
 
-    /// Records the G-buffer pass and the light pass; `uniform` holds this frame's
-    /// [`GpuDeferredFrame`](super::gbuffer::GpuDeferredFrame).
+    /// Records the G-buffer pass and, with `lights`, the light pass (without, the light
+    /// buffers are only cleared, in an unprofiled pass that draws nothing); `uniform` holds
+    /// this frame's [`GpuDeferredFrame`](super::gbuffer::GpuDeferredFrame).
     pub fn record(
         &self,
         ctx: &GpuContext,
@@ -220,6 +238,7 @@ impl LightPrepass {
         profiler: &mut GpuProfiler,
         inputs: &FrameInputs<'_>,
         uniform: &DeferredUniform,
+        lights: bool,
     ) {
         let (scene, t, label) = (inputs.scene, &self.targets, self.label);
         let light_group = passes::bind_group(
@@ -261,15 +280,28 @@ impl LightPrepass {
                 self.gbuffer.draw(pass, scene, inputs.frame.opaque());
             },
         );
+        let light_targets = [
+            passes::color_attachment(&t.diffuse.view, zero),
+            passes::color_attachment(&t.specular.view, zero),
+        ];
+        if !lights {
+            // Nothing to light: the material pass reads zero light.
+            encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(&format!("{label} light buffers clear")),
+                color_attachments: &light_targets,
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            return;
+        }
         profiled_pass(
             encoder,
             profiler,
             "lights",
             &format!("{label} light pass"),
-            &[
-                passes::color_attachment(&t.diffuse.view, zero),
-                passes::color_attachment(&t.specular.view, zero),
-            ],
+            &light_targets,
             passes::depth_read_only(&t.depth.view),
             |pass| {
                 pass.set_bind_group(0, scene.frame_bind_group(), &[]);

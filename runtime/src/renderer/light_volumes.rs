@@ -50,7 +50,7 @@ use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::{FrameData, GpuScene};
 use crate::renderer::targets;
 use crate::scene::{GpuLight, LightKind};
-use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary};
+use crate::shaders::{ShaderError, ShaderKey, ShaderLibrary, SurfaceVariant};
 
 /// Segments around the cone.
 pub const CONE_SEGMENTS: u32 = 16;
@@ -370,9 +370,11 @@ pub struct LightVolumes {
     cone: GpuVolumeMesh,
     list: wgpu::Buffer,
     layout: wgpu::PipelineLayout,
-    shader: ShaderKey,
     targets: Vec<Option<wgpu::ColorTargetState>>,
-    pipelines: HashMap<VolumeDraw, wgpu::RenderPipeline>,
+    /// Per (program, draw): the program follows the scene's light kinds.
+    pipelines: HashMap<(ShaderKey, VolumeDraw), wgpu::RenderPipeline>,
+    /// The program of the current frame.
+    shader: Option<ShaderKey>,
     generation: u64,
     plan: LightPlan,
 }
@@ -385,7 +387,6 @@ impl LightVolumes {
         scene: &GpuScene,
         label: &'static str,
         group2: &wgpu::BindGroupLayout,
-        shader: ShaderKey,
         formats: &[wgpu::TextureFormat],
     ) -> LightVolumes {
         let device = &ctx.device;
@@ -404,7 +405,7 @@ impl LightVolumes {
             cone: upload(device, &format!("{label} light cone"), &cone()),
             list: Self::list_buffer(device, label, 256),
             layout,
-            shader,
+            shader: None,
             targets: formats
                 .iter()
                 .map(|&format| {
@@ -440,14 +441,17 @@ impl LightVolumes {
         &self.plan
     }
 
-    /// Plans the frame's light draws, uploads the list and builds missing pipelines.
+    /// Plans the frame's light draws, uploads the list and builds the missing pipelines of
+    /// program `shader` (the frame plan's, [`super::plan::Work::Lights`]).
     pub fn prepare(
         &mut self,
         ctx: &GpuContext,
         shaders: &mut ShaderLibrary,
         frame: &FrameData,
+        shader: &ShaderKey,
     ) -> Result<(), ShaderError> {
         self.plan = LightPlan::new(&frame.lights, &frame.view);
+        self.shader = Some(shader.clone());
         let bytes: &[u8] = bytemuck::cast_slice(&self.plan.indices);
         let need = (bytes.len() as u64).max(16);
         if need > self.list.size() {
@@ -465,11 +469,12 @@ impl LightVolumes {
             self.generation = shaders.generation();
         }
         for d in VolumeDraw::ALL {
-            if self.plan.count_of(d) == 0 || self.pipelines.contains_key(&d) {
+            let key = (shader.clone(), d);
+            if self.plan.count_of(d) == 0 || self.pipelines.contains_key(&key) {
                 continue;
             }
             // A clone (a handle), so that `shaders.timed` can borrow the library below.
-            let module = &shaders.module(&ctx.device, &self.shader)?.clone();
+            let module = &shaders.module(&ctx.device, shader)?.clone();
             let (cull, compare) = d.cull_and_compare();
             let buffers = [Some(wgpu::VertexBufferLayout {
                 array_stride: 12,
@@ -507,19 +512,22 @@ impl LightVolumes {
                         cache: None,
                     })
             });
-            self.pipelines.insert(d, p);
+            self.pipelines.insert(key, p);
         }
         Ok(())
     }
 
     /// Draws the planned volumes (groups 0, 1 and 2 already bound).
     pub fn record(&self, pass: &mut wgpu::RenderPass<'_>) {
+        let Some(shader) = &self.shader else {
+            return;
+        };
         for d in VolumeDraw::ALL {
             let (first, count) = self.plan.ranges[d.index()];
             if count == 0 {
                 continue;
             }
-            let Some(p) = self.pipelines.get(&d) else {
+            let Some(p) = self.pipelines.get(&(shader.clone(), d)) else {
                 continue;
             };
             pass.set_pipeline(p);
@@ -539,18 +547,31 @@ impl LightVolumes {
     }
 }
 
-/// The light-pass shader key (`LIGHT_FULL` for deferred shading, `LIGHT_SPLIT` otherwise).
-pub fn shader_key(full: bool, normals: super::settings::NormalEncoding) -> ShaderKey {
-    ShaderKey::new(
-        "light_volume.wgsl",
-        &[
-            if full { "LIGHT_FULL" } else { "LIGHT_SPLIT" },
-            normals.define(),
-            "POINT_LIGHTS",
-            "SPOT_LIGHTS",
-            "DIRECTIONAL_LIGHTS",
-        ],
-    )
+/// The light-pass shader key (`LIGHT_FULL` for deferred shading, `LIGHT_SPLIT` otherwise),
+/// compiled for the light kinds of `lights` only (the scene's: [`FrameData::light_variant`]),
+/// so a scene without spot lights compiles no spot-light code.
+pub fn shader_key(
+    full: bool,
+    normals: super::settings::NormalEncoding,
+    lights: SurfaceVariant,
+) -> ShaderKey {
+    let mut defines = vec![
+        if full { "LIGHT_FULL" } else { "LIGHT_SPLIT" },
+        normals.define(),
+    ];
+    defines.extend(lights.lights().defines());
+    ShaderKey::new("light_volume.wgsl", &defines)
+}
+
+/// Every light-pass key of one kind (`full`) and normal encoding: one per set of light kinds.
+pub fn shader_keys(full: bool, normals: super::settings::NormalEncoding) -> Vec<ShaderKey> {
+    let bits = SurfaceVariant::POINT_LIGHTS
+        | SurfaceVariant::SPOT_LIGHTS
+        | SurfaceVariant::DIRECTIONAL_LIGHTS;
+    SurfaceVariant::all()
+        .filter(|v| v.0 & !bits == 0)
+        .map(|v| shader_key(full, normals, v))
+        .collect()
 }
 
 #[cfg(test)]

@@ -8,6 +8,8 @@
 //!
 //! - [`gpu_scene`]: meshes, textures, materials, the per-frame buffers and the culled draw list
 //!   (one bind-group layout every surface shader uses);
+//! - [`plan`]: the one function that decides which passes a frame records and which shader
+//!   variants they compile (the renderers and `player info` call it);
 //! - [`passes`]: the surface pass (pipelines per shader variant), the transparent pass, one
 //!   profiled render pass and the attachment and bind-group helpers;
 //! - [`light_prepass`]: the thin G-buffer, the light pass and the light buffers deferred and
@@ -37,6 +39,7 @@ pub mod light_grid;
 pub mod light_prepass;
 pub mod light_volumes;
 pub mod passes;
+pub mod plan;
 pub mod settings;
 pub mod targets;
 pub mod tiled_deferred;
@@ -242,6 +245,10 @@ pub trait Renderer {
     fn debug_views(&self) -> &'static [light_grid::DebugView] {
         &[]
     }
+
+    /// The [`plan`](plan::plan) of the last frame rendered: the passes recorded and those
+    /// skipped (`None` before the first frame).
+    fn last_plan(&self) -> Option<&plan::FramePlan>;
 }
 
 #[cfg(test)]
@@ -304,11 +311,11 @@ mod tests {
             validated += 1;
         }
         // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
-        // G-buffer variants + 1 light pass); deferred and inferred lighting: 3 × (2 G-buffer
-        // variants + 1 light pass) + 8 material variants each.
-        // Clustered forward: 2 × 256 variants (with and without the fragment counters) + the
-        // assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 1 light
-        // pass).
-        assert_eq!(validated, 256 + 2 + 51 + 17 + 17 + 514 + 51);
+        // G-buffer variants + 8 light passes, one per set of light kinds); deferred and
+        // inferred lighting: 3 × (2 G-buffer variants + 8 light passes) + 8 material variants
+        // each. Clustered forward: 2 × 256 variants (with and without the fragment counters) +
+        // the assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 1
+        // light pass).
+        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 51);
     }
 }

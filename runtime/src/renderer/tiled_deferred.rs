@@ -61,6 +61,7 @@ use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
 use crate::renderer::passes::{self, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -147,6 +148,7 @@ pub struct TiledDeferred {
     grid: GridFrame,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 /// The tiled light pass's program for a normal encoding.
@@ -206,6 +208,7 @@ impl TiledDeferred {
             grid: GridFrame::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -248,8 +251,18 @@ impl Renderer for TiledDeferred {
         let frame = inputs.frame;
         let scene = inputs.scene;
         self.resize(ctx, frame.width, frame.height);
+        let plan = plan::plan(
+            Technique::TiledDeferred,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
+        let transparent = plan.records("transparent");
+        self.plan = Some(plan);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
-        self.transparent.prepare(ctx, shaders, inputs)?;
+        if transparent {
+            self.transparent.prepare(ctx, shaders, inputs)?;
+        }
         let key = shader_key(self.settings.normal_encoding);
         let pipeline = self.program.get(ctx, shaders, &key, "cs_main")?.clone();
         let (tx, ty) = self.tiles();
@@ -317,8 +330,10 @@ impl Renderer for TiledDeferred {
                 pass.dispatch_workgroups(tx, ty, 1);
             },
         );
-        self.transparent
-            .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        if transparent {
+            self.transparent
+                .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        }
         self.grid.copy_out(&mut encoder);
         let timings = self.resolve.finish_frame(
             ctx,
@@ -350,6 +365,10 @@ impl Renderer for TiledDeferred {
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.hdr.texture)
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 
     fn grid_counters(&self) -> Option<GridCounters> {
