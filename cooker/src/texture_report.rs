@@ -387,7 +387,10 @@ impl Report {
             let _ = writeln!(
                 out,
                 "{:<name_w$}  {:>11}  {:<6}  {:<8}  {:>9.4}  {:>8.2}  {:>9}",
-                format!("total ({})", shadelab_format::count(rows.len() as u64, "texture", "textures")),
+                format!(
+                    "total ({})",
+                    shadelab_format::count(rows.len() as u64, "texture", "textures")
+                ),
                 "",
                 "",
                 q.name(),

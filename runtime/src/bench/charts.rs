@@ -38,9 +38,9 @@ use std::sync::OnceLock;
 
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::Shift;
-use shadelab_format::count;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use shadelab_format::count;
 
 use super::results::{AccuracyRow, BenchReport, Context, Row};
 
@@ -1032,7 +1032,11 @@ fn bar_label(row: &Row, lights: u32) -> String {
     if row.lights == lights {
         row.technique.clone()
     } else {
-        format!("{} ({})", row.technique, count(row.lights, "light", "lights"))
+        format!(
+            "{} ({})",
+            row.technique,
+            count(row.lights, "light", "lights")
+        )
     }
 }
 
@@ -1136,7 +1140,10 @@ fn passes_figure(
     });
     Some(Figure {
         title: vec![
-            format!("GPU time per pass at {} — {scene}", count(lights, "light", "lights")),
+            format!(
+                "GPU time per pass at {} — {scene}",
+                count(lights, "light", "lights")
+            ),
             subtitle.to_owned(),
         ],
         x_desc: "technique".to_owned(),
@@ -1193,7 +1200,10 @@ fn fragments_figure(scene: &str, subtitle: &str, rows: &[&Row], styles: &Styles)
         });
         return Some(Figure {
             title: vec![
-                format!("Fragments shaded at {} — {scene}", count(lights, "light", "lights")),
+                format!(
+                    "Fragments shaded at {} — {scene}",
+                    count(lights, "light", "lights")
+                ),
                 subtitle.to_owned(),
             ],
             x_desc: "technique".to_owned(),

@@ -598,7 +598,11 @@ impl Bench<'_> {
                 for &n in &o.lights {
                     super::step(
                         &self.progress,
-                        format!("{} · {technique} · {}", run.name, shadelab_format::count(n, "light", "lights")),
+                        format!(
+                            "{} · {technique} · {}",
+                            run.name,
+                            shadelab_format::count(n, "light", "lights")
+                        ),
                     );
                     let lights = run.set_lights(n, o);
                     let m = run.measure(self.ctx, renderer.as_mut(), &mut shaders, o, false)?;
