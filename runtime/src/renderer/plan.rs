@@ -77,7 +77,7 @@ pub enum Draws {
 }
 
 impl Draws {
-    pub fn of<'a>(self, frame: &'a FrameData) -> &'a [DrawItem] {
+    pub fn of(self, frame: &FrameData) -> &[DrawItem] {
         match self {
             Draws::Opaque => frame.opaque(),
             Draws::Transparent => frame.transparent(),
