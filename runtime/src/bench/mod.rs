@@ -17,6 +17,7 @@
 
 pub mod accuracy;
 pub mod charts;
+pub mod features;
 pub mod lights;
 pub mod output;
 pub mod results;
