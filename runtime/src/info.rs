@@ -45,6 +45,27 @@ pub fn feature_names(bits: u32) -> Vec<&'static str> {
         .collect()
 }
 
+/// The features of one material, in [`FEATURE_NAMES`]' names: its texture slots, normal map,
+/// emission and transparency.
+pub fn material_features(m: &crate::scene::SceneMaterial) -> Vec<&'static str> {
+    let lit = |c: [f32; 4]| c[..3].iter().any(|&v| v > 0.0);
+    [
+        (m.diffuse.texture.is_some(), "diffuse_map"),
+        (m.specular.texture.is_some(), "specular_map"),
+        (m.emission.texture.is_some(), "emission_map"),
+        (m.normal_map.is_some(), "normal_map"),
+        (
+            m.emission.texture.is_some() || lit(m.emission.color),
+            "emission",
+        ),
+        (m.is_transparent(), "transparency"),
+    ]
+    .into_iter()
+    .filter(|(on, _)| *on)
+    .map(|(_, n)| n)
+    .collect()
+}
+
 /// What `player info` plans for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InfoOptions {
@@ -82,7 +103,7 @@ fn layout(mesh: &shadelab_format::ArchivedMesh) -> Vec<(&'static str, &'static s
 }
 
 /// `player info` of the pack at `path` as one JSON object: `scene`, `pack`, `features` (names
-/// of [`FEATURE_NAMES`]), `headlight`, `view`, `meshes` (`name`, `vertices`, `triangles`,
+/// of [`FEATURE_NAMES`]), `headlight`, `view`, `materials` (`name`, `features`), `meshes` (`name`, `vertices`, `triangles`,
 /// `layout` of `attribute`, `format`, `bytes`, and `bytes_per_vertex`), `vertex_bytes`, and
 /// `techniques`: for each technique of [`Technique::ALL`], `passes`, `skipped` (`pass`, `why`)
 /// and `variants` (`file[DEFINE,…]`).
@@ -168,6 +189,10 @@ pub fn info(
             "lights_in_view": frame.counters.lights_in_view,
             "lights_total": frame.counters.lights_total,
         },
+        "materials": scene.materials.iter().map(|m| serde_json::json!({
+            "name": m.name,
+            "features": material_features(m),
+        })).collect::<Vec<_>>(),
         "meshes": meshes,
         "vertex_bytes": vertex_bytes,
         "techniques": techniques,
@@ -226,6 +251,19 @@ pub fn text(v: &serde_json::Value) -> String {
         view["lights_in_view"],
         view["lights_total"],
     );
+    s += "materials:\n";
+    for m in v["materials"].as_array().into_iter().flatten() {
+        let f = strs(&m["features"]);
+        s += &format!(
+            "  {:<24} {}\n",
+            m["name"].as_str().unwrap_or(""),
+            if f.is_empty() {
+                "colours only".to_string()
+            } else {
+                f.join(", ")
+            }
+        );
+    }
     s += "meshes:\n";
     for m in v["meshes"].as_array().into_iter().flatten() {
         let layout: Vec<String> = m["layout"]
