@@ -27,7 +27,6 @@
 use std::collections::BTreeSet;
 
 use crate::renderer::gpu_scene::{DrawItem, FrameData};
-use crate::renderer::light_volumes::LightPlan;
 use crate::renderer::passes::SurfacePass;
 use crate::renderer::settings::GBufferSettings;
 use crate::renderer::targets::ResolvePass;
@@ -204,7 +203,12 @@ pub fn plan(
         skipped: Vec::new(),
     };
     let force = frame.all_features;
-    let lights_in_view = LightPlan::new(&frame.lights, &frame.view).count() > 0;
+    // A light the light pass would draw (`light_volumes::classify` draws every directional,
+    // point and spot light; ambient light is not uploaded).
+    let lights_in_view = has_kind(
+        frame,
+        &[LightKind::Directional, LightKind::Point, LightKind::Spot],
+    );
     let transparent = !frame.transparent().is_empty();
     const NO_LIGHTS: &str = "no point, spot or directional light in view";
     const NO_TRANSPARENT: &str = "no transparent draw in view";
