@@ -49,6 +49,7 @@ fn with_glass(mut p: format::Pack) -> format::Pack {
     let mut glass = p.materials[0].clone();
     glass.name = "glass".into();
     glass.opacity = 0.5;
+    glass.features = glass.slot_features();
     p.materials.push(glass);
     let mut inst = p.mesh_instances[0].clone();
     let mut node = p.nodes[inst.node as usize].clone();
@@ -71,6 +72,7 @@ fn with_glass(mut p: format::Pack) -> format::Pack {
 fn glass_opacity(mut p: format::Pack, opacity: f32) -> format::Pack {
     let glass = p.materials.iter_mut().find(|m| m.name == "glass").unwrap();
     glass.opacity = opacity;
+    glass.features = glass.slot_features();
     if opacity < 1.0 {
         p.features |= features::TRANSPARENCY;
     } else {
@@ -190,6 +192,14 @@ fn player_info_lists_exactly_the_passes_and_variants_each_technique_records_and_
             assert!(strings(&ds["passes"]).contains(&"transparent".to_string()));
             // The floor's mesh has UVs and tangents for its normal map.
             assert_eq!(info["meshes"][0]["bytes_per_vertex"], 48, "{info}");
+            // Each material's record in the pack.
+            let m = &info["materials"];
+            assert_eq!(strings(&m[0]["features"]), ["normal_map"], "{m}");
+            assert_eq!(
+                strings(&m[1]["features"]),
+                ["normal_map", "transparency"],
+                "{m}"
+            );
         } else {
             for f in ["spot_lights", "directional_lights"] {
                 assert!(names.contains(&f.to_string()), "{names:?}");
@@ -216,6 +226,15 @@ fn a_scene_without_normal_maps_or_spot_lights_cooks_and_compiles_neither() {
         assert!(m.uvs.is_none(), "{}: UVs cooked", m.name);
     }
     assert_eq!(cooked.features & features::NORMAL_MAP, 0);
+    for m in &cooked.materials {
+        assert_eq!(m.features, m.slot_features(), "{}", m.name);
+        assert_eq!(m.features & format::material_features::NORMAL_MAP, 0);
+    }
+    let mapped = cook(dir.path(), "mapped", &FlatScene::analytic_normal_mapped());
+    assert_eq!(
+        mapped.materials[0].features,
+        format::material_features::NORMAL_MAP
+    );
     assert_eq!(cooked.features & features::SPOT_LIGHT, 0);
     let pack = write(dir.path(), "plain", &cooked);
     assert_eq!(info_of(&pack)["meshes"][0]["bytes_per_vertex"], 24);

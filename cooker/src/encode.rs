@@ -63,7 +63,7 @@ fn slot(s: &Slot, textures: &Cooked) -> format::Slot {
 }
 
 fn material(m: &Material, textures: &Cooked) -> format::Material {
-    format::Material {
+    let mut out = format::Material {
         name: m.id.clone(),
         model: m.model,
         emission: slot(&m.emission, textures),
@@ -76,7 +76,10 @@ fn material(m: &Material, textures: &Cooked) -> format::Material {
             .unwrap_or(NONE),
         opacity: m.opacity,
         double_sided: m.double_sided,
-    }
+        features: 0,
+    };
+    out.features = out.slot_features();
+    out
 }
 
 /// The feature bits of a pack's materials, lights and animations.

@@ -47,7 +47,7 @@ pub use ranges::check_ranges;
 /// First eight bytes of every pack.
 pub const MAGIC: [u8; 8] = *b"SHDLPACK";
 /// Version of the schema below. Bump on any change to a type in this crate.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Size of the fixed header in front of the archive. A multiple of 16, so the archive is aligned
 /// wherever the file is (memory maps are page aligned).
 pub const HEADER_LEN: usize = 64;
@@ -383,6 +383,35 @@ pub mod features {
     ];
 }
 
+/// What one material calls for ([`Material::features`]), so a pack says per material which
+/// effects it uses (`player info` lists them).
+pub mod material_features {
+    pub const DIFFUSE_TEXTURE: u32 = 1 << 0;
+    pub const SPECULAR_TEXTURE: u32 = 1 << 1;
+    pub const EMISSION_TEXTURE: u32 = 1 << 2;
+    pub const NORMAL_MAP: u32 = 1 << 3;
+    /// A non-black emission colour, or an emission texture.
+    pub const EMISSION: u32 = 1 << 4;
+    /// Opacity below 1.
+    pub const TRANSPARENCY: u32 = 1 << 5;
+    /// Reserved: no cook sets it (the format has no alpha-test cutoff and no shader tests one).
+    pub const ALPHA_TEST: u32 = 1 << 6;
+    /// Reserved: no cook sets it (the format has no vertex-colour stream).
+    pub const VERTEX_COLOR: u32 = 1 << 7;
+
+    /// Names of the bits, in bit order (`player info`'s names).
+    pub const NAMES: [&str; 8] = [
+        "diffuse_map",
+        "specular_map",
+        "emission_map",
+        "normal_map",
+        "emission",
+        "transparency",
+        "alpha_test",
+        "vertex_color",
+    ];
+}
+
 /// A cooked scene.
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Pack {
@@ -491,6 +520,37 @@ pub struct Material {
     /// Opacity in [0, 1] from `<transparent>`/`<transparency>`; 1 is opaque.
     pub opacity: f32,
     pub double_sided: bool,
+    /// Bit set of [`material_features`]: what the slots above call for
+    /// ([`Material::slot_features`], written by the cooker).
+    pub features: u32,
+}
+
+impl Material {
+    /// The material with [`features`](Self::features) set from its slots.
+    pub fn with_slot_features(mut self) -> Material {
+        self.features = self.slot_features();
+        self
+    }
+
+    /// The [`material_features`] of the slots: textures, normal map, emission, transparency.
+    pub fn slot_features(&self) -> u32 {
+        use material_features as f;
+        let lit = |c: [f32; 4]| c[..3].iter().any(|&v| v > 0.0);
+        [
+            (self.diffuse.texture != NONE, f::DIFFUSE_TEXTURE),
+            (self.specular.texture != NONE, f::SPECULAR_TEXTURE),
+            (self.emission.texture != NONE, f::EMISSION_TEXTURE),
+            (self.normal_map != NONE, f::NORMAL_MAP),
+            (
+                self.emission.texture != NONE || lit(self.emission.color),
+                f::EMISSION,
+            ),
+            (self.opacity < 1.0, f::TRANSPARENCY),
+        ]
+        .into_iter()
+        .filter(|(on, _)| *on)
+        .fold(0, |bits, (_, b)| bits | b)
+    }
 }
 
 #[derive(Archive, Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]

@@ -45,25 +45,15 @@ pub fn feature_names(bits: u32) -> Vec<&'static str> {
         .collect()
 }
 
-/// The features of one material, in [`FEATURE_NAMES`]' names: its texture slots, normal map,
-/// emission and transparency.
-pub fn material_features(m: &crate::scene::SceneMaterial) -> Vec<&'static str> {
-    let lit = |c: [f32; 4]| c[..3].iter().any(|&v| v > 0.0);
-    [
-        (m.diffuse.texture.is_some(), "diffuse_map"),
-        (m.specular.texture.is_some(), "specular_map"),
-        (m.emission.texture.is_some(), "emission_map"),
-        (m.normal_map.is_some(), "normal_map"),
-        (
-            m.emission.texture.is_some() || lit(m.emission.color),
-            "emission",
-        ),
-        (m.is_transparent(), "transparency"),
-    ]
-    .into_iter()
-    .filter(|(on, _)| *on)
-    .map(|(_, n)| n)
-    .collect()
+/// The names of the [`shadelab_format::material_features`] bits set in `bits` (a material's
+/// record in the pack).
+pub fn material_feature_names(bits: u32) -> Vec<&'static str> {
+    shadelab_format::material_features::NAMES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| bits & (1 << i) != 0)
+        .map(|(_, n)| *n)
+        .collect()
 }
 
 /// What `player info` plans for.
@@ -189,9 +179,9 @@ pub fn info(
             "lights_in_view": frame.counters.lights_in_view,
             "lights_total": frame.counters.lights_total,
         },
-        "materials": scene.materials.iter().map(|m| serde_json::json!({
-            "name": m.name,
-            "features": material_features(m),
+        "materials": pack.materials.iter().map(|m| serde_json::json!({
+            "name": m.name.as_str(),
+            "features": material_feature_names(m.features.to_native()),
         })).collect::<Vec<_>>(),
         "meshes": meshes,
         "vertex_bytes": vertex_bytes,

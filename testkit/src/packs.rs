@@ -28,6 +28,7 @@ pub fn grey_material() -> Material {
         normal_map: NONE,
         opacity: 1.0,
         double_sided: false,
+        features: 0,
     }
 }
 

@@ -839,7 +839,9 @@ impl FlatScene {
                 normal_map: if textures.is_empty() { NONE } else { 0 },
                 opacity: 1.0,
                 double_sided: false,
-            }],
+                features: 0,
+            }
+            .with_slot_features()],
             textures,
             nodes,
             mesh_instances: vec![MeshInstance {
