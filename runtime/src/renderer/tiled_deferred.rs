@@ -76,7 +76,8 @@ use crate::gpu::GpuContext;
 use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
-use crate::renderer::passes::{self, SurfacePass, TransparentPass};
+use crate::renderer::passes::{self, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
 use crate::renderer::timing::GpuProfiler;
@@ -167,6 +168,7 @@ pub struct TiledDeferred {
     bins: light_grid::GrowBuffer,
     resolve: ResolvePass,
     profiler: GpuProfiler,
+    plan: Option<FramePlan>,
 }
 
 /// The tiled light pass's program for a normal encoding and the light kinds of the frame
@@ -242,6 +244,7 @@ impl TiledDeferred {
             ),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
+            plan: None,
         }
     }
 
@@ -294,8 +297,18 @@ impl Renderer for TiledDeferred {
         let frame = inputs.frame;
         let scene = inputs.scene;
         self.resize(ctx, frame.width, frame.height);
+        let plan = plan::plan(
+            Technique::TiledDeferred,
+            &self.settings,
+            frame,
+            inputs.output_format,
+        );
+        let transparent = plan.records("transparent");
+        self.plan = Some(plan);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
-        self.transparent.prepare(ctx, shaders, inputs)?;
+        if transparent {
+            self.transparent.prepare(ctx, shaders, inputs)?;
+        }
         let key = shader_key(self.settings.normal_encoding, light_kinds(&frame.lights));
         let pipeline = self.program.get(ctx, shaders, &key, "cs_main")?.clone();
         let (tx, ty) = self.tiles();
@@ -368,8 +381,10 @@ impl Renderer for TiledDeferred {
                 pass.dispatch_workgroups(tx, ty, 1);
             },
         );
-        self.transparent
-            .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        if transparent {
+            self.transparent
+                .record(&mut encoder, &mut self.profiler, inputs, &t.hdr, &t.depth);
+        }
         self.grid.finish_frame(
             ctx,
             shaders,
@@ -399,6 +414,10 @@ impl Renderer for TiledDeferred {
 
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.targets.hdr.texture)
+    }
+
+    fn last_plan(&self) -> Option<&FramePlan> {
+        self.plan.as_ref()
     }
 
     fn grid_counters(&self) -> Option<GridCounters> {
