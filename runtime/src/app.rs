@@ -13,6 +13,7 @@
 //! | F9 | save the frame as `shots/SCENE-TECHNIQUE-TIME.png` (in the current folder) |
 //! | O | orbit the scene's centre (mouse with Shift turns, W / S distance, A / D circle) or fly again |
 //! | Space | pause / resume animation |
+//! | Tab | show / hide the HUD (times, passes, counters, settings you can change, keys) |
 //! | H | print the keys |
 //! | Esc | quit |
 //!
@@ -22,7 +23,11 @@
 //! commands from it, one a line: `open PATH` does what dropping PATH does (scripts and the window
 //! test use it).
 //!
-//! The title shows the scene, the technique, frame time, GPU pass times and the counters.
+//! The title shows the scene, the technique, frame time, GPU pass times and the counters; the
+//! HUD ([`crate::hud`]) shows more, and changes the precision settings and a generated light
+//! grid live. F9 saves what the window shows, the HUD included when it is shown (a copy of the
+//! surface texture; where the surface cannot be copied, the frame is rendered again offscreen,
+//! without the HUD).
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -39,6 +44,7 @@ use crate::camera::{FlyCamera, FlyInput};
 use crate::cli::CameraChoice;
 use crate::gpu::{self, GpuContext, GpuOptions};
 use crate::headless::{Offscreen, OUTPUT_FORMAT};
+use crate::hud::{Hud, HudControls, HudFrame};
 use crate::pack::PackFile;
 use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
 use crate::scene::Scene;
@@ -57,6 +63,7 @@ Window keys:
   O                       orbit the scene's centre / fly again
   Space                   pause / resume animation
   E / Q                   next / previous scene (when several are open)
+  Tab                     show / hide the HUD
   H                       print these keys
   Esc                     quit
 A .dae, pack or folder dropped on the window opens it (cooked through --cache).";
@@ -200,6 +207,17 @@ struct State {
     /// Animation time, seconds; it stands still while `paused`.
     anim_time: f64,
     paused: bool,
+    hud: Hud,
+    /// Lights of a generated grid added to the scene's own (the HUD's control).
+    generated_lights: u32,
+    /// The scene's own lights, before any generated ones.
+    own_lights: Vec<crate::scene::SceneLight>,
+    /// The last error worth showing in the HUD.
+    message: Option<String>,
+    /// F9 was pressed: save the next presented frame.
+    shot_requested: bool,
+    /// The surface can be copied from (F9 saves exactly what is shown).
+    surface_copy: bool,
     last: Instant,
     frame_ms: f64,
     passes: Vec<PassTiming>,
@@ -321,9 +339,19 @@ impl State {
             }
         }
         let size = window.inner_size();
-        let config = surface
+        let mut config = surface
             .get_default_config(&ctx.adapter, size.width.max(1), size.height.max(1))
             .ok_or("the adapter cannot present to this window")?;
+        // F9 copies what is shown, where the surface allows it and its texels are 8-bit RGBA
+        // or BGRA.
+        let surface_copy = surface
+            .get_capabilities(&ctx.adapter)
+            .usages
+            .contains(wgpu::TextureUsages::COPY_SRC)
+            && shot_swizzle(config.format).is_some();
+        if surface_copy {
+            config.usage |= wgpu::TextureUsages::COPY_SRC;
+        }
         surface.configure(&ctx.device, &config);
         let path = packs.first().ok_or("no packs")?;
         let loaded = load(&ctx, path, headlight)?;
@@ -347,6 +375,8 @@ impl State {
         }
         let fly = FlyCamera::from_view(&view, fly_speed(&loaded.scene));
         let now = Instant::now();
+        let hud = Hud::new(&window, &ctx, config.format);
+        let own_lights = loaded.scene.lights.clone();
         Ok(State {
             window,
             surface,
@@ -364,6 +394,12 @@ impl State {
             camera_index,
             anim_time: 0.0,
             paused: false,
+            hud,
+            generated_lights: 0,
+            own_lights,
+            message: None,
+            shot_requested: false,
+            surface_copy,
             last: now,
             frame_ms: 0.0,
             passes: Vec::new(),
@@ -404,6 +440,7 @@ impl State {
         let i = (self.scene_index as i32 + step).rem_euclid(packs.len() as i32) as usize;
         if let Err(e) = self.show_scene(&packs[i], i) {
             eprintln!("{e}");
+            self.message = Some(e);
         }
     }
 
@@ -416,6 +453,10 @@ impl State {
         self.loaded = l;
         self.scene_index = index;
         self.anim_time = 0.0;
+        self.own_lights = self.loaded.scene.lights.clone();
+        if self.generated_lights > 0 {
+            self.set_generated_lights(self.generated_lights);
+        }
         // The default view: camera 0 (so F7 goes on to camera 1), or the framing one.
         self.camera_index = (!self.loaded.scene.cameras.is_empty()).then_some(0);
         self.fly = fly_for(&self.loaded.scene, self.aspect(), self.camera_index);
@@ -429,12 +470,12 @@ impl State {
         println!("opening {}", path.display());
         let found = match crate::cook::packs_for(Some(path), cache) {
             Ok(found) if found.is_empty() => {
-                eprintln!("cannot open {}: no scene in it", path.display());
+                self.fail(format!("cannot open {}: no scene in it", path.display()));
                 return;
             }
             Ok(found) => found,
             Err(e) => {
-                eprintln!("cannot open {}: {e}", path.display());
+                self.fail(format!("cannot open {}: {e}", path.display()));
                 return;
             }
         };
@@ -442,9 +483,10 @@ impl State {
         // Already in the list: show that entry instead of adding it again.
         let index = packs.iter().position(|p| p == first).unwrap_or(packs.len());
         if let Err(e) = self.show_scene(first, index) {
-            eprintln!("cannot open {}: {e}", path.display());
+            self.fail(format!("cannot open {}: {e}", path.display()));
             return;
         }
+        self.message = None;
         for p in found {
             if !packs.contains(&p) {
                 packs.push(p);
@@ -487,17 +529,56 @@ impl State {
         }
     }
 
-    /// F9: renders the current view again into an offscreen image and writes it to
-    /// `shots/SCENE-TECHNIQUE-TIME.png` (through a temporary file, so a reader never sees a
-    /// part of it).
+    /// Prints `message` and keeps it for the HUD.
+    fn fail(&mut self, message: String) {
+        eprintln!("{message}");
+        self.message = Some(message);
+    }
+
+    /// Replaces the generated light grid: `n` lights over the scene's bounds (the bench's
+    /// grid, radius half a spacing) beside the scene's own lights; 0 removes it.
+    fn set_generated_lights(&mut self, n: u32) {
+        use crate::bench::lights::{GridOptions, LightGrid};
+        self.generated_lights = n;
+        let mut lights = self.own_lights.clone();
+        if n > 0 {
+            let grid = LightGrid::new(
+                &self.loaded.scene.instance_bounds(),
+                n,
+                GridOptions::default(),
+            );
+            lights.extend(grid.lights);
+        }
+        self.loaded.scene.lights = lights;
+        self.loaded.scene.place_lights();
+        self.loaded.gpu.refresh_light_kinds(&self.loaded.scene);
+        println!("generated lights: {n}");
+    }
+
+    /// The HUD changed a setting: rebuild the renderer with it.
+    fn set_settings(&mut self, settings: GBufferSettings) {
+        self.settings = settings;
+        let t = self.renderer.technique();
+        self.renderer = build(&self.ctx, &self.loaded.gpu, t, &self.config, &self.settings);
+        println!("settings: {}", self.settings.line());
+    }
+
+    /// F9: the next presented frame is saved.
     fn screenshot(&mut self) {
-        match self.save_screenshot() {
+        self.shot_requested = true;
+    }
+
+    /// Writes `image` to `shots/SCENE-TECHNIQUE-TIME.png` (through a temporary file, so a
+    /// reader never sees a part of it) and says where.
+    fn write_shot(&mut self, image: crate::image::Image) {
+        match self.write_shot_file(&image) {
             Ok(path) => println!("saved {}", path.display()),
-            Err(e) => eprintln!("screenshot failed: {e}"),
+            Err(e) => self.fail(format!("screenshot failed: {e}")),
         }
     }
 
-    fn save_screenshot(&mut self) -> Result<PathBuf, String> {
+    /// F9 without a copyable surface: the current view rendered again offscreen.
+    fn render_offscreen(&mut self) -> Result<crate::image::Image, String> {
         let (w, h) = (self.config.width, self.config.height);
         let offscreen = Offscreen::new(&self.ctx, w, h);
         let frame = self.loaded.gpu.prepare(
@@ -521,7 +602,10 @@ impl State {
                 },
             )
             .map_err(|e| e.to_string())?;
-        let image = offscreen.read(&self.ctx).map_err(|e| e.to_string())?;
+        offscreen.read(&self.ctx).map_err(|e| e.to_string())
+    }
+
+    fn write_shot_file(&self, image: &crate::image::Image) -> Result<PathBuf, String> {
         let dir = PathBuf::from("shots");
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         // The scene's source name without its `.dae`.
@@ -547,7 +631,9 @@ impl State {
                 let g = self.shaders.reload();
                 println!("shaders reloaded (generation {g})");
             }
-            Err(e) => eprintln!("shaders not reloaded, the new ones do not validate:\n{e}"),
+            Err(e) => self.fail(format!(
+                "shaders not reloaded, the new ones do not validate:\n{e}"
+            )),
         }
     }
 
@@ -604,7 +690,72 @@ impl State {
                     self.passes = p;
                 }
             }
-            Err(e) => eprintln!("frame failed: {e}"),
+            Err(e) => self.fail(format!("frame failed: {e}")),
+        }
+        self.hud.record(dt * 1e3, &self.passes);
+        if self.hud.visible {
+            let camera = match self.camera_index {
+                _ if self.fly.orbit.is_some() => "orbiting the centre".to_string(),
+                Some(i) => format!("{i} {:?}", self.loaded.scene.cameras[i].name),
+                None => "framing the scene".to_string(),
+            };
+            let before = HudControls {
+                settings: self.settings,
+                generated_lights: self.generated_lights,
+            };
+            let after = self.hud.paint(
+                &self.window,
+                &self.ctx,
+                &view,
+                [w, h],
+                &HudFrame {
+                    scene: &self.loaded.scene.name,
+                    technique: self.renderer.technique(),
+                    cpu_ms: dt * 1e3,
+                    passes: &self.passes,
+                    counters: &frame.counters,
+                    grid: self.renderer.grid_counters(),
+                    target_bytes: self.renderer.target_bytes(),
+                    camera: &camera,
+                    speed: self.fly.speed,
+                    features: self.loaded.scene.features,
+                    paused: self.paused,
+                    headlight: self.loaded.scene.has_headlight(),
+                    message: self.message.as_deref(),
+                    keys: WINDOW_KEYS,
+                },
+                before,
+            );
+            if after.settings != before.settings {
+                self.set_settings(after.settings);
+            }
+            if after.generated_lights != before.generated_lights {
+                self.set_generated_lights(after.generated_lights);
+            }
+        }
+        if std::mem::take(&mut self.shot_requested) {
+            let image = if self.surface_copy {
+                crate::headless::read_texture(&self.ctx, &surface_texture.texture)
+                    .map_err(|e| e.to_string())
+                    .map(|mut rgba| {
+                        if shot_swizzle(self.config.format) == Some(true) {
+                            for px in rgba.chunks_exact_mut(4) {
+                                px.swap(0, 2);
+                            }
+                        }
+                        crate::image::Image {
+                            width: w,
+                            height: h,
+                            rgba,
+                        }
+                    })
+            } else {
+                self.render_offscreen()
+            };
+            match image {
+                Ok(image) => self.write_shot(image),
+                Err(e) => self.fail(format!("screenshot failed: {e}")),
+            }
         }
         self.window.pre_present_notify();
         self.ctx.queue.present(surface_texture);
@@ -625,6 +776,17 @@ impl State {
                 frame.counters.line()
             ));
         }
+    }
+}
+
+/// For a surface format F9 can copy: `Some(true)` when its bytes are BGRA (swapped into RGBA for
+/// the PNG), `Some(false)` when RGBA, `None` otherwise.
+fn shot_swizzle(format: wgpu::TextureFormat) -> Option<bool> {
+    use wgpu::TextureFormat as F;
+    match format {
+        F::Bgra8Unorm | F::Bgra8UnormSrgb => Some(true),
+        F::Rgba8Unorm | F::Rgba8UnormSrgb => Some(false),
+        _ => None,
     }
 }
 
@@ -707,6 +869,19 @@ impl ApplicationHandler<UserEvent> for App {
         let Some(state) = self.state.as_mut() else {
             return;
         };
+        // Tab is the HUD's own key; egui would take it to move its focus.
+        if let WindowEvent::KeyboardInput { event: k, .. } = &event {
+            if k.physical_key == PhysicalKey::Code(KeyCode::Tab) {
+                if k.state == ElementState::Pressed && !k.repeat {
+                    state.hud.visible = !state.hud.visible;
+                    println!("HUD {}", if state.hud.visible { "shown" } else { "hidden" });
+                }
+                return;
+            }
+        }
+        if state.hud.on_event(&state.window, &event) {
+            return;
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => state.resize(size.width, size.height),
@@ -754,6 +929,7 @@ impl ApplicationHandler<UserEvent> for App {
                         );
                     }
                     KeyCode::KeyH => println!("{WINDOW_KEYS}"),
+
                     KeyCode::KeyE => state.switch_scene(&self.packs, 1),
                     KeyCode::KeyQ => state.switch_scene(&self.packs, -1),
                     KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 | KeyCode::F11 => {

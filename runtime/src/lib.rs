@@ -43,6 +43,7 @@ pub mod cook;
 pub mod cull;
 pub mod gpu;
 pub mod headless;
+pub mod hud;
 pub mod image;
 pub mod load_table;
 pub mod memory;

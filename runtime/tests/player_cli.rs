@@ -437,6 +437,10 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     let shot_forward = shoot(1);
     key("F5");
     let shot_deferred = shoot(2);
+    // The HUD: F9 saves what is shown, so the shot with it differs where it is drawn.
+    key("Tab");
+    let shot_hud = shoot(3);
+    key("Tab");
     key("F7");
     key("F4");
     key("space");
@@ -463,10 +467,10 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         "a missing path was not refused:\n{}",
         output()
     );
-    let shot_second = shoot(3);
+    let shot_second = shoot(4);
     // The second scene's camera is not its framing view.
     key("F7");
-    let shot_framing = shoot(4);
+    let shot_framing = shoot(5);
     key("Escape");
     let status = wait_for(Duration::from_secs(30), || {
         player.0.try_wait().ok().flatten()
@@ -492,6 +496,10 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         out.contains("F1 (wireframe view)"),
         "F1 said nothing:\n{out}"
     );
+    assert!(
+        out.contains("HUD shown") && out.contains("HUD hidden"),
+        "Tab:\n{out}"
+    );
     // The screenshots: named for scene and technique, not blank, and different where the
     // view differs.
     let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
@@ -511,7 +519,13 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         c.dedup();
         c.len()
     };
-    for shot in [&shot_forward, &shot_deferred, &shot_framing, &shot_second] {
+    for shot in [
+        &shot_forward,
+        &shot_deferred,
+        &shot_hud,
+        &shot_framing,
+        &shot_second,
+    ] {
         assert!(colours(shot) > 10, "{} is nearly blank", shot.display());
     }
     let differing = |a: &Path, b: &Path| {
@@ -530,6 +544,12 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         same < 0.01,
         "forward and deferred differ at {:.1} %",
         same * 100.0
+    );
+    let hud = differing(&shot_deferred, &shot_hud);
+    assert!(
+        hud > 0.03,
+        "the HUD is not in the shot ({:.1} % differ)",
+        hud * 100.0
     );
     let other = differing(&shot_deferred, &shot_second);
     assert!(
