@@ -44,6 +44,7 @@ pub mod cook;
 pub mod cull;
 pub mod gpu;
 pub mod headless;
+pub mod hud;
 pub mod image;
 pub mod info;
 pub mod load_table;
