@@ -233,7 +233,10 @@ pub fn plan(
             } else {
                 b.pass(
                     "tiled lights",
-                    Work::Compute(tiled_deferred::shader_key(normals)),
+                    Work::Compute(tiled_deferred::shader_key(
+                        normals,
+                        tiled_deferred::light_kinds(&frame.lights),
+                    )),
                 );
             }
             b.optional(

@@ -76,7 +76,7 @@ use crate::gpu::GpuContext;
 use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
 use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
-use crate::renderer::passes::{self, profiled_pass, SurfacePass, TransparentPass};
+use crate::renderer::passes::{self, SurfacePass, TransparentPass};
 use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
 use crate::renderer::targets::{self, RenderTarget, ResolvePass};
