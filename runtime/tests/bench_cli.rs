@@ -272,8 +272,8 @@ fn a_piped_bench_prints_a_progress_line_per_row() {
         "one line per row (2 techniques × 2 counts):\n{stderr}"
     );
     assert!(
-        lines[0].starts_with("bench 1/4: ") && lines[0].contains("forward · 1 lights"),
-        "{stderr}"
+        lines[0].starts_with("bench 1/4: ") && lines[0].ends_with("forward · 1 light"),
+        "one light is singular:\n{stderr}"
     );
     assert!(
         lines[3].starts_with("bench 4/4: ") && lines[3].contains("deferred-shading · 2 lights"),
