@@ -46,7 +46,9 @@ use crate::gpu::{self, GpuContext, GpuOptions};
 use crate::headless::{Offscreen, OUTPUT_FORMAT};
 use crate::hud::{Hud, HudControls, HudFrame};
 use crate::pack::PackFile;
-use crate::renderer::{FrameInputs, GBufferSettings, GpuScene, PassTiming, Renderer, Technique};
+use crate::renderer::{
+    FrameData, FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Renderer, Technique,
+};
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
 
@@ -585,30 +587,40 @@ impl State {
 
     /// F9 without a copyable surface: the current view rendered again offscreen.
     fn render_offscreen(&mut self) -> Result<crate::image::Image, String> {
-        let (w, h) = (self.config.width, self.config.height);
-        let offscreen = Offscreen::new(&self.ctx, w, h);
+        let offscreen = Offscreen::new(&self.ctx, self.config.width, self.config.height);
+        self.draw(&offscreen.view, OUTPUT_FORMAT)
+            .1
+            .map_err(|e| e.to_string())?;
+        offscreen.read(&self.ctx).map_err(|e| e.to_string())
+    }
+
+    /// Prepares the current view at the window's size and animation time and renders it into
+    /// `output` (of `format`): the frame's data, and the renderer's pass timings.
+    fn draw(
+        &mut self,
+        output: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
+    ) -> (FrameData, Result<Vec<PassTiming>, RenderError>) {
         let frame = self.loaded.gpu.prepare(
             &self.ctx,
             &self.loaded.scene,
             &self.fly.view(),
-            w,
-            h,
+            self.config.width,
+            self.config.height,
             self.anim_time as f32,
         );
-        self.renderer
-            .render(
-                &self.ctx,
-                &mut self.shaders,
-                &FrameInputs {
-                    scene: &self.loaded.gpu,
-                    frame: &frame,
-                    output: &offscreen.view,
-                    output_format: OUTPUT_FORMAT,
-                    wait_for_timings: false,
-                },
-            )
-            .map_err(|e| e.to_string())?;
-        offscreen.read(&self.ctx).map_err(|e| e.to_string())
+        let result = self.renderer.render(
+            &self.ctx,
+            &mut self.shaders,
+            &FrameInputs {
+                scene: &self.loaded.gpu,
+                frame: &frame,
+                output,
+                output_format: format,
+                wait_for_timings: false,
+            },
+        );
+        (frame, result)
     }
 
     fn write_shot_file(&self, image: &crate::image::Image) -> Result<PathBuf, String> {
@@ -654,9 +666,8 @@ impl State {
         if !self.paused && dt.is_finite() && dt > 0.0 {
             self.anim_time += dt;
         }
-        let time = self.anim_time;
         if self.loaded.scene.is_animated() {
-            self.loaded.scene.update(time);
+            self.loaded.scene.update(self.anim_time);
         }
         let surface_texture = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
@@ -671,25 +682,7 @@ impl State {
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());
         let (w, h) = (self.config.width, self.config.height);
-        let frame = self.loaded.gpu.prepare(
-            &self.ctx,
-            &self.loaded.scene,
-            &self.fly.view(),
-            w,
-            h,
-            time as f32,
-        );
-        let result = self.renderer.render(
-            &self.ctx,
-            &mut self.shaders,
-            &FrameInputs {
-                scene: &self.loaded.gpu,
-                frame: &frame,
-                output: &view,
-                output_format: self.config.format,
-                wait_for_timings: false,
-            },
-        );
+        let (frame, result) = self.draw(&view, self.config.format);
         match result {
             Ok(p) => {
                 if !p.is_empty() {

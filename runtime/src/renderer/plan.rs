@@ -131,6 +131,14 @@ impl FramePlan {
         self.passes.iter().map(|p| p.name).collect()
     }
 
+    /// The program of the compute pass `name`, when the plan records it.
+    pub fn compute_shader(&self, name: &str) -> Option<&ShaderKey> {
+        self.passes.iter().find_map(|p| match &p.work {
+            Work::Compute(k) if p.name == name => Some(k),
+            _ => None,
+        })
+    }
+
     /// The light pass's program, when the frame records one.
     pub fn light_shader(&self) -> Option<&ShaderKey> {
         self.passes.iter().find_map(|p| match &p.work {

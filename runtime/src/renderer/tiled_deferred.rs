@@ -304,12 +304,16 @@ impl Renderer for TiledDeferred {
             inputs.output_format,
         );
         let transparent = plan.records("transparent");
+        // The light program the plan chose (the one `player info` lists), not a second choice.
+        let key = plan
+            .compute_shader("tiled lights")
+            .cloned()
+            .expect("the tiled plan always records its light pass");
         self.plan = Some(plan);
         self.gbuffer.prepare(ctx, shaders, frame.opaque())?;
         if transparent {
             self.transparent.prepare(ctx, shaders, inputs)?;
         }
-        let key = shader_key(self.settings.normal_encoding, light_kinds(&frame.lights));
         let pipeline = self.program.get(ctx, shaders, &key, "cs_main")?.clone();
         let (tx, ty) = self.tiles();
         let t = &self.targets;
