@@ -9,8 +9,10 @@
 //! | F5 / Shift+F5 | next / previous technique |
 //! | F7 / Shift+F7 | next / previous view: the scene's cameras, then a camera framing the scene |
 //! | E / Q | next / previous scene (when several are open) |
-//! | F4 | reload shaders from `shaders/` (kept as they were if a variant compiled so far no longer validates) |
+//! | F4 | reload shaders from `shaders/` (kept as they were if a variant compiled so far no longer validates); a saved `.wgsl` file reloads them too |
 //! | F9 | save the frame as `shots/SCENE-TECHNIQUE-TIME.png` (in the current folder) |
+//! | F11 | the light sweep of `player bench` on the scene shown, every technique, into `--sweep-out` (progress in the HUD and the title) |
+//! | Alt+Enter | full screen / windowed |
 //! | O | orbit the scene's centre (mouse with Shift turns, W / S distance, A / D circle) or fly again |
 //! | Space | pause / resume animation |
 //! | Tab | show / hide the HUD (times, passes, counters, settings you can change, keys) |
@@ -44,13 +46,14 @@ use crate::camera::{FlyCamera, FlyInput};
 use crate::cli::CameraChoice;
 use crate::gpu::{self, GpuContext, GpuOptions};
 use crate::headless::{Offscreen, OUTPUT_FORMAT};
-use crate::hud::{Hud, HudControls, HudFrame};
+use crate::hud::{Hud, HudControls, HudFrame, SweepProgress};
 use crate::pack::PackFile;
 use crate::renderer::{
     FrameData, FrameInputs, GBufferSettings, GpuScene, PassTiming, RenderError, Renderer, Technique,
 };
 use crate::scene::Scene;
 use crate::shaders::ShaderLibrary;
+use crate::sweep::{Sweep, SweepOptions};
 
 /// The keys of the window, for `player --help` (the same as the module doc's table).
 pub const WINDOW_KEYS: &str = "\
@@ -60,8 +63,10 @@ Window keys:
   mouse wheel             movement speed
   F5 / Shift+F5           next / previous technique
   F7 / Shift+F7           next / previous view: the scene's cameras, then one framing the scene
-  F4                      reload shaders from shaders/
+  F4                      reload shaders from shaders/ (saving a .wgsl file there also does)
   F9                      save the frame as shots/SCENE-TECHNIQUE-TIME.png
+  F11                     light sweep of every technique on this scene (--sweep-*), as player bench
+  Alt+Enter               full screen / windowed
   O                       orbit the scene's centre / fly again
   Space                   pause / resume animation
   E / Q                   next / previous scene (when several are open)
@@ -110,6 +115,8 @@ pub struct WindowOptions {
     pub headlight: bool,
     /// Where a dropped `.dae` or folder is cooked (`--cache`).
     pub cache: PathBuf,
+    /// What F11 measures and where it writes.
+    pub sweep: SweepOptions,
 }
 
 impl Default for WindowOptions {
@@ -123,6 +130,7 @@ impl Default for WindowOptions {
             verbose: false,
             headlight: true,
             cache: PathBuf::from("cache"),
+            sweep: SweepOptions::default(),
         }
     }
 }
@@ -216,6 +224,10 @@ struct State {
     own_lights: Vec<crate::scene::SceneLight>,
     /// The last error worth showing in the HUD.
     message: Option<String>,
+    /// The last outcome worth showing in the HUD that is not an error (a finished sweep).
+    notice: Option<String>,
+    /// The counters of the last frame drawn.
+    counters: crate::cull::Counters,
     /// F9 was pressed: save the next presented frame.
     shot_requested: bool,
     /// The surface can be copied from (F9 saves exactly what is shown).
@@ -224,6 +236,73 @@ struct State {
     frame_ms: f64,
     passes: Vec<PassTiming>,
     last_title: Instant,
+    /// When the HUD last read the light grid's counters back (it waits for them twice a
+    /// second).
+    last_counters: Instant,
+    /// Watches the shader folder: a saved `.wgsl` file reloads the shaders as F4 does.
+    shader_watch: Option<ShaderWatch>,
+    /// F11's sweep while it runs.
+    sweep: Option<Sweep>,
+    sweep_options: SweepOptions,
+    gpu_options: GpuOptions,
+    /// When the last frame was shown during a sweep (a few a second).
+    last_sweep_frame: Instant,
+}
+
+/// The shader folder's watcher and the events it sends.
+struct ShaderWatch {
+    _watcher: notify::RecommendedWatcher,
+    events: std::sync::mpsc::Receiver<notify::Result<notify::Event>>,
+    /// A change was seen: reload once the files have been quiet until then (an editor's save
+    /// is several events).
+    reload_at: Option<Instant>,
+}
+
+impl ShaderWatch {
+    /// How long the folder must be quiet after a change before the shaders are reloaded.
+    const QUIET: std::time::Duration = std::time::Duration::from_millis(150);
+
+    fn new(dir: &Path) -> Result<ShaderWatch, String> {
+        use notify::Watcher as _;
+        let (tx, events) = std::sync::mpsc::channel();
+        let mut watcher = notify::recommended_watcher(tx).map_err(|e| e.to_string())?;
+        watcher
+            .watch(dir, notify::RecursiveMode::Recursive)
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        Ok(ShaderWatch {
+            _watcher: watcher,
+            events,
+            reload_at: None,
+        })
+    }
+
+    /// True once a change to a `.wgsl` file has been followed by [`Self::QUIET`] of quiet.
+    fn due(&mut self, now: Instant) -> bool {
+        while let Ok(event) = self.events.try_recv() {
+            let Ok(event) = event else { continue };
+            let changes = matches!(
+                event.kind,
+                notify::EventKind::Create(_)
+                    | notify::EventKind::Modify(_)
+                    | notify::EventKind::Remove(_)
+            );
+            if changes
+                && event
+                    .paths
+                    .iter()
+                    .any(|p| p.extension().is_some_and(|e| e == "wgsl"))
+            {
+                self.reload_at = Some(now + Self::QUIET);
+            }
+        }
+        match self.reload_at {
+            Some(at) if now >= at => {
+                self.reload_at = None;
+                true
+            }
+            _ => false,
+        }
+    }
 }
 
 struct App {
@@ -364,8 +443,21 @@ impl State {
         let path = packs.first().ok_or("no packs")?;
         let loaded = load(&ctx, path, headlight)?;
         let shaders = ShaderLibrary::new();
+        let mut shader_watch = None;
         if let Some(d) = shaders.dir() {
-            println!("shaders: {} (F4 reloads)", d.display());
+            match ShaderWatch::new(d) {
+                Ok(w) => {
+                    shader_watch = Some(w);
+                    println!(
+                        "shaders: {} (F4 reloads; so does saving a file there)",
+                        d.display()
+                    );
+                }
+                Err(e) => println!(
+                    "shaders: {} (F4 reloads; changes are not watched: {e})",
+                    d.display()
+                ),
+            }
         }
         let renderer = build(&ctx, &loaded.gpu, technique, &config, &settings);
         let aspect = config.width as f32 / config.height.max(1) as f32;
@@ -406,12 +498,20 @@ impl State {
             generated_lights: 0,
             own_lights,
             message: None,
+            notice: None,
+            counters: Default::default(),
             shot_requested: false,
             surface_copy,
             last: now,
             frame_ms: 0.0,
             passes: Vec::new(),
             last_title: now,
+            last_counters: now,
+            shader_watch,
+            sweep: None,
+            sweep_options: options.sweep.clone(),
+            gpu_options: options.gpu.clone(),
+            last_sweep_frame: now,
         })
     }
 
@@ -571,6 +671,18 @@ impl State {
         println!("settings: {}", self.settings.line());
     }
 
+    /// Alt+Enter: borderless full screen on the window's monitor, or back to the window.
+    fn toggle_fullscreen(&mut self) {
+        if self.window.fullscreen().is_some() {
+            self.window.set_fullscreen(None);
+            println!("windowed");
+        } else {
+            self.window
+                .set_fullscreen(Some(winit::window::Fullscreen::Borderless(None)));
+            println!("full screen");
+        }
+    }
+
     /// F9: the next presented frame is saved.
     fn screenshot(&mut self) {
         self.shot_requested = true;
@@ -588,7 +700,7 @@ impl State {
     /// F9 without a copyable surface: the current view rendered again offscreen.
     fn render_offscreen(&mut self) -> Result<crate::image::Image, String> {
         let offscreen = Offscreen::new(&self.ctx, self.config.width, self.config.height);
-        self.draw(&offscreen.view, OUTPUT_FORMAT)
+        self.draw(&offscreen.view, OUTPUT_FORMAT, false)
             .1
             .map_err(|e| e.to_string())?;
         offscreen.read(&self.ctx).map_err(|e| e.to_string())
@@ -600,6 +712,7 @@ impl State {
         &mut self,
         output: &wgpu::TextureView,
         format: wgpu::TextureFormat,
+        wait_for_timings: bool,
     ) -> (FrameData, Result<Vec<PassTiming>, RenderError>) {
         let frame = self.loaded.gpu.prepare(
             &self.ctx,
@@ -617,7 +730,7 @@ impl State {
                 frame: &frame,
                 output,
                 output_format: format,
-                wait_for_timings: false,
+                wait_for_timings,
             },
         );
         (frame, result)
@@ -648,6 +761,13 @@ impl State {
             Ok(()) => {
                 let g = self.shaders.reload();
                 println!("shaders reloaded (generation {g})");
+                if self
+                    .message
+                    .as_deref()
+                    .is_some_and(|m| m.starts_with("shaders not reloaded"))
+                {
+                    self.message = None;
+                }
             }
             Err(e) => self.fail(format!(
                 "shaders not reloaded, the new ones do not validate:\n{e}"
@@ -655,7 +775,189 @@ impl State {
         }
     }
 
+    /// Draws the HUD over `view` (the surface texture) when it is shown, or the sweep's
+    /// progress while one runs, and applies what its controls changed.
+    fn paint_hud(&mut self, view: &wgpu::TextureView, cpu_ms: f64) {
+        let camera = match self.camera_index {
+            _ if self.fly.orbit.is_some() => "orbiting the centre".to_string(),
+            Some(i) => format!("{i} {:?}", self.loaded.scene.cameras[i].name),
+            None => "framing the scene".to_string(),
+        };
+        let before = HudControls {
+            settings: self.settings,
+            generated_lights: self.generated_lights,
+        };
+        let sweep = self.sweep.as_ref().map(|s| {
+            let (done, all, step) = s.progress();
+            SweepProgress {
+                done,
+                all,
+                step,
+                seconds: s.started.elapsed().as_secs_f64(),
+                out: s.out.clone(),
+            }
+        });
+        let after = self.hud.paint(
+            &self.window,
+            &self.ctx,
+            view,
+            [self.config.width, self.config.height],
+            &HudFrame {
+                scene: &self.loaded.scene.name,
+                technique: self.renderer.technique(),
+                cpu_ms,
+                passes: &self.passes,
+                counters: &self.counters,
+                grid: self.renderer.grid_counters(),
+                target_bytes: self.renderer.target_bytes(),
+                camera: &camera,
+                speed: self.fly.speed,
+                features: self.loaded.scene.features,
+                paused: self.paused,
+                headlight: self.loaded.scene.has_headlight(),
+                message: self.message.as_deref(),
+                notice: self.notice.as_deref(),
+                sweep: sweep.as_ref(),
+                keys: WINDOW_KEYS,
+            },
+            before,
+        );
+        if after.settings != before.settings {
+            self.set_settings(after.settings);
+        }
+        if after.generated_lights != before.generated_lights {
+            self.set_generated_lights(after.generated_lights);
+        }
+    }
+
+    /// F11: starts the light sweep on the scene shown (one at a time).
+    fn start_sweep(&mut self) {
+        if let Some(s) = &self.sweep {
+            let (done, all, _) = s.progress();
+            println!("a light sweep is already running ({done}/{all} steps)");
+            return;
+        }
+        let camera = match self.camera_index {
+            Some(i) => CameraChoice::Index(i),
+            None => CameraChoice::Frame,
+        };
+        let o = &self.sweep_options;
+        println!(
+            "light sweep: every technique at {} generated lights, {} measured frames at {}x{}, into {} \
+             (the window shows only its progress until it ends)",
+            o.lights
+                .iter()
+                .map(u32::to_string)
+                .collect::<Vec<_>>()
+                .join(", "),
+            o.frames,
+            o.width,
+            o.height,
+            o.out.display()
+        );
+        self.notice = None;
+        self.sweep = Some(Sweep::start(
+            self.loaded.file.path(),
+            o,
+            &self.gpu_options,
+            self.settings,
+            camera,
+        ));
+    }
+
+    /// A frame while the sweep runs: its progress over a plain background, a few times a
+    /// second (the scene is not drawn: it would share the rasteriser with the sweep).
+    fn sweep_frame(&mut self) {
+        let now = Instant::now();
+        self.last_sweep_frame = now;
+        // The animation clock does not run on during the sweep.
+        self.last = now;
+        let Some(sweep) = self.sweep.as_mut() else {
+            return;
+        };
+        if let Some(line) = sweep.new_step_line() {
+            println!("{line}");
+        }
+        let title_line = {
+            let (done, all, step) = sweep.progress();
+            format!("light sweep {done}/{all}: {step}")
+        };
+        if let Some(done) = sweep.finished() {
+            self.sweep = None;
+            match done.result {
+                Ok(o) => {
+                    let line = format!(
+                        "light sweep done in {:.1} s: {}, wrote {} into {}",
+                        done.seconds,
+                        shadelab_format::count(o.rows as u64, "row", "rows"),
+                        shadelab_format::count(o.files.len() as u64, "file", "files"),
+                        self.sweep_options.out.display()
+                    );
+                    println!("{line}");
+                    self.notice = Some(line);
+                }
+                Err(e) => self.fail(format!("light sweep failed: {e}")),
+            }
+            return;
+        }
+        let surface_texture = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.ctx.device, &self.config);
+                return;
+            }
+            _ => return,
+        };
+        let view = surface_texture
+            .texture
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sweep background"),
+            });
+        encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("sweep background"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: 0.02,
+                        g: 0.02,
+                        b: 0.03,
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        self.ctx.queue.submit([encoder.finish()]);
+        self.paint_hud(&view, 0.0);
+        self.window.pre_present_notify();
+        self.ctx.queue.present(surface_texture);
+        self.window
+            .set_title(&format!("{} — {title_line}", self.loaded.scene.name));
+    }
+
     fn frame(&mut self) {
+        if let Some(w) = self.shader_watch.as_mut() {
+            if w.due(Instant::now()) {
+                println!("shaders changed on disk: reloading");
+                self.reload_shaders();
+            }
+        }
+        if self.sweep.is_some() {
+            self.sweep_frame();
+            return;
+        }
         let now = Instant::now();
         let dt = (now - self.last).as_secs_f64();
         self.last = now;
@@ -682,7 +984,13 @@ impl State {
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());
         let (w, h) = (self.config.width, self.config.height);
-        let (frame, result) = self.draw(&view, self.config.format);
+        // The HUD's light-grid counters are read back from the GPU: wait for them twice a
+        // second while it is shown (the other frames do not wait).
+        let wait = self.hud.visible && (now - self.last_counters).as_secs_f64() >= 0.5;
+        if wait {
+            self.last_counters = now;
+        }
+        let (frame, result) = self.draw(&view, self.config.format, wait);
         match result {
             Ok(p) => {
                 if !p.is_empty() {
@@ -692,46 +1000,8 @@ impl State {
             Err(e) => self.fail(format!("frame failed: {e}")),
         }
         self.hud.record(dt * 1e3, &self.passes);
-        if self.hud.visible {
-            let camera = match self.camera_index {
-                _ if self.fly.orbit.is_some() => "orbiting the centre".to_string(),
-                Some(i) => format!("{i} {:?}", self.loaded.scene.cameras[i].name),
-                None => "framing the scene".to_string(),
-            };
-            let before = HudControls {
-                settings: self.settings,
-                generated_lights: self.generated_lights,
-            };
-            let after = self.hud.paint(
-                &self.window,
-                &self.ctx,
-                &view,
-                [w, h],
-                &HudFrame {
-                    scene: &self.loaded.scene.name,
-                    technique: self.renderer.technique(),
-                    cpu_ms: dt * 1e3,
-                    passes: &self.passes,
-                    counters: &frame.counters,
-                    grid: self.renderer.grid_counters(),
-                    target_bytes: self.renderer.target_bytes(),
-                    camera: &camera,
-                    speed: self.fly.speed,
-                    features: self.loaded.scene.features,
-                    paused: self.paused,
-                    headlight: self.loaded.scene.has_headlight(),
-                    message: self.message.as_deref(),
-                    keys: WINDOW_KEYS,
-                },
-                before,
-            );
-            if after.settings != before.settings {
-                self.set_settings(after.settings);
-            }
-            if after.generated_lights != before.generated_lights {
-                self.set_generated_lights(after.generated_lights);
-            }
-        }
+        self.counters = frame.counters;
+        self.paint_hud(&view, dt * 1e3);
         if std::mem::take(&mut self.shot_requested) {
             let image = if self.surface_copy {
                 crate::headless::read_texture(&self.ctx, &surface_texture.texture)
@@ -777,6 +1047,9 @@ impl State {
         }
     }
 }
+
+/// How often the window shows a sweep's progress while it runs.
+const SWEEP_FRAME_INTERVAL: std::time::Duration = std::time::Duration::from_millis(250);
 
 /// For a surface format F9 can copy: `Some(true)` when its bytes are BGRA (swapped into RGBA for
 /// the PNG), `Some(false)` when RGBA, `None` otherwise.
@@ -919,6 +1192,10 @@ impl ApplicationHandler<UserEvent> for App {
                     }
                     KeyCode::F4 => state.reload_shaders(),
                     KeyCode::F9 => state.screenshot(),
+                    KeyCode::F11 => state.start_sweep(),
+                    KeyCode::Enter | KeyCode::NumpadEnter if state.modifiers.alt_key() => {
+                        state.toggle_fullscreen()
+                    }
                     KeyCode::KeyO => state.toggle_orbit(),
                     KeyCode::Space => {
                         state.paused = !state.paused;
@@ -931,15 +1208,14 @@ impl ApplicationHandler<UserEvent> for App {
 
                     KeyCode::KeyE => state.switch_scene(&self.packs, 1),
                     KeyCode::KeyQ => state.switch_scene(&self.packs, -1),
-                    KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 | KeyCode::F11 => {
+                    KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 => {
                         println!(
                             "{code:?} ({}) is not available in this build yet; H lists the keys",
                             match code {
                                 KeyCode::F1 => "wireframe view",
                                 KeyCode::F2 => "bounding boxes",
                                 KeyCode::F3 => "light volumes",
-                                KeyCode::F6 => "vertex properties",
-                                _ => "light sweep",
+                                _ => "vertex properties",
                             }
                         );
                     }
@@ -958,8 +1234,20 @@ impl ApplicationHandler<UserEvent> for App {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
-        if let Some(state) = &self.state {
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(state) = &self.state else {
+            return;
+        };
+        if state.sweep.is_some() {
+            // A few frames a second while the sweep measures: the window waits in between
+            // instead of spinning on the CPU the sweep is timing.
+            let next = state.last_sweep_frame + SWEEP_FRAME_INTERVAL;
+            if Instant::now() >= next {
+                state.window.request_redraw();
+            }
+            event_loop.set_control_flow(ControlFlow::WaitUntil(next.max(Instant::now())));
+        } else {
+            event_loop.set_control_flow(ControlFlow::Poll);
             state.window.request_redraw();
         }
     }

@@ -47,7 +47,25 @@ pub struct HudFrame<'a> {
     pub headlight: bool,
     /// The last error worth showing (a scene that failed to open, shaders that failed).
     pub message: Option<&'a str>,
+    /// The last outcome worth showing that is not an error (a finished light sweep).
+    pub notice: Option<&'a str>,
+    /// F11's light sweep while it runs: shown even when the HUD is hidden.
+    pub sweep: Option<&'a SweepProgress>,
     pub keys: &'a str,
+}
+
+/// A running light sweep's progress (see [`crate::sweep`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepProgress {
+    /// Steps done and steps in all (0 until counted).
+    pub done: u64,
+    pub all: u64,
+    /// The step running (`deferred-shading · 16 lights`).
+    pub step: String,
+    /// Since it started.
+    pub seconds: f64,
+    /// Where its files go.
+    pub out: std::path::PathBuf,
 }
 
 /// The settings the HUD's controls change.
@@ -155,17 +173,25 @@ impl Hud {
         frame: &HudFrame<'_>,
         controls: HudControls,
     ) -> HudControls {
-        if !self.visible {
+        if !self.visible && frame.sweep.is_none() {
             return controls;
         }
         let mut out = controls;
-        let (cpu, gpu) = (&self.cpu, &self.gpu);
+        let (cpu, gpu, visible) = (&self.cpu, &self.gpu, self.visible);
         let mut run = |egui: &egui::Context, raw: egui::RawInput| {
             egui.run_pass(raw, |c| {
-                egui::Window::new("shadelab")
-                    .default_pos([8.0, 8.0])
-                    .default_width(330.0)
-                    .show(c, |ui| contents(ui, frame, cpu, gpu, &mut out));
+                if let Some(sweep) = frame.sweep {
+                    egui::Window::new("light sweep (F11)")
+                        .default_pos([360.0, 8.0])
+                        .default_width(320.0)
+                        .show(c, |ui| sweep_contents(ui, sweep));
+                }
+                if visible {
+                    egui::Window::new("shadelab")
+                        .default_pos([8.0, 8.0])
+                        .default_width(330.0)
+                        .show(c, |ui| contents(ui, frame, cpu, gpu, &mut out));
+                }
             })
         };
         if !self.laid_out {
@@ -289,12 +315,8 @@ fn contents(
             ));
         });
     ui.label(format!("camera: {} · {:.2} m/s", f.camera, f.speed));
-    let features: Vec<&str> = shadelab_format::features::NAMES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| f.features & (1 << i) != 0)
-        .map(|(_, n)| *n)
-        .collect();
+    // The names `player info` and docs/FEATURES.md use.
+    let features = crate::info::feature_names(f.features);
     ui.label(format!(
         "features: {}",
         if features.is_empty() {
@@ -306,28 +328,42 @@ fn contents(
     egui::CollapsingHeader::new("settings")
         .default_open(true)
         .show(ui, |ui| {
+            // Only the settings the technique shown uses (the others would change nothing).
+            let uses = crate::cli::SettingsUse::of(f.technique);
             let s = &mut controls.settings;
-            ui.add(
-                egui::Slider::new(
-                    &mut s.inferred_scale,
-                    GBufferSettings::MIN_INFERRED_SCALE..=1.0,
-                )
-                .text("inferred scale"),
-            );
-            egui::ComboBox::from_label("G-buffer normals")
-                .selected_text(s.normal_encoding.name())
-                .show_ui(ui, |ui| {
-                    for e in NormalEncoding::ALL {
-                        ui.selectable_value(&mut s.normal_encoding, e, e.name());
-                    }
-                });
-            egui::ComboBox::from_label("light buffers")
-                .selected_text(s.light_format.name())
-                .show_ui(ui, |ui| {
-                    for l in LightFormat::ALL {
-                        ui.selectable_value(&mut s.light_format, l, l.name());
-                    }
-                });
+            if uses.none() {
+                ui.label(format!(
+                    "{} has no precision settings (F5 changes technique)",
+                    f.technique.name()
+                ));
+            }
+            if uses.inferred_scale {
+                ui.add(
+                    egui::Slider::new(
+                        &mut s.inferred_scale,
+                        GBufferSettings::MIN_INFERRED_SCALE..=1.0,
+                    )
+                    .text("inferred scale"),
+                );
+            }
+            if uses.normals {
+                egui::ComboBox::from_label("G-buffer normals")
+                    .selected_text(s.normal_encoding.name())
+                    .show_ui(ui, |ui| {
+                        for e in NormalEncoding::ALL {
+                            ui.selectable_value(&mut s.normal_encoding, e, e.name());
+                        }
+                    });
+            }
+            if uses.light_buffers {
+                egui::ComboBox::from_label("light buffers")
+                    .selected_text(s.light_format.name())
+                    .show_ui(ui, |ui| {
+                        for l in LightFormat::ALL {
+                            ui.selectable_value(&mut s.light_format, l, l.name());
+                        }
+                    });
+            }
             ui.add(
                 egui::Slider::new(&mut controls.generated_lights, 0..=MAX_GENERATED_LIGHTS)
                     .logarithmic(true)
@@ -337,11 +373,34 @@ fn contents(
     if let Some(m) = f.message {
         ui.colored_label(egui::Color32::from_rgb(255, 120, 100), m);
     }
+    if let Some(n) = f.notice {
+        ui.label(n);
+    }
     egui::CollapsingHeader::new("keys")
         .default_open(false)
         .show(ui, |ui| {
             ui.label(egui::RichText::new(f.keys).monospace());
         });
+}
+
+/// F11's progress: a bar, the step, the time so far and where the files go.
+fn sweep_contents(ui: &mut egui::Ui, s: &SweepProgress) {
+    let fraction = if s.all == 0 {
+        0.0
+    } else {
+        s.done as f32 / s.all as f32
+    };
+    ui.add(egui::ProgressBar::new(fraction).text(format!("{}/{}", s.done, s.all)));
+    ui.label(if s.step.is_empty() {
+        "starting (a device of its own, the scene's upload)".to_string()
+    } else {
+        s.step.clone()
+    });
+    ui.label(format!(
+        "{:.0} s so far · files into {} · the scene is not drawn meanwhile",
+        s.seconds,
+        s.out.display()
+    ));
 }
 
 /// The CPU (grey) and GPU (orange) frame times of the last [`HISTORY`] frames.

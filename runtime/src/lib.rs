@@ -31,6 +31,8 @@
 //! | [`memory`] | resident memory from `/proc/self/status`: the peak and baseline of `--measure-load`, `SHADELAB_MEMTRACE` |
 //! | [`image`] | the RGBA8 image the player writes; comparison: mean, p99, PSNR, SSIM, difference |
 //! | [`app`] | the winit window |
+//! | [`hud`] | the window's heads-up display (egui) |
+//! | [`sweep`] | the window's F11: the light sweep of `player bench` on the scene shown, on a thread |
 //! | [`cook`] | cook-on-demand through the `cooker` executable |
 //! | [`cli`] | what the command lines share: `--camera` by index, name or `frame`, the `--out` check, the settings each technique uses |
 //! | [`progress`] | progress of long work on stderr: a bar on a terminal, plain lines otherwise |
@@ -55,6 +57,7 @@ pub mod renderer;
 pub mod scene;
 pub mod shaders;
 pub mod startup;
+pub mod sweep;
 
 // The unit tests use three files of shadelab-testkit compiled into this crate: as a
 // dev-dependency the test kit would link a second copy of this crate, whose `image::Image` is

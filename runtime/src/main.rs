@@ -71,6 +71,19 @@ struct Cli {
     /// the range checks still run). Every command takes it.
     #[arg(long, global = true)]
     no_verify_hash: bool,
+    /// The window's F11 light sweep: generated light counts, a list (1,4,16) or a range
+    /// `A..B[:STEP]`; default 1..256:x4, as `player bench`.
+    #[arg(long, value_name = "LIST|A..B[:STEP]", value_parser = bench::parse_lights)]
+    sweep_lights: Option<LightCounts>,
+    /// The window's F11 light sweep: measured frames per row (after warm-up).
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    sweep_frames: u32,
+    /// The window's F11 light sweep: frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x360", value_name = "WxH")]
+    sweep_size: String,
+    /// The window's F11 light sweep: the folder of its CSV, JSON and chart files.
+    #[arg(long, default_value = "bench", value_name = "DIR")]
+    sweep_out: PathBuf,
     #[command(flatten)]
     settings: SettingsArgs,
     #[command(flatten)]
@@ -506,6 +519,16 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
                 // Say so before cooking anything.
                 anyhow::bail!("{}", shadelab_runtime::app::NO_DISPLAY);
             }
+            let (width, height) = headless::parse_size(&cli.sweep_size)?;
+            let sweep = shadelab_runtime::sweep::SweepOptions {
+                lights: cli
+                    .sweep_lights
+                    .unwrap_or_else(|| bench::BenchOptions::default().lights),
+                frames: cli.sweep_frames,
+                width,
+                height,
+                out: cli.sweep_out.clone(),
+            };
             let packs = shadelab_runtime::cook::packs_for(cli.path.as_deref(), &cli.cache)?;
             shadelab_runtime::app::run(
                 packs,
@@ -517,6 +540,7 @@ fn run(cli: Cli, given: &[&str]) -> anyhow::Result<()> {
                     verbose: cli.verbose,
                     headlight: cli.settings.headlight(),
                     cache: cli.cache.clone(),
+                    sweep,
                 },
             )?;
             Ok(())

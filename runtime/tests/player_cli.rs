@@ -291,7 +291,22 @@ fn load_cooks_measures_and_writes_the_table_csv_and_json() {
 struct Killed(Child);
 
 impl Drop for Killed {
+    /// SIGTERM first, so that an X server removes its socket and lock file (SIGKILL leaves
+    /// them behind, and later runs would find the display numbers taken), then SIGKILL.
     fn drop(&mut self) {
+        if let Ok(pid) = i32::try_from(self.0.id()) {
+            // SAFETY: kill(2) on the child's own pid, which it cannot reuse before wait.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+            let start = Instant::now();
+            while start.elapsed() < Duration::from_secs(5) {
+                if let Ok(Some(_)) = self.0.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -1293,4 +1308,219 @@ fn measure_load_takes_a_dae_and_a_folder() {
     let all = measure(&assets);
     let all = all.as_array().expect("a folder of scenes: an array");
     assert!(all.len() >= 2, "{all:?}");
+}
+
+/// A free X display number (no socket, no lock file).
+fn free_display() -> String {
+    let n = (90..140)
+        .rev()
+        .find(|n| {
+            !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+        })
+        .expect("no free X display number in 90..140");
+    format!(":{n}")
+}
+
+/// Width and height of a PNG.
+fn png_size(p: &Path) -> (u32, u32) {
+    image::image_dimensions(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+// Issue 13: under a small window manager (openbox, which .ci/run installs), the window
+// resizes, minimises and goes full screen for every technique; saving a shader reloads it
+// (a broken one is refused and the last good one stays); F11 runs a tiny light sweep and
+// writes the bench's files. Every wait is for a file or a line, not a fixed time.
+#[test]
+fn window_resizes_goes_full_screen_reloads_saved_shaders_and_sweeps_under_a_window_manager() {
+    if !have("Xvfb") || !have("xdotool") || !have("openbox") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI: Xvfb, xdotool and openbox are required (.ci/run installs them)"
+        );
+        eprintln!("skipped: Xvfb, xdotool or openbox not installed");
+        return;
+    }
+    let display = free_display();
+    let _xvfb = Killed(
+        Command::new("Xvfb")
+            .args([
+                display.as_str(),
+                "-screen",
+                "0",
+                "800x600x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{}", &display[1..]));
+    assert!(
+        wait_for(Duration::from_secs(20), || socket.exists().then_some(())).is_some(),
+        "Xvfb did not start on {display}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let _wm = Killed(
+        Command::new("openbox")
+            .env("DISPLAY", &display)
+            .env("HOME", dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    // No wait for openbox: it manages windows mapped before it started too.
+    // A private copy of the shaders, to edit.
+    let shaders = dir.path().join("shaders");
+    std::fs::create_dir_all(&shaders).unwrap();
+    let repo_shaders = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
+    for e in std::fs::read_dir(&repo_shaders).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, shaders.join(p.file_name().unwrap())).unwrap();
+    }
+    let pack = analytic_pack(dir.path());
+    let sweep_out = dir.path().join("sweep");
+    let log = dir.path().join("player.log");
+    let log_file = std::fs::File::create(&log).unwrap();
+    let mut player = Killed(
+        Command::new(PLAYER)
+            .arg(&pack)
+            .args(["--sweep-lights", "1,2", "--sweep-frames", "1"])
+            .args(["--sweep-size", "64x36", "--sweep-out"])
+            .arg(&sweep_out)
+            .current_dir(dir.path())
+            .env("DISPLAY", &display)
+            .env("SHADELAB_SHADERS", &shaders)
+            .env_remove("WAYLAND_DISPLAY")
+            .stdin(Stdio::null())
+            .stdout(log_file.try_clone().unwrap())
+            .stderr(log_file)
+            .spawn()
+            .unwrap(),
+    );
+    let output = || std::fs::read_to_string(&log).unwrap_or_default();
+    let window = wait_for(Duration::from_secs(90), || {
+        let id = xdotool(&display, &["search", "--name", "analytic"])?;
+        let id = id.lines().next()?.to_string();
+        let title = xdotool(&display, &["getwindowname", &id])?;
+        title.contains("ms/frame").then_some(id)
+    })
+    .unwrap_or_else(|| panic!("no rendered window; player output:\n{}", output()));
+    let key = |k: &str| {
+        let _ = xdotool(&display, &["windowactivate", "--sync", &window]);
+        let _ = xdotool(&display, &["windowfocus", "--sync", &window]);
+        let _ = xdotool(&display, &["key", k]);
+        std::thread::sleep(Duration::from_millis(300));
+    };
+    let wait_line = |what: &str, limit: u64| {
+        wait_for(Duration::from_secs(limit), || {
+            output().contains(what).then_some(())
+        })
+        .unwrap_or_else(|| panic!("no {what:?} in the output:\n{}", output()));
+    };
+    // F9, then wait for the n-th saved shot.
+    let shoot = |n: usize| -> PathBuf {
+        key("F9");
+        let line = wait_for(Duration::from_secs(60), || {
+            output()
+                .lines()
+                .filter_map(|l| l.strip_prefix("saved "))
+                .nth(n - 1)
+                .map(str::to_owned)
+        })
+        .unwrap_or_else(|| panic!("F9 wrote no screenshot {n}:\n{}", output()));
+        dir.path().join(line)
+    };
+    let colours = |p: &Path| {
+        let mut c: Vec<[u8; 4]> = image::open(p)
+            .unwrap()
+            .to_rgba8()
+            .pixels()
+            .map(|px| px.0)
+            .collect();
+        c.sort_unstable();
+        c.dedup();
+        c.len()
+    };
+    let mut shots = 0;
+    // Resized by the window manager's client request: every technique draws at the new size.
+    let _ = xdotool(&display, &["windowsize", "--sync", &window, "400", "240"]);
+    for technique in 0..6 {
+        shots += 1;
+        let shot = wait_for(Duration::from_secs(30), || {
+            // The resize reaches the window asynchronously: shoot until the size is right.
+            let s = shoot(shots);
+            if png_size(&s) == (400, 240) {
+                Some(s)
+            } else {
+                shots += 1;
+                None
+            }
+        });
+        let shot = shot.unwrap_or_else(|| {
+            panic!(
+                "technique {technique}: no shot at 400x240 after the resize:\n{}",
+                output()
+            )
+        });
+        assert!(colours(&shot) > 10, "{} is nearly blank", shot.display());
+        key("F5");
+    }
+    // Minimised and restored: it still renders.
+    let _ = xdotool(&display, &["windowminimize", "--sync", &window]);
+    let _ = xdotool(&display, &["windowactivate", "--sync", &window]);
+    shots += 1;
+    let restored = shoot(shots);
+    assert_eq!(png_size(&restored), (400, 240));
+    assert!(
+        colours(&restored) > 10,
+        "{} is nearly blank",
+        restored.display()
+    );
+    // Full screen: the whole 800 x 600 screen, then back.
+    key("alt+Return");
+    wait_line("full screen", 30);
+    let full = wait_for(Duration::from_secs(30), || {
+        shots += 1;
+        let s = shoot(shots);
+        (png_size(&s) == (800, 600)).then_some(s)
+    })
+    .unwrap_or_else(|| panic!("no full-screen shot at 800x600:\n{}", output()));
+    assert!(colours(&full) > 10, "{} is nearly blank", full.display());
+    key("alt+Return");
+    wait_line("windowed", 30);
+    // A saved shader that does not compile is refused, and the last good one stays; saving
+    // it fixed reloads it.
+    let forward = shaders.join("forward.wgsl");
+    let good = std::fs::read_to_string(&forward).unwrap();
+    std::fs::write(&forward, format!("{good}\nthis is not WGSL;\n")).unwrap();
+    wait_line("shaders not reloaded", 60);
+    std::fs::write(&forward, &good).unwrap();
+    wait_line("shaders reloaded", 60);
+    // F11: the tiny sweep's files, one CSV row per technique and light count.
+    key("F11");
+    wait_line("light sweep done", 300);
+    let csv = std::fs::read_to_string(sweep_out.join("bench.csv"))
+        .unwrap_or_else(|e| panic!("no bench.csv ({e}):\n{}", output()));
+    let rows = csv.lines().filter(|l| !l.starts_with('#')).count();
+    assert_eq!(rows, 1 + 6 * 2, "header and 12 rows:\n{csv}");
+    assert!(sweep_out.join("bench.json").is_file());
+    assert!(
+        output().contains("/12: analytic · "),
+        "no progress lines:\n{}",
+        output()
+    );
+    // The window draws the scene again afterwards.
+    shots += 1;
+    let after = shoot(shots);
+    assert!(colours(&after) > 10, "{} is nearly blank", after.display());
+    key("Escape");
+    let status = wait_for(Duration::from_secs(30), || {
+        player.0.try_wait().ok().flatten()
+    })
+    .unwrap_or_else(|| panic!("the player did not quit on Escape:\n{}", output()));
+    assert!(status.success(), "{status}\n{}", output());
 }

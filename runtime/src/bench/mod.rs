@@ -105,7 +105,7 @@ pub fn run_job(ctx: &GpuContext, job: &Job) -> Result<Outcome, BenchError> {
     // Read the earlier run first: a bad path fails before minutes of cooking and measuring.
     let old = read_old(job)?;
     let scenes = run::scenes_for(&job.paths, &job.cache)?;
-    run_with(ctx, &scenes, job, old)
+    run_with(ctx, &scenes, job, old, None)
 }
 
 /// `job.compare`'s report, when given.
@@ -119,7 +119,18 @@ pub fn run_scenes(
     scenes: &[BenchScene],
     job: &Job,
 ) -> Result<Outcome, BenchError> {
-    run_with(ctx, scenes, job, read_old(job)?)
+    run_with(ctx, scenes, job, read_old(job)?, None)
+}
+
+/// [`run_scenes`] reporting its progress to `observer` (its length is set to the run's steps,
+/// its position and message follow them; the window's F11 shows them in its HUD).
+pub fn run_scenes_observed(
+    ctx: &GpuContext,
+    scenes: &[BenchScene],
+    job: &Job,
+    observer: indicatif::ProgressBar,
+) -> Result<Outcome, BenchError> {
+    run_with(ctx, scenes, job, read_old(job)?, Some(observer))
 }
 
 fn run_with(
@@ -127,6 +138,7 @@ fn run_with(
     scenes: &[BenchScene],
     job: &Job,
     old: Option<BenchReport>,
+    observer: Option<indicatif::ProgressBar>,
 ) -> Result<Outcome, BenchError> {
     if scenes.is_empty() {
         return Err(BenchError::Invalid(format!(
@@ -147,7 +159,13 @@ fn run_with(
     let bench = run::Bench {
         ctx,
         options: &job.options,
-        progress: progress_bar(steps, job.progress),
+        progress: match observer {
+            Some(bar) => {
+                bar.set_length(steps);
+                bar
+            }
+            None => progress_bar(steps, job.progress),
+        },
     };
     let mut report = bench.run(scenes)?;
     let mut references = Vec::new();
