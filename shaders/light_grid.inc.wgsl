@@ -1,13 +1,15 @@
 // The light grid of the tiled and clustered techniques (runtime/src/renderer/light_grid.rs):
 // the grid uniform, the view-space geometry of a screen tile and of a depth slice, the
 // conservative light-versus-volume tests (point lights as spheres, spot lights as their cone
-// clipped to the radius), the per-frame counters and the heat-map colour. Needs
-// lighting.inc.wgsl (Light) before it.
+// clipped to the radius) and the per-frame counters; the heat-map colour is heat.inc.wgsl's.
+// Needs lighting.inc.wgsl (Light) before it.
 //
 // Defines: GRID_NO_SPOTS leaves the spot cone test out (for a frame without spot lights).
 //
 // Conventions: a light with radius 0 (no finite radius) and a directional light reach
 // everything; they are never culled here and go in the frame's global list instead.
+
+#include "heat.inc.wgsl"
 
 // GpuLightGrid in light_grid.rs.
 struct LightGrid {
@@ -217,27 +219,6 @@ fn bounds_outside_tile(b: vec4<f32>, planes: TilePlanes, z0: f32, z1: f32) -> bo
     return z + r < z0 || z - r > z1 || sphere_outside_planes(b.xyz, r, planes);
 }
 
-// The heat-map colour of `n` lights: black for none, then blue → green → yellow → red up to
-// `full` lights; magenta beyond the budget (an overflow).
-fn heat_color(n: u32, full: u32, budget: u32) -> vec3<f32> {
-    if (n > budget) {
-        return vec3<f32>(1.0, 0.0, 1.0);
-    }
-    if (n == 0u) {
-        return vec3<f32>(0.0);
-    }
-    let t = clamp(f32(n) / f32(max(full, 1u)), 0.0, 1.0);
-    var stops = array<vec3<f32>, 4>(
-        vec3<f32>(0.0, 0.0, 1.0), vec3<f32>(0.0, 1.0, 0.0),
-        vec3<f32>(1.0, 1.0, 0.0), vec3<f32>(1.0, 0.0, 0.0),
-    );
-    let x = t * 3.0;
-    let i = min(u32(x), 2u);
-    return mix(stops[i], stops[i + 1u], x - f32(i));
-}
-
-// Lights at which the heat map reaches red (HEATMAP_FULL in light_grid.rs).
-const HEATMAP_FULL: u32 = 32u;
 
 // The view distance where depth slice k (0 ..= slices) begins: exponential from the near
 // distance to the far one; the last slice ends a little past the far distance.

@@ -4,13 +4,16 @@
 //
 // Defines: LIGHT_FULL (deferred shading: reads albedo and specular, writes the lit colour) or
 // LIGHT_SPLIT (deferred and inferred lighting: reads the exponent, writes the diffuse and
-// specular sums to two targets); NORMAL_*; the light kinds.
+// specular sums to two targets) or LIGHT_COUNT (the lights-per-pixel debug view of
+// runtime/src/renderer/debug.rs: reads depth only and adds 1 per light that reaches the pixel,
+// after the same tests); NORMAL_*; the light kinds.
 
 #include "scene.inc.wgsl"
 #include "gbuffer.inc.wgsl"
 
 @group(2) @binding(1) var<storage, read> volume_lights: array<u32>;
 @group(2) @binding(2) var gbuffer_depth: texture_depth_2d;
+#ifndef LIGHT_COUNT
 #ifdef NORMAL_OCT16
 @group(2) @binding(3) var gbuffer_normal: texture_2d<u32>;
 #else
@@ -34,6 +37,7 @@ fn load_normal(c: vec2<i32>) -> vec3<f32> {
     return safe_normalize(textureLoad(gbuffer_normal, c, 0).xyz, vec3<f32>(0.0, 0.0, 1.0));
 #endif
 }
+#endif
 
 struct VolumeOut {
     @builtin(position) clip: vec4<f32>,
@@ -84,11 +88,15 @@ fn vs_fullscreen(@builtin(vertex_index) vertex: u32, @builtin(instance_index) in
 }
 
 struct LightOut {
+#ifdef LIGHT_COUNT
+    @location(0) count: vec4<f32>,
+#else
 #ifdef LIGHT_FULL
     @location(0) color: vec4<f32>,
 #else
     @location(0) diffuse: vec4<f32>,
     @location(1) specular: vec4<f32>,
+#endif
 #endif
 }
 
@@ -101,7 +109,11 @@ fn fs_light(in: VolumeOut) -> LightOut {
     }
     let p = reconstruct_position(in.clip.xy, depth, deferred.gbuffer_size);
     let v = safe_normalize(-p, vec3<f32>(0.0, 0.0, 1.0));
+#ifdef LIGHT_COUNT
+    let n = v;
+#else
     let n = load_normal(c);
+#endif
     let light = lights[in.light];
     // Pixels the volume's mesh reaches but the light does not (beyond the radius, outside the
     // cone): light_terms would add exactly 0, so they stop here.
@@ -115,6 +127,10 @@ fn fs_light(in: VolumeOut) -> LightOut {
         }
     }
     var out: LightOut;
+#ifdef LIGHT_COUNT
+    out.count = vec4<f32>(1.0, 0.0, 0.0, 0.0);
+    return out;
+#else
 #ifdef LIGHT_FULL
     let spec = textureLoad(gbuffer_specular, c, 0);
     let t = light_terms(light, p, n, v, spec.w);
@@ -127,4 +143,5 @@ fn fs_light(in: VolumeOut) -> LightOut {
     out.specular = vec4<f32>(t.specular, 0.0);
 #endif
     return out;
+#endif
 }

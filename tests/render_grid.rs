@@ -282,7 +282,10 @@ fn a_debug_view_the_technique_does_not_draw_is_refused() {
     let options = HeadlessOptions {
         technique: Technique::Forward,
         settings: GBufferSettings {
-            grid: heatmap(),
+            grid: GridSettings {
+                debug_view: DebugView::Albedo,
+                ..GridSettings::DEFAULT
+            },
             ..GBufferSettings::default()
         },
         ..HeadlessOptions::default()
@@ -291,7 +294,7 @@ fn a_debug_view_the_technique_does_not_draw_is_refused() {
     assert!(matches!(e, PlayerError::NoDebugView { .. }), "{e}");
     let msg = e.to_string();
     assert!(
-        msg.contains("light-heatmap") && msg.contains("forward"),
+        msg.contains("albedo") && msg.contains("forward") && msg.contains("light-heatmap"),
         "{msg}"
     );
 }

@@ -11,6 +11,11 @@
 //! | E / Q | next / previous scene (when several are open) |
 //! | F4 | reload shaders from `shaders/` (kept as they were if a variant compiled so far no longer validates) |
 //! | F9 | save the frame as `shots/SCENE-TECHNIQUE-TIME.png` (in the current folder) |
+//! | F1 | wireframe over the picture on / off |
+//! | F2 | instance bounding boxes on / off (green drawn, red culled) |
+//! | F3 | light volumes on / off |
+//! | F6 | vertex properties: normals, tangents, UVs, then off (says which meshes lack one) |
+//! | F8 / Shift+F8 | next / previous buffer view of the technique (G-buffer targets, light buffers, ids, edges, lights-per-pixel heat map), then off |
 //! | O | orbit the scene's centre (mouse with Shift turns, W / S distance, A / D circle) or fly again |
 //! | Space | pause / resume animation |
 //! | Tab | show / hide the HUD (times, passes, counters, settings you can change, keys) |
@@ -62,6 +67,11 @@ Window keys:
   F7 / Shift+F7           next / previous view: the scene's cameras, then one framing the scene
   F4                      reload shaders from shaders/
   F9                      save the frame as shots/SCENE-TECHNIQUE-TIME.png
+  F1                      wireframe over the picture on / off
+  F2                      instance bounding boxes on / off (green drawn, red culled)
+  F3                      light volumes on / off
+  F6                      vertex properties: normals, tangents, UVs, then off
+  F8 / Shift+F8           next / previous buffer view (G-buffer, light buffers, ids, edges, heat map)
   O                       orbit the scene's centre / fly again
   Space                   pause / resume animation
   E / Q                   next / previous scene (when several are open)
@@ -931,16 +941,28 @@ impl ApplicationHandler<UserEvent> for App {
 
                     KeyCode::KeyE => state.switch_scene(&self.packs, 1),
                     KeyCode::KeyQ => state.switch_scene(&self.packs, -1),
-                    KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 | KeyCode::F11 => {
+                    KeyCode::F1 | KeyCode::F2 | KeyCode::F3 | KeyCode::F6 | KeyCode::F8 => {
+                        use crate::renderer::debug::{self, DebugKey};
+                        let key = match code {
+                            KeyCode::F1 => DebugKey::Wireframe,
+                            KeyCode::F2 => DebugKey::Boxes,
+                            KeyCode::F3 => DebugKey::LightVolumes,
+                            KeyCode::F6 => DebugKey::VertexProperties,
+                            _ => DebugKey::Buffers,
+                        };
+                        let step = if state.modifiers.shift_key() { -1 } else { 1 };
+                        let mut settings = state.settings;
+                        let (current, technique) =
+                            (settings.grid.debug_view, state.renderer.technique());
+                        settings.grid.debug_view =
+                            debug::view_for_key(key, current, technique, step);
+                        state.set_settings(settings);
+                        let view = state.settings.grid.debug_view;
+                        println!("{}", debug::line_of(view, state.renderer.as_ref()));
+                    }
+                    KeyCode::F11 => {
                         println!(
-                            "{code:?} ({}) is not available in this build yet; H lists the keys",
-                            match code {
-                                KeyCode::F1 => "wireframe view",
-                                KeyCode::F2 => "bounding boxes",
-                                KeyCode::F3 => "light volumes",
-                                KeyCode::F6 => "vertex properties",
-                                _ => "light sweep",
-                            }
+                            "{code:?} (light sweep) is not available in this build yet; H lists the keys"
                         );
                     }
                     _ => {}

@@ -48,7 +48,7 @@ pub enum PlayerError {
     },
     #[error("reading the frame back from the GPU failed: {0}")]
     Readback(String),
-    #[error("--debug-view {view}: renderer {technique} does not draw it (tiled-deferred and clustered-forward do)")]
+    #[error("--debug-view {view}: renderer {technique} does not draw it; its views: {}", crate::renderer::debug::names_of(*technique))]
     NoDebugView {
         view: crate::renderer::settings::DebugView,
         technique: Technique,

@@ -398,11 +398,18 @@ pub fn upload_mesh(
     let blob = |stream: &str, b: &ArchivedBlob, usage| {
         buffer_from_blob(device, &label(stream), b, usage, file)
     };
-    let positions = blob("positions", &mesh.positions, vertex);
+    // Positions and indices are also storage buffers: the barycentric wireframe (adapters
+    // without POLYGON_MODE_LINE, renderer::debug) reads them by vertex pulling.
+    let storage = wgpu::BufferUsages::STORAGE;
+    let positions = blob("positions", &mesh.positions, vertex | storage);
     let normals = blob("normals", &mesh.normals, vertex);
     let tangents = mesh.tangents.as_ref().map(|b| blob("tangents", b, vertex));
     let uvs = mesh.uvs.as_ref().map(|b| blob("uvs", b, vertex));
-    let indices = blob("indices", &mesh.indices, wgpu::BufferUsages::INDEX);
+    let indices = blob(
+        "indices",
+        &mesh.indices,
+        wgpu::BufferUsages::INDEX | storage,
+    );
     let bytes = [
         Some(&mesh.positions),
         Some(&mesh.normals),

@@ -48,6 +48,8 @@ pub const EMBEDDED: &[(&str, &str)] = &[
         include_str!("../../shaders/scene.inc.wgsl"),
     ),
     ("resolve.wgsl", include_str!("../../shaders/resolve.wgsl")),
+    ("heat.inc.wgsl", include_str!("../../shaders/heat.inc.wgsl")),
+    ("debug.wgsl", include_str!("../../shaders/debug.wgsl")),
     ("forward.wgsl", include_str!("../../shaders/forward.wgsl")),
     (
         "gbuffer.inc.wgsl",

@@ -71,9 +71,7 @@
 
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::{FrameData, GpuScene};
-use crate::renderer::light_grid::{
-    self, ComputeProgram, DebugView, GridCounters, GridFrame, GrowBuffer,
-};
+use crate::renderer::light_grid::{self, ComputeProgram, GridCounters, GridFrame, GrowBuffer};
 use crate::renderer::passes::{self, profiled_pass, SurfacePass};
 use crate::renderer::plan::{self, FramePlan, SurfaceSpec};
 use crate::renderer::settings::{GBufferSettings, GridSettings};
@@ -495,16 +493,19 @@ impl Renderer for ClusteredForward {
         Some(&self.targets.color.texture)
     }
 
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&self.targets.depth),
+            ..Default::default()
+        }
+    }
+
     fn last_plan(&self) -> Option<&FramePlan> {
         self.plan.as_ref()
     }
 
     fn grid_counters(&self) -> Option<GridCounters> {
         self.grid.last()
-    }
-
-    fn debug_views(&self) -> &'static [DebugView] {
-        &[DebugView::LightHeatmap]
     }
 }
 

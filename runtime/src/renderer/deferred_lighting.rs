@@ -244,4 +244,17 @@ impl Renderer for DeferredLighting {
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.hdr.texture)
     }
+
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        let t = self.prepass.targets();
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&t.depth),
+            gbuffer_depth: Some(&t.depth),
+            exponent: Some(&t.exponent),
+            normal: Some((&t.normal, self.settings.normal_encoding)),
+            light_diffuse: Some(&t.diffuse),
+            light_specular: Some(&t.specular),
+            ..Default::default()
+        }
+    }
 }

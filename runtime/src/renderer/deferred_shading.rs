@@ -352,6 +352,18 @@ impl Renderer for DeferredShading {
         Some(&self.targets.hdr.texture)
     }
 
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        let t = &self.targets;
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&t.depth),
+            gbuffer_depth: Some(&t.depth),
+            albedo: Some(&t.albedo),
+            specular: Some(&t.specular),
+            normal: Some((&t.normal, self.settings.normal_encoding)),
+            ..Default::default()
+        }
+    }
+
     fn last_plan(&self) -> Option<&FramePlan> {
         self.plan.as_ref()
     }

@@ -142,6 +142,13 @@ impl Renderer for Forward {
         Some(&self.targets.color.texture)
     }
 
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&self.targets.depth),
+            ..Default::default()
+        }
+    }
+
     fn last_plan(&self) -> Option<&FramePlan> {
         self.plan.as_ref()
     }

@@ -227,6 +227,28 @@ pub struct FrameData {
     /// the view direction; `[0, 0]` when nothing is visible): clustered shading's depth slices
     /// end there.
     pub depth_range: [f32; 2],
+    /// Every instance's world box, eye-relative, and what culling made of it (the bounding
+    /// boxes debug view, [`super::debug`]).
+    pub boxes: Vec<InstanceBox>,
+}
+
+/// What the frame's culling made of an instance ([`FrameData::boxes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoxState {
+    /// Inside the frustum and drawn.
+    Drawn,
+    /// Outside the view frustum.
+    Culled,
+    /// Inside the frustum, but its mesh has nothing to draw.
+    NoMesh,
+}
+
+/// An instance's world box, eye-relative, and its [`BoxState`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InstanceBox {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    pub state: BoxState,
 }
 
 impl FrameData {
@@ -809,17 +831,30 @@ pub fn build_frame(
     let mut depth_range = [f32::INFINITY, 0.0f32];
     let bins = light_bins(&light_world);
     let mut candidates = Vec::new();
+    let mut boxes = Vec::with_capacity(scene.instances.len());
     for inst in &scene.instances {
+        let mut boxed = |state| {
+            if inst.bounds.min.cmple(inst.bounds.max).all() {
+                boxes.push(InstanceBox {
+                    min: (inst.bounds.min - view.eye).as_vec3().to_array(),
+                    max: (inst.bounds.max - view.eye).as_vec3().to_array(),
+                    state,
+                });
+            }
+        };
         // Step 1: instances outside the frustum (or without a mesh) are skipped.
         if !frustum.intersects_box(&inst.bounds) {
+            boxed(BoxState::Culled);
             continue;
         }
-        if !drawable(inst.mesh) {
-            continue;
-        }
-        let Some(scene_mesh) = scene.meshes.get(inst.mesh) else {
-            continue;
+        let scene_mesh = match scene.meshes.get(inst.mesh) {
+            Some(m) if drawable(inst.mesh) => m,
+            _ => {
+                boxed(BoxState::NoMesh);
+                continue;
+            }
         };
+        boxed(BoxState::Drawn);
         counters.instances_visible += 1;
         counters.vertices += scene_mesh.vertex_count as u64;
         depth_range = widen_depth_range(depth_range, &inst.bounds, view);
@@ -871,6 +906,7 @@ pub fn build_frame(
         } else {
             [0.0, 0.0]
         },
+        boxes,
     };
     (frame, list, gpu_frame)
 }

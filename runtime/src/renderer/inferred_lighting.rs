@@ -293,4 +293,19 @@ impl Renderer for InferredLighting {
     fn hdr_color(&self) -> Option<&wgpu::Texture> {
         Some(&self.output.color.texture)
     }
+
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        let t = self.prepass.targets();
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&self.output.depth),
+            gbuffer_depth: Some(&t.depth),
+            exponent: Some(&t.exponent),
+            normal: Some((&t.normal, self.settings.normal_encoding)),
+            light_diffuse: Some(&t.diffuse),
+            light_specular: Some(&t.specular),
+            id: t.id.as_ref(),
+            filter: [NORMAL_COS, PLANE_TOLERANCE, PLANE_TOLERANCE_M],
+            ..Default::default()
+        }
+    }
 }

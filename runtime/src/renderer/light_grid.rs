@@ -33,40 +33,10 @@ use crate::shaders::ShaderLibrary;
 /// bit each in the workgroup memory of a tile (1 KiB).
 pub const MAX_FRAME_LIGHTS: u32 = 8192;
 
-/// The debug views of the light grid (`--debug-view`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, clap::ValueEnum)]
-pub enum DebugView {
-    /// The lit picture.
-    #[default]
-    None,
-    /// Lights per tile (tiled deferred) or per cluster (clustered forward) as a heat map:
-    /// black for none, blue → green → yellow → red up to [`HEATMAP_FULL`] lights, magenta
-    /// where a budget overflowed.
-    LightHeatmap,
-}
-
-impl DebugView {
-    /// The value the shaders compare (`DEBUG_*` in the WGSL include).
-    pub fn code(self) -> u32 {
-        match self {
-            DebugView::None => 0,
-            DebugView::LightHeatmap => 1,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            DebugView::None => "none",
-            DebugView::LightHeatmap => "light-heatmap",
-        }
-    }
-}
-
-impl std::fmt::Display for DebugView {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+/// The debug views (`--debug-view`); the light grid draws [`DebugView::LightHeatmap`]
+/// itself (lights per tile or cluster, black for none, blue → green → yellow → red up to
+/// [`HEATMAP_FULL`] lights, magenta where a budget overflowed), [`super::debug`] the rest.
+pub use super::debug::DebugView;
 
 /// Lights at which the heat map reaches red.
 pub const HEATMAP_FULL: u32 = 32;

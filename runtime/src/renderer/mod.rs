@@ -16,7 +16,10 @@
 //!   inferred lighting share; [`light_volumes`]: the lights' volumes;
 //! - [`gbuffer`]: the uniform of the G-buffer passes and the attachment-size rule;
 //! - [`light_grid`]: what tiled deferred and clustered forward share: the grid uniform, the
-//!   global light list, the per-frame counters read back from the GPU, the heat-map debug view;
+//!   global light list, the per-frame counters read back from the GPU, their heat-map view;
+//! - [`debug`]: the debug views of every technique (wireframe, boxes, light volumes, vertex
+//!   properties, the G-buffer and light buffers, lights per pixel), drawn after the
+//!   technique's frame from the targets it lends ([`Renderer::debug_targets`]);
 //! - [`settings`]: the precision settings ([`GBufferSettings`]);
 //! - [`targets`]: the HDR colour and reversed-Z depth targets and the final sRGB resolve pass;
 //! - [`timing`]: per-pass GPU timings and pipeline statistics;
@@ -29,6 +32,7 @@
 //! shaders, [`crate::shaders::EMBEDDED`].
 
 pub mod clustered_forward;
+pub mod debug;
 pub mod deferred_lighting;
 pub mod deferred_shading;
 pub mod forward;
@@ -122,8 +126,9 @@ impl Technique {
     }
 
     /// Builds the renderer for an output of `width` × `height` with the deferred techniques'
-    /// precision settings (forward shading ignores them). What it runs with after clamping
-    /// and fallbacks: [`Renderer::settings_used`] and [`Renderer::fallbacks`].
+    /// precision settings (forward shading ignores them), showing the settings' debug view
+    /// ([`debug::wrap`]). What it runs with after clamping and fallbacks:
+    /// [`Renderer::settings_used`] and [`Renderer::fallbacks`].
     pub fn build(
         self,
         ctx: &GpuContext,
@@ -132,7 +137,13 @@ impl Technique {
         height: u32,
         settings: &GBufferSettings,
     ) -> Box<dyn Renderer> {
-        (self.info().build)(ctx, scene, width, height, settings)
+        debug::wrap(
+            ctx,
+            scene,
+            (self.info().build)(ctx, scene, width, height, settings),
+            settings.grid.debug_view,
+            debug::WireMode::Auto,
+        )
     }
 
     /// Every shader program this technique can compile (all variants), for validation.
@@ -241,9 +252,21 @@ pub trait Renderer {
         None
     }
 
-    /// The debug views ([`GBufferSettings::grid`]'s `debug_view`) this technique draws.
-    fn debug_views(&self) -> &'static [light_grid::DebugView] {
-        &[]
+    /// The debug views ([`GBufferSettings::grid`]'s `debug_view`) this technique draws:
+    /// [`debug::views_of`], the one table.
+    fn debug_views(&self) -> &'static [debug::DebugView] {
+        debug::views_of(self.technique())
+    }
+
+    /// The targets the debug views read (none by default: a view that needs one the
+    /// technique lacks is not in its [`debug_views`](Self::debug_views)).
+    fn debug_targets(&self) -> debug::DebugTargets<'_> {
+        debug::DebugTargets::default()
+    }
+
+    /// What the debug view shown is (for the window to print), `None` without one.
+    fn debug_line(&self) -> Option<String> {
+        None
     }
 
     /// The [`plan`](plan::plan) of the last frame rendered: the passes recorded and those
@@ -302,6 +325,9 @@ mod tests {
             assert!(!k.is_empty(), "{t} lists no shaders");
             keys.extend(k);
         }
+        let debug_keys = debug::shader_keys();
+        let debug_count = debug_keys.len();
+        keys.extend(debug_keys);
         let mut validated = 0;
         for key in &keys {
             let src = lib.expand(key).unwrap_or_else(|e| panic!("{key}: {e}"));
@@ -315,7 +341,9 @@ mod tests {
         // inferred lighting: 3 × (2 G-buffer variants + 8 light passes) + 8 material variants
         // each. Clustered forward: 2 × 256 variants (with and without the fragment counters) +
         // the assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 8
-        // light passes, one per set of light kinds).
-        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 72);
+        // light passes, one per set of light kinds). The debug views: 2 output kinds × 15
+        // programs + 8 light-count programs.
+        assert_eq!(debug_count, 2 * 15 + 8);
+        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 72 + debug_count);
     }
 }

@@ -61,7 +61,7 @@
 //! shown magenta by the heat map. The counters' light evaluations are the tile's list per
 //! pixel with a surface, the pixels that skip a light beyond its radius included. Lights are
 //! evaluated in the frame's order: the image is deterministic. The heat map
-//! ([`DebugView::LightHeatmap`]) shows lights per tile. On lavapipe, at 1 024 lights on the box
+//! ([`DebugView::LightHeatmap`](light_grid::DebugView::LightHeatmap)) shows lights per tile. On lavapipe, at 1 024 lights on the box
 //! field, the pass makes tiled deferred about 1.5 times faster than deferred shading with light
 //! volumes (docs/BENCHMARKS.md, which also lists what each change above was worth there: most
 //! of all, reading a light once for a thread's four pixels, and the CPU binning). The binning
@@ -75,7 +75,7 @@
 use crate::gpu::GpuContext;
 use crate::renderer::gbuffer::{DeferredUniform, GpuDeferredFrame};
 use crate::renderer::gpu_scene::GpuScene;
-use crate::renderer::light_grid::{self, ComputeProgram, DebugView, GridCounters, GridFrame};
+use crate::renderer::light_grid::{self, ComputeProgram, GridCounters, GridFrame};
 use crate::renderer::passes::{self, SurfacePass, TransparentPass};
 use crate::renderer::plan::{self, FramePlan};
 use crate::renderer::settings::{GBufferSettings, NormalEncoding};
@@ -420,15 +420,23 @@ impl Renderer for TiledDeferred {
         Some(&self.targets.hdr.texture)
     }
 
+    fn debug_targets(&self) -> crate::renderer::debug::DebugTargets<'_> {
+        let t = &self.targets;
+        crate::renderer::debug::DebugTargets {
+            depth: Some(&t.depth),
+            gbuffer_depth: Some(&t.depth),
+            albedo: Some(&t.albedo),
+            specular: Some(&t.specular),
+            normal: Some((&t.normal, self.settings.normal_encoding)),
+            ..Default::default()
+        }
+    }
+
     fn last_plan(&self) -> Option<&FramePlan> {
         self.plan.as_ref()
     }
 
     fn grid_counters(&self) -> Option<GridCounters> {
         self.grid.last()
-    }
-
-    fn debug_views(&self) -> &'static [DebugView] {
-        &[DebugView::LightHeatmap]
     }
 }

@@ -1,0 +1,325 @@
+//! Issue 13's debug views (`runtime/src/renderer/debug.rs`), on the analytic floor (a 60 × 60
+//! m floor facing +Y, seen from above, three bounded point lights and one unbounded) with a
+//! small copy of the floor above it:
+//!
+//! - every view of every technique that has it ([`debug::views_of`]) renders through
+//!   `player render`'s library call and differs from the lit image in at least 5 % of the
+//!   pixels (overlays: in at least 0.5 %, the lines they add);
+//! - the wireframe adds white edge pixels, in line polygon mode and with the barycentric
+//!   shader (what adapters without `POLYGON_MODE_LINE` get); the boxes add green lines;
+//! - the normals view and the decoded G-buffer normals show the floor's +Y as n·½ + ½ =
+//!   (0.5, 1, 0.5): bytes (128, 255, 128) within 2 at the image's centre;
+//! - a view a technique lacks is refused with an error naming the view, the technique and
+//!   the views it has;
+//! - a renderer showing a debug view and resized ([`Renderer::resize`]) renders at the new size
+//!   exactly what a renderer built at that size renders.
+//!
+//! GPU tests: lavapipe, 320 × 180 (160 × 90 for the resize). On failure the images are written
+//! (`write_failure_images`).
+
+use std::path::{Path, PathBuf};
+
+use shadelab_format as format;
+use shadelab_runtime::gpu::GpuContext;
+use shadelab_runtime::headless::{
+    Headless, HeadlessOptions, Offscreen, PlayerError, OUTPUT_FORMAT,
+};
+use shadelab_runtime::image::Image;
+use shadelab_runtime::pack::PackFile;
+use shadelab_runtime::renderer::debug::{self, DebugView, WireMode};
+use shadelab_runtime::renderer::settings::GridSettings;
+use shadelab_runtime::renderer::{FrameInputs, GBufferSettings, GpuScene, Renderer, Technique};
+use shadelab_runtime::scene::Scene;
+use shadelab_runtime::shaders::ShaderLibrary;
+use shadelab_testkit::{write_failure_images, FlatScene};
+
+/// The analytic floor and a small copy of it (3 × 3 m, 0.5 m above it, under the view's
+/// centre) whose box the view holds: the floor's own box edges lie outside the view.
+fn floor_pack(dir: &Path) -> PathBuf {
+    let path = dir.join("floor.pack");
+    let mut pack = FlatScene::analytic().to_pack();
+    let node = pack.nodes.len() as u32;
+    pack.nodes.push(format::Node {
+        name: "small floor".into(),
+        parent: format::NONE,
+        ops: vec![
+            format::TransformOp::Translate([0.0, 0.5, -4.0]),
+            format::TransformOp::Scale([0.05, 0.05, 0.05]),
+        ],
+    });
+    let mut small = pack.mesh_instances[0].clone();
+    small.node = node;
+    small.world_aabb = format::Aabb {
+        min: [-1.5, 0.5, -5.8],
+        max: [1.5, 0.5, -2.8],
+    };
+    pack.mesh_instances.push(small);
+    let bytes = format::to_bytes(&pack).unwrap();
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+fn settings(view: DebugView) -> GBufferSettings {
+    GBufferSettings {
+        grid: GridSettings {
+            debug_view: view,
+            ..GridSettings::DEFAULT
+        },
+        ..GBufferSettings::default()
+    }
+}
+
+fn render(session: &Headless, pack: &Path, technique: Technique, view: DebugView) -> Image {
+    let options = HeadlessOptions {
+        technique,
+        camera: Some(0).into(),
+        settings: settings(view),
+        ..HeadlessOptions::default()
+    };
+    session
+        .render(pack, &options)
+        .unwrap_or_else(|e| panic!("{technique} {view}: {e}"))
+        .image
+}
+
+fn px(img: &Image, x: u32, y: u32) -> [u8; 3] {
+    let i = 4 * (y * img.width + x) as usize;
+    [img.rgba[i], img.rgba[i + 1], img.rgba[i + 2]]
+}
+
+fn pixels(img: &Image) -> impl Iterator<Item = [u8; 3]> + '_ {
+    img.rgba.chunks_exact(4).map(|p| [p[0], p[1], p[2]])
+}
+
+/// Pixels whose colour differs by more than 2 in a channel.
+fn differing(a: &Image, b: &Image) -> usize {
+    pixels(a)
+        .zip(pixels(b))
+        .filter(|(p, q)| p.iter().zip(q).any(|(x, y)| x.abs_diff(*y) > 2))
+        .count()
+}
+
+fn count(img: &Image, f: impl Fn([u8; 3]) -> bool) -> usize {
+    pixels(img).filter(|p| f(*p)).count()
+}
+
+fn close(p: [u8; 3], q: [u8; 3], tolerance: u8) -> bool {
+    p.iter().zip(q).all(|(x, y)| x.abs_diff(y) <= tolerance)
+}
+
+const WHITE: fn([u8; 3]) -> bool = |p| p == [255, 255, 255];
+const FLOOR_UP: [u8; 3] = [128, 255, 128];
+
+/// Every view of `technique` against its lit image.
+fn views_differ_from_the_lit_image(technique: Technique) {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = floor_pack(dir.path());
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    let lit = render(&session, &pack, technique, DebugView::None);
+    let all = (lit.width * lit.height) as usize;
+    let (cx, cy) = (lit.width / 2, lit.height / 2);
+    for &view in debug::views_of(technique) {
+        let img = render(&session, &pack, technique, view);
+        let name = format!("debug_{technique}_{view}");
+        let fail =
+            |what: String| -> ! { panic!("{what}; {}", write_failure_images(&name, &img, &lit)) };
+        let n = differing(&img, &lit);
+        let least = if view.kind() == debug::ViewKind::Overlay {
+            all / 200
+        } else {
+            all / 20
+        };
+        if n < least {
+            fail(format!("{technique} {view}: only {n} of {all} pixels differ from the lit image (at least {least})"));
+        }
+        match view {
+            DebugView::Wireframe => {
+                let (w, l) = (count(&img, WHITE), count(&lit, WHITE));
+                if w < l + all / 200 {
+                    fail(format!(
+                        "{technique} wireframe: {w} white pixels, the lit image {l}"
+                    ));
+                }
+            }
+            DebugView::Boxes => {
+                let green = |p: [u8; 3]| p[1] > 200 && p[0] < 80 && p[2] < 80;
+                if count(&img, green) < 50 {
+                    fail(format!(
+                        "{technique} boxes: {} green pixels",
+                        count(&img, green)
+                    ));
+                }
+            }
+            DebugView::Normals | DebugView::GbufferNormals => {
+                let p = px(&img, cx, cy);
+                if !close(p, FLOOR_UP, 2) {
+                    fail(format!(
+                        "{technique} {view}: the floor at the centre is {p:?}, not {FLOOR_UP:?}"
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn forward_views() {
+    views_differ_from_the_lit_image(Technique::Forward);
+}
+
+#[test]
+fn deferred_shading_views() {
+    views_differ_from_the_lit_image(Technique::DeferredShading);
+}
+
+#[test]
+fn deferred_lighting_views() {
+    views_differ_from_the_lit_image(Technique::DeferredLighting);
+}
+
+#[test]
+fn inferred_lighting_views() {
+    views_differ_from_the_lit_image(Technique::InferredLighting);
+}
+
+#[test]
+fn clustered_forward_views() {
+    views_differ_from_the_lit_image(Technique::ClusteredForward);
+}
+
+#[test]
+fn tiled_deferred_views() {
+    views_differ_from_the_lit_image(Technique::TiledDeferred);
+}
+
+#[test]
+fn a_view_the_technique_lacks_is_refused_with_what_it_has() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = floor_pack(dir.path());
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    for (technique, view) in [
+        (Technique::Forward, DebugView::Albedo),
+        (Technique::DeferredShading, DebugView::Edges),
+        (Technique::TiledDeferred, DebugView::LightDiffuse),
+    ] {
+        let options = HeadlessOptions {
+            technique,
+            settings: settings(view),
+            ..HeadlessOptions::default()
+        };
+        let e = session.render(&pack, &options).unwrap_err();
+        assert!(matches!(e, PlayerError::NoDebugView { .. }), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains(view.name())
+                && msg.contains(technique.name())
+                && msg.contains("wireframe")
+                && msg.contains("light-heatmap"),
+            "{msg}"
+        );
+    }
+}
+
+/// Frames of one renderer showing `view` (built at the first size, resized to each), read
+/// back, through the library: the wireframe mode can be chosen.
+fn frames(
+    technique: Technique,
+    view: DebugView,
+    wire: WireMode,
+    sizes: &[(u32, u32)],
+) -> Vec<Image> {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = floor_pack(dir.path());
+    let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+    let file = PackFile::open(&pack).unwrap();
+    let mut scene = Scene::from_pack(file.pack());
+    scene.update(0.0);
+    let mut gpu = GpuScene::from_file(&ctx, &file, &scene);
+    ctx.wait();
+    let (w0, h0) = sizes[0];
+    let plain = technique.build(&ctx, &gpu, w0, h0, &GBufferSettings::default());
+    let mut renderer: Box<dyn Renderer> = debug::wrap(&ctx, &gpu, plain, view, wire);
+    let mut shaders = ShaderLibrary::new();
+    let mut out = Vec::new();
+    for &(w, h) in sizes {
+        renderer.resize(&ctx, w, h);
+        let camera = scene.view_or_default(0, w as f32 / h as f32);
+        let frame = gpu.prepare(&ctx, &scene, &camera, w, h, 0.0);
+        let target = Offscreen::new(&ctx, w, h);
+        renderer
+            .render(
+                &ctx,
+                &mut shaders,
+                &FrameInputs {
+                    scene: &gpu,
+                    frame: &frame,
+                    output: &target.view,
+                    output_format: OUTPUT_FORMAT,
+                    wait_for_timings: true,
+                },
+            )
+            .unwrap_or_else(|e| panic!("{technique} {view}: {e}"));
+        out.push(target.read(&ctx).unwrap());
+    }
+    let errors = ctx.take_errors();
+    assert!(errors.is_empty(), "{technique} {view}: {errors:?}");
+    out
+}
+
+#[test]
+fn the_barycentric_wireframe_draws_edges_like_the_line_mode() {
+    let size = [(320, 180)];
+    for technique in [Technique::Forward, Technique::InferredLighting] {
+        let lit = frames(technique, DebugView::None, WireMode::Auto, &size).remove(0);
+        let bary = frames(
+            technique,
+            DebugView::Wireframe,
+            WireMode::Barycentric,
+            &size,
+        )
+        .remove(0);
+        let lines = frames(technique, DebugView::Wireframe, WireMode::Auto, &size).remove(0);
+        let all = (lit.width * lit.height) as usize;
+        let (b, l, n) = (
+            count(&bary, WHITE),
+            count(&lines, WHITE),
+            count(&lit, WHITE),
+        );
+        // Both add edges; the barycentric ones are about a pixel wide on each side of an edge
+        // (up to twice the line mode's), and never fill the image.
+        assert!(
+            b > n + all / 200 && b < all / 3 && l > n + all / 200,
+            "{technique}: white pixels: barycentric {b}, line mode {l}, lit {n}; {}",
+            write_failure_images(&format!("debug_barycentric_{technique}"), &bary, &lines)
+        );
+    }
+}
+
+#[test]
+fn a_resized_renderer_keeps_its_debug_view() {
+    for (technique, view) in [
+        (Technique::DeferredShading, DebugView::Wireframe),
+        (Technique::InferredLighting, DebugView::Edges),
+        (Technique::DeferredLighting, DebugView::LightHeatmap),
+        (Technique::Forward, DebugView::Normals),
+        (Technique::TiledDeferred, DebugView::GbufferNormals),
+    ] {
+        let resized = frames(technique, view, WireMode::Auto, &[(320, 180), (160, 90)]);
+        let fresh = frames(technique, view, WireMode::Auto, &[(160, 90)]).remove(0);
+        let small = &resized[1];
+        assert_eq!((small.width, small.height), (160, 90));
+        let n = differing(small, &fresh);
+        assert!(
+            n == 0,
+            "{technique} {view}: {n} pixels differ between the resized and a fresh renderer; {}",
+            write_failure_images(&format!("debug_resize_{technique}_{view}"), small, &fresh)
+        );
+        // And the view is shown, not the lit picture.
+        let lit = frames(technique, DebugView::None, WireMode::Auto, &[(160, 90)]).remove(0);
+        assert!(
+            differing(small, &lit) > 160 * 90 / 200,
+            "{technique} {view}"
+        );
+    }
+}
