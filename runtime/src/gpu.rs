@@ -63,7 +63,7 @@ const WANTED: [Wanted; 8] = [
     Wanted {
         feature: wgpu::Features::POLYGON_MODE_LINE,
         name: "POLYGON_MODE_LINE",
-        fallback: "no wireframe debug view",
+        fallback: "the wireframe debug view uses a barycentric shader",
     },
     Wanted {
         feature: wgpu::Features::FLOAT32_BLENDABLE,

@@ -446,6 +446,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     key("space");
     key("h");
     key("o");
+    // F1 turns the wireframe on, F1 again off (the later shots are of the lit picture).
+    key("F1");
     key("F1");
     // Open the second scene, then a path that does not exist: the second scene stays.
     use std::io::Write as _;
@@ -493,7 +495,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     assert!(out.contains("Window keys:"), "H:\n{out}");
     assert!(out.contains("orbiting the scene's centre"), "O:\n{out}");
     assert!(
-        out.contains("F1 (wireframe view)"),
+        out.contains("debug view wireframe: triangle edges")
+            && out.contains("debug view none: the lit picture"),
         "F1 said nothing:\n{out}"
     );
     assert!(

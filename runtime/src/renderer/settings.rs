@@ -13,7 +13,7 @@
 //! | [`GridSettings`] `cluster_budget` | 2 ..= 1024, even | 128 | lights one cluster holds (more are counted as overflow) |
 //! | [`GridSettings`] `tile_budget` | 1 ..= 1024 | 1024 | lights one tile of tiled deferred holds (more are counted as overflow) |
 //! | [`GridSettings`] `depth_prepass` | on, off | off | clustered forward draws opaque depth first |
-//! | [`GridSettings`] `debug_view` | `none`, `light-heatmap` | `none` | tiled and clustered techniques: lights per tile or cluster instead of the picture |
+//! | [`GridSettings`] `debug_view` | [`DebugView`]: `none`, `wireframe`, `boxes`, `light-heatmap`… | `none` | a debug view of [`super::debug`] instead of (or over) the picture; tiled and clustered techniques draw their heat map themselves |
 //!
 //! Clustered forward's defaults are justified in [its module doc](super::clustered_forward).
 //!
@@ -79,7 +79,8 @@ pub struct SettingsArgs {
     /// Clustered forward: draw the opaque depth first, then shade only the visible fragments.
     #[arg(long)]
     pub depth_prepass: bool,
-    /// Tiled deferred and clustered forward: show lights per tile or cluster as a heat map.
+    /// A debug view instead of (or over) the lit picture; each technique refuses those it
+    /// lacks and lists its own.
     #[arg(long, default_value = "none", ignore_case = true)]
     pub debug_view: DebugView,
 }
@@ -138,7 +139,8 @@ pub struct GridSettings {
     pub tile_budget: u32,
     /// Clustered forward draws the opaque depth first.
     pub depth_prepass: bool,
-    /// What the tiled and clustered techniques show.
+    /// The debug view shown ([`super::debug`]; the tiled and clustered techniques draw the
+    /// heat map themselves).
     pub debug_view: DebugView,
 }
 
