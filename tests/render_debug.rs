@@ -10,7 +10,10 @@
 //! - the normals view and the decoded G-buffer normals show the floor's +Y as n·½ + ½ =
 //!   (0.5, 1, 0.5): bytes (128, 255, 128) within 2 at the image's centre;
 //! - a view a technique lacks is refused with an error naming the view, the technique and
-//!   the views it has;
+//!   the views it has (and in the window, said so by its line);
+//! - deferred shading's and deferred lighting's light-volume heat maps agree exactly, and show
+//!   whole light counts (at least the unbounded light in every pixel);
+//! - the vertex views' line names the attribute a mesh lacks (the floor has no tangents);
 //! - a renderer showing a debug view and resized ([`Renderer::resize`]) renders at the new size
 //!   exactly what a renderer built at that size renders.
 //!
@@ -322,4 +325,83 @@ fn a_resized_renderer_keeps_its_debug_view() {
             "{technique} {view}"
         );
     }
+}
+
+#[test]
+fn light_volume_heat_maps_count_the_same_lights_per_pixel() {
+    // Deferred shading and deferred lighting draw the same volumes against the same depth
+    // at the output's size: their counts agree exactly.
+    let size = [(320, 180)];
+    let shading = frames(
+        Technique::DeferredShading,
+        DebugView::LightHeatmap,
+        WireMode::Auto,
+        &size,
+    )
+    .remove(0);
+    let lighting = frames(
+        Technique::DeferredLighting,
+        DebugView::LightHeatmap,
+        WireMode::Auto,
+        &size,
+    )
+    .remove(0);
+    let n = differing(&shading, &lighting);
+    assert!(
+        n == 0,
+        "{n} pixels differ; {}",
+        write_failure_images("debug_heat_shading_lighting", &shading, &lighting)
+    );
+    // heat.inc.wgsl: n ≤ 10 lights at x = 3n/32 between blue and green. Every pixel has a
+    // surface and at least the unbounded light, so every pixel is the colour of a whole count
+    // from 1 to the scene's 4 lights, and more than one count appears.
+    let heat = |n: u32| {
+        let x = 3.0 * n as f32 / 32.0;
+        [
+            0,
+            (x * 255.0).round() as u8,
+            ((1.0 - x) * 255.0).round() as u8,
+        ]
+    };
+    let all = (shading.width * shading.height) as usize;
+    let per_count: Vec<usize> = (1..=4)
+        .map(|n| count(&shading, |p| close(p, heat(n), 1)))
+        .collect();
+    assert!(
+        per_count.iter().sum::<usize>() == all && per_count.iter().filter(|c| **c > 0).count() > 1,
+        "pixels with 1, 2, 3, 4 lights: {per_count:?} of {all}; {}",
+        write_failure_images("debug_heat_counts", &shading, &lighting)
+    );
+}
+
+#[test]
+fn the_vertex_views_name_the_attributes_a_mesh_lacks() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = floor_pack(dir.path());
+    let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+    let file = PackFile::open(&pack).unwrap();
+    let scene = Scene::from_pack(file.pack());
+    let gpu = GpuScene::from_file(&ctx, &file, &scene);
+    let line = |view: DebugView| {
+        let plain = Technique::Forward.build(&ctx, &gpu, 32, 18, &GBufferSettings::default());
+        debug::wrap(&ctx, &gpu, plain, view, WireMode::Auto)
+            .debug_line()
+            .unwrap()
+    };
+    // The floor mesh (both instances) has normals and UVs, and no tangents (no normal map).
+    let normals = line(DebugView::Normals);
+    assert!(normals.contains("every mesh (1) has them"), "{normals}");
+    let tangents = line(DebugView::Tangents);
+    assert!(
+        tangents.contains("no mesh of the 1 has them") && tangents.contains("striped magenta"),
+        "{tangents}"
+    );
+    let wire = line(DebugView::Wireframe);
+    assert!(wire.contains("triangle edges"), "{wire}");
+    let forward_albedo = line(DebugView::Albedo);
+    assert!(
+        forward_albedo.contains("not available for forward")
+            && forward_albedo.contains("lit picture"),
+        "{forward_albedo}"
+    );
 }
