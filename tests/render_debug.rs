@@ -14,10 +14,11 @@
 //! - deferred shading's and deferred lighting's light-volume heat maps agree exactly, and show
 //!   whole light counts (at least the unbounded light in every pixel);
 //! - the vertex views' line names the attribute a mesh lacks (the floor has no tangents);
-//! - a renderer showing a debug view and resized ([`Renderer::resize`]) renders at the new size
-//!   exactly what a renderer built at that size renders.
+//! - a renderer showing a debug view and resized ([`Renderer::resize`]) renders at the new
+//!   size exactly what a renderer built at that size renders (every view that reads the
+//!   technique's targets, for every technique; the others once).
 //!
-//! GPU tests: lavapipe, 320 × 180 (160 × 90 for the resize). On failure the images are written
+//! GPU tests: lavapipe, 320 × 180 (200 × 120 after the resize). On failure the images are written
 //! (`write_failure_images`).
 
 use std::path::{Path, PathBuf};
@@ -224,50 +225,89 @@ fn a_view_the_technique_lacks_is_refused_with_what_it_has() {
     }
 }
 
-/// Frames of one renderer showing `view` (built at the first size, resized to each), read
-/// back, through the library: the wireframe mode can be chosen.
+/// The floor pack on the GPU, shared by the library-level tests' renderers.
+struct Fixture {
+    _dir: tempfile::TempDir,
+    ctx: GpuContext,
+    scene: Scene,
+    gpu: GpuScene,
+    shaders: ShaderLibrary,
+}
+
+impl Fixture {
+    fn new() -> Fixture {
+        let dir = tempfile::tempdir().unwrap();
+        let pack = floor_pack(dir.path());
+        let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
+        let file = PackFile::open(&pack).unwrap();
+        let mut scene = Scene::from_pack(file.pack());
+        scene.update(0.0);
+        let gpu = GpuScene::from_file(&ctx, &file, &scene);
+        ctx.wait();
+        Fixture {
+            _dir: dir,
+            ctx,
+            scene,
+            gpu,
+            shaders: ShaderLibrary::new(),
+        }
+    }
+
+    /// Frames of one renderer showing `view` (built at the first size, resized to each),
+    /// read back; the wireframe mode can be chosen.
+    fn frames(
+        &mut self,
+        technique: Technique,
+        view: DebugView,
+        wire: WireMode,
+        sizes: &[(u32, u32)],
+    ) -> Vec<Image> {
+        let ctx = &self.ctx;
+        let (w0, h0) = sizes[0];
+        // `Technique::build` shows the settings' view (the automatic wireframe mode); the
+        // barycentric one is asked of `debug::wrap` directly.
+        let mut renderer: Box<dyn Renderer> = match wire {
+            WireMode::Auto => technique.build(ctx, &self.gpu, w0, h0, &settings(view)),
+            WireMode::Barycentric => {
+                let plain = technique.build(ctx, &self.gpu, w0, h0, &settings(DebugView::None));
+                debug::wrap(ctx, &self.gpu, plain, view, wire)
+            }
+        };
+        let mut out = Vec::new();
+        for &(w, h) in sizes {
+            renderer.resize(ctx, w, h);
+            let camera = self.scene.view_or_default(0, w as f32 / h as f32);
+            let frame = self.gpu.prepare(ctx, &self.scene, &camera, w, h, 0.0);
+            let target = Offscreen::new(ctx, w, h);
+            renderer
+                .render(
+                    ctx,
+                    &mut self.shaders,
+                    &FrameInputs {
+                        scene: &self.gpu,
+                        frame: &frame,
+                        output: &target.view,
+                        output_format: OUTPUT_FORMAT,
+                        wait_for_timings: true,
+                    },
+                )
+                .unwrap_or_else(|e| panic!("{technique} {view}: {e}"));
+            out.push(target.read(ctx).unwrap());
+        }
+        let errors = ctx.take_errors();
+        assert!(errors.is_empty(), "{technique} {view}: {errors:?}");
+        out
+    }
+}
+
+/// [`Fixture::frames`] on a fixture of its own.
 fn frames(
     technique: Technique,
     view: DebugView,
     wire: WireMode,
     sizes: &[(u32, u32)],
 ) -> Vec<Image> {
-    let dir = tempfile::tempdir().unwrap();
-    let pack = floor_pack(dir.path());
-    let ctx = GpuContext::headless().expect("a GPU adapter (lavapipe in CI)");
-    let file = PackFile::open(&pack).unwrap();
-    let mut scene = Scene::from_pack(file.pack());
-    scene.update(0.0);
-    let mut gpu = GpuScene::from_file(&ctx, &file, &scene);
-    ctx.wait();
-    let (w0, h0) = sizes[0];
-    let plain = technique.build(&ctx, &gpu, w0, h0, &GBufferSettings::default());
-    let mut renderer: Box<dyn Renderer> = debug::wrap(&ctx, &gpu, plain, view, wire);
-    let mut shaders = ShaderLibrary::new();
-    let mut out = Vec::new();
-    for &(w, h) in sizes {
-        renderer.resize(&ctx, w, h);
-        let camera = scene.view_or_default(0, w as f32 / h as f32);
-        let frame = gpu.prepare(&ctx, &scene, &camera, w, h, 0.0);
-        let target = Offscreen::new(&ctx, w, h);
-        renderer
-            .render(
-                &ctx,
-                &mut shaders,
-                &FrameInputs {
-                    scene: &gpu,
-                    frame: &frame,
-                    output: &target.view,
-                    output_format: OUTPUT_FORMAT,
-                    wait_for_timings: true,
-                },
-            )
-            .unwrap_or_else(|e| panic!("{technique} {view}: {e}"));
-        out.push(target.read(&ctx).unwrap());
-    }
-    let errors = ctx.take_errors();
-    assert!(errors.is_empty(), "{technique} {view}: {errors:?}");
-    out
+    Fixture::new().frames(technique, view, wire, sizes)
 }
 
 #[test]
@@ -301,29 +341,52 @@ fn the_barycentric_wireframe_draws_edges_like_the_line_mode() {
 
 #[test]
 fn a_resized_renderer_keeps_its_debug_view() {
-    for (technique, view) in [
-        (Technique::DeferredShading, DebugView::Wireframe),
-        (Technique::InferredLighting, DebugView::Edges),
-        (Technique::DeferredLighting, DebugView::LightHeatmap),
-        (Technique::Forward, DebugView::Normals),
-        (Technique::TiledDeferred, DebugView::GbufferNormals),
-    ] {
-        let resized = frames(technique, view, WireMode::Auto, &[(320, 180), (160, 90)]);
-        let fresh = frames(technique, view, WireMode::Auto, &[(160, 90)]).remove(0);
-        let small = &resized[1];
-        assert_eq!((small.width, small.height), (160, 90));
-        let n = differing(small, &fresh);
-        assert!(
-            n == 0,
-            "{technique} {view}: {n} pixels differ between the resized and a fresh renderer; {}",
-            write_failure_images(&format!("debug_resize_{technique}_{view}"), small, &fresh)
-        );
-        // And the view is shown, not the lit picture.
-        let lit = frames(technique, DebugView::None, WireMode::Auto, &[(160, 90)]).remove(0);
-        assert!(
-            differing(small, &lit) > 160 * 90 / 200,
-            "{technique} {view}"
-        );
+    // Every view of every technique that reads the technique's targets: built at 320 × 180
+    // and resized to 200 × 120 (another aspect), it renders what a renderer built at
+    // 200 × 120 renders.
+    let mut f = Fixture::new();
+    let (big, small) = ((320, 180), (200, 120));
+    for technique in Technique::ALL {
+        let lit = f
+            .frames(technique, DebugView::None, WireMode::Auto, &[small])
+            .remove(0);
+        // The boxes, light volumes, tangents and UVs read nothing of the technique's (the
+        // wireframe reads its depth, and normals stand for the vertex views): once, with
+        // forward shading.
+        let shared = [
+            DebugView::Boxes,
+            DebugView::LightVolumes,
+            DebugView::Tangents,
+            DebugView::Uvs,
+        ];
+        for &view in debug::views_of(technique) {
+            if technique != Technique::Forward && shared.contains(&view) {
+                continue;
+            }
+            let resized = f
+                .frames(technique, view, WireMode::Auto, &[big, small])
+                .remove(1);
+            let fresh = f
+                .frames(technique, view, WireMode::Auto, &[small])
+                .remove(0);
+            assert_eq!((resized.width, resized.height), small);
+            let n = differing(&resized, &fresh);
+            assert!(
+                n == 0,
+                "{technique} {view}: {n} pixels differ between the resized and a fresh renderer; {}",
+                write_failure_images(&format!("debug_resize_{technique}_{view}"), &resized, &fresh)
+            );
+            // And the view is shown, not the lit picture.
+            assert!(
+                differing(&resized, &lit) > 200 * 120 / 200,
+                "{technique} {view}: the resized renderer shows the lit picture; {}",
+                write_failure_images(
+                    &format!("debug_resize_lit_{technique}_{view}"),
+                    &resized,
+                    &lit
+                )
+            );
+        }
     }
 }
 
