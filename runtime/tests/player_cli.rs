@@ -461,6 +461,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     key("space");
     key("h");
     key("o");
+    // F1 turns the wireframe on, F1 again off (the later shots are of the lit picture).
+    key("F1");
     key("F1");
     // Open the second scene, then a path that does not exist: the second scene stays.
     use std::io::Write as _;
@@ -508,7 +510,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
     assert!(out.contains("Window keys:"), "H:\n{out}");
     assert!(out.contains("orbiting the scene's centre"), "O:\n{out}");
     assert!(
-        out.contains("F1 (wireframe view)"),
+        out.contains("debug view wireframe: triangle edges")
+            && out.contains("debug view none: the lit picture"),
         "F1 said nothing:\n{out}"
     );
     assert!(
@@ -1445,9 +1448,25 @@ fn window_resizes_goes_full_screen_reloads_saved_shaders_and_sweeps_under_a_wind
         c.dedup();
         c.len()
     };
+    let differing = |a: &Path, b: &Path| {
+        let (a, b) = (
+            image::open(a).unwrap().to_rgba8(),
+            image::open(b).unwrap().to_rgba8(),
+        );
+        assert_eq!(a.dimensions(), b.dimensions());
+        a.pixels()
+            .zip(b.pixels())
+            .filter(|(x, y)| x.0.iter().zip(y.0).any(|(p, q)| p.abs_diff(q) > 8))
+            .count() as f64
+            / (a.width() * a.height()) as f64
+    };
     let mut shots = 0;
-    // Resized by the window manager's client request: every technique draws at the new size.
+    // Resized by the window manager's client request: every technique draws at the new size,
+    // and every debug view it has draws there too (each view's shot differs from the lit one).
     let _ = xdotool(&display, &["windowsize", "--sync", &window, "400", "240"]);
+    // The framing view: the floor's edges, and so its box, are in the picture.
+    key("F7");
+    let mut lit_forward = None;
     for technique in 0..6 {
         shots += 1;
         let shot = wait_for(Duration::from_secs(30), || {
@@ -1467,8 +1486,45 @@ fn window_resizes_goes_full_screen_reloads_saved_shaders_and_sweeps_under_a_wind
             )
         });
         assert!(colours(&shot) > 10, "{} is nearly blank", shot.display());
+        if technique == 0 {
+            lit_forward = Some(shot.clone());
+        }
+        // The overlays (F1 wireframe, F2 boxes, F3 light volumes), the first vertex property
+        // (F6: normals) and the first buffer view (F8), each on and off again; every
+        // technique has the first four, and the buffer views where it has targets.
+        for (on, off, what) in [
+            ("F1", "F1", "wireframe"),
+            ("F2", "F2", "bounding boxes"),
+            ("F3", "F3", "light volumes"),
+            ("F6", "F6 F6 F6", "vertex normals"),
+            ("F8", "shift+F8", "first buffer view"),
+        ] {
+            key(on);
+            shots += 1;
+            let view = shoot(shots);
+            assert_eq!(png_size(&view), (400, 240), "{what}");
+            let d = differing(&shot, &view);
+            assert!(
+                d > 0.001,
+                "technique {technique}: the {what} looks like the lit picture ({:.2} % differ)",
+                d * 100.0
+            );
+            for k in off.split(' ') {
+                key(k);
+            }
+        }
         key("F5");
     }
+    // Back at forward after six F5: with every view off, the lit picture again.
+    shots += 1;
+    let again = shoot(shots);
+    let lit_forward = lit_forward.unwrap();
+    let d = differing(&lit_forward, &again);
+    assert!(
+        d < 0.01,
+        "forward after the views is not the lit picture ({:.2} % differ)",
+        d * 100.0
+    );
     // Minimised and restored: it still renders.
     let _ = xdotool(&display, &["windowminimize", "--sync", &window]);
     let _ = xdotool(&display, &["windowactivate", "--sync", &window]);
