@@ -827,6 +827,7 @@ impl State {
                 headlight: self.loaded.scene.has_headlight(),
                 message: self.message.as_deref(),
                 notice: self.notice.as_deref(),
+                debug_view: self.renderer.debug_line(),
                 sweep: sweep.as_ref(),
                 keys: WINDOW_KEYS,
             },

@@ -49,6 +49,8 @@ pub struct HudFrame<'a> {
     pub message: Option<&'a str>,
     /// The last outcome worth showing that is not an error (a finished light sweep).
     pub notice: Option<&'a str>,
+    /// The debug view shown (F1, F2, F3, F6, F8), in words; `None` for the lit picture.
+    pub debug_view: Option<String>,
     /// F11's light sweep while it runs: shown even when the HUD is hidden.
     pub sweep: Option<&'a SweepProgress>,
     pub keys: &'a str,
@@ -275,6 +277,9 @@ fn contents(
         if f.paused { " · animation paused" } else { "" }
     ));
     graph(ui, cpu, gpu);
+    if let Some(v) = &f.debug_view {
+        ui.label(egui::RichText::new(v).color(egui::Color32::from_rgb(140, 200, 255)));
+    }
     egui::CollapsingHeader::new("GPU passes")
         .default_open(true)
         .show(ui, |ui| {
