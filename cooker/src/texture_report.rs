@@ -187,7 +187,7 @@ pub fn sources(
         match textures::decode(&image, &dir) {
             Ok(rgba) => {
                 let (w, h) = rgba.dimensions();
-                let alpha = rgba.as_raw().chunks_exact(4).any(|t| t[3] != 255);
+                let alpha = textures::has_alpha(rgba.as_raw());
                 out.push(Source {
                     file,
                     usage,
@@ -226,11 +226,8 @@ pub fn measure(source: &Source, quality: TextureQuality) -> LevelResult {
     let mut level0 = Vec::new();
     for _ in 0..MAX_RUNS {
         let start = Instant::now();
-        let chain: Vec<Vec<u8>> = source
-            .levels
-            .iter()
-            .map(|l| textures::compress(l, format, quality, source.alpha))
-            .collect();
+        // As the cook compresses: every level's strips in one parallel loop.
+        let chain = textures::compress_chain(&source.levels, format, quality, source.alpha);
         let seconds = start.elapsed().as_secs_f64();
         best = best.min(seconds);
         total += seconds;

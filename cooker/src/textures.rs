@@ -225,16 +225,27 @@ pub fn build(
     if !block_aligned {
         return (format, levels.into_iter().map(Level::into_mip).collect());
     }
-    let alpha = rgba.chunks_exact(4).any(|t| t[3] != 255);
+    let alpha = has_alpha(rgba);
     let mips = levels
         .iter()
-        .map(|l| Mip {
+        .zip(compress_chain(
+            &levels,
+            format,
+            settings.texture_quality,
+            alpha,
+        ))
+        .map(|(l, data)| Mip {
             width: l.width,
             height: l.height,
-            data: Blob::from_bytes(&compress(l, format, settings.texture_quality, alpha)),
+            data: Blob::from_bytes(&data),
         })
         .collect();
     (format, mips)
+}
+
+/// Whether any texel of RGBA8 texels is not opaque (BC7's alpha profiles), in parallel.
+pub fn has_alpha(rgba: &[u8]) -> bool {
+    rgba.par_chunks_exact(4).any(|t| t[3] != 255)
 }
 
 /// The full mip chain of decoded RGBA8 texels for a usage: [`color_mips`] or [`normal_mips`].
@@ -351,20 +362,25 @@ fn downsample(
 /// Mip chain of an sRGB colour image, filtered in linear light.
 pub fn color_mips(rgba: &[u8], w: u32, h: u32) -> Vec<Level> {
     let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
-    let encode = |w: u32, h: u32, lin: &[[f32; 4]]| Level {
-        width: w,
-        height: h,
-        rgba: lin
-            .iter()
-            .flat_map(|t| {
-                [
+    // Back to 8-bit sRGB, in parallel (three `powf` per texel: serial, this was a tenth of a
+    // large texture's chain on one core).
+    let encode = |w: u32, h: u32, lin: &[[f32; 4]]| {
+        let mut rgba = vec![0u8; lin.len() * 4];
+        rgba.par_chunks_mut(4)
+            .zip(lin.par_iter())
+            .for_each(|(o, t)| {
+                o.copy_from_slice(&[
                     to_u8(linear_to_srgb(t[0])),
                     to_u8(linear_to_srgb(t[1])),
                     to_u8(linear_to_srgb(t[2])),
                     to_u8(t[3]),
-                ]
-            })
-            .collect(),
+                ])
+            });
+        Level {
+            width: w,
+            height: h,
+            rgba,
+        }
     };
     let mut levels = vec![Level {
         width: w,
@@ -426,10 +442,16 @@ pub fn normal_mips(rgba: &[u8], w: u32, h: u32) -> Vec<Level> {
             [n[0], n[1], n[2], 1.0]
         })
         .collect();
-    let encode = |w: u32, h: u32, v: &[[f32; 4]]| Level {
-        width: w,
-        height: h,
-        rgba: v.iter().flat_map(|t| pack([t[0], t[1], t[2]])).collect(),
+    let encode = |w: u32, h: u32, v: &[[f32; 4]]| {
+        let mut rgba = vec![0u8; v.len() * 4];
+        rgba.par_chunks_mut(4)
+            .zip(v.par_iter())
+            .for_each(|(o, t)| o.copy_from_slice(&pack([t[0], t[1], t[2]])));
+        Level {
+            width: w,
+            height: h,
+            rgba,
+        }
     };
     let mut levels = vec![encode(w, h, &level0)];
     let (mut cw, mut ch, mut cur) = (w, h, level0);
@@ -447,8 +469,10 @@ pub fn normal_mips(rgba: &[u8], w: u32, h: u32) -> Vec<Level> {
     levels
 }
 
-/// Blocks of 4 rows compressed per parallel task.
-const STRIP_BLOCK_ROWS: usize = 16;
+/// Rows of 4×4 blocks compressed per parallel task. Small enough that the tail of a level
+/// (and the small levels) do not leave a core idle: a 2048-texel-wide level makes 128 tasks of
+/// 2 048 blocks.
+const STRIP_BLOCK_ROWS: usize = 4;
 
 /// Compresses one level to BC7 or BC5, padding it to whole 4×4 blocks by edge repetition.
 /// `alpha`: use BC7's alpha profiles. Output: `ceil(w/4)·ceil(h/4)` blocks of 16 bytes, rows of
@@ -459,13 +483,15 @@ pub fn compress(
     quality: TextureQuality,
     alpha: bool,
 ) -> Vec<u8> {
+    compress_chain(std::slice::from_ref(level), format, quality, alpha)
+        .pop()
+        .unwrap_or_default()
+}
+
+/// A level padded to whole 4×4 blocks by edge repetition, with 2 (BC5: X, Y) or 4 channels.
+fn pad(level: &Level, channels: usize) -> (usize, Vec<u8>) {
     let (w, h) = (level.width as usize, level.height as usize);
     let (pw, ph) = (w.div_ceil(4) * 4, h.div_ceil(4) * 4);
-    let channels = if format == TextureFormat::Bc5Unorm {
-        2
-    } else {
-        4
-    };
     let mut padded = vec![0u8; pw * ph * channels];
     padded
         .par_chunks_mut(pw * channels)
@@ -478,6 +504,24 @@ pub fn compress(
                 row[x * channels..][..channels].copy_from_slice(&t[..channels]);
             }
         });
+    (pw, padded)
+}
+
+/// [`compress`] for every level of a chain at once: the strips of [`STRIP_BLOCK_ROWS`] block
+/// rows of all levels are one parallel loop, so no level waits for the previous one to finish
+/// and one texture keeps every thread of the pool busy to its end. The bytes are those of
+/// [`compress`] per level, whatever the thread count.
+pub fn compress_chain(
+    levels: &[Level],
+    format: TextureFormat,
+    quality: TextureQuality,
+    alpha: bool,
+) -> Vec<Vec<u8>> {
+    let channels = if format == TextureFormat::Bc5Unorm {
+        2
+    } else {
+        4
+    };
     let settings = match (quality, alpha) {
         (TextureQuality::Fast, false) => intel_tex_2::bc7::opaque_fast_settings(),
         (TextureQuality::Balanced, false) => intel_tex_2::bc7::opaque_basic_settings(),
@@ -486,32 +530,43 @@ pub fn compress(
         (TextureQuality::Balanced, true) => intel_tex_2::bc7::alpha_basic_settings(),
         (TextureQuality::Best, true) => intel_tex_2::bc7::alpha_slow_settings(),
     };
-    let blocks_x = pw / 4;
-    let strip_bytes_in = STRIP_BLOCK_ROWS * 4 * pw * channels;
-    let strip_bytes_out = STRIP_BLOCK_ROWS * blocks_x * 16;
-    let mut out = vec![0u8; blocks_x * (ph / 4) * 16];
-    out.par_chunks_mut(strip_bytes_out)
-        .zip(padded.par_chunks(strip_bytes_in))
-        .for_each(|(dst, src)| {
-            let rows = (src.len() / (pw * channels)) as u32;
-            if format == TextureFormat::Bc5Unorm {
-                let surface = intel_tex_2::RgSurface {
-                    data: src,
-                    width: pw as u32,
-                    height: rows,
-                    stride: (pw * 2) as u32,
-                };
-                intel_tex_2::bc5::compress_blocks_into(&surface, dst);
-            } else {
-                let surface = intel_tex_2::RgbaSurface {
-                    data: src,
-                    width: pw as u32,
-                    height: rows,
-                    stride: (pw * 4) as u32,
-                };
-                intel_tex_2::bc7::compress_blocks_into(&settings, &surface, dst);
-            }
-        });
+    let padded: Vec<(usize, Vec<u8>)> = levels.iter().map(|l| pad(l, channels)).collect();
+    let mut out: Vec<Vec<u8>> = levels
+        .iter()
+        .map(|l| vec![0u8; (l.width as usize).div_ceil(4) * (l.height as usize).div_ceil(4) * 16])
+        .collect();
+    // (source strip, destination strip, padded width), biggest levels first.
+    let mut tasks: Vec<(&[u8], &mut [u8], usize)> = Vec::new();
+    for ((pw, src), dst) in padded.iter().zip(out.iter_mut()) {
+        let blocks_x = pw / 4;
+        let strip_in = STRIP_BLOCK_ROWS * 4 * pw * channels;
+        let strip_out = STRIP_BLOCK_ROWS * blocks_x * 16;
+        tasks.extend(
+            src.chunks(strip_in)
+                .zip(dst.chunks_mut(strip_out))
+                .map(|(s, d)| (s, d, *pw)),
+        );
+    }
+    tasks.into_par_iter().for_each(|(src, dst, pw)| {
+        let rows = (src.len() / (pw * channels)) as u32;
+        if format == TextureFormat::Bc5Unorm {
+            let surface = intel_tex_2::RgSurface {
+                data: src,
+                width: pw as u32,
+                height: rows,
+                stride: (pw * 2) as u32,
+            };
+            intel_tex_2::bc5::compress_blocks_into(&surface, dst);
+        } else {
+            let surface = intel_tex_2::RgbaSurface {
+                data: src,
+                width: pw as u32,
+                height: rows,
+                stride: (pw * 4) as u32,
+            };
+            intel_tex_2::bc7::compress_blocks_into(&settings, &surface, dst);
+        }
+    });
     out
 }
 
