@@ -7,18 +7,20 @@
 //! that fails does not stop the others; a scene that panics is caught ([`std::panic::catch_unwind`],
 //! the last line of defence) and reported as an internal error naming its file.
 
-use crate::cache::{self, Decision, Entry};
+use crate::cache::{self, CacheLimit, Decision, Entry};
 use crate::consolidate::{self, Consolidated};
 use crate::error::{CookError, Result};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::timings::{Stage, Timings};
 use crate::warnings::Tally;
-use crate::{collada, encode, textures};
+use crate::texcache::{self, TextureCache};
+use crate::{collada, encode, prune, textures};
 use rayon::prelude::*;
 use shadelab_format as format;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Options of one build.
@@ -34,6 +36,15 @@ pub struct Options {
     /// Rehash every input and check every pack instead of trusting the recorded stats
     /// (`--verify`, see [`cache::Entry::open_with`]).
     pub verify: bool,
+    /// Encode textures through the texture cache in `out_dir/textures` ([`crate::texcache`]);
+    /// off, each key is still encoded once per build, and nothing is stored.
+    pub texture_cache: bool,
+    /// After the build, remove what none of its scenes needs (`--prune`, [`prune::clean`]).
+    pub prune: bool,
+    /// Size limit of the packs in `out_dir` (`--cache-limit`, [`prune::evict`]).
+    pub pack_limit: CacheLimit,
+    /// Size limit of the texture cache (`--texture-cache-limit`).
+    pub texture_limit: CacheLimit,
 }
 
 impl Default for Options {
@@ -44,6 +55,10 @@ impl Default for Options {
             jobs: 0,
             settings: Settings::default(),
             verify: false,
+            texture_cache: true,
+            prune: false,
+            pack_limit: prune::DEFAULT_PACK_LIMIT,
+            texture_limit: prune::DEFAULT_TEXTURE_LIMIT,
         }
     }
 }
@@ -104,6 +119,12 @@ pub struct Report {
     /// Temporary files of interrupted cooks removed from the output folder before cooking
     /// ([`cache::remove_orphans`]).
     pub orphans: cache::Orphans,
+    /// Textures encoded, read from the texture cache, and shared between scenes.
+    pub textures: texcache::Counts,
+    /// What `--prune` removed (None without it).
+    pub pruned: Option<prune::Cleaned>,
+    /// What the size limits evicted.
+    pub evicted: prune::Evicted,
 }
 
 impl Report {
@@ -242,23 +263,56 @@ pub fn build_scenes(
             message: e.to_string(),
         })?;
     // Temporary files whose writer was killed: nothing else would ever remove them.
-    let orphans = cache::remove_orphans(&options.out_dir);
+    let mut orphans = cache::remove_orphans(&options.out_dir);
+    let tex_dir = texcache::dir_of(&options.out_dir);
+    let o = cache::remove_orphans(&tex_dir);
+    orphans.files += o.files;
+    orphans.bytes += o.bytes;
+    let textures = texture_cache(options);
     let timings = Timings::new();
-    let reports = pool.install(|| {
+    let reports: Vec<SceneReport> = pool.install(|| {
         scenes
             .par_iter()
             .map(|s| {
-                let r = cook_scene_guarded(s, options, &timings);
+                let r = guarded(s, || cook_scene_with(s, options, &timings, &textures));
                 on_scene(&r);
                 r
             })
             .collect()
     });
+    // What this build produced or used: never removed by --prune or the limits.
+    let packs: Vec<PathBuf> = reports
+        .iter()
+        .filter(|r| r.status != Status::Failed)
+        .filter_map(|r| r.pack.clone())
+        .collect();
+    let used = textures.used();
+    let pruned = options
+        .prune
+        .then(|| prune::clean(&options.out_dir, Some(scenes), &packs, &used));
+    let evicted = prune::evict(
+        &options.out_dir,
+        options.pack_limit,
+        options.texture_limit,
+        &packs,
+        &used,
+    );
     Ok(Report {
         scenes: reports,
         timings,
         orphans,
+        textures: textures.counts(),
+        pruned,
+        evicted,
     })
+}
+
+/// The texture cache of a build with these options.
+fn texture_cache(options: &Options) -> Arc<TextureCache> {
+    let dir = options
+        .texture_cache
+        .then(|| texcache::dir_of(&options.out_dir));
+    Arc::new(TextureCache::new(dir, options.jobs))
 }
 
 /// [`cook_scene`], with a panic turned into a failed report.
@@ -297,8 +351,19 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
 
 /// Cooks one scene through the stages of the crate doc, in their order: [`Stage::Hash`]
 /// decides through the scene's [`cache::Entry`] whether to cook at all, [`cook_bytes`] runs
-/// parse to encode, [`Stage::Write`] commits the pack.
+/// parse to encode, [`Stage::Write`] commits the pack. Its textures go through the texture
+/// cache of `options.out_dir` (a build shares one between its scenes: [`build_scenes`]).
 pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneReport {
+    cook_scene_with(path, options, timings, &texture_cache(options))
+}
+
+/// [`cook_scene`] with the build's texture cache.
+fn cook_scene_with(
+    path: &Path,
+    options: &Options,
+    timings: &Timings,
+    textures: &Arc<TextureCache>,
+) -> SceneReport {
     let start = Instant::now();
     let mut report = SceneReport {
         source: path.to_path_buf(),
@@ -335,7 +400,7 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         };
         Ok((entry, decision, details, bytes))
     });
-    let (entry, decision, details, bytes) = match hashed {
+    let (mut entry, decision, details, bytes) = match hashed {
         Ok(h) => h,
         Err(e) => {
             report.reason = e.to_string();
@@ -350,13 +415,22 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         return finish(report);
     }
     // Parse, lower, consolidate, textures, encode.
-    let packed = match encoded(path, bytes, entry.key().hash, &options.settings, timings) {
+    let packed = match encoded(
+        path,
+        bytes,
+        entry.key().hash,
+        &options.settings,
+        timings,
+        Some(textures),
+    ) {
         Ok(c) => c,
         Err(e) => {
             report.reason = e.to_string();
             return finish(report);
         }
     };
+    report.details.extend(packed.texture_why);
+    entry.set_textures(&packed.texture_keys);
     report.warnings = packed.warnings;
     report.nothing_to_draw = !packed.drawable;
     match timings.time(Stage::Write, || entry.commit(&packed.bytes)) {
@@ -377,12 +451,14 @@ fn front(
     bytes: Vec<u8>,
     settings: &Settings,
     timings: &Timings,
+    cache: Option<&Arc<TextureCache>>,
 ) -> Result<(Scene, Consolidated, textures::Cooked)> {
     let mut scene = collada::load_bytes(path, &bytes, timings)?;
     drop(bytes);
     let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
-    let textures = timings.time(Stage::Textures, || {
-        textures::cook(&scene, &consolidated.materials, settings)
+    let textures = timings.time(Stage::Textures, || match cache {
+        Some(c) => textures::cook_cached(&scene, &consolidated.materials, settings, c),
+        None => textures::cook(&scene, &consolidated.materials, settings),
     });
     Ok((scene, consolidated, textures))
 }
@@ -393,6 +469,9 @@ struct Encoded {
     warnings: Vec<String>,
     /// It has at least one mesh instance.
     drawable: bool,
+    /// Where each texture came from (`--why`), and the texture cache keys used.
+    texture_why: Vec<String>,
+    texture_keys: Vec<[u8; 32]>,
 }
 
 /// Parse to encode on a `.dae` already read.
@@ -402,8 +481,11 @@ fn encoded(
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
+    cache: Option<&Arc<TextureCache>>,
 ) -> Result<Encoded> {
-    let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
+    let (scene, consolidated, mut textures) = front(path, bytes, settings, timings, cache)?;
+    let texture_why = std::mem::take(&mut textures.why);
+    let texture_keys = std::mem::take(&mut textures.cache_keys);
     timings.time(Stage::Encode, || {
         let pack = encode::encode(&scene, consolidated, textures, source_hash);
         drop(scene);
@@ -420,6 +502,8 @@ fn encoded(
             bytes,
             drawable: !pack.mesh_instances.is_empty(),
             warnings: pack.warnings,
+            texture_why,
+            texture_keys,
         })
     })
 }
@@ -432,7 +516,7 @@ pub fn cook_bytes(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Vec<u8>, Vec<String>)> {
-    let e = encoded(path, bytes, source_hash, settings, timings)?;
+    let e = encoded(path, bytes, source_hash, settings, timings, None)?;
     Ok((e.bytes, e.warnings))
 }
 
@@ -444,7 +528,7 @@ pub fn cook_pack(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<format::Pack> {
-    let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
+    let (scene, consolidated, textures) = front(path, bytes, settings, timings, None)?;
     Ok(timings.time(Stage::Encode, || {
         encode::encode(&scene, consolidated, textures, source_hash)
     }))

@@ -685,7 +685,18 @@ pub struct Record {
     /// What a later build compares instead of hashing (None in manifests of older cookers, or
     /// for paths that are not UTF-8): then it hashes everything, and verifies the pack once.
     pub stats: Option<Stats>,
+    /// The texture cache entries (hex keys, [`crate::texcache`]) the pack was cooked from:
+    /// `cooker clean` keeps those of current packs, and eviction counts their last use.
+    pub textures: Vec<String>,
+    /// When a build last needed the pack (ns since the epoch; None in older manifests), to
+    /// [`LAST_USE_RESOLUTION_NS`]: least-recently-used eviction orders by it.
+    pub last_used_ns: Option<i64>,
 }
+
+/// A no-op build records a pack's last use only when the recorded one is older than this (one
+/// hour): builds in a row write nothing, and eviction orders packs by the hour they were last
+/// needed.
+pub const LAST_USE_RESOLUTION_NS: i64 = 3_600_000_000_000;
 
 /// The stat part of a [`Record`] (see the module doc).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -715,7 +726,13 @@ fn unhex(s: &str) -> Option<[u8; 32]> {
 }
 
 impl Record {
-    fn new(scanned: &Scanned, pack: &Path, pack_stat: Option<Stat>, at_ns: i64) -> Record {
+    fn new(
+        scanned: &Scanned,
+        pack: &Path,
+        pack_stat: Option<Stat>,
+        at_ns: i64,
+        textures: &[String],
+    ) -> Record {
         let key = &scanned.key;
         let files: Option<Vec<(String, Option<Stat>)>> = scanned
             .files
@@ -747,6 +764,8 @@ impl Record {
                 .map(|i| (i.name.clone(), i.hash.map(|h| hex(&h))))
                 .collect(),
             stats,
+            textures: textures.to_vec(),
+            last_used_ns: Some(at_ns),
         }
     }
 
@@ -772,6 +791,12 @@ impl Record {
             "settings": self.settings,
             "inputs": inputs,
         });
+        if !self.textures.is_empty() {
+            v["textures"] = json!(self.textures);
+        }
+        if let Some(t) = self.last_used_ns {
+            v["last_used_ns"] = json!(t);
+        }
         if let Some(s) = &self.stats {
             v["textured"] = json!(s.textured);
             v["uris"] = json!(s.uris);
@@ -828,6 +853,16 @@ impl Record {
             settings: s("settings")?,
             inputs,
             stats,
+            textures: v
+                .get("textures")
+                .and_then(Value::as_array)
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|t| t.as_str().map(str::to_string))
+                        .collect()
+                })
+                .unwrap_or_default(),
+            last_used_ns: v.get("last_used_ns").and_then(Value::as_i64),
         })
     }
 }
@@ -941,6 +976,8 @@ pub struct Entry {
     refresh: bool,
     /// The pack's stat, when [`Entry::decide`] found it valid.
     pack_stat: Option<Stat>,
+    /// The texture cache entries of the pack to commit ([`Entry::set_textures`]).
+    textures: Vec<String>,
 }
 
 impl Entry {
@@ -987,6 +1024,7 @@ impl Entry {
             notes,
             refresh,
             pack_stat: None,
+            textures: Vec::new(),
         })
     }
 
@@ -1078,23 +1116,52 @@ impl Entry {
     /// Whether an up-to-date entry's record should be rewritten: its stats changed (inputs
     /// rehashed to the same content, a pack verified) or it had none.
     pub fn needs_record(&self) -> bool {
+        if self.pack_stat.is_none() {
+            return false;
+        }
         // A record that would say what the manifest already says (no stats to record, as for
-        // a path that is not UTF-8) is not written again.
-        self.refresh
-            && self.pack_stat.is_some()
-            && self.prev.as_ref()
-                != Some(&Record::new(
-                    &self.scanned,
-                    &self.pack,
-                    self.pack_stat,
-                    self.at_ns,
-                ))
+        // a path that is not UTF-8) is not written again; nor one whose only news is a last
+        // use within the resolution of the recorded one.
+        let mut new = self.up_to_date_record();
+        let stale_use = self.prev.as_ref().is_some_and(|p| {
+            p.last_used_ns
+                .is_none_or(|t| self.at_ns.saturating_sub(t) >= LAST_USE_RESOLUTION_NS)
+        });
+        new.last_used_ns = self.prev.as_ref().and_then(|p| p.last_used_ns);
+        (self.refresh && self.prev.as_ref() != Some(&new)) || stale_use
     }
 
-    /// Records the stats of an up-to-date entry, so the next build trusts them.
+    /// The record of an up-to-date pack: the stats found, the previous record's texture
+    /// entries (the pack is the one they were recorded with), used now.
+    fn up_to_date_record(&self) -> Record {
+        let textures = self
+            .prev
+            .as_ref()
+            .filter(|p| p.key == self.key().hex())
+            .map(|p| p.textures.clone())
+            .unwrap_or_default();
+        Record::new(
+            &self.scanned,
+            &self.pack,
+            self.pack_stat,
+            self.at_ns,
+            &textures,
+        )
+    }
+
+    /// Records the stats of an up-to-date entry, so the next build trusts them (and its last
+    /// use).
     pub fn record_stats(&self) -> std::io::Result<()> {
-        let new = Record::new(&self.scanned, &self.pack, self.pack_stat, self.at_ns);
-        record(&self.out, &self.dae, &self.settings, new)
+        record(&self.out, &self.dae, &self.settings, self.up_to_date_record())
+    }
+
+    /// The texture cache entries the pack to [`Entry::commit`] was cooked from (recorded in
+    /// the manifest).
+    pub fn set_textures(&mut self, keys: &[[u8; 32]]) {
+        let mut t: Vec<String> = keys.iter().map(|k| hex(k)).collect();
+        t.sort();
+        t.dedup();
+        self.textures = t;
     }
 
     /// The lines `--why` adds to a decision: the key, what was rehashed or verified, and for
@@ -1135,7 +1202,13 @@ impl Entry {
             file: self.pack.clone(),
             message: e.to_string(),
         })?;
-        let new = Record::new(&self.scanned, &self.pack, Some(stat), self.at_ns);
+        let new = Record::new(
+            &self.scanned,
+            &self.pack,
+            Some(stat),
+            self.at_ns,
+            &self.textures,
+        );
         Ok(record(&self.out, &self.dae, &self.settings, new)
             .err()
             .map(|e| {
@@ -1431,6 +1504,261 @@ fn changes(prev: &Record, key: &Key) -> Vec<Change> {
     }
     out
 }
+
+// ---------------------------------------------------------------------------------------------
+// Bounded caches: the size limit, least-recently-used eviction, and the manifest's view of what
+// each pack needs (used by [`crate::prune`] for `cooker clean`, `build --prune` and the limits;
+// generic so that any cache of files can use them).
+
+/// The size limit of a cache (`--cache-limit`, `--texture-cache-limit`): a number of bytes, or
+/// none. Parsed from `10G`, `512MB`, `1.5GiB`, `300k`, `4096` (bytes) or `none`: `k`, `M`,
+/// `G`, `T` are powers of 1000 (with or without a `B`), `KiB`, `MiB`, `GiB`, `TiB` powers of
+/// 1024, case-insensitive; `0` keeps nothing beyond what the current build needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CacheLimit(pub Option<u64>);
+
+impl CacheLimit {
+    /// No limit.
+    pub const UNLIMITED: CacheLimit = CacheLimit(None);
+
+    /// A limit of `n` bytes.
+    pub const fn bytes(n: u64) -> CacheLimit {
+        CacheLimit(Some(n))
+    }
+
+    /// Whether `total` bytes are within the limit.
+    pub fn allows(&self, total: u64) -> bool {
+        self.0.is_none_or(|l| total <= l)
+    }
+}
+
+impl std::str::FromStr for CacheLimit {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<CacheLimit, String> {
+        let t = text.trim();
+        if t.eq_ignore_ascii_case("none") || t.eq_ignore_ascii_case("unlimited") {
+            return Ok(CacheLimit::UNLIMITED);
+        }
+        let bad = || {
+            format!(
+                "invalid size \"{text}\" (expected a number with an optional unit: 500M, 10G, \
+                 1.5GiB, 4096, or none)"
+            )
+        };
+        let split = t
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(t.len());
+        let (number, unit) = t.split_at(split);
+        let number: f64 = number.parse().map_err(|_| bad())?;
+        let scale: f64 = match unit.trim().to_ascii_lowercase().as_str() {
+            "" | "b" => 1.0,
+            "k" | "kb" => 1e3,
+            "m" | "mb" => 1e6,
+            "g" | "gb" => 1e9,
+            "t" | "tb" => 1e12,
+            "kib" => 1024.0,
+            "mib" => 1024.0 * 1024.0,
+            "gib" => 1024.0 * 1024.0 * 1024.0,
+            "tib" => 1024.0 * 1024.0 * 1024.0 * 1024.0,
+            _ => return Err(bad()),
+        };
+        let bytes = number * scale;
+        if !bytes.is_finite() || bytes < 0.0 || bytes >= u64::MAX as f64 {
+            return Err(bad());
+        }
+        Ok(CacheLimit::bytes(bytes.round() as u64))
+    }
+}
+
+impl fmt::Display for CacheLimit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            None => f.write_str("no limit"),
+            Some(n) => f.write_str(&size_text(n)),
+        }
+    }
+}
+
+/// A byte count for the log: `512 B`, `12.3 kB`, `132.0 MB`, `1.20 GB` (powers of 1000).
+pub fn size_text(n: u64) -> String {
+    match n {
+        0..1_000 => format!("{n} B"),
+        1_000..1_000_000 => format!("{:.1} kB", n as f64 / 1e3),
+        1_000_000..1_000_000_000 => format!("{:.1} MB", n as f64 / 1e6),
+        _ => format!("{:.2} GB", n as f64 / 1e9),
+    }
+}
+
+/// One file of a cache, as least-recently-used eviction sees it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CacheFile {
+    pub path: PathBuf,
+    pub bytes: u64,
+    /// The recorded last use, ns since the epoch (0: never recorded, the first to go).
+    pub last_used_ns: i64,
+    /// Never evicted: the current build produced or used it.
+    pub keep: bool,
+}
+
+/// Files (and bytes) removed from a cache.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Removed {
+    pub files: u64,
+    pub bytes: u64,
+}
+
+impl Removed {
+    pub fn add(&mut self, other: Removed) {
+        self.files += other.files;
+        self.bytes += other.bytes;
+    }
+}
+
+/// The files that least-recently-used eviction removes to bring `files` within `limit`: the
+/// oldest recorded last use first (ties: the bigger file first, then by path), never one marked
+/// `keep`. The kept files may alone exceed the limit: then every other file goes, and the cache
+/// stays over its limit until a build needs less.
+pub fn lru_victims(files: &[CacheFile], limit: CacheLimit) -> Vec<&CacheFile> {
+    let mut total: u64 = files.iter().map(|f| f.bytes).sum();
+    let mut order: Vec<&CacheFile> = files.iter().filter(|f| !f.keep).collect();
+    order.sort_by(|a, b| {
+        a.last_used_ns
+            .cmp(&b.last_used_ns)
+            .then(b.bytes.cmp(&a.bytes))
+            .then(a.path.cmp(&b.path))
+    });
+    let mut out = Vec::new();
+    for f in order {
+        if limit.allows(total) {
+            break;
+        }
+        total -= f.bytes;
+        out.push(f);
+    }
+    out
+}
+
+/// Removes `files` (as [`lru_victims`] chose them); what could not be removed stays, uncounted.
+pub fn remove_files<'a>(files: impl IntoIterator<Item = &'a CacheFile>) -> Removed {
+    let mut removed = Removed::default();
+    for f in files {
+        if std::fs::remove_file(&f.path).is_ok() {
+            removed.files += 1;
+            removed.bytes += f.bytes;
+        }
+    }
+    removed
+}
+
+/// Whether a file name is a pack's as [`pack_path`] names them: `<stem>-<16 hex>.pack`.
+pub fn is_pack_name(name: &str) -> bool {
+    name.strip_suffix(".pack")
+        .and_then(|n| n.rsplit_once('-'))
+        .is_some_and(|(stem, key)| {
+            !stem.is_empty() && key.len() == 16 && key.bytes().all(|b| b.is_ascii_hexdigit())
+        })
+}
+
+/// The manifests of a pack folder (`*.manifest.json`), sorted.
+pub fn manifests(out: &Path) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir(out)
+        .map(|r| r.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    out.retain(|p| {
+        p.file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.ends_with(".manifest.json"))
+            && p.is_file()
+    });
+    out.sort();
+    out
+}
+
+/// One record of a manifest as `cooker clean` reads it.
+#[derive(Debug, Clone)]
+pub struct Recorded {
+    /// The record's name in the manifest (the source, and its variant).
+    pub id: String,
+    /// The source's canonical path.
+    pub source: PathBuf,
+    /// The settings it was cooked with (its variant's format, the quality of its key).
+    pub settings: Settings,
+    pub record: Record,
+}
+
+/// The records of a manifest that parse (those that do not are left to [`rewrite_manifest`],
+/// which drops them).
+pub fn manifest_records(path: &Path) -> Vec<Recorded> {
+    let mut out = Vec::new();
+    for (id, v) in read_manifest(path) {
+        let Some(record) = Record::from_json(&v) else {
+            continue;
+        };
+        let (source, variant) = match id.rsplit_once(" [") {
+            Some((s, v)) if v.strip_suffix(']').is_some_and(|v| v == "rgba8") => {
+                (s.to_string(), Some(crate::settings::TextureEncoding::Rgba8))
+            }
+            _ => (id.clone(), None),
+        };
+        let Some(mut settings) = unhex_bytes(&record.settings).and_then(|b| Settings::from_bytes(&b))
+        else {
+            continue;
+        };
+        if let Some(v) = variant {
+            settings.texture_format = v;
+        }
+        out.push(Recorded {
+            id: id.clone(),
+            source: PathBuf::from(source),
+            settings,
+            record,
+        });
+    }
+    out
+}
+
+fn unhex_bytes(s: &str) -> Option<Vec<u8>> {
+    if !s.len().is_multiple_of(2) || !s.is_ascii() {
+        return None;
+    }
+    (0..s.len() / 2)
+        .map(|i| u8::from_str_radix(&s[2 * i..2 * i + 2], 16).ok())
+        .collect()
+}
+
+/// Keeps the records of a manifest for which `keep(source, record)` holds and drops the others
+/// (and those that do not parse); removes the manifest when none is left. Returns how many
+/// records were dropped.
+pub fn rewrite_manifest(
+    path: &Path,
+    keep: &dyn Fn(&Recorded) -> bool,
+) -> std::io::Result<u64> {
+    let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let scenes = read_manifest(path);
+    let kept_ids: std::collections::BTreeSet<String> = manifest_records(path)
+        .into_iter()
+        .filter(|r| keep(r))
+        .map(|r| r.id)
+        .collect();
+    let dropped = (scenes.len() - kept_ids.len()) as u64;
+    if dropped == 0 {
+        return Ok(0);
+    }
+    let kept: Map<String, Value> = scenes
+        .into_iter()
+        .filter(|(id, _)| kept_ids.contains(id))
+        .collect();
+    if kept.is_empty() {
+        std::fs::remove_file(path)?;
+    } else {
+        let text = serde_json::to_string_pretty(&json!({ "version": 1, "scenes": kept }))
+            .map_err(std::io::Error::other)?;
+        write_atomic(path, text.as_bytes())?;
+    }
+    Ok(dropped)
+}
+
 
 #[cfg(test)]
 mod tests {

@@ -6,6 +6,7 @@ use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
+use shadelab_cooker::cache::CacheLimit;
 use shadelab_cooker::settings::{Settings, TextureEncoding, TextureQuality};
 use shadelab_cooker::warnings;
 use std::io::IsTerminal;
@@ -47,6 +48,22 @@ enum Command {
     /// "megapixels_per_second": M, "psnr_db": P (null when exact)}, ...]}, ...]}
     #[command(verbatim_doc_comment)]
     Textures(TexturesArgs),
+    /// Remove from the cache what no current scene needs: the packs of scenes that changed or
+    /// vanished, their manifest records, and the texture cache entries no current pack was
+    /// cooked from. The current scenes are SCENES (files or folders), else every recorded scene
+    /// that still exists.
+    Clean(CleanArgs),
+}
+
+#[derive(clap::Args)]
+struct CleanArgs {
+    /// .dae files or folders: the current scenes (default: every recorded scene that still
+    /// exists).
+    #[arg(value_name = "SCENES")]
+    scenes: Vec<PathBuf>,
+    /// The cache folder (default `cache`).
+    #[arg(long, value_name = "DIR", default_value = "cache")]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -83,9 +100,21 @@ struct BuildArgs {
     /// time of the build).
     #[arg(long, value_name = "FILE")]
     timings_json: Option<PathBuf>,
-    /// Explain each decision in detail (keys, and which inputs changed).
+    /// Explain each decision in detail (keys, which inputs changed, and where each texture
+    /// came from: encoded, or the texture cache).
     #[arg(long)]
     why: bool,
+    /// After the build, remove from DIR what none of the scenes of this build needs (as
+    /// `cooker clean PATH...`).
+    #[arg(long)]
+    prune: bool,
+    /// Size limit of the packs in DIR (e.g. 500M, 10G, 1.5GiB, none): after the build, the
+    /// least recently used packs are removed until they fit, never one this build needs.
+    #[arg(long, value_name = "SIZE", default_value = "10G")]
+    cache_limit: CacheLimit,
+    /// Size limit of the texture cache (DIR/textures), evicted the same way.
+    #[arg(long, value_name = "SIZE", default_value = "5G")]
+    texture_cache_limit: CacheLimit,
     /// Print only failures and the summary (which still counts the warnings by kind and names
     /// the packs with nothing to draw).
     #[arg(long, short = 'q')]
@@ -150,6 +179,7 @@ fn main() -> ExitCode {
         Command::Build(args) => run_build(args),
         Command::Inspect(args) => run_inspect(args),
         Command::Textures(args) => run_textures(args),
+        Command::Clean(args) => run_clean(args),
     };
     match result {
         Ok(code) => code,
@@ -262,6 +292,10 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             texture_quality: args.texture_quality,
             texture_format: args.texture_format,
         },
+        prune: args.prune,
+        pack_limit: args.cache_limit,
+        texture_limit: args.texture_cache_limit,
+        ..Options::default()
     };
     build::check_out_dir(&args.out)?;
     let scenes = build::find_scenes(&args.paths)?;
@@ -306,6 +340,45 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             ),
             args.out.display(),
             bytes(report.orphans.bytes)
+        ));
+    }
+    let t = report.textures;
+    if t.encoded + t.cached + t.shared > 0 {
+        let mut parts = vec![format!("{} encoded", t.encoded)];
+        if t.cached + t.shared > 0 {
+            parts.push(format!("{} from the texture cache", t.cached + t.shared));
+        }
+        let damaged = if t.damaged > 0 {
+            format!(
+                " ({} damaged, encoded again)",
+                shadelab_format::count(t.damaged, "entry", "entries")
+            )
+        } else {
+            String::new()
+        };
+        out(&format!("textures: {}{damaged}\n", parts.join(", ")));
+    }
+    if let Some(p) = &report.pruned {
+        out(&format!("{}\n", cleaned_line(p, &args.out)));
+    }
+    let e = report.evicted;
+    if e.packs.files > 0 {
+        out(&format!(
+            "evicted {} ({}), least recently used: the packs in {} take {} of their {} limit\n",
+            shadelab_format::count(e.packs.files, "pack", "packs"),
+            bytes(e.packs.bytes),
+            args.out.display(),
+            bytes(e.pack_bytes),
+            args.cache_limit
+        ));
+    }
+    if e.textures.files > 0 {
+        out(&format!(
+            "evicted {} ({}), least recently used: the texture cache takes {} of its {} limit\n",
+            shadelab_format::count(e.textures.files, "texture cache entry", "texture cache entries"),
+            bytes(e.textures.bytes),
+            bytes(e.texture_bytes),
+            args.texture_cache_limit
         ));
     }
     let (cooked, skipped, failed) = (
@@ -418,12 +491,51 @@ fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {
 
 /// A byte count for the log: `512 B`, `12.3 kB`, `132.0 MB`.
 fn bytes(n: u64) -> String {
-    match n {
-        0..1_000 => format!("{n} B"),
-        1_000..1_000_000 => format!("{:.1} kB", n as f64 / 1e3),
-        1_000_000..1_000_000_000 => format!("{:.1} MB", n as f64 / 1e6),
-        _ => format!("{:.2} GB", n as f64 / 1e9),
+    shadelab_cooker::cache::size_text(n)
+}
+
+/// What `clean` or `--prune` removed, in one line.
+fn cleaned_line(c: &shadelab_cooker::prune::Cleaned, dir: &std::path::Path) -> String {
+    let mut parts = vec![
+        format!(
+            "{} ({})",
+            shadelab_format::count(c.packs.files, "pack", "packs"),
+            bytes(c.packs.bytes)
+        ),
+        format!(
+            "{} ({})",
+            shadelab_format::count(c.textures.files, "texture cache entry", "texture cache entries"),
+            bytes(c.textures.bytes)
+        ),
+        shadelab_format::count(c.records, "manifest record", "manifest records"),
+    ];
+    if c.orphans.files > 0 {
+        parts.push(format!(
+            "{} ({})",
+            shadelab_format::count(c.orphans.files, "orphaned temporary file", "orphaned temporary files"),
+            bytes(c.orphans.bytes)
+        ));
     }
+    format!(
+        "removed from {} what no current scene needs: {}",
+        dir.display(),
+        parts.join(", ")
+    )
+}
+
+fn run_clean(args: CleanArgs) -> anyhow::Result<ExitCode> {
+    build::check_out_dir(&args.out)?;
+    if !args.out.is_dir() {
+        anyhow::bail!("{}: no such cache folder", args.out.display());
+    }
+    let scenes = if args.scenes.is_empty() {
+        None
+    } else {
+        Some(build::find_scenes(&args.scenes)?)
+    };
+    let cleaned = shadelab_cooker::prune::clean(&args.out, scenes.as_deref(), &[], &[]);
+    out(&format!("{}\n", cleaned_line(&cleaned, &args.out)));
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Writes to stdout; a closed pipe (`cooker inspect --json | head`) ends the program quietly

@@ -143,6 +143,24 @@ impl Settings {
         out
     }
 
+    /// The settings whose [`Settings::to_bytes`] are `bytes` (None for bytes no version of it
+    /// wrote): how `cooker clean` keys a recorded cook again.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Settings> {
+        let quality = |c: u8| TextureQuality::ALL.into_iter().find(|q| q.code() == c);
+        let format = |c: u8| TextureEncoding::ALL.into_iter().find(|f| f.code() == c);
+        match *bytes {
+            [Self::ENCODING, q] => Some(Settings {
+                texture_quality: quality(q)?,
+                texture_format: TextureEncoding::Bc,
+            }),
+            [Self::ENCODING, q, f] if f != TextureEncoding::Bc.code() => Some(Settings {
+                texture_quality: quality(q)?,
+                texture_format: format(f)?,
+            }),
+            _ => None,
+        }
+    }
+
     /// The cache variant these settings cook: packs of one source with different variants
     /// coexist in a cache folder (each has its own manifest record, and a re-cook replaces only
     /// the pack of its own variant). `None` for BC textures (the records written before the
@@ -184,6 +202,17 @@ mod tests {
             ..Settings::default()
         };
         assert_eq!(rgba8.to_bytes(), vec![1, 2, 2]);
+        for q in TextureQuality::ALL {
+            for f in TextureEncoding::ALL {
+                let s = Settings {
+                    texture_quality: q,
+                    texture_format: f,
+                };
+                assert_eq!(Settings::from_bytes(&s.to_bytes()), Some(s));
+            }
+        }
+        assert_eq!(Settings::from_bytes(&[1, 2, 1]), None);
+        assert_eq!(Settings::from_bytes(&[2, 2]), None);
     }
 
     #[test]

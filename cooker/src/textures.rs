@@ -57,6 +57,11 @@ pub struct Cooked {
     pub index: BTreeMap<(usize, Usage), u32>,
     /// Missing or undecodable images (one line per image).
     pub warnings: Vec<String>,
+    /// Where each texture came from ([`cook_cached`] only): one `--why` line per texture.
+    pub why: Vec<String>,
+    /// The texture cache keys of the textures that came through the cache (the manifest
+    /// records them, for `cooker clean` and eviction).
+    pub cache_keys: Vec<[u8; 32]>,
 }
 
 /// The distinct (image, usage) pairs of the given materials (indices into `scene.materials`),
@@ -99,6 +104,99 @@ pub fn cook(scene: &Scene, materials: &[usize], settings: &Settings) -> Cooked {
         }
     }
     out
+}
+
+/// [`cook`] through the texture cache ([`crate::texcache`]): each image file is read and
+/// hashed, and a texture whose key has an entry (or is being encoded for another scene of the
+/// build) is not encoded again. Images that cannot be read, or do not decode, take [`cook`]'s
+/// way (a placeholder and a warning). The textures are the same as [`cook`]'s.
+pub fn cook_cached(
+    scene: &Scene,
+    materials: &[usize],
+    settings: &Settings,
+    cache: &std::sync::Arc<crate::texcache::TextureCache>,
+) -> Cooked {
+    use crate::texcache;
+    let requests = requests(scene, materials);
+    let dir = scene.source.parent().unwrap_or(Path::new(""));
+    // Read and hash every image, and start every request, before waiting on any: the
+    // scene's textures encode side by side on the texture pool.
+    let started: Vec<Option<(texcache::Pending, [u8; 32])>> = requests
+        .par_iter()
+        .map(|&(image, usage)| {
+            let path = scene.images[image].path.as_ref()?;
+            let bytes = read_regular(path).ok()?;
+            let hash = *blake3::hash(&bytes).as_bytes();
+            let ext = path
+                .extension()
+                .map(|e| e.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let key = texcache::key(&hash, &ext, usage, settings);
+            let pending = cache.request(
+                key,
+                std::sync::Arc::new(bytes),
+                path.clone(),
+                usage,
+                *settings,
+            );
+            Some((pending, key))
+        })
+        .collect();
+    let mut out = Cooked::default();
+    for (i, (start, &(image, usage))) in started.into_iter().zip(&requests).enumerate() {
+        let img = &scene.images[image];
+        let served = start.and_then(|(p, key)| Some((p.wait()?, key)));
+        let texture = match served {
+            Some(((encoded, origin), key)) => {
+                let name = img
+                    .path
+                    .as_ref()
+                    .map(|p| crate::cache::name_relative_to(dir, p))
+                    .unwrap_or_else(|| img.uri.clone());
+                out.why
+                    .push(texcache::why_line(&name, usage, &key, &origin));
+                out.cache_keys.push(key);
+                encoded.texture(img)
+            }
+            None => {
+                let (texture, warning) = cook_texture(img, usage, settings, dir);
+                if let Some(w) = warning {
+                    let w = format!("{}: {w}", scene.source.display());
+                    if !out.warnings.contains(&w) {
+                        out.warnings.push(w);
+                    }
+                }
+                texture
+            }
+        };
+        out.textures.push(texture);
+        out.index.insert((image, usage), i as u32);
+    }
+    out
+}
+
+/// Reads a regular file (not a FIFO or a device, which would block or never end).
+fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => Err(std::io::Error::other("not a regular file")),
+        Err(e) => Err(e),
+        Ok(_) => std::fs::read(path),
+    }
+}
+
+/// Decodes an image file's bytes to RGBA8: the format from the content, else from `path`'s
+/// extension, as [`decode`] reads a file.
+pub fn decode_bytes(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, String> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes));
+    if let Ok(f) = image::ImageFormat::from_path(path) {
+        reader.set_format(f);
+    }
+    let reader = reader.with_guessed_format().map_err(|e| e.to_string())?;
+    let decoded = reader.decode().map_err(|e| e.to_string())?;
+    if decoded.width() == 0 || decoded.height() == 0 {
+        return Err("no texels".into());
+    }
+    Ok(decoded.to_rgba8())
 }
 
 /// Cooks one image for one usage; on failure, a placeholder and the warning why (naming the
