@@ -1152,7 +1152,12 @@ impl Entry {
     /// Records the stats of an up-to-date entry, so the next build trusts them (and its last
     /// use).
     pub fn record_stats(&self) -> std::io::Result<()> {
-        record(&self.out, &self.dae, &self.settings, self.up_to_date_record())
+        record(
+            &self.out,
+            &self.dae,
+            &self.settings,
+            self.up_to_date_record(),
+        )
     }
 
     /// The texture cache entries the pack to [`Entry::commit`] was cooked from (recorded in
@@ -1701,7 +1706,8 @@ pub fn manifest_records(path: &Path) -> Vec<Recorded> {
             }
             _ => (id.clone(), None),
         };
-        let Some(mut settings) = unhex_bytes(&record.settings).and_then(|b| Settings::from_bytes(&b))
+        let Some(mut settings) =
+            unhex_bytes(&record.settings).and_then(|b| Settings::from_bytes(&b))
         else {
             continue;
         };
@@ -1730,10 +1736,7 @@ fn unhex_bytes(s: &str) -> Option<Vec<u8>> {
 /// Keeps the records of a manifest for which `keep(source, record)` holds and drops the others
 /// (and those that do not parse); removes the manifest when none is left. Returns how many
 /// records were dropped.
-pub fn rewrite_manifest(
-    path: &Path,
-    keep: &dyn Fn(&Recorded) -> bool,
-) -> std::io::Result<u64> {
+pub fn rewrite_manifest(path: &Path, keep: &dyn Fn(&Recorded) -> bool) -> std::io::Result<u64> {
     let _guard = MANIFEST_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let scenes = read_manifest(path);
     let kept_ids: std::collections::BTreeSet<String> = manifest_records(path)
@@ -1758,7 +1761,6 @@ pub fn rewrite_manifest(
     }
     Ok(dropped)
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -2093,5 +2095,58 @@ mod tests {
         let e4 = Entry::open(&out, &path, &rgba8).unwrap();
         e4.commit(b"z").unwrap();
         assert!(p2.exists() && !e3.pack().exists() && e4.pack().exists());
+    }
+
+    #[test]
+    fn cache_limits_parse_and_print() {
+        let p = |t: &str| t.parse::<CacheLimit>();
+        assert_eq!(p("10G"), Ok(CacheLimit::bytes(10_000_000_000)));
+        assert_eq!(p("512MB"), Ok(CacheLimit::bytes(512_000_000)));
+        assert_eq!(p("1.5GiB"), Ok(CacheLimit::bytes(1_610_612_736)));
+        assert_eq!(p("300k"), Ok(CacheLimit::bytes(300_000)));
+        assert_eq!(p("4096"), Ok(CacheLimit::bytes(4096)));
+        assert_eq!(p("0"), Ok(CacheLimit::bytes(0)));
+        assert_eq!(p("none"), Ok(CacheLimit::UNLIMITED));
+        for bad in ["", "G", "ten", "-1G", "5 parsecs", "1e999"] {
+            let e = p(bad).unwrap_err();
+            assert!(e.contains(&format!("\"{bad}\"")), "{e}");
+        }
+        assert_eq!(CacheLimit::bytes(10_000_000_000).to_string(), "10.00 GB");
+        assert_eq!(CacheLimit::UNLIMITED.to_string(), "no limit");
+        assert!(CacheLimit::UNLIMITED.allows(u64::MAX));
+        assert!(!CacheLimit::bytes(1).allows(2));
+    }
+
+    #[test]
+    fn lru_takes_the_oldest_first_and_never_a_kept_file() {
+        let f = |name: &str, bytes, last_used_ns, keep| CacheFile {
+            path: PathBuf::from(name),
+            bytes,
+            last_used_ns,
+            keep,
+        };
+        let files = vec![
+            f("new", 10, 300, false),
+            f("old", 10, 100, false),
+            f("older-but-kept", 10, 50, true),
+            f("mid", 10, 200, false),
+        ];
+        let names = |limit| -> Vec<String> {
+            lru_victims(&files, CacheLimit::bytes(limit))
+                .iter()
+                .map(|f| f.path.display().to_string())
+                .collect()
+        };
+        assert!(names(40).is_empty());
+        assert_eq!(names(30), ["old"]);
+        assert_eq!(names(20), ["old", "mid"]);
+        // Below what the kept files need: every other file goes, the kept one stays.
+        assert_eq!(names(0), ["old", "mid", "new"]);
+        assert!(lru_victims(&files, CacheLimit::UNLIMITED).is_empty());
+        assert!(is_pack_name("scene-0123456789abcdef.pack"));
+        assert!(is_pack_name("a-b-0123456789ABCDEF.pack"));
+        assert!(!is_pack_name("-0123456789abcdef.pack"));
+        assert!(!is_pack_name("scene-0123.pack"));
+        assert!(!is_pack_name("scene-0123456789abcdef.pack.bak"));
     }
 }

@@ -350,8 +350,8 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         }
         let damaged = if t.damaged > 0 {
             format!(
-                " ({} damaged, encoded again)",
-                shadelab_format::count(t.damaged, "entry", "entries")
+                " ({}, encoded again)",
+                shadelab_format::count(t.damaged, "damaged entry", "damaged entries")
             )
         } else {
             String::new()
@@ -375,7 +375,11 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     if e.textures.files > 0 {
         out(&format!(
             "evicted {} ({}), least recently used: the texture cache takes {} of its {} limit\n",
-            shadelab_format::count(e.textures.files, "texture cache entry", "texture cache entries"),
+            shadelab_format::count(
+                e.textures.files,
+                "texture cache entry",
+                "texture cache entries"
+            ),
             bytes(e.textures.bytes),
             bytes(e.texture_bytes),
             args.texture_cache_limit
@@ -504,7 +508,11 @@ fn cleaned_line(c: &shadelab_cooker::prune::Cleaned, dir: &std::path::Path) -> S
         ),
         format!(
             "{} ({})",
-            shadelab_format::count(c.textures.files, "texture cache entry", "texture cache entries"),
+            shadelab_format::count(
+                c.textures.files,
+                "texture cache entry",
+                "texture cache entries"
+            ),
             bytes(c.textures.bytes)
         ),
         shadelab_format::count(c.records, "manifest record", "manifest records"),
@@ -512,7 +520,11 @@ fn cleaned_line(c: &shadelab_cooker::prune::Cleaned, dir: &std::path::Path) -> S
     if c.orphans.files > 0 {
         parts.push(format!(
             "{} ({})",
-            shadelab_format::count(c.orphans.files, "orphaned temporary file", "orphaned temporary files"),
+            shadelab_format::count(
+                c.orphans.files,
+                "orphaned temporary file",
+                "orphaned temporary files"
+            ),
             bytes(c.orphans.bytes)
         ));
     }

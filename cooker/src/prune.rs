@@ -19,8 +19,8 @@
 //! it, to the hour: [`crate::cache::LAST_USE_RESOLUTION_NS`]); a pack no record names has
 //! none and goes first. A texture entry's last use is the later of its modification time (set
 //! when it is written or read) and the last use of the packs cooked from it. Eviction never
-//! removes what the build produced or used (its packs, cooked or up to date, and the entries it
-//! read or wrote), and removes the records of the packs it evicts, so the next build cooks
+//! removes what the build produced or used (its packs, cooked or up to date, the entries it
+//! read or wrote, and those its packs were cooked from), and removes the records of the packs it evicts, so the next build cooks
 //! them again as first cooks.
 //!
 //! Removing is never wrong, only costly: a removed pack or entry is cooked again when a scene
@@ -83,8 +83,7 @@ fn files(dir: &Path, pick: fn(&str) -> bool) -> Vec<(PathBuf, u64, i64)> {
         return out;
     };
     for e in entries.flatten() {
-        if !e.file_name().to_str().is_some_and(pick) || !e.file_type().is_ok_and(|t| t.is_file())
-        {
+        if !e.file_name().to_str().is_some_and(pick) || !e.file_type().is_ok_and(|t| t.is_file()) {
             continue;
         }
         if let Ok(meta) = e.metadata() {
@@ -116,7 +115,8 @@ pub fn clean(
     keep_packs: &[PathBuf],
     keep_textures: &[[u8; 32]],
 ) -> Cleaned {
-    let scenes: Option<BTreeSet<PathBuf>> = scenes.map(|s| s.iter().map(|p| canonical(p)).collect());
+    let scenes: Option<BTreeSet<PathBuf>> =
+        scenes.map(|s| s.iter().map(|p| canonical(p)).collect());
     let mut done = Cleaned {
         orphans: orphans(out),
         ..Cleaned::default()
@@ -151,9 +151,7 @@ pub fn clean(
     let dir = texcache::dir_of(out);
     let stale: Vec<CacheFile> = files(&dir, texcache::is_entry_name)
         .into_iter()
-        .filter(|(p, _, _)| {
-            !textures.contains(file_name(p).trim_end_matches(".tex"))
-        })
+        .filter(|(p, _, _)| !textures.contains(file_name(p).trim_end_matches(".tex")))
         .map(|(path, bytes, _)| CacheFile {
             path,
             bytes,
@@ -189,6 +187,7 @@ pub fn evict(
     keep_textures: &[[u8; 32]],
 ) -> Evicted {
     let keep: BTreeSet<String> = keep_packs.iter().map(|p| file_name(p)).collect();
+    let keep_packs_names = keep.clone();
     let last_use = |records: &[cache::Recorded]| {
         let mut packs: BTreeMap<String, i64> = BTreeMap::new();
         let mut textures: BTreeMap<String, i64> = BTreeMap::new();
@@ -236,8 +235,16 @@ pub fn evict(
         }
     }
     done.pack_bytes = packs.iter().map(|f| f.bytes).sum::<u64>() - done.packs.bytes;
-    let (_, texture_use) = last_use(&records(out));
-    let keep: BTreeSet<String> = keep_textures.iter().map(|k| cache::hex(k)).collect();
+    let left = records(out);
+    let (_, texture_use) = last_use(&left);
+    // The entries the build used, and those its packs were cooked from.
+    let mut keep: BTreeSet<String> = keep_textures.iter().map(|k| cache::hex(k)).collect();
+    for r in left
+        .iter()
+        .filter(|r| keep_packs_names.contains(&r.record.pack))
+    {
+        keep.extend(r.record.textures.iter().cloned());
+    }
     let entries: Vec<CacheFile> = files(&texcache::dir_of(out), texcache::is_entry_name)
         .into_iter()
         .map(|(path, bytes, mtime)| {

@@ -537,7 +537,9 @@ pub fn why_line(name: &str, usage: Usage, key: &[u8; 32], origin: &Origin) -> St
         Origin::Encoded { stored: Some(s) } => format!("encoded ({s})"),
         Origin::Cached => format!("from the texture cache ({short}), not encoded"),
         Origin::Shared => {
-            format!("from the texture cache ({short}): encoded once in this build for another scene")
+            format!(
+                "from the texture cache ({short}): encoded once in this build for another scene"
+            )
         }
         Origin::Reencoded { why } => {
             format!("texture cache {why}: not used, encoded again")
@@ -624,9 +626,7 @@ mod tests {
     fn is_entry_name_only_for_entries() {
         let k = [0xabu8; 32];
         let name = entry_path(Path::new("x"), &k);
-        assert!(is_entry_name(
-            name.file_name().unwrap().to_str().unwrap()
-        ));
+        assert!(is_entry_name(name.file_name().unwrap().to_str().unwrap()));
         assert!(!is_entry_name("abc.tex"));
         assert!(!is_entry_name(&format!("{}.pack", cache::hex(&k))));
     }
