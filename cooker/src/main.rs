@@ -85,9 +85,10 @@ struct BuildArgs {
     /// Worker threads (default: one per core).
     #[arg(long, short = 'j', value_name = "N")]
     jobs: Option<usize>,
-    /// BC7 encoder effort: fast, balanced or best. Part of the cache key of scenes with images
-    /// only: a scene without any is not re-cooked when it changes.
-    #[arg(long, value_name = "QUALITY", default_value = "balanced", value_parser = parse_quality)]
+    /// BC7 encoder effort: fast (the default: balanced takes 2.1-3.8x its time for under 1 dB
+    /// on average, see docs/BENCHMARKS.md), balanced or best. Part of the cache key of scenes
+    /// with images only: a scene without any is not re-cooked when it changes.
+    #[arg(long, value_name = "QUALITY", default_value = "fast", value_parser = parse_quality)]
     texture_quality: TextureQuality,
     /// Texture storage: `bc` (BC7 colour, BC5 normal maps) or `rgba8` (uncompressed). The packs
     /// of the two live side by side in the cache; a scene without images has one pack for both.

@@ -10,12 +10,20 @@ use std::fmt;
 use std::str::FromStr;
 
 /// How hard the BC7 encoder searches (intel_tex_2 profiles). BC5 (normal maps) has no knob.
+///
+/// **The default is [`TextureQuality::Fast`]**, chosen from time against PSNR (`cooker
+/// textures`, docs/BENCHMARKS.md "Texture encoding", issue 14): `balanced` takes 2.1–3.8× the
+/// encode time of `fast` for +0.1 to +2.3 dB (+0.8 dB on the mean of the bundled textures,
+/// +0.1 dB on a 2048² colour map), `best` 7–11× for +0.2 to +6 dB, and every BC7 texture measured is
+/// above 48 dB at `fast`: less error than the render's own settings (the comparison's accuracy
+/// table: its techniques' defaults are 46–62 dB from the reference, BC7 as cooked 56.7 dB). The
+/// quality is in the cache key: `balanced` and `best` remain for a final build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
 pub enum TextureQuality {
-    /// intel_tex_2 "fast" profile: a few modes, little refinement.
+    /// intel_tex_2 "fast" profile: a few modes, little refinement. The default.
+    #[default]
     Fast,
     /// intel_tex_2 "basic" profile: all modes, default refinement.
-    #[default]
     Balanced,
     /// intel_tex_2 "slow" profile: all modes, extra refinement.
     Best,
@@ -192,16 +200,13 @@ mod tests {
             })
             .collect();
         assert_eq!(bytes, vec![vec![1, 1], vec![1, 2], vec![1, 3]]);
-        assert_eq!(
-            Settings::default().texture_quality,
-            TextureQuality::Balanced
-        );
+        assert_eq!(Settings::default().texture_quality, TextureQuality::Fast);
         assert_eq!(Settings::default().texture_format, TextureEncoding::Bc);
         let rgba8 = Settings {
             texture_format: TextureEncoding::Rgba8,
             ..Settings::default()
         };
-        assert_eq!(rgba8.to_bytes(), vec![1, 2, 2]);
+        assert_eq!(rgba8.to_bytes(), vec![1, 1, 2]);
         for q in TextureQuality::ALL {
             for f in TextureEncoding::ALL {
                 let s = Settings {

@@ -209,44 +209,27 @@ impl Encoded {
         if blake3::hash(payload).as_bytes() != &bytes[40..72] {
             return Err("its hash does not match its content".into());
         }
-        let mut at = 0usize;
-        let mut u32_at = || -> Result<u32, String> {
-            let b = payload
-                .get(at..at + 4)
-                .ok_or_else(|| "its levels are cut short".to_string())?;
-            at += 4;
-            Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        let mut r = Reader {
+            bytes: payload,
+            at: 0,
         };
-        let width = u32_at()?;
-        let height = u32_at()?;
-        drop(u32_at);
-        let format = payload
-            .get(at)
-            .copied()
-            .and_then(format_of)
-            .ok_or("its format is unknown")?;
-        at += 1;
-        let mut read = |n: usize| -> Result<&[u8], String> {
-            let b = payload
-                .get(at..at + n)
-                .ok_or_else(|| "its levels are cut short".to_string())?;
-            at += n;
-            Ok(b)
-        };
-        let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        let count = word(read(4)?);
+        let width = r.u32()?;
+        let height = r.u32()?;
+        let format = format_of(r.take(1)?[0]).ok_or("its format is unknown")?;
+        let count = r.u32()?;
         if count == 0 || count > 32 {
             return Err(format!("{count} mip levels"));
         }
         let mut mips = Vec::with_capacity(count as usize);
         for _ in 0..count {
-            let (w, h, len) = (word(read(4)?), word(read(4)?), word(read(4)?));
+            let (w, h, len) = (r.u32()?, r.u32()?, r.u32()?);
             mips.push(Mip {
                 width: w,
                 height: h,
-                data: Blob::from_bytes(read(len as usize)?),
+                data: Blob::from_bytes(r.take(len as usize)?),
             });
         }
+        let at = r.at;
         if at != payload.len() {
             return Err("it has bytes after its last level".into());
         }
@@ -259,6 +242,28 @@ impl Encoded {
             format,
             mips,
         })
+    }
+}
+
+/// Reads an entry's payload front to back.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let b = self
+            .bytes
+            .get(self.at..self.at.saturating_add(n))
+            .ok_or_else(|| "its levels are cut short".to_string())?;
+        self.at += n;
+        Ok(b)
+    }
+
+    fn u32(&mut self) -> Result<u32, String> {
+        let b = self.take(4)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
 }
 
@@ -298,6 +303,9 @@ pub struct Counts {
 
 type Outcome = Option<(Arc<Encoded>, Origin)>;
 
+/// A key's slot and how many requests still wait on it.
+type Waiting = (Arc<Slot>, usize);
+
 /// One key's work in a build: filled once by its job, read by every waiter.
 #[derive(Default)]
 struct Slot {
@@ -331,7 +339,7 @@ pub struct TextureCache {
     jobs: usize,
     pool: OnceLock<Option<rayon::ThreadPool>>,
     /// Key → its slot and how many requests still wait on it.
-    slots: Mutex<HashMap<[u8; 32], (Arc<Slot>, usize)>>,
+    slots: Mutex<HashMap<[u8; 32], Waiting>>,
     /// Every key served in this build (eviction keeps them).
     used: Mutex<Vec<[u8; 32]>>,
     encoded: AtomicU64,
@@ -564,7 +572,7 @@ mod tests {
     fn key_covers_content_usage_and_settings() {
         let a = [1u8; 32];
         let b = [2u8; 32];
-        let s = Settings::default();
+        let s = settings(TextureQuality::Balanced, TextureEncoding::Bc);
         let k = key(&a, "png", Usage::Color, &s);
         assert_eq!(k, key(&a, "PNG", Usage::Color, &s));
         assert_ne!(k, key(&b, "png", Usage::Color, &s));

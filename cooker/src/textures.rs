@@ -570,7 +570,7 @@ pub fn normal_mips(rgba: &[u8], w: u32, h: u32) -> Vec<Level> {
 /// Rows of 4×4 blocks compressed per parallel task. Small enough that the tail of a level
 /// (and the small levels) do not leave a core idle: a 2048-texel-wide level makes 128 tasks of
 /// 2 048 blocks.
-const STRIP_BLOCK_ROWS: usize = 4;
+pub const STRIP_BLOCK_ROWS: usize = 4;
 
 /// Compresses one level to BC7 or BC5, padding it to whole 4×4 blocks by edge repetition.
 /// `alpha`: use BC7's alpha profiles. Output: `ceil(w/4)·ceil(h/4)` blocks of 16 bytes, rows of
