@@ -6,9 +6,10 @@
 //!
 //! Tolerance: mean absolute difference ≤ 0.6 steps of 8 bits over R, G and B, 99th percentile of
 //! the largest channel difference per pixel ≤ 6 steps, PSNR ≥ 45 dB. Measured on lavapipe
-//! (Mesa 22.3, Debian 12): mean 0.20 and 0.21 steps, p99 2, max 4, 54.5 and 54.4 dB for cameras 0
-//! and 1. (BC at the default quality stores the showroom's textures at 47–61 dB, or exactly;
-//! see `cooker textures` in docs/BENCHMARKS.md.)
+//! (Mesa 22.3, Debian 12) at the default quality, `fast`: mean 0.20 and 0.22 steps, p99 2, max 4,
+//! 54.5 and 54.3 dB for cameras 0 and 1 (at `balanced`, the default before issue 14: 0.20 and
+//! 0.21 steps, 54.5 and 54.4 dB). (BC at `fast` stores the showroom's textures at 47–58 dB, or
+//! exactly; see `cooker textures` in docs/BENCHMARKS.md.)
 //!
 //! GPU test: runs on lavapipe at 320 × 180.
 
