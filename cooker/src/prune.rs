@@ -32,16 +32,17 @@ use crate::texcache;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The default size limit of the pack cache: 10 GB. The bundled scenes cook to under 2 MB,
-/// the whole corpus (123 files) to about 20 MB, the 100 MB benchmark grid to 48 MB: 10 GB
-/// holds about two hundred scenes of that size, or ten of the 1 GB inputs the cooker is
-/// measured on, and is a small part of a development machine's disk.
+/// The default size limit of the pack cache: 10 GB. The bundled scenes cook to 0.76 MB of
+/// packs, the whole corpus (109 of its 123 files cook) to 15.9 MB, the 100 MB benchmark grid to
+/// 48 MB (docs/BENCHMARKS.md): 10 GB holds about two hundred scenes of the grid's size, or
+/// ten packs of the 1 GB inputs the cooker is measured on, and is a small part of a development
+/// machine's disk.
 pub const DEFAULT_PACK_LIMIT: CacheLimit = CacheLimit::bytes(10_000_000_000);
 
 /// The default size limit of the texture cache: 5 GB. A 2048² BC7 texture with its mips takes
-/// 5.6 MB, a 4096² one 22 MB: 5 GB holds about 900 of the first or 230 of the second, more than
-/// the textures of the projects the cooker is used on, and re-encoding them all would take
-/// hours.
+/// 5.6 MB, a 4096² one 22 MB: 5 GB holds about 900 of the first or 230 of the second (the
+/// bundled scenes' entries take 0.70 MB, the corpus's 10.4 MB), and encoding 900 2048² textures
+/// again at `fast` would take over half an hour of both cores here.
 pub const DEFAULT_TEXTURE_LIMIT: CacheLimit = CacheLimit::bytes(5_000_000_000);
 
 /// What [`clean`] removed.
@@ -209,32 +210,44 @@ pub fn evict(
             .collect()
     };
     let mut done = Evicted::default();
-    let (pack_use, _) = last_use(&records(out));
-    let packs: Vec<CacheFile> = files(out, cache::is_pack_name)
-        .into_iter()
-        .map(|(path, bytes, _)| {
-            let name = file_name(&path);
-            CacheFile {
-                last_used_ns: pack_use.get(&name).copied().unwrap_or(0),
-                keep: keep.contains(&name),
-                path,
-                bytes,
+    // Within both limits (the usual case), a build pays one listing of each folder: the
+    // manifests are read only when something must go.
+    let pack_files = files(out, cache::is_pack_name);
+    let entry_files = files(&texcache::dir_of(out), texcache::is_entry_name);
+    let total = |f: &[(PathBuf, u64, i64)]| f.iter().map(|(_, b, _)| *b).sum::<u64>();
+    done.pack_bytes = total(&pack_files);
+    done.texture_bytes = total(&entry_files);
+    if !pack_limit.allows(done.pack_bytes) {
+        let (pack_use, _) = last_use(&records(out));
+        let packs: Vec<CacheFile> = pack_files
+            .into_iter()
+            .map(|(path, bytes, _)| {
+                let name = file_name(&path);
+                CacheFile {
+                    last_used_ns: pack_use.get(&name).copied().unwrap_or(0),
+                    keep: keep.contains(&name),
+                    path,
+                    bytes,
+                }
+            })
+            .collect();
+        let victims = cache::lru_victims(&packs, pack_limit);
+        done.packs = cache::remove_files(victims.iter().copied());
+        let gone: BTreeSet<String> = victims
+            .iter()
+            .filter(|f| !f.path.exists())
+            .map(|f| file_name(&f.path))
+            .collect();
+        if !gone.is_empty() {
+            for m in cache::manifests(out) {
+                let _ = cache::rewrite_manifest(&m, &|r| !gone.contains(&r.record.pack));
             }
-        })
-        .collect();
-    let victims = cache::lru_victims(&packs, pack_limit);
-    done.packs = cache::remove_files(victims.iter().copied());
-    let gone: BTreeSet<String> = victims
-        .iter()
-        .filter(|f| !f.path.exists())
-        .map(|f| file_name(&f.path))
-        .collect();
-    if !gone.is_empty() {
-        for m in cache::manifests(out) {
-            let _ = cache::rewrite_manifest(&m, &|r| !gone.contains(&r.record.pack));
         }
+        done.pack_bytes -= done.packs.bytes;
     }
-    done.pack_bytes = packs.iter().map(|f| f.bytes).sum::<u64>() - done.packs.bytes;
+    if texture_limit.allows(done.texture_bytes) {
+        return done;
+    }
     let left = records(out);
     let (_, texture_use) = last_use(&left);
     // The entries the build used, and those its packs were cooked from.
@@ -245,7 +258,7 @@ pub fn evict(
     {
         keep.extend(r.record.textures.iter().cloned());
     }
-    let entries: Vec<CacheFile> = files(&texcache::dir_of(out), texcache::is_entry_name)
+    let entries: Vec<CacheFile> = entry_files
         .into_iter()
         .map(|(path, bytes, mtime)| {
             let key = file_name(&path).trim_end_matches(".tex").to_string();
@@ -258,6 +271,6 @@ pub fn evict(
         })
         .collect();
     done.textures = cache::remove_files(cache::lru_victims(&entries, texture_limit));
-    done.texture_bytes = entries.iter().map(|f| f.bytes).sum::<u64>() - done.textures.bytes;
+    done.texture_bytes -= done.textures.bytes;
     done
 }
