@@ -4,7 +4,17 @@
 // (runtime/src/scene.rs). Positions are eye-relative: the eye is at the origin.
 //
 // Defines: DIFFUSE_TEXTURE, SPECULAR_TEXTURE, EMISSION_TEXTURE, NORMAL_MAP, HAS_UV,
-// ALPHA_BLEND, and the light kinds of lighting.inc.wgsl.
+// ALPHA_BLEND, ALPHA_TEST (discard below ALPHA_CUTOFF of the diffuse texture's alpha; it
+// samples the diffuse texture even in passes that keep no colour), VERTEX_COLOR (the vertex
+// colour multiplies m_d, and the opacity when blended; docs/SHADING.md), and the light kinds
+// of lighting.inc.wgsl.
+
+#ifdef DIFFUSE_TEXTURE
+#define SAMPLE_DIFFUSE
+#endif
+#ifdef ALPHA_TEST
+#define SAMPLE_DIFFUSE
+#endif
 
 #include "lighting.inc.wgsl"
 
@@ -59,6 +69,9 @@ struct VertexIn {
 #ifdef NORMAL_MAP
     @location(3) tangent: vec4<f32>,
 #endif
+#ifdef VERTEX_COLOR
+    @location(5) color: vec4<f32>,     // linear RGBA
+#endif
 }
 
 struct VertexOut {
@@ -71,6 +84,9 @@ struct VertexOut {
 #endif
 #ifdef NORMAL_MAP
     @location(4) tangent: vec4<f32>,   // world tangent, bitangent sign
+#endif
+#ifdef VERTEX_COLOR
+    @location(5) color: vec4<f32>,
 #endif
 }
 
@@ -91,6 +107,9 @@ fn scene_vertex(in: VertexIn) -> VertexOut {
         sign = -sign;
     }
     out.tangent = vec4<f32>((d.model * vec4<f32>(in.tangent.xyz, 0.0)).xyz, sign);
+#endif
+#ifdef VERTEX_COLOR
+    out.color = in.color;
 #endif
     return out;
 }
@@ -115,7 +134,7 @@ fn scene_surface(in: VertexOut, front_facing: bool) -> Surface {
     out.v = safe_normalize(-in.position, vec3<f32>(0.0, 0.0, 1.0));
     var n = safe_normalize(in.normal, out.v);
     // Textures are sampled in uniform control flow, before any branch.
-#ifdef DIFFUSE_TEXTURE
+#ifdef SAMPLE_DIFFUSE
     let diffuse_sample = textureSample(diffuse_texture, material_sampler, in.uv);
 #endif
 #ifdef SPECULAR_TEXTURE
@@ -143,10 +162,22 @@ fn scene_surface(in: VertexOut, front_facing: bool) -> Surface {
     out.s = m.specular.w;
     out.e = m.emission.rgb;
     out.alpha = m.emission.w;
+#ifdef ALPHA_TEST
+    // After every sample (they need uniform control flow).
+    if (diffuse_sample.a < ALPHA_CUTOFF) {
+        discard;
+    }
+#endif
 #ifdef DIFFUSE_TEXTURE
     out.m_d = out.m_d * diffuse_sample.rgb;
 #ifdef ALPHA_BLEND
     out.alpha = out.alpha * diffuse_sample.a;
+#endif
+#endif
+#ifdef VERTEX_COLOR
+    out.m_d = out.m_d * in.color.rgb;
+#ifdef ALPHA_BLEND
+    out.alpha = out.alpha * in.color.a;
 #endif
 #endif
 #ifdef SPECULAR_TEXTURE

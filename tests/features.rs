@@ -6,9 +6,16 @@
 //! - a scene without normal maps cooks no tangents (and no UVs without textures) and compiles
 //!   no normal-mapping variant; a scene without spot lights compiles no spot-light code (so no
 //!   spot-light pipeline can exist);
-//! - removing a feature (transparency, the spot light) removes its variants and passes, and
-//!   adding it back gives the same pack and the same image, byte for byte (tolerance: none;
-//!   actual, expected and difference images are written on failure).
+//! - removing a feature (transparency, the spot light, vertex colours, the alpha test) removes
+//!   its variants and passes, and adding it back gives the same pack and the same image, byte
+//!   for byte (tolerance: none; actual, expected and difference images are written on failure);
+//! - vertex colours (a `COLOR` input) render as the float64 reference says in every technique
+//!   (forward shading's bounds, mean ≤ 1 and p99 ≤ 2 steps, for the exact techniques; mean ≤
+//!   0.5, p99 ≤ 3 for inferred lighting), and a scene without them has no colour stream and no
+//!   `VERTEX_COLOR` variant;
+//! - a cutout diffuse texture is alpha-tested: the pack marks `alpha_test`, every technique
+//!   draws it in its opaque passes with holes where the reference has them (the same bounds,
+//!   on the pixels that are not next to a hole's edge), never blended.
 //!
 //! Small generated scenes (the analytic floors of `shadelab_testkit::reference`, cooked with
 //! the cooker library), lavapipe, 320 × 180.
@@ -20,7 +27,7 @@ use shadelab_runtime::cli::CameraChoice;
 use shadelab_runtime::headless::{Headless, HeadlessOptions, RenderReport};
 use shadelab_runtime::info::{self, InfoOptions};
 use shadelab_runtime::{PackFile, Technique};
-use shadelab_testkit::reference::NORMAL_MAP_FILE;
+use shadelab_testkit::reference::{CUTOUT_FILE, NORMAL_MAP_FILE};
 use shadelab_testkit::{write_failure_images, FlatScene};
 
 const W: u32 = 320;
@@ -32,6 +39,9 @@ fn cook(dir: &Path, name: &str, scene: &FlatScene) -> format::Pack {
     std::fs::write(&dae, scene.to_dae()).unwrap();
     if let Some(img) = scene.normal_map_image() {
         img.save_png(&dir.join(NORMAL_MAP_FILE)).unwrap();
+    }
+    if let Some(img) = scene.cutout_image() {
+        img.save_png(&dir.join(CUTOUT_FILE)).unwrap();
     }
     shadelab_cooker::build::cook_file(&dae, &shadelab_cooker::settings::Settings::default())
         .unwrap_or_else(|e| panic!("{}: {e}", dae.display()))
@@ -394,5 +404,209 @@ fn a_view_without_lights_skips_the_light_passes_and_matches_forward_shading() {
             1.0,
             2,
         );
+    }
+}
+
+/// Bounds against the float64 reference, as tests/render_techniques.rs holds them.
+fn reference_bounds(t: Technique) -> (f64, u8) {
+    if t.is_exact() {
+        (1.0, 2)
+    } else {
+        (0.5, 3)
+    }
+}
+
+#[test]
+fn vertex_colours_render_as_the_reference_says_and_only_where_a_scene_has_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = FlatScene::analytic_vertex_colored();
+    let cooked = cook(dir.path(), "colored", &scene);
+    let mesh = &cooked.meshes[0];
+    let colors = mesh.colors.as_ref().expect("a colour stream");
+    assert_eq!(colors.len, mesh.vertex_count * 16);
+    // No texture: no UVs, however many attributes the vertices have.
+    assert!(mesh.uvs.is_none() && mesh.tangents.is_none());
+    assert_eq!(
+        cooked.materials[0].features,
+        format::material_features::VERTEX_COLOR
+    );
+    assert_ne!(cooked.features & features::VERTEX_COLOR, 0);
+    let pack = write(dir.path(), "colored", &cooked);
+    let info = info_of(&pack);
+    assert!(strings(&info["features"]).contains(&"vertex_colors".to_string()));
+    assert_eq!(strings(&info["materials"][0]["features"]), ["vertex_color"]);
+    assert_eq!(info["meshes"][0]["bytes_per_vertex"], 40, "{info}");
+    let expected = scene.render(W, H);
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    for t in Technique::ALL {
+        let planned = strings(&info["techniques"][t.name()]["variants"]);
+        assert!(any_define(&planned, "VERTEX_COLOR"), "{t}: {planned:?}");
+        let r = render(&session, &pack, t);
+        assert_eq!(r.shader_variants, planned, "{t}");
+        let (mean, p99) = reference_bounds(t);
+        shadelab_testkit::assert_close(
+            &format!("features_vertex_colors_{t}"),
+            &r.image,
+            &expected,
+            mean,
+            p99,
+        );
+    }
+
+    // Without: no stream, no variant, and the plain floor's image; adding the stream and the
+    // bit back gives the same pack and the same image.
+    let plain = cook(dir.path(), "plain", &FlatScene::analytic());
+    assert!(plain.meshes.iter().all(|m| m.colors.is_none()));
+    assert_eq!(plain.features & features::VERTEX_COLOR, 0);
+    let mut without = cooked.clone();
+    without.meshes[0].colors = None;
+    without.materials[0].features &= !format::material_features::VERTEX_COLOR;
+    without.features &= !features::VERTEX_COLOR;
+    let mut back = without.clone();
+    back.meshes[0].colors = cooked.meshes[0].colors.clone();
+    back.materials[0].features |= format::material_features::VERTEX_COLOR;
+    back.features |= features::VERTEX_COLOR;
+    assert_eq!(
+        format::to_bytes(&back).unwrap(),
+        format::to_bytes(&cooked).unwrap()
+    );
+    let packs = [
+        pack.clone(),
+        write(dir.path(), "no_colors", &without),
+        write(dir.path(), "colors_back", &back),
+    ];
+    assert_eq!(info_of(&packs[1])["meshes"][0]["bytes_per_vertex"], 24);
+    for t in [Technique::Forward, Technique::DeferredLighting] {
+        let [a, b, c] = packs.each_ref().map(|p| render(&session, p, t));
+        assert!(!any_define(&b.shader_variants, "VERTEX_COLOR"), "{t}");
+        assert_ne!(a.image.rgba, b.image.rgba, "{t}: the colours show");
+        assert_eq!(c.shader_variants, a.shader_variants, "{t}");
+        assert_same_image(&format!("features_colors_back_{t}"), &c, &a);
+    }
+}
+
+/// Pixels next to the edge of a hole (a 3 × 3 neighbourhood in the reference holding both
+/// black and lit pixels) take the reference's value in `actual`: where the edge falls inside
+/// a pixel depends on the rasteriser's and the sampler's rounding, not on the rule.
+fn masked_edges(actual: &shadelab_runtime::image::Image, expected: &shadelab_runtime::image::Image) -> (shadelab_runtime::image::Image, usize) {
+    let (w, h) = (expected.width as i64, expected.height as i64);
+    let black = |x: i64, y: i64| {
+        let i = ((y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) * 4) as usize;
+        expected.rgba[i..i + 3] == [0, 0, 0]
+    };
+    let mut out = actual.clone();
+    let mut masked = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let mut kinds = [false; 2];
+            for (dx, dy) in (-1..=1).flat_map(|dx| (-1..=1).map(move |dy| (dx, dy))) {
+                kinds[usize::from(black(x + dx, y + dy))] = true;
+            }
+            if kinds[0] && kinds[1] {
+                let i = ((y * w + x) * 4) as usize;
+                out.rgba[i..i + 4].copy_from_slice(&expected.rgba[i..i + 4]);
+                masked += 1;
+            }
+        }
+    }
+    (out, masked)
+}
+
+#[test]
+fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = FlatScene::analytic_cutout();
+    let cooked = cook(dir.path(), "cutout", &scene);
+    let m = &cooked.materials[0];
+    assert_eq!(m.opacity, 1.0, "opaque: drawn in the opaque passes");
+    assert_eq!(
+        m.features,
+        format::material_features::DIFFUSE_TEXTURE | format::material_features::ALPHA_TEST
+    );
+    assert_ne!(cooked.features & features::ALPHA_TEST, 0);
+    assert_eq!(cooked.features & features::TRANSPARENCY, 0);
+    let pack = write(dir.path(), "cutout", &cooked);
+    let info = info_of(&pack);
+    assert!(strings(&info["features"]).contains(&"alpha_test".to_string()));
+    assert_eq!(
+        strings(&info["materials"][0]["features"]),
+        ["diffuse_map", "alpha_test"]
+    );
+    let expected = scene.render(W, H);
+    let holes = expected.rgba.chunks_exact(4).filter(|p| p[..3] == [0, 0, 0]).count();
+    assert!(holes > (W * H / 4) as usize, "the reference has holes: {holes}");
+    let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
+    for t in Technique::ALL {
+        let planned = &info["techniques"][t.name()];
+        let variants = strings(&planned["variants"]);
+        assert!(any_define(&variants, "ALPHA_TEST"), "{t}: {variants:?}");
+        assert!(!any_define(&variants, "ALPHA_BLEND"), "{t}: {variants:?}");
+        // Drawn in the opaque passes: nothing transparent to record.
+        assert!(
+            !strings(&planned["passes"]).contains(&"transparent".to_string()),
+            "{t}"
+        );
+        let r = render(&session, &pack, t);
+        assert_eq!(r.shader_variants, variants, "{t}");
+        let (masked, edges) = masked_edges(&r.image, &expected);
+        assert!(edges < (W * H / 10) as usize, "{t}: {edges} edge pixels");
+        let (mean, p99) = reference_bounds(t);
+        shadelab_testkit::assert_close(
+            &format!("features_cutout_{t}"),
+            &masked,
+            &expected,
+            mean,
+            p99,
+        );
+    }
+    // Clustered forward's depth pre-pass discards the holes too.
+    let r = session
+        .render(
+            &pack,
+            &HeadlessOptions {
+                settings: shadelab_runtime::renderer::GBufferSettings {
+                    grid: shadelab_runtime::renderer::settings::GridSettings {
+                        depth_prepass: true,
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                },
+                ..options(Technique::ClusteredForward)
+            },
+        )
+        .unwrap();
+    assert!(
+        r.shader_variants
+            .iter()
+            .any(|k| k == "forward.wgsl[ALPHA_TEST,HAS_UV]"),
+        "{:?}",
+        r.shader_variants
+    );
+    let (masked, _) = masked_edges(&r.image, &expected);
+    shadelab_testkit::assert_close("features_cutout_prepass", &masked, &expected, 1.0, 2);
+
+    // Without the alpha test the floor is whole; with it back, the same pack and image.
+    let mut without = cooked.clone();
+    without.materials[0].features &= !format::material_features::ALPHA_TEST;
+    without.features &= !features::ALPHA_TEST;
+    let mut back = without.clone();
+    back.materials[0].features |= format::material_features::ALPHA_TEST;
+    back.features |= features::ALPHA_TEST;
+    assert_eq!(
+        format::to_bytes(&back).unwrap(),
+        format::to_bytes(&cooked).unwrap()
+    );
+    let packs = [
+        pack.clone(),
+        write(dir.path(), "no_cutout", &without),
+        write(dir.path(), "cutout_back", &back),
+    ];
+    for t in [Technique::Forward, Technique::DeferredShading] {
+        let [a, b, c] = packs.each_ref().map(|p| render(&session, p, t));
+        assert!(!any_define(&b.shader_variants, "ALPHA_TEST"), "{t}");
+        let black = |r: &RenderReport| r.image.rgba.chunks_exact(4).filter(|p| p[..3] == [0, 0, 0]).count();
+        assert!(black(&b) < holes / 10, "{t}: no holes without the test");
+        assert_eq!(c.shader_variants, a.shader_variants, "{t}");
+        assert_same_image(&format!("features_cutout_back_{t}"), &c, &a);
     }
 }

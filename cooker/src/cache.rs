@@ -76,9 +76,10 @@ use std::sync::Mutex;
 /// Domain separation for the key, so no other blake3 use can collide with it. Its version is
 /// the cook's recipe: it goes up whenever the same inputs and settings cook to a different
 /// pack within one cooker version (v2: lights without falloff keep radius 0 instead of the
-/// scene's diagonal; v3: materials record their features, pack format version 2), so packs
+/// scene's diagonal; v3: materials record their features, pack format version 2; v4: vertex colours and alpha
+/// test, pack format version 3), so packs
 /// cooked the old way are re-cooked, not reused.
-pub const DOMAIN: &str = "shadelab cooker cache key v3";
+pub const DOMAIN: &str = "shadelab cooker cache key v4";
 
 /// One input of a cook and the hash of its bytes (`None`: missing or unreadable).
 #[derive(Debug, Clone, PartialEq, Eq)]

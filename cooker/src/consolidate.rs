@@ -5,7 +5,9 @@
 //!
 //! 1. **attributes** ([`needs`]): the materials that the scene's instances bind to the
 //!    geometry's symbols decide which streams the mesh keeps: UVs only when one of them has a
-//!    texture, tangents only when one has a normal map. Normals and positions are always kept.
+//!    texture, tangents only when one has a normal map, vertex colours only when a primitive
+//!    with a `COLOR` input is bound to a material (which then uses them:
+//!    [`vertex_color_materials`]). Normals and positions are always kept.
 //! 2. **normals** ([`part_normals`]): a part without normals gets angle-weighted normals
 //!    (each triangle adds its unit face normal times its angle at the corner to the vertices at
 //!    that *position*, so the surface is smooth across UV seams; no crease angle). Given
@@ -13,7 +15,7 @@
 //!    normal of their vertex, so no normal is ever NaN (counted: [`Repairs::normals`]).
 //! 3. **weld** ([`weld`]): the parts are merged into one vertex set, one submesh per material
 //!    symbol (parts with the same symbol share a submesh, in order of first appearance).
-//!    Vertices equal in every attribute the mesh keeps become one, compared by bit pattern
+//!    Vertices equal in every attribute the mesh keeps (colours included) become one, compared by bit pattern
 //!    with −0.0 equal to 0.0, through a hash table of vertex indices (no per-corner copies).
 //!    Degenerate triangles (a repeated vertex or zero area, see [`degenerate`]) are dropped,
 //!    and only vertices of the remaining triangles are kept (counted:
@@ -52,6 +54,9 @@ pub struct Needs {
     pub uvs: bool,
     /// A bound material has a normal map.
     pub tangents: bool,
+    /// A part with vertex colours is bound to a material (parts without colours weld with
+    /// white, which multiplies by 1).
+    pub colors: bool,
 }
 
 /// Per geometry (same order as `scene.geometries`), the materials (indices into
@@ -91,6 +96,49 @@ pub fn needs(scene: &Scene, materials: &[usize]) -> Needs {
     n
 }
 
+/// Per geometry, whether a part with vertex colours (a `COLOR` input) is bound to a material
+/// by some instance: such a mesh keeps its colour stream.
+pub fn colored_geometries(scene: &Scene) -> Vec<bool> {
+    let mut out = vec![false; scene.geometries.len()];
+    for inst in &scene.instances {
+        let Some(g) = scene.geometries.get(inst.geometry) else {
+            continue;
+        };
+        out[inst.geometry] |= inst.bindings.iter().any(|(symbol, material)| {
+            *material < scene.materials.len()
+                && g.parts
+                    .iter()
+                    .any(|p| p.material_symbol == *symbol && p.colors.is_some())
+        });
+    }
+    out
+}
+
+/// The materials (indices into `scene.materials`, sorted, unique) that use vertex colours: those
+/// an instance binds to a symbol whose primitives have a `COLOR` input (docs/FEATURES.md's
+/// rule). A material bound both to coloured and uncoloured primitives uses them where the
+/// mesh has them (a mesh without the stream draws it white).
+pub fn vertex_color_materials(scene: &Scene) -> Vec<usize> {
+    let mut out = Vec::new();
+    for inst in &scene.instances {
+        let Some(g) = scene.geometries.get(inst.geometry) else {
+            continue;
+        };
+        for (symbol, material) in &inst.bindings {
+            if *material < scene.materials.len()
+                && g.parts
+                    .iter()
+                    .any(|p| p.material_symbol == *symbol && p.colors.is_some())
+            {
+                out.push(*material);
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
 /// The scene materials a pack holds (indices into `scene.materials`, ascending): those that
 /// [`bound_materials`] finds for any geometry.
 pub fn used_materials(bound: &[Vec<usize>]) -> Vec<usize> {
@@ -108,6 +156,8 @@ pub struct Consolidated {
     /// The materials the pack holds ([`used_materials`]): the textures stage cooks theirs, the
     /// encoder copies them.
     pub materials: Vec<usize>,
+    /// The materials that use vertex colours ([`vertex_color_materials`]).
+    pub vertex_color_materials: Vec<usize>,
     /// What was repaired or dropped, per geometry in document order ([`Repairs::warnings`]):
     /// `library_geometries/geometry[@id=…]: message`, without the file (the encoder adds it).
     pub warnings: Vec<String>,
@@ -170,12 +220,20 @@ impl Repairs {
 pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
     let bound = bound_materials(scene);
     let materials = used_materials(&bound);
+    let colored = colored_geometries(scene);
+    let vertex_color_materials = vertex_color_materials(scene);
     let geometries = std::mem::take(&mut scene.geometries);
     let scene = &*scene;
     let results: Vec<Result<(format::Mesh, Repairs)>> = geometries
         .into_par_iter()
-        .zip(bound.par_iter())
-        .map(|(g, m)| consolidate_geometry(&scene.source, &g, needs(scene, m)))
+        .zip(bound.par_iter().zip(colored.par_iter()))
+        .map(|(g, (m, &colors))| {
+            let needs = Needs {
+                colors,
+                ..needs(scene, m)
+            };
+            consolidate_geometry(&scene.source, &g, needs)
+        })
         .collect();
     // The first error in document order, whatever the schedule.
     let results = results.into_iter().collect::<Result<Vec<_>>>()?;
@@ -188,6 +246,7 @@ pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
     Ok(Consolidated {
         meshes,
         materials,
+        vertex_color_materials,
         warnings,
     })
 }
@@ -234,6 +293,7 @@ fn check_part(file: &Path, g: &Geometry, part: &Part) -> Result<()> {
     }
     if part.normals.as_ref().is_some_and(|v| v.len() != n)
         || part.uvs.as_ref().is_some_and(|v| v.len() != n)
+        || part.colors.as_ref().is_some_and(|v| v.len() != n)
     {
         return Err(fail(format!(
             "part with material \"{}\" has streams of different lengths",
@@ -441,6 +501,8 @@ pub struct Welded {
     pub uvs: Option<Vec<[f32; 2]>>,
     /// Present after [`tangents`].
     pub tangents: Option<Vec<[f32; 4]>>,
+    /// Present when the mesh keeps vertex colours (linear RGBA).
+    pub colors: Option<Vec<[f32; 4]>>,
     pub indices: Vec<u32>,
     /// (symbol, first index, index count), in order of first appearance of the symbol.
     pub submeshes: Vec<(String, usize, usize)>,
@@ -460,6 +522,7 @@ pub fn weld(g: &Geometry, needs: Needs) -> Welded {
     let upper: usize = g.parts.iter().map(|p| p.positions.len()).sum();
     let mut out = Welded {
         uvs: needs.uvs.then(Vec::new),
+        colors: needs.colors.then(Vec::new),
         ..Welded::default()
     };
     let mut table = Table::new(upper);
@@ -497,11 +560,21 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
         .map(|t| !degenerate(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]))
         .collect();
     let keep_uv = out.uvs.is_some();
+    let keep_color = out.colors.is_some();
+    let color_of = |i: usize| part.colors.as_ref().map_or(WHITE, |c| c[i]);
     let hashes: Vec<u64> = (0..p.len())
         .into_par_iter()
         .map(|i| {
             let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
             let (key, len) = weld_key(p[i], normals[i], uv, keep_uv);
+            if keep_color {
+                let mut words = [0u32; 12];
+                words[..len].copy_from_slice(&key[..len]);
+                for (k, c) in color_of(i).into_iter().enumerate() {
+                    words[len + k] = canon(c).to_bits();
+                }
+                return hash_words(&words[..len + 4]);
+            }
             hash_words(&key[..len])
         })
         .collect();
@@ -516,7 +589,8 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
         for (k, &i) in [a, b, c].iter().enumerate() {
             if remap[i] == NONE {
                 let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
-                remap[i] = insert_vertex(out, table, p[i], normals[i], uv, hashes[i]);
+                let attrs = (normals[i], uv, color_of(i));
+                remap[i] = insert_vertex(out, table, p[i], attrs, hashes[i]);
             }
             tri[k] = remap[i];
         }
@@ -576,23 +650,32 @@ fn canonical(p: [f32; 3], n: [f32; 3], uv: [f32; 2]) -> ([f32; 3], [f32; 3], [f3
     )
 }
 
-/// Welds one vertex whose [`weld_key`] hashes to `hash`.
+/// Colour of a vertex of a part without colours, in a mesh that keeps them.
+const WHITE: [f32; 4] = [1.0; 4];
+
+/// Welds one vertex (position, then normal, UV and colour) whose [`weld_key`], followed by
+/// its colour when the mesh keeps colours, hashes to `hash`.
 fn insert_vertex(
     out: &mut Welded,
     table: &mut Table,
     p: [f32; 3],
-    n: [f32; 3],
-    uv: [f32; 2],
+    (n, uv, color): ([f32; 3], [f32; 2], [f32; 4]),
     hash: u64,
 ) -> u32 {
     let (p, n, uv) = canonical(p, n, uv);
+    let color = color.map(canon);
     let bits3 = |v: [f32; 3]| v.map(f32::to_bits);
     let bits2 = |v: [f32; 2]| v.map(f32::to_bits);
+    let bits4 = |v: [f32; 4]| v.map(f32::to_bits);
     let found = table.find(hash, |id| {
         let id = id as usize;
         bits3(out.positions[id]) == bits3(p)
             && bits3(out.normals[id]) == bits3(n)
             && out.uvs.as_ref().is_none_or(|u| bits2(u[id]) == bits2(uv))
+            && out
+                .colors
+                .as_ref()
+                .is_none_or(|c| bits4(c[id]) == bits4(color))
     });
     match found {
         Ok(id) => id,
@@ -602,6 +685,9 @@ fn insert_vertex(
             out.normals.push(n);
             if let Some(u) = out.uvs.as_mut() {
                 u.push(uv);
+            }
+            if let Some(c) = out.colors.as_mut() {
+                c.push(color);
             }
             table.set(slot, id);
             id
@@ -696,6 +782,7 @@ pub fn tangents(w: Welded) -> Welded {
 
     let mut out = Welded {
         uvs: w.uvs.as_ref().map(|_| Vec::new()),
+        colors: w.colors.as_ref().map(|_| Vec::new()),
         tangents: Some(Vec::new()),
         submeshes: w.submeshes.clone(),
         repairs: w.repairs,
@@ -731,6 +818,9 @@ pub fn tangents(w: Welded) -> Welded {
     out.normals = source.iter().map(|&v| w.normals[v as usize]).collect();
     if let Some(u) = &w.uvs {
         out.uvs = Some(source.iter().map(|&v| u[v as usize]).collect());
+    }
+    if let Some(c) = &w.colors {
+        out.colors = Some(source.iter().map(|&v| c[v as usize]).collect());
     }
     out.tangents = Some(new_tangents);
     out
@@ -843,6 +933,9 @@ pub fn optimise(w: &mut Welded) {
     if let Some(t) = w.tangents.as_mut() {
         permute(t, &remap);
     }
+    if let Some(c) = w.colors.as_mut() {
+        permute(c, &remap);
+    }
 }
 
 /// Step 6: the pack's mesh. Each stream is dropped as soon as its blob is made, so the copy
@@ -853,6 +946,7 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
         normals,
         uvs,
         tangents,
+        colors,
         indices,
         submeshes,
         repairs: _,
@@ -884,6 +978,7 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
     let normals = blob3(normals);
     let tangents = tangents.map(|t| Blob::from_f32s(t.as_flattened()));
     let uvs = uvs.map(|u| Blob::from_f32s(u.as_flattened()));
+    let colors = colors.map(|c| Blob::from_f32s(c.as_flattened()));
     let (index_format, indices) = if vertex_count <= 65535 {
         (IndexFormat::U16, u16_blob(&indices))
     } else {
@@ -902,6 +997,7 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
         normals,
         tangents,
         uvs,
+        colors,
         index_format,
         index_count: index_count as u32,
         indices,
@@ -947,6 +1043,7 @@ mod tests {
             positions,
             normals: None,
             uvs: None,
+            colors: None,
             indices,
         }
     }

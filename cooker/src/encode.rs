@@ -4,7 +4,11 @@
 //! 1. **materials** ([`Consolidated::materials`]): the scene's materials that an instance binds to a
 //!    symbol its geometry uses, in document order; a submesh whose symbol no instance binds
 //!    gets the grey fallback material ([`Material::fallback`]), appended once at the end when
-//!    needed. Texture references become indices into the pack's textures.
+//!    needed. Texture references become indices into the pack's textures. Each material's
+//!    features are its slots' ([`format::Material::slot_features`]), plus vertex colour when
+//!    it is bound to primitives with a `COLOR` input
+//!    ([`crate::consolidate::vertex_color_materials`]) and alpha test when it is opaque and
+//!    its diffuse texture is a cutout ([`crate::alpha`]).
 //! 2. **nodes**: copied in document order (parents before children; a parent that breaks that
 //!    order is dropped with a warning, so world matrices can be computed in one pass).
 //! 3. **mesh instances**: one per `<instance_geometry>` whose mesh has triangles, with one
@@ -62,7 +66,8 @@ fn slot(s: &Slot, textures: &Cooked) -> format::Slot {
     }
 }
 
-fn material(m: &Material, textures: &Cooked) -> format::Material {
+/// A pack material; `vertex_color`: it draws with its meshes' vertex colours.
+fn material(m: &Material, textures: &Cooked, vertex_color: bool) -> format::Material {
     let mut out = format::Material {
         name: m.id.clone(),
         model: m.model,
@@ -79,6 +84,16 @@ fn material(m: &Material, textures: &Cooked) -> format::Material {
         features: 0,
     };
     out.features = out.slot_features();
+    if vertex_color {
+        out.features |= format::material_features::VERTEX_COLOR;
+    }
+    let cutout = textures
+        .textures
+        .get(out.diffuse.texture as usize)
+        .is_some_and(|t| crate::alpha::of_texture(t) == crate::alpha::AlphaKind::Cutout);
+    if out.opacity >= 1.0 && cutout {
+        out.features |= format::material_features::ALPHA_TEST;
+    }
     out
 }
 
@@ -106,6 +121,14 @@ pub fn feature_bits(pack: &format::Pack) -> u32 {
             features::EMISSION,
         );
         set(m.opacity < 1.0, features::TRANSPARENCY);
+        set(
+            m.features & format::material_features::VERTEX_COLOR != 0,
+            features::VERTEX_COLOR,
+        );
+        set(
+            m.features & format::material_features::ALPHA_TEST != 0,
+            features::ALPHA_TEST,
+        );
     }
     for l in &pack.lights {
         bits |= match l.kind {
@@ -145,7 +168,12 @@ pub fn encode(
         warnings.push(w);
     }
     let meshes = consolidated.meshes;
-    let mut materials = Materials::new(scene, &consolidated.materials, &textures);
+    let mut materials = Materials::new(
+        scene,
+        &consolidated.materials,
+        &consolidated.vertex_color_materials,
+        &textures,
+    );
     let (nodes, world) = nodes(scene, &mut warnings);
     let mesh_instances = mesh_instances(scene, &meshes, &world, &mut materials, &mut warnings);
     let world_aabb = mesh_instances
@@ -216,12 +244,18 @@ struct Materials<'t> {
 }
 
 impl<'t> Materials<'t> {
-    fn new(scene: &Scene, used: &[usize], textures: &'t Cooked) -> Materials<'t> {
+    fn new(
+        scene: &Scene,
+        used: &[usize],
+        vertex_color: &[usize],
+        textures: &'t Cooked,
+    ) -> Materials<'t> {
         let mut pack_index = vec![NONE; scene.materials.len()];
         let mut list: Vec<format::Material> = Vec::with_capacity(used.len() + 1);
         for &m in used {
             pack_index[m] = list.len() as u32;
-            list.push(material(&scene.materials[m], textures));
+            let colored = vertex_color.binary_search(&m).is_ok();
+            list.push(material(&scene.materials[m], textures, colored));
         }
         Materials {
             list,
@@ -243,7 +277,7 @@ impl<'t> Materials<'t> {
             if self.fallback == NONE {
                 self.fallback = self.list.len() as u32;
                 self.list
-                    .push(material(&Material::fallback(), self.textures));
+                    .push(material(&Material::fallback(), self.textures, false));
             }
             self.fallback
         })
@@ -416,6 +450,7 @@ mod tests {
             ],
             normals: Some(vec![[0.0, 0.0, 1.0]; 4]),
             uvs: None,
+            colors: None,
             indices: vec![0, 1, 2, 0, 2, 3],
         }
     }

@@ -34,6 +34,7 @@
 //! [`texture_report`] is `cooker textures` (encode time against PSNR per BC7 quality level).
 //! [`warnings`] counts the warnings of every stage by kind for the log and `cooker inspect`.
 
+pub mod alpha;
 pub mod build;
 pub mod cache;
 pub mod collada;

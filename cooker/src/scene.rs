@@ -58,6 +58,9 @@ pub struct Part {
     /// First TEXCOORD set (or the one `bind_vertex_input` chose), V flipped so that (0, 0) is
     /// the top-left of the image as wgpu samples it: `v' = 1 − v`.
     pub uvs: Option<Vec<[f32; 2]>>,
+    /// Linear RGBA of the primitive's `COLOR` input (lowest set; alpha 1 for an RGB source),
+    /// None when it has none.
+    pub colors: Option<Vec<[f32; 4]>>,
     /// Triangle list into the arrays above, counter-clockwise front faces in the pack frame.
     pub indices: Vec<u32>,
 }

@@ -119,6 +119,9 @@ fn check_mesh(i: usize, mesh: &ArchivedMesh) -> Result<(), String> {
     if let Some(uv) = mesh.uvs.as_ref() {
         blob_at_least(uv, v * 8, &|| format!("mesh {i} ({name:?}) uvs"))?;
     }
+    if let Some(c) = mesh.colors.as_ref() {
+        blob_at_least(c, v * 16, &|| format!("mesh {i} ({name:?}) colors"))?;
+    }
     let count = mesh.index_count.to_native() as u64;
     blob_at_least(
         &mesh.indices,

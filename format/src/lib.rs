@@ -47,7 +47,7 @@ pub use ranges::check_ranges;
 /// First eight bytes of every pack.
 pub const MAGIC: [u8; 8] = *b"SHDLPACK";
 /// Version of the schema below. Bump on any change to a type in this crate.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Size of the fixed header in front of the archive. A multiple of 16, so the archive is aligned
 /// wherever the file is (memory maps are page aligned).
 pub const HEADER_LEN: usize = 64;
@@ -385,9 +385,13 @@ pub mod features {
     pub const POINT_LIGHT: u32 = 1 << 9;
     pub const SPOT_LIGHT: u32 = 1 << 10;
     pub const ANIMATION: u32 = 1 << 11;
+    /// A material draws with its mesh's vertex colours ([`super::material_features::VERTEX_COLOR`]).
+    pub const VERTEX_COLOR: u32 = 1 << 12;
+    /// A material is alpha-tested ([`super::material_features::ALPHA_TEST`]).
+    pub const ALPHA_TEST: u32 = 1 << 13;
 
     /// Names of the bits, in bit order, for reports.
-    pub const NAMES: [&str; 12] = [
+    pub const NAMES: [&str; 14] = [
         "diffuse_texture",
         "specular_texture",
         "emission_texture",
@@ -400,6 +404,8 @@ pub mod features {
         "point_light",
         "spot_light",
         "animation",
+        "vertex_color",
+        "alpha_test",
     ];
 }
 
@@ -414,10 +420,19 @@ pub mod material_features {
     pub const EMISSION: u32 = 1 << 4;
     /// Opacity below 1.
     pub const TRANSPARENCY: u32 = 1 << 5;
-    /// Reserved: no cook sets it (the format has no alpha-test cutoff and no shader tests one).
+    /// Alpha test (cutout): the diffuse texture's alpha is (nearly) only 0 or 1 and the
+    /// material is otherwise opaque; fragments whose diffuse alpha is below [`ALPHA_CUTOFF`]
+    /// are discarded in the opaque passes instead of being blended (the cooker's rule:
+    /// `cooker/src/alpha.rs`).
     pub const ALPHA_TEST: u32 = 1 << 6;
-    /// Reserved: no cook sets it (the format has no vertex-colour stream).
+    /// The material is bound to a primitive with a `COLOR` input: its diffuse colour (and,
+    /// when it is transparent, its opacity) is multiplied by the mesh's vertex colour
+    /// ([`Mesh::colors`](super::Mesh::colors)).
     pub const VERTEX_COLOR: u32 = 1 << 7;
+
+    /// The alpha-test threshold: a fragment of an [`ALPHA_TEST`] material whose sampled
+    /// diffuse alpha is below it is discarded.
+    pub const ALPHA_CUTOFF: f32 = 0.5;
 
     /// Names of the bits, in bit order (`player info`'s names).
     pub const NAMES: [&str; 8] = [
@@ -487,6 +502,9 @@ pub struct Mesh {
     pub tangents: Option<Blob>,
     /// `[f32; 2]` per vertex, only when a material of the mesh has a texture.
     pub uvs: Option<Blob>,
+    /// `[f32; 4]` per vertex, linear RGBA (alpha 1 for an RGB `COLOR` source), only when a
+    /// material of the mesh uses vertex colours (`material_features::VERTEX_COLOR`).
+    pub colors: Option<Blob>,
     pub index_format: IndexFormat,
     pub index_count: u32,
     /// Triangle list, counter-clockwise front faces.
@@ -552,7 +570,9 @@ impl Material {
         self
     }
 
-    /// The [`material_features`] of the slots: textures, normal map, emission, transparency.
+    /// The [`material_features`] of the slots: textures, normal map, emission, transparency
+    /// (not alpha test or vertex colour, which the cooker decides from the texture's texels
+    /// and the geometry the material is bound to).
     pub fn slot_features(&self) -> u32 {
         use material_features as f;
         let lit = |c: [f32; 4]| c[..3].iter().any(|&v| v > 0.0);
@@ -799,6 +819,7 @@ mod tests {
                 normals: Blob::from_f32s(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]),
                 tangents: None,
                 uvs: None,
+                colors: None,
                 index_format: IndexFormat::U16,
                 index_count: 3,
                 indices: Blob::from_bytes(&[0, 0, 1, 0, 2, 0]),

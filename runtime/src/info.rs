@@ -21,7 +21,7 @@ use crate::scene::Scene;
 
 /// The feature names of `player info` and docs/FEATURES.md, per bit of
 /// [`shadelab_format::features`], in bit order.
-pub const FEATURE_NAMES: [(u32, &str); 12] = [
+pub const FEATURE_NAMES: [(u32, &str); 14] = [
     (features::DIFFUSE_TEXTURE, "diffuse_map"),
     (features::SPECULAR_TEXTURE, "specular_map"),
     (features::EMISSION_TEXTURE, "emission_map"),
@@ -34,6 +34,8 @@ pub const FEATURE_NAMES: [(u32, &str); 12] = [
     (features::POINT_LIGHT, "point_lights"),
     (features::SPOT_LIGHT, "spot_lights"),
     (features::ANIMATION, "animation"),
+    (features::VERTEX_COLOR, "vertex_colors"),
+    (features::ALPHA_TEST, "alpha_test"),
 ];
 
 /// The names of the bits set in `bits`.
@@ -88,6 +90,9 @@ fn layout(mesh: &shadelab_format::ArchivedMesh) -> Vec<(&'static str, &'static s
     }
     if mesh.tangents.is_some() {
         v.push(("tangent", "float32x4", 16));
+    }
+    if mesh.colors.is_some() {
+        v.push(("color", "float32x4", 16));
     }
     v
 }

@@ -316,6 +316,7 @@ pub struct GpuMesh {
     pub normals: wgpu::Buffer,
     pub tangents: Option<wgpu::Buffer>,
     pub uvs: Option<wgpu::Buffer>,
+    pub colors: Option<wgpu::Buffer>,
     pub indices: wgpu::Buffer,
     pub index_format: wgpu::IndexFormat,
     pub index_count: u32,
@@ -402,12 +403,14 @@ pub fn upload_mesh(
     let normals = blob("normals", &mesh.normals, vertex);
     let tangents = mesh.tangents.as_ref().map(|b| blob("tangents", b, vertex));
     let uvs = mesh.uvs.as_ref().map(|b| blob("uvs", b, vertex));
+    let colors = mesh.colors.as_ref().map(|b| blob("colors", b, vertex));
     let indices = blob("indices", &mesh.indices, wgpu::BufferUsages::INDEX);
     let bytes = [
         Some(&mesh.positions),
         Some(&mesh.normals),
         mesh.tangents.as_ref(),
         mesh.uvs.as_ref(),
+        mesh.colors.as_ref(),
         Some(&mesh.indices),
     ]
     .iter()
@@ -419,6 +422,7 @@ pub fn upload_mesh(
         normals,
         tangents,
         uvs,
+        colors,
         indices,
         index_format: match mesh.index_format {
             ArchivedIndexFormat::U16 => wgpu::IndexFormat::Uint16,

@@ -17,6 +17,7 @@ use shadelab_format::{
     self as format, ArchivedLightKind, ArchivedPack, ArchivedProjection, ArchivedShadingModel,
     ArchivedTransformOp, TransformOp, NONE,
 };
+use shadelab_format::material_features;
 
 use crate::camera::{self, Lens, View};
 use crate::cull::Bounds;
@@ -102,6 +103,8 @@ pub struct SceneMesh {
     pub index_count: u32,
     pub has_uvs: bool,
     pub has_tangents: bool,
+    /// The mesh has a vertex-colour stream.
+    pub has_colors: bool,
     pub submeshes: Vec<SceneSubmesh>,
     pub bounds: Bounds,
 }
@@ -136,6 +139,13 @@ pub struct SceneMaterial {
     pub normal_map: Option<u32>,
     pub opacity: f32,
     pub double_sided: bool,
+    /// Multiplies m_d (and, when transparent, the opacity) by the mesh's vertex colours
+    /// (`material_features::VERTEX_COLOR`).
+    pub vertex_color: bool,
+    /// Discards fragments whose diffuse-texture alpha is below `ALPHA_CUTOFF`
+    /// (`material_features::ALPHA_TEST`; only with a diffuse texture, never when
+    /// transparent).
+    pub alpha_test: bool,
 }
 
 impl SceneMaterial {
@@ -327,6 +337,7 @@ fn read_mesh(m: &format::ArchivedMesh) -> SceneMesh {
         index_count: m.index_count.to_native(),
         has_uvs: m.uvs.is_some(),
         has_tangents: m.tangents.is_some(),
+        has_colors: m.colors.is_some(),
         submeshes: m
             .submeshes
             .iter()
@@ -371,15 +382,22 @@ fn read_material(m: &format::ArchivedMaterial) -> SceneMaterial {
         ArchivedShadingModel::Phong | ArchivedShadingModel::Blinn => (true, true),
     };
     let normal_map = m.normal_map.to_native();
+    let features = m.features.to_native();
+    let diffuse_slot = slot(&m.diffuse, diffuse);
+    let opacity = finite_or(m.opacity.to_native(), 1.0).clamp(0.0, 1.0);
     SceneMaterial {
         name: m.name.as_str().to_string(),
-        diffuse: slot(&m.diffuse, diffuse),
+        diffuse: diffuse_slot,
         specular: slot(&m.specular, specular),
         emission: slot(&m.emission, true),
         shininess: finite_or(m.shininess.to_native(), 0.0),
         normal_map: (normal_map != NONE && diffuse).then_some(normal_map),
-        opacity: finite_or(m.opacity.to_native(), 1.0).clamp(0.0, 1.0),
+        opacity,
         double_sided: m.double_sided,
+        vertex_color: diffuse && features & material_features::VERTEX_COLOR != 0,
+        alpha_test: features & material_features::ALPHA_TEST != 0
+            && diffuse_slot.texture.is_some()
+            && opacity >= 1.0,
     }
 }
 

@@ -129,6 +129,11 @@ pub fn prelude() -> String {
         "const NORMAL_MAP_GREEN_SIGN: f32 = {:.1};",
         NORMAL_MAP_GREEN_SIGN
     );
+    let _ = writeln!(
+        s,
+        "const ALPHA_CUTOFF: f32 = {:?};",
+        shadelab_format::material_features::ALPHA_CUTOFF
+    );
     s
 }
 
@@ -185,10 +190,16 @@ impl SurfaceVariant {
     pub const POINT_LIGHTS: u32 = 1 << 5;
     pub const SPOT_LIGHTS: u32 = 1 << 6;
     pub const DIRECTIONAL_LIGHTS: u32 = 1 << 7;
+    /// The material is alpha-tested: fragments whose diffuse alpha is below `ALPHA_CUTOFF`
+    /// are discarded (samples the diffuse texture, so it binds UVs). Never with
+    /// [`ALPHA_BLEND`](Self::ALPHA_BLEND).
+    pub const ALPHA_TEST: u32 = 1 << 8;
+    /// The mesh's vertex colours multiply m_d (and the opacity when blended).
+    pub const VERTEX_COLOR: u32 = 1 << 9;
     /// Number of flag bits: every variant is below `1 << BITS`.
-    pub const BITS: u32 = 8;
+    pub const BITS: u32 = 10;
 
-    const NAMES: [&'static str; 8] = [
+    const NAMES: [&'static str; 10] = [
         "DIFFUSE_TEXTURE",
         "SPECULAR_TEXTURE",
         "EMISSION_TEXTURE",
@@ -197,6 +208,8 @@ impl SurfaceVariant {
         "POINT_LIGHTS",
         "SPOT_LIGHTS",
         "DIRECTIONAL_LIGHTS",
+        "ALPHA_TEST",
+        "VERTEX_COLOR",
     ];
 
     pub fn has(self, bit: u32) -> bool {
@@ -209,8 +222,14 @@ impl SurfaceVariant {
             Self::DIFFUSE_TEXTURE
                 | Self::SPECULAR_TEXTURE
                 | Self::EMISSION_TEXTURE
-                | Self::NORMAL_MAP,
+                | Self::NORMAL_MAP
+                | Self::ALPHA_TEST,
         )
+    }
+
+    /// False for the combinations no draw can have (alpha test and blending together).
+    pub fn is_valid(self) -> bool {
+        !(self.has(Self::ALPHA_TEST) && self.has(Self::ALPHA_BLEND))
     }
 
     /// Just the light-kind bits.
@@ -230,9 +249,11 @@ impl SurfaceVariant {
         d
     }
 
-    /// Every variant, for validation.
+    /// Every valid variant ([`is_valid`](Self::is_valid)), for validation.
     pub fn all() -> impl Iterator<Item = SurfaceVariant> {
-        (0..1u32 << Self::BITS).map(SurfaceVariant)
+        (0..1u32 << Self::BITS)
+            .map(SurfaceVariant)
+            .filter(|v| v.is_valid())
     }
 }
 
@@ -594,6 +615,9 @@ mod tests {
     fn variant_defines() {
         let v = SurfaceVariant(SurfaceVariant::NORMAL_MAP | SurfaceVariant::SPOT_LIGHTS);
         assert_eq!(v.defines(), vec!["NORMAL_MAP", "SPOT_LIGHTS", "HAS_UV"]);
-        assert_eq!(SurfaceVariant::all().count(), 256);
+        let v = SurfaceVariant(SurfaceVariant::ALPHA_TEST);
+        assert_eq!(v.defines(), vec!["ALPHA_TEST", "HAS_UV"]);
+        // 1024 less the 256 with both ALPHA_TEST and ALPHA_BLEND.
+        assert_eq!(SurfaceVariant::all().count(), 768);
     }
 }

@@ -50,6 +50,7 @@ pub fn triangle_pack() -> Pack {
             normals: Blob::from_f32s(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]),
             tangents: None,
             uvs: None,
+            colors: None,
             index_format: IndexFormat::U16,
             index_count: 3,
             indices: Blob::from_bytes(&[0, 0, 1, 0, 2, 0]),

@@ -31,6 +31,38 @@ pub const UV_METRES: f64 = 4.0;
 pub const NORMAL_MAP_FILE: &str = "flat_normal.png";
 /// Side of the normal map image in texels.
 const NORMAL_MAP_SIZE: u32 = 4;
+/// File name [`FlatScene::to_dae`] refers to for the cutout diffuse texture
+/// ([`FlatScene::cutout_image`]).
+pub const CUTOUT_FILE: &str = "flat_cutout.png";
+/// Side of the cutout texture in texels: columns 0–3 have alpha 0 (holes), 4–7 alpha 255.
+const CUTOUT_SIZE: u32 = 8;
+
+/// The floor's vertex colours: linear RGBA, affine in mesh-space x and z (the floor's centre
+/// is the origin), so the GPU's interpolation between vertices gives the same function the
+/// reference evaluates at every point. Values must stay in [0, 1] over the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VertexColors {
+    pub base: [f64; 4],
+    pub per_x: [f64; 4],
+    pub per_z: [f64; 4],
+}
+
+impl VertexColors {
+    /// The colour at mesh-space (x, z).
+    pub fn at(&self, x: f64, z: f64) -> [f64; 4] {
+        std::array::from_fn(|k| self.base[k] + self.per_x[k] * x + self.per_z[k] * z)
+    }
+}
+
+/// 8-bit sRGB → linear (the exact formula the GPU's sRGB formats decode with).
+pub fn srgb_to_linear8(v: u8) -> f64 {
+    let c = v as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
 
 /// A normal-map texel decoded as the shaders do: x, y from R, G; z reconstructed.
 pub fn decode_normal_texel(rgb: [u8; 3]) -> DVec3 {
@@ -106,6 +138,14 @@ pub struct FlatScene {
     /// UVs run u = x / [`UV_METRES`], v = −z / [`UV_METRES`], so +u is +x and +v (the image's
     /// up, green) is −z.
     pub normal_map: Option<[u8; 3]>,
+    /// Vertex colours on the floor (a `COLOR` input), multiplying m_d; or none.
+    pub vertex_colors: Option<VertexColors>,
+    /// A cutout diffuse texture on the floor (its sRGB texel colour): an 8 × 8 image whose
+    /// left half has alpha 0, so the floor is alpha-tested with holes where the fractional part
+    /// of u (u = x / [`UV_METRES`], mesh space) is below 0.5. Bilinear filtering of the two
+    /// alpha values, at every mip level but the last, crosses the 0.5 cutoff exactly at the
+    /// texel boundaries u = k/2. The texture replaces the diffuse colour.
+    pub cutout: Option<[u8; 3]>,
     pub lights: Vec<RefLight>,
     pub eye: DVec3,
     pub target: DVec3,
@@ -232,6 +272,8 @@ impl FlatScene {
             floor_max: [30.0, 24.0],
             floor_cells: 12,
             normal_map: None,
+            vertex_colors: None,
+            cutout: None,
             material: RefMaterial {
                 diffuse: [0.6, 0.55, 0.5],
                 specular: [0.35, 0.35, 0.35],
@@ -424,6 +466,44 @@ impl FlatScene {
         s
     }
 
+    /// The analytic scene with vertex colours: red to green across x, blue growing towards −z,
+    /// alpha 1 (linear values in [0.2, 1] over the floor).
+    pub fn analytic_vertex_colored() -> FlatScene {
+        FlatScene {
+            vertex_colors: Some(VertexColors {
+                base: [0.6, 0.6, 0.6, 1.0],
+                per_x: [0.013, -0.013, 0.0, 0.0],
+                per_z: [0.0, 0.0, -0.013, 0.0],
+            }),
+            ..FlatScene::analytic()
+        }
+    }
+
+    /// The analytic scene with a cutout diffuse texture (warm grey where it is solid).
+    pub fn analytic_cutout() -> FlatScene {
+        FlatScene {
+            cutout: Some([200, 170, 140]),
+            ..FlatScene::analytic()
+        }
+    }
+
+    /// The cutout texture as an RGBA image (what the document's image file holds).
+    pub fn cutout_image(&self) -> Option<Image> {
+        let c = self.cutout?;
+        let mut rgba = Vec::new();
+        for _ in 0..CUTOUT_SIZE {
+            for x in 0..CUTOUT_SIZE {
+                let a = if x < CUTOUT_SIZE / 2 { 0 } else { 255 };
+                rgba.extend_from_slice(&[c[0], c[1], c[2], a]);
+            }
+        }
+        Some(Image {
+            width: CUTOUT_SIZE,
+            height: CUTOUT_SIZE,
+            rgba,
+        })
+    }
+
     /// The constant normal map as an RGBA image (what the document's image file holds).
     pub fn normal_map_image(&self) -> Option<Image> {
         let t = self.normal_map?;
@@ -567,7 +647,27 @@ impl FlatScene {
             let t = decode_normal_texel(texel);
             n = safe_normalize(t.x * DVec3::X + t.y * DVec3::NEG_Z + t.z * n, n);
         }
-        let m = &self.material;
+        // Mesh space: the floor's centre is the origin.
+        let (xm, zm) = (
+            p.x - 0.5 * (self.floor_min[0] + self.floor_max[0]),
+            p.z - 0.5 * (self.floor_min[1] + self.floor_max[1]),
+        );
+        let mut m = self.material;
+        if let Some(texel) = self.cutout {
+            // The alpha test: a hole where the sampled alpha is below 0.5 (the renderers
+            // clear to black).
+            if (xm / UV_METRES).rem_euclid(1.0) < 0.5 {
+                return [0.0; 3];
+            }
+            m.diffuse = texel.map(srgb_to_linear8);
+        }
+        if let Some(vc) = &self.vertex_colors {
+            let c = vc.at(xm, zm);
+            for k in 0..3 {
+                m.diffuse[k] *= c[k];
+            }
+        }
+        let m = &m;
         let mut diffuse = [0.0; 3];
         let mut specular = [0.0; 3];
         for l in lights {
@@ -678,6 +778,19 @@ impl FlatScene {
         )
     }
 
+    /// The floor grid's vertex colours (RGBA per vertex of [`floor_mesh`](Self::floor_mesh)),
+    /// when the scene has them.
+    pub(crate) fn floor_colors(&self) -> Option<Vec<f32>> {
+        let vc = self.vertex_colors?;
+        let (positions, ..) = self.floor_mesh();
+        Some(
+            positions
+                .chunks_exact(3)
+                .flat_map(|p| vc.at(p[0] as f64, p[2] as f64).map(|c| c as f32))
+                .collect(),
+        )
+    }
+
     pub(crate) fn floor_translation(&self) -> [f64; 3] {
         let s = self.rounded();
         [
@@ -688,7 +801,15 @@ impl FlatScene {
     }
 
     /// The scene as a pack, built by hand (what the cooker makes of [`to_dae`](Self::to_dae)).
+    ///
+    /// # Panics
+    /// For a scene with a [`cutout`](Self::cutout) texture (only [`to_dae`](Self::to_dae)
+    /// writes one; the tests cook it).
     pub fn to_pack(&self) -> Pack {
+        assert!(
+            self.cutout.is_none(),
+            "FlatScene::to_pack: cutout textures are cooked from to_dae"
+        );
         let s = self.rounded();
         let (positions, normals, uvs, indices, aabb) = self.floor_mesh();
         let t = self.floor_translation();
@@ -759,6 +880,10 @@ impl FlatScene {
         if self.normal_map.is_some() {
             features |= format::features::NORMAL_MAP;
         }
+        let colors = self.floor_colors();
+        if colors.is_some() {
+            features |= format::features::VERTEX_COLOR;
+        }
         for (i, l) in s.lights.iter().enumerate() {
             let node = nodes.len() as u32;
             let p = l.position.as_vec3();
@@ -822,6 +947,7 @@ impl FlatScene {
                 normals: Blob::from_f32s(&normals),
                 tangents,
                 uvs: pack_uvs,
+                colors: colors.as_deref().map(Blob::from_f32s),
                 index_format: IndexFormat::U32,
                 index_count: indices.len() as u32,
                 indices: Blob::from_bytes(bytemuck::cast_slice(&indices)),
@@ -845,7 +971,15 @@ impl FlatScene {
                 double_sided: false,
                 features: 0,
             }
-            .with_slot_features()],
+            .with_slot_features()]
+            .into_iter()
+            .map(|mut m| {
+                if self.vertex_colors.is_some() {
+                    m.features |= format::material_features::VERTEX_COLOR;
+                }
+                m
+            })
+            .collect(),
             textures,
             nodes,
             mesh_instances: vec![MeshInstance {

@@ -7,7 +7,7 @@ use shadelab_format::LightKind;
 use crate::collada::{
     self, Asset, Binding, Bump, Camera, Document, Effect, FloatStyle, Fov, Input, Value,
 };
-use crate::reference::{FlatScene, NORMAL_MAP_FILE};
+use crate::reference::{FlatScene, CUTOUT_FILE, NORMAL_MAP_FILE};
 
 impl FlatScene {
     /// The scene as a COLLADA 1.4.1 document (Y up, metres): one `<triangles>` floor, a phong
@@ -18,13 +18,20 @@ impl FlatScene {
         let (positions, normals, uvs, indices, _) = self.floor_mesh();
         let t = self.floor_translation().map(|v| v as f32);
         let mapped = self.normal_map.is_some();
+        let cutout = self.cutout.is_some();
+        let textured = mapped || cutout;
         let v3 = |v: glam::DVec3| v.as_vec3().to_array();
         let color = |c: [f64; 3]| Value::Color([c[0] as f32, c[1] as f32, c[2] as f32, 1.0]);
         let mut d = Document::in_memory(FloatStyle::Exact, &Asset::metres("Y_UP"));
-        if mapped {
-            d.library("library_images")
-                .image("flat_normal", NORMAL_MAP_FILE)
-                .end();
+        if textured {
+            d.library("library_images");
+            if mapped {
+                d.image("flat_normal", NORMAL_MAP_FILE);
+            }
+            if cutout {
+                d.image("flat_cutout", CUTOUT_FILE);
+            }
+            d.end();
         }
         let m = &s.material;
         let mut effect = Effect::new("floor-fx", "phong");
@@ -39,6 +46,13 @@ impl FlatScene {
                 texcoord: "UV0",
             };
         }
+        if cutout {
+            effect.samplers.push("flat_cutout");
+            effect.diffuse = Some(Value::Texture {
+                image: "flat_cutout",
+                texcoord: "UV0",
+            });
+        }
         d.library("library_effects").effect(&effect).end();
         d.library("library_materials")
             .material("floor-mat", "floor-fx")
@@ -51,9 +65,14 @@ impl FlatScene {
             Input::new("VERTEX", "floor-vtx", 0),
             Input::new("NORMAL", "floor-nrm", 0),
         ];
-        if mapped {
+        if textured {
             d.source("floor-uv", &uvs, &["S", "T"]);
             inputs.push(Input::new("TEXCOORD", "floor-uv", 0).set(0));
+        }
+        let colors = self.floor_colors();
+        if let Some(c) = &colors {
+            d.source("floor-col", c, &["R", "G", "B", "A"]);
+            inputs.push(Input::new("COLOR", "floor-col", 0).set(0));
         }
         d.vertices("floor-vtx", "floor-pos")
             .primitive("triangles", "floor", indices.len() / 3, &inputs)
@@ -95,7 +114,7 @@ impl FlatScene {
                 &[Binding {
                     symbol: "floor",
                     target: "floor-mat",
-                    texcoord: mapped.then_some("UV0"),
+                    texcoord: textured.then_some("UV0"),
                 }],
             )
             .end();

@@ -14,8 +14,10 @@
 //!    primitive's own `NORMAL`/`TEXCOORD` win over those of `<vertices>`. Of several `TEXCOORD`
 //!    sets, the one that the instances' `<bind_vertex_input>` select for the primitive's
 //!    `material` symbol is used ([`super::texcoords::uv_sets`]), else the lowest `set` (a selected
-//!    set that the primitive lacks is a warning when it has more than one). Other semantics
-//!    only count towards the stride.
+//!    set that the primitive lacks is a warning when it has more than one). `COLOR` (the
+//!    primitive's own, else that of `<vertices>`; of several sets the lowest) gives vertex
+//!    colours: RGB or RGBA, linear floats as COLLADA writes them (alpha 1 for RGB). Other
+//!    semantics only count towards the stride.
 //! 2. **Sources**, read once per mesh and only when a kept input names them:
 //!    `<source><float_array|int_array>` through `<technique_common><accessor count stride offset
 //!    source>`. A `<param>` with a name is an output component, one without is skipped; an
@@ -36,7 +38,8 @@
 //!    the [`Part`]. Welding by value is [`crate::consolidate`]'s job.
 //! 5. **Conversion**: positions through [`Ctx::point`] (up axis, unit), normals through
 //!    [`Ctx::vector`], texture coordinates V-flipped (`v' = 1 − v`). A NaN or infinite position
-//!    is an error naming its source; a NaN normal or texture coordinate becomes 0 with a
+//!    is an error naming its source; a NaN normal, texture coordinate or colour becomes 0 with
+//!    a warning, and colours are clamped (colour to [0, 65504], alpha to [0, 1]) with a
 //!    warning. Triangles that repeat a position index or have no area are dropped, and counted
 //!    in a warning per primitive (so are those that consolidation drops later). If the frame
 //!    conversion mirrors (negative determinant), winding is flipped so front faces stay
@@ -262,6 +265,7 @@ struct Layout {
     position: Channel,
     normal: Option<Channel>,
     uv: Option<Channel>,
+    color: Option<Channel>,
 }
 
 impl Layout {
@@ -270,6 +274,7 @@ impl Layout {
             ("POSITION", Some(self.position)),
             ("NORMAL", self.normal),
             ("TEXCOORD", self.uv),
+            ("COLOR", self.color),
         ]
         .into_iter()
         .filter_map(|(s, c)| c.map(|c| (s, c)))
@@ -307,6 +312,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
         let mut uv: Option<(u64, Node, &str, usize)> = None;
         let mut chosen: Option<(u64, Node, &str, usize)> = None;
         let mut uv_inputs = 0usize;
+        let mut color: Option<(u64, Node, &str, usize)> = None;
         for input in children(prim, "input") {
             let semantic = ctx.attr(input, "semantic")?;
             let url = ctx.attr(input, "source")?;
@@ -330,6 +336,17 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                         chosen = Some((set, input, url, offset));
                     }
                 }
+                "COLOR" => {
+                    let set = match input.attribute("set") {
+                        Some(s) => s.trim().parse::<u64>().map_err(|_| {
+                            ctx.err(input, format!("set=\"{s}\" is not a whole number"))
+                        })?,
+                        None => 0,
+                    };
+                    if color.is_none_or(|(best, ..)| set < best) {
+                        color = Some((set, input, url, offset));
+                    }
+                }
                 _ => {}
             }
         }
@@ -337,7 +354,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
             return Err(ctx.err(prim, "no <input semantic=\"VERTEX\">"));
         };
         let target = ctx.lookup(vertex_input, vertex_url)?;
-        let (mut position, mut v_normal, mut v_uv) = (None, None, None);
+        let (mut position, mut v_normal, mut v_uv, mut v_color) = (None, None, None, None);
         match tag(&target) {
             "vertices" => {
                 for input in children(target, "input") {
@@ -346,6 +363,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                         "POSITION" => &mut position,
                         "NORMAL" => &mut v_normal,
                         "TEXCOORD" => &mut v_uv,
+                        "COLOR" => &mut v_color,
                         _ => continue,
                     };
                     if slot.is_none() {
@@ -400,11 +418,19 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
             }),
             None => v_uv.map(at_vertex),
         };
+        let color = match color {
+            Some((_, input, url, offset)) => Some(Channel {
+                offset,
+                source: self.source(input, url)?,
+            }),
+            None => v_color.map(at_vertex),
+        };
         Ok(Layout {
             stride,
             position: at_vertex(position),
             normal,
             uv,
+            color,
         })
     }
 
@@ -759,6 +785,9 @@ struct Builder<'s, 'a, 'i> {
     degenerate: usize,
     bad_normals: bool,
     bad_uvs: bool,
+    /// Vertex colours that were NaN or infinite (set to 0), and that were clamped.
+    bad_colors: bool,
+    clamped_colors: bool,
     warnings: Warnings<'a, 'i>,
 }
 
@@ -780,6 +809,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 positions: Vec::new(),
                 normals: layout.normal.map(|_| Vec::new()),
                 uvs: layout.uv.map(|_| Vec::new()),
+                colors: layout.color.map(|_| Vec::new()),
                 indices: Vec::new(),
             },
             flip: ctx.axis.determinant() < 0.0,
@@ -791,6 +821,8 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             degenerate: 0,
             bad_normals: false,
             bad_uvs: false,
+            bad_colors: false,
+            clamped_colors: false,
             warnings: Vec::new(),
         }
     }
@@ -808,6 +840,9 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             n.reserve(vertices);
         }
         if let Some(n) = &mut self.part.uvs {
+            n.reserve(vertices);
+        }
+        if let Some(n) = &mut self.part.colors {
             n.reserve(vertices);
         }
         self.part.indices.reserve(indices);
@@ -1018,6 +1053,25 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             }
             uvs.push([t[0], 1.0 - t[1]]);
         }
+        if let (Some(channel), Some(colors)) = (self.layout.color, &mut self.part.colors) {
+            let source = &self.sources[channel.source];
+            let mut c = source.get::<4>(p[base + channel.offset] as usize);
+            if source.ncomps < 4 {
+                c[3] = 1.0;
+            }
+            for (k, v) in c.iter_mut().enumerate() {
+                if !v.is_finite() {
+                    *v = 0.0;
+                    self.bad_colors = true;
+                }
+                let max = if k == 3 { 1.0 } else { 65504.0 };
+                if *v < 0.0 || *v > max {
+                    *v = v.clamp(0.0, max);
+                    self.clamped_colors = true;
+                }
+            }
+            colors.push(c);
+        }
         Ok(())
     }
 
@@ -1027,6 +1081,17 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 .unwrap_or_default()
         };
         let (normals, uvs) = (name(self.layout.normal), name(self.layout.uv));
+        let colors = name(self.layout.color);
+        if self.bad_colors {
+            self.warn(format!(
+                "NaN or infinite vertex colours in source \"{colors}\" replaced by 0"
+            ));
+        }
+        if self.clamped_colors {
+            self.warn(format!(
+                "vertex colours out of range in source \"{colors}\" clamped (colour to [0, 65504], alpha to [0, 1])"
+            ));
+        }
         if self.bad_normals {
             self.warn(format!(
                 "NaN or infinite normals in source \"{normals}\" replaced by 0"
@@ -1096,8 +1161,8 @@ type FastMap<K> = HashMap<K, u32, BuildHasherDefault<KeyHasher>>;
 /// The distinct offsets of the kept inputs and the bits each index needs.
 #[derive(Clone, Copy, Debug)]
 struct KeyLayout {
-    offsets: [usize; 3],
-    shifts: [u32; 3],
+    offsets: [usize; 4],
+    shifts: [u32; 4],
     n: usize,
 }
 
@@ -1146,8 +1211,8 @@ impl VertexMap {
             }
         }
         let mut key = KeyLayout {
-            offsets: [0; 3],
-            shifts: [0; 3],
+            offsets: [0; 4],
+            shifts: [0; 4],
             n: offsets.len(),
         };
         let mut bits = 0u32;

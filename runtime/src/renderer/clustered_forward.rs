@@ -115,12 +115,13 @@ pub fn pass_spec(depth_prepass: bool) -> SurfaceSpec {
     }
 }
 
-/// The program of the depth pre-pass: forward shading's vertex stage at variant 0.
+/// The program of the depth pre-pass: forward shading's vertex stage at variant 0, and for
+/// alpha-tested draws its fragment stage too (which discards the holes), at `ALPHA_TEST`.
 pub fn prepass_spec() -> SurfaceSpec {
     SurfaceSpec {
         file: "forward.wgsl",
         defines: Vec::new(),
-        mask: 0,
+        mask: SurfaceVariant::ALPHA_TEST,
     }
 }
 
@@ -298,6 +299,9 @@ impl ClusteredForward {
         }
         keys.push(assign_key());
         keys.push(SurfacePass::forward_key(SurfaceVariant(0)));
+        keys.push(SurfacePass::forward_key(SurfaceVariant(
+            SurfaceVariant::ALPHA_TEST,
+        )));
         keys
     }
 

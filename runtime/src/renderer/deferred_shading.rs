@@ -74,12 +74,14 @@ const LABEL: &str = "deferred shading";
 pub const ALBEDO_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// The specular target: m_s and the exponent s.
 pub const SPECULAR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-/// Variant bits the G-buffer pass needs: material colours and normal maps (no light kinds,
-/// no blending).
+/// Variant bits the G-buffer pass needs: material colours, normal maps, alpha test and vertex
+/// colours (no light kinds, no blending).
 pub const MATERIAL_BITS: u32 = SurfaceVariant::DIFFUSE_TEXTURE
     | SurfaceVariant::SPECULAR_TEXTURE
     | SurfaceVariant::EMISSION_TEXTURE
-    | SurfaceVariant::NORMAL_MAP;
+    | SurfaceVariant::NORMAL_MAP
+    | SurfaceVariant::ALPHA_TEST
+    | SurfaceVariant::VERTEX_COLOR;
 
 /// The G-buffer at the output's size.
 struct Targets {

@@ -131,6 +131,7 @@ const POSITION: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float
 const NORMAL: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
 const UV: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x2];
 const TANGENT: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![3 => Float32x4];
+const COLOR: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![5 => Float32x4];
 
 /// The vertex buffer layouts of a variant, in slot order (see [`GpuScene::draw`]).
 pub fn vertex_layouts(variant: SurfaceVariant) -> Vec<wgpu::VertexBufferLayout<'static>> {
@@ -145,6 +146,9 @@ pub fn vertex_layouts(variant: SurfaceVariant) -> Vec<wgpu::VertexBufferLayout<'
     }
     if variant.has(SurfaceVariant::NORMAL_MAP) {
         v.push(layout(16, &TANGENT));
+    }
+    if variant.has(SurfaceVariant::VERTEX_COLOR) {
+        v.push(layout(16, &COLOR));
     }
     v
 }
@@ -722,7 +726,8 @@ pub struct FrameFeatures {
     pub all_features: bool,
 }
 
-/// Every material bit of [`SurfaceVariant`] (textures and normal map; not blending).
+/// Every material bit of [`SurfaceVariant`] that needs UVs (textures and normal map; not
+/// blending, alpha test or vertex colour).
 pub const ALL_MATERIAL_BITS: u32 = SurfaceVariant::DIFFUSE_TEXTURE
     | SurfaceVariant::SPECULAR_TEXTURE
     | SurfaceVariant::EMISSION_TEXTURE
@@ -742,11 +747,11 @@ pub fn surface_variant(
     mesh: usize,
     material: u32,
 ) -> SurfaceVariant {
-    let (uvs, tangents) = scene
+    let (uvs, tangents, colors) = scene
         .meshes
         .get(mesh)
-        .map(|m| (m.has_uvs, m.has_tangents))
-        .unwrap_or((false, false));
+        .map(|m| (m.has_uvs, m.has_tangents, m.has_colors))
+        .unwrap_or((false, false, false));
     let Some(m) = scene.materials.get(material as usize) else {
         return light_variant;
     };
@@ -758,6 +763,12 @@ pub fn surface_variant(
             if tangents {
                 v |= SurfaceVariant::NORMAL_MAP;
             }
+            if !m.is_transparent() {
+                v |= SurfaceVariant::ALPHA_TEST;
+            }
+        }
+        if colors {
+            v |= SurfaceVariant::VERTEX_COLOR;
         }
     }
     if uvs {
@@ -773,6 +784,12 @@ pub fn surface_variant(
         if m.normal_map.is_some() && tangents {
             v |= SurfaceVariant::NORMAL_MAP;
         }
+        if m.alpha_test && m.diffuse.texture.is_some() && !m.is_transparent() {
+            v |= SurfaceVariant::ALPHA_TEST;
+        }
+    }
+    if m.vertex_color && colors {
+        v |= SurfaceVariant::VERTEX_COLOR;
     }
     if m.is_transparent() {
         v |= SurfaceVariant::ALPHA_BLEND;
@@ -1186,6 +1203,12 @@ impl GpuScene {
         }
         if item.variant.has(SurfaceVariant::NORMAL_MAP) {
             match &mesh.tangents {
+                Some(b) => bind(pass, b),
+                None => return,
+            }
+        }
+        if item.variant.has(SurfaceVariant::VERTEX_COLOR) {
+            match &mesh.colors {
                 Some(b) => bind(pass, b),
                 None => return,
             }

@@ -31,10 +31,16 @@ pub const EXPONENT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
 pub const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 /// The id of texels no object covers.
 pub const ID_CLEAR: u32 = u32::MAX;
-/// Variant bits of a material pass: the colour slots (normals come from the light buffers).
+/// Variant bits of a material pass: the colour slots, alpha test and vertex colours (normals
+/// come from the light buffers).
 pub const COLOUR_BITS: u32 = SurfaceVariant::DIFFUSE_TEXTURE
     | SurfaceVariant::SPECULAR_TEXTURE
-    | SurfaceVariant::EMISSION_TEXTURE;
+    | SurfaceVariant::EMISSION_TEXTURE
+    | SurfaceVariant::ALPHA_TEST
+    | SurfaceVariant::VERTEX_COLOR;
+/// Variant bits of the thin G-buffer pass: normal maps, and the alpha test (its holes must
+/// not reach the depth and normal targets).
+pub const THIN_GBUFFER_BITS: u32 = SurfaceVariant::NORMAL_MAP | SurfaceVariant::ALPHA_TEST;
 
 /// Thin G-buffer (normal, exponent, depth, and the id when asked) and the two light buffers,
 /// all at one size.
@@ -104,7 +110,7 @@ pub fn gbuffer_spec(normals: NormalEncoding, with_id: bool) -> SurfaceSpec {
     SurfaceSpec {
         file: "gbuffer.wgsl",
         defines: gbuffer_defines(normals, with_id),
-        mask: SurfaceVariant::NORMAL_MAP,
+        mask: THIN_GBUFFER_BITS,
     }
 }
 
@@ -190,7 +196,7 @@ impl LightPrepass {
         for n in NormalEncoding::ALL {
             keys.extend(passes::keys_over(
                 "gbuffer.wgsl",
-                SurfaceVariant::NORMAL_MAP,
+                THIN_GBUFFER_BITS,
                 &gbuffer_defines(n, with_id),
             ));
             keys.extend(light_volumes::shader_keys(false, n));

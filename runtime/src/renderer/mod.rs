@@ -310,12 +310,14 @@ mod tests {
             }
             validated += 1;
         }
-        // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
-        // G-buffer variants + 8 light passes, one per set of light kinds); deferred and
-        // inferred lighting: 3 × (2 G-buffer variants + 8 light passes) + 8 material variants
-        // each. Clustered forward: 2 × 256 variants (with and without the fragment counters) +
-        // the assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 8
-        // light passes, one per set of light kinds).
-        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 72);
+        // Surface variants: 1024 less the 256 that alpha-test and blend at once
+        // (`SurfaceVariant::is_valid`). forward: 768 variants; resolve: 2; deferred shading: 3
+        // normal encodings × (64 G-buffer variants + 8 light passes, one per set of light
+        // kinds); deferred and inferred lighting: 3 × (4 G-buffer variants + 8 light passes) +
+        // 32 material variants each. Clustered forward: 2 × 768 variants (with and without the
+        // fragment counters) + the assignment + the two depth pre-pass programs (with and
+        // without the alpha test); tiled deferred: 3 × (64 G-buffer variants + 8 light passes,
+        // one per set of light kinds).
+        assert_eq!(validated, 768 + 2 + 216 + 68 + 68 + 1539 + 216);
     }
 }

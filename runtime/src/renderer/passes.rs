@@ -341,7 +341,8 @@ impl SurfacePass {
     }
 
     /// A depth-only pass (no fragment stage) over the opaque draws with `file`'s `vs_main`
-    /// at variant 0 (positions and normals only): a depth pre-pass.
+    /// at variant 0 (positions and normals only): a depth pre-pass. Alpha-tested draws keep
+    /// `ALPHA_TEST` and run `fs_main` without a colour target, so their holes write no depth.
     pub fn depth_only(
         ctx: &GpuContext,
         scene: &GpuScene,
@@ -354,7 +355,7 @@ impl SurfacePass {
             label,
             file,
             Vec::new(),
-            0,
+            SurfaceVariant::ALPHA_TEST,
             None,
             Vec::new(),
             depth_state(true, targets::DEPTH_COMPARE),
@@ -433,7 +434,11 @@ impl SurfacePass {
                         primitive: key.primitive(),
                         depth_stencil: Some(depth),
                         multisample: wgpu::MultisampleState::default(),
-                        fragment: (!self.depth_only).then_some(wgpu::FragmentState {
+                        // A depth-only pass runs the fragment stage (with no colour
+                        // target) only to discard an alpha-tested draw's holes.
+                        fragment: (!self.depth_only
+                            || key.variant.has(SurfaceVariant::ALPHA_TEST))
+                        .then_some(wgpu::FragmentState {
                             module,
                             entry_point: Some("fs_main"),
                             compilation_options: Default::default(),
@@ -482,9 +487,9 @@ impl SurfacePass {
 
 /// Every shader key of `file` over the variants of `bits` (every subset), with `defines`.
 pub fn keys_over(file: &'static str, bits: u32, defines: &[&'static str]) -> Vec<ShaderKey> {
-    (0..1u32 << SurfaceVariant::BITS)
-        .filter(|v| v & !bits == 0)
-        .map(|v| SurfacePass::shader_key_of(file, defines, SurfaceVariant(v)))
+    SurfaceVariant::all()
+        .filter(|v| v.0 & !bits == 0)
+        .map(|v| SurfacePass::shader_key_of(file, defines, v))
         .collect()
 }
 
@@ -649,10 +654,13 @@ mod tests {
 
     #[test]
     fn keys_over_counts_subsets() {
-        assert_eq!(keys_over("gbuffer.wgsl", MATERIAL_BITS, &[]).len(), 16);
+        assert_eq!(keys_over("gbuffer.wgsl", MATERIAL_BITS, &[]).len(), 64);
         assert_eq!(
             keys_over("gbuffer.wgsl", SurfaceVariant::NORMAL_MAP, &[]).len(),
             2
         );
+        // ALPHA_TEST with ALPHA_BLEND is not a variant.
+        let both = SurfaceVariant::ALPHA_TEST | SurfaceVariant::ALPHA_BLEND;
+        assert_eq!(keys_over("forward.wgsl", both, &[]).len(), 3);
     }
 }
