@@ -109,6 +109,11 @@ fn render(session: &Headless, pack: &Path, technique: Technique) -> RenderReport
 
 /// `player info` of the pack for a 320 × 180 framing view.
 fn info_of(pack: &Path) -> serde_json::Value {
+    info_at(pack, CameraChoice::Frame)
+}
+
+/// `player info` of the pack for a 320 × 180 view from `camera`.
+fn info_at(pack: &Path, camera: CameraChoice) -> serde_json::Value {
     let file = PackFile::open(pack).unwrap();
     info::info(
         pack,
@@ -116,10 +121,24 @@ fn info_of(pack: &Path) -> serde_json::Value {
         &InfoOptions {
             width: W,
             height: H,
+            camera,
             ..InfoOptions::default()
         },
     )
     .unwrap()
+}
+
+/// A render from the scene's camera (the reference's view).
+fn render_camera(session: &Headless, pack: &Path, technique: Technique) -> RenderReport {
+    session
+        .render(
+            pack,
+            &HeadlessOptions {
+                camera: CameraChoice::Default,
+                ..options(technique)
+            },
+        )
+        .unwrap_or_else(|e| panic!("{}: {technique}: {e}", pack.display()))
 }
 
 fn strings(v: &serde_json::Value) -> Vec<String> {
@@ -432,7 +451,7 @@ fn vertex_colours_render_as_the_reference_says_and_only_where_a_scene_has_them()
     );
     assert_ne!(cooked.features & features::VERTEX_COLOR, 0);
     let pack = write(dir.path(), "colored", &cooked);
-    let info = info_of(&pack);
+    let info = info_at(&pack, CameraChoice::Default);
     assert!(strings(&info["features"]).contains(&"vertex_colors".to_string()));
     assert_eq!(strings(&info["materials"][0]["features"]), ["vertex_color"]);
     assert_eq!(info["meshes"][0]["bytes_per_vertex"], 40, "{info}");
@@ -441,7 +460,7 @@ fn vertex_colours_render_as_the_reference_says_and_only_where_a_scene_has_them()
     for t in Technique::ALL {
         let planned = strings(&info["techniques"][t.name()]["variants"]);
         assert!(any_define(&planned, "VERTEX_COLOR"), "{t}: {planned:?}");
-        let r = render(&session, &pack, t);
+        let r = render_camera(&session, &pack, t);
         assert_eq!(r.shader_variants, planned, "{t}");
         let (mean, p99) = reference_bounds(t);
         shadelab_testkit::assert_close(
@@ -526,7 +545,7 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
     assert_ne!(cooked.features & features::ALPHA_TEST, 0);
     assert_eq!(cooked.features & features::TRANSPARENCY, 0);
     let pack = write(dir.path(), "cutout", &cooked);
-    let info = info_of(&pack);
+    let info = info_at(&pack, CameraChoice::Default);
     assert!(strings(&info["features"]).contains(&"alpha_test".to_string()));
     assert_eq!(
         strings(&info["materials"][0]["features"]),
@@ -546,7 +565,7 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
             !strings(&planned["passes"]).contains(&"transparent".to_string()),
             "{t}"
         );
-        let r = render(&session, &pack, t);
+        let r = render_camera(&session, &pack, t);
         assert_eq!(r.shader_variants, variants, "{t}");
         let (masked, edges) = masked_edges(&r.image, &expected);
         assert!(edges < (W * H / 10) as usize, "{t}: {edges} edge pixels");
@@ -571,6 +590,7 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
                     },
                     ..Default::default()
                 },
+                camera: CameraChoice::Default,
                 ..options(Technique::ClusteredForward)
             },
         )
@@ -602,7 +622,7 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
         write(dir.path(), "cutout_back", &back),
     ];
     for t in [Technique::Forward, Technique::DeferredShading] {
-        let [a, b, c] = packs.each_ref().map(|p| render(&session, p, t));
+        let [a, b, c] = packs.each_ref().map(|p| render_camera(&session, p, t));
         assert!(!any_define(&b.shader_variants, "ALPHA_TEST"), "{t}");
         let black = |r: &RenderReport| r.image.rgba.chunks_exact(4).filter(|p| p[..3] == [0, 0, 0]).count();
         assert!(black(&b) < holes / 10, "{t}: no holes without the test");
