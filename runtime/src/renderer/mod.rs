@@ -292,7 +292,6 @@ mod tests {
     /// validates with naga (CPU only, embedded sources).
     #[test]
     fn every_shader_variant_validates_with_naga() {
-        let lib = ShaderLibrary::with_dir(None);
         let mut keys = vec![
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Rgba8Unorm),
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Bgra8UnormSrgb),
@@ -302,14 +301,26 @@ mod tests {
             assert!(!k.is_empty(), "{t} lists no shaders");
             keys.extend(k);
         }
-        let mut validated = 0;
-        for key in &keys {
-            let src = lib.expand(key).unwrap_or_else(|e| panic!("{key}: {e}"));
-            if let Err(e) = shaders::validate(&key.to_string(), &src) {
-                panic!("{e}");
+        // In parallel: thousands of programs (a panic in a thread fails the scope).
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let validated = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for part in keys.chunks(keys.len().div_ceil(threads).max(1)) {
+                let validated = &validated;
+                scope.spawn(move || {
+                    // One library per thread (it is not `Sync`).
+                    let lib = ShaderLibrary::with_dir(None);
+                    for key in part {
+                        let src = lib.expand(key).unwrap_or_else(|e| panic!("{key}: {e}"));
+                        if let Err(e) = shaders::validate(&key.to_string(), &src) {
+                            panic!("{e}");
+                        }
+                        validated.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                });
             }
-            validated += 1;
-        }
+        });
+        let validated = validated.into_inner();
         // Surface variants: 1024 less the 256 that alpha-test and blend at once
         // (`SurfaceVariant::is_valid`). forward: 768 variants; resolve: 2; deferred shading: 3
         // normal encodings × (64 G-buffer variants + 8 light passes, one per set of light
