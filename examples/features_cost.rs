@@ -6,7 +6,8 @@
 //! ```
 //!
 //! Cooks the scene with the cooker library, then builds its everything-on copy: every mesh
-//! given the UV and tangent streams it lacks (zeros and +X tangents) and every feature bit set,
+//! given the UV, tangent and colour streams it lacks (zeros, +X tangents and white) and every
+//! feature bit set,
 //! drawn with the player's `--all-features` (every material and light variant the streams
 //! allow, placeholder textures, no pass skipped). Prints, for both builds, the pack size and
 //! vertex bytes, and per technique the shader variants compiled, the passes recorded, the
@@ -31,6 +32,9 @@ fn everything_on(mut pack: format::Pack) -> format::Pack {
         }
         if m.tangents.is_none() {
             m.tangents = Some(format::Blob::from_f32s(&[1.0, 0.0, 0.0, 1.0].repeat(n)));
+        }
+        if m.colors.is_none() {
+            m.colors = Some(format::Blob::from_f32s(&vec![1.0; n * 4]));
         }
     }
     pack.features = (1 << format::features::NAMES.len()) - 1;

@@ -1146,6 +1146,57 @@ mod tests {
     }
 
     #[test]
+    fn colours_weld_with_the_other_attributes_and_only_when_needed() {
+        // Two triangles sharing an edge whose shared corners differ in colour: 6 vertices with
+        // colours kept, 4 without (and no stream).
+        let mut p = part(
+            "m",
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            vec![0, 1, 2, 3, 4, 5],
+        );
+        let red = [1.0, 0.0, 0.0, 1.0];
+        let blue = [0.0, 0.0, 1.0, 0.5];
+        p.colors = Some(vec![red, red, red, blue, blue, blue]);
+        let needs = Needs {
+            colors: true,
+            ..Needs::default()
+        };
+        let with = mesh(vec![p.clone()], needs);
+        assert_eq!(with.vertex_count, 6);
+        let c = f32s(with.colors.as_ref().unwrap());
+        assert_eq!(c.len(), 6 * 4);
+        // Every colour is one of the two, whatever order meshopt chose.
+        assert!(c.chunks_exact(4).all(|v| v == red || v == blue), "{c:?}");
+        let without = mesh(vec![p.clone()], Needs::default());
+        assert_eq!(without.vertex_count, 4);
+        assert!(without.colors.is_none());
+        // A part without colours in a mesh that keeps them is white.
+        let mut plain = p.clone();
+        plain.colors = None;
+        plain.material_symbol = "n".into();
+        let mixed = mesh(vec![p, plain], needs);
+        let c = f32s(mixed.colors.as_ref().unwrap());
+        assert!(c.chunks_exact(4).any(|v| v == [1.0; 4]), "{c:?}");
+        // Tangent generation keeps them.
+        let t = mesh(
+            vec![soup_cube(true, true)],
+            Needs {
+                uvs: true,
+                tangents: true,
+                colors: true,
+            },
+        );
+        assert_eq!(t.colors.as_ref().unwrap().len, t.vertex_count * 16);
+    }
+
+    #[test]
     fn uvs_kept_only_when_needed() {
         // Per-face UVs on a cube with face normals: 24 vertices either way (the UVs do not
         // split more), but the stream is only there when a material has a texture.
@@ -1154,6 +1205,7 @@ mod tests {
             Needs {
                 uvs: true,
                 tangents: false,
+                colors: false,
             },
         );
         assert_eq!(with.vertex_count, 24);
@@ -1176,6 +1228,7 @@ mod tests {
             Needs {
                 uvs: true,
                 tangents: false,
+                colors: false,
             },
         );
         assert_eq!(gen_uv.vertex_count, 20);
@@ -1424,6 +1477,7 @@ mod tests {
             Needs {
                 uvs: true,
                 tangents: true,
+                colors: false,
             },
         );
         assert_eq!(m.vertex_count, 4);
@@ -1441,7 +1495,8 @@ mod tests {
             vec![p],
             Needs {
                 uvs: true,
-                tangents: false
+                tangents: false,
+                colors: false,
             }
         )
         .tangents
@@ -1455,6 +1510,7 @@ mod tests {
             Needs {
                 uvs: true,
                 tangents: true,
+                colors: false,
             },
         );
         let t = f32s(m.tangents.as_ref().unwrap());
@@ -1466,6 +1522,7 @@ mod tests {
         let needs = Needs {
             uvs: true,
             tangents: true,
+            colors: false,
         };
         let r = repairs(vec![soup_cube(true, false)], needs);
         assert_eq!(r.tangents, m.vertex_count as usize);

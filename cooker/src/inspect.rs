@@ -94,6 +94,10 @@ pub fn summary(pack: &ArchivedPack, format_version: u32, file_bytes: u64) -> Val
                 streams.push("uvs");
                 vertex_bytes += u.len.to_native() as u64;
             }
+            if let Some(c) = m.colors.as_ref() {
+                streams.push("colors");
+                vertex_bytes += c.len.to_native() as u64;
+            }
             index_bytes += m.indices.len.to_native() as u64;
             json!({
                 "name": m.name.as_str(),

@@ -1695,6 +1695,72 @@ mod tests {
     }
 
     #[test]
+    fn color_inputs_give_vertex_colours() {
+        // RGB at its own offset (alpha 1), two sets (the lowest wins); a NaN and an
+        // out-of-range value are repaired with warnings.
+        let xml = doc(
+            "",
+            &format!(
+                "<geometry id=\"g\"><mesh>{}{}{}<vertices id=\"v\">\
+                 <input semantic=\"POSITION\" source=\"#pos\"/></vertices>\
+                 <triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/>\
+                 <input semantic=\"COLOR\" source=\"#c1\" offset=\"1\" set=\"1\"/>\
+                 <input semantic=\"COLOR\" source=\"#c0\" offset=\"2\" set=\"0\"/>\
+                 <p>0 0 2 1 0 1 2 0 0</p></triangles>\
+                 </mesh></geometry>",
+                source("pos", &["X", "Y", "Z"], &QUAD[..9]),
+                source("c1", &["R", "G", "B"], &[0.5; 3]),
+                source("c0", &["R", "G", "B"], &[0.25, 0.5, 1.0, 2.0, f32::NAN, 0.0, 0.0, 0.0, 1.0])
+            ),
+        );
+        let (g, warnings) = lower_str(&xml).unwrap();
+        let part = &g[0].parts[0];
+        assert_eq!(
+            part.colors,
+            Some(vec![
+                [0.0, 0.0, 1.0, 1.0],
+                [2.0, 0.0, 0.0, 1.0],
+                [0.25, 0.5, 1.0, 1.0],
+            ])
+        );
+        assert!(
+            warnings.iter().any(|w| w.contains("NaN or infinite vertex colours")),
+            "{warnings:?}"
+        );
+        // RGBA in <vertices>, alpha kept and clamped.
+        let xml = doc(
+            "",
+            &format!(
+                "<geometry id=\"g\"><mesh>{}{}<vertices id=\"v\">\
+                 <input semantic=\"POSITION\" source=\"#pos\"/>\
+                 <input semantic=\"COLOR\" source=\"#c\"/></vertices>\
+                 <triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2</p></triangles>\
+                 </mesh></geometry>",
+                source("pos", &["X", "Y", "Z"], &QUAD[..9]),
+                source("c", &["R", "G", "B", "A"], &[1., 0., 0., 0.5, 0., 1., 0., 1., 0., 0., 1., 3.])
+            ),
+        );
+        let (g, warnings) = lower_str(&xml).unwrap();
+        assert_eq!(
+            g[0].parts[0].colors,
+            Some(vec![
+                [1., 0., 0., 0.5],
+                [0., 1., 0., 1.],
+                [0., 0., 1., 1.]
+            ])
+        );
+        assert!(
+            warnings.iter().any(|w| w.contains("out of range") && w.contains("\"c\"")),
+            "{warnings:?}"
+        );
+        // No COLOR, no colours.
+        assert_eq!(
+            one_part(&doc("", &geometry(&QUAD[..9], "<triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2</p></triangles>\n"))).colors,
+            None
+        );
+    }
+
+    #[test]
     fn vertices_carry_normals_and_uvs() {
         let xml = doc(
             "",
