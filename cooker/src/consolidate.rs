@@ -5,8 +5,8 @@
 //!
 //! 1. **attributes** ([`needs`]): the materials that the scene's instances bind to the
 //!    geometry's symbols decide which streams the mesh keeps: UVs only when one of them has a
-//!    texture, tangents only when one has a normal map, vertex colours only when a primitive
-//!    with a `COLOR` input is bound to a material (which then uses them:
+//!    texture, tangents only when one has a normal map, vertex colours only when an instanced
+//!    primitive has a `COLOR` input (its material, bound or the fallback, then uses them:
 //!    [`vertex_color_materials`]). Normals and positions are always kept.
 //! 2. **normals** ([`part_normals`]): a part without normals gets angle-weighted normals
 //!    (each triangle adds its unit face normal times its angle at the corner to the vertices at
@@ -54,8 +54,8 @@ pub struct Needs {
     pub uvs: bool,
     /// A bound material has a normal map.
     pub tangents: bool,
-    /// A part with vertex colours is bound to a material (parts without colours weld with
-    /// white, which multiplies by 1).
+    /// An instanced part has vertex colours (parts without colours weld with white, which
+    /// multiplies by 1).
     pub colors: bool,
 }
 
@@ -96,20 +96,15 @@ pub fn needs(scene: &Scene, materials: &[usize]) -> Needs {
     n
 }
 
-/// Per geometry, whether a part with vertex colours (a `COLOR` input) is bound to a material
-/// by some instance: such a mesh keeps its colour stream.
+/// Per geometry, whether it is instanced and has a part with vertex colours (a `COLOR`
+/// input): such a mesh keeps its colour stream, which the part's material uses (the bound one,
+/// [`vertex_color_materials`], or the fallback for an unbound symbol).
 pub fn colored_geometries(scene: &Scene) -> Vec<bool> {
     let mut out = vec![false; scene.geometries.len()];
     for inst in &scene.instances {
-        let Some(g) = scene.geometries.get(inst.geometry) else {
-            continue;
-        };
-        out[inst.geometry] |= inst.bindings.iter().any(|(symbol, material)| {
-            *material < scene.materials.len()
-                && g.parts
-                    .iter()
-                    .any(|p| p.material_symbol == *symbol && p.colors.is_some())
-        });
+        if let Some(g) = scene.geometries.get(inst.geometry) {
+            out[inst.geometry] |= g.parts.iter().any(|p| p.colors.is_some());
+        }
     }
     out
 }

@@ -266,8 +266,9 @@ impl<'t> Materials<'t> {
     }
 
     /// The pack material of a submesh with `symbol` in an instance with `bindings`: the bound
-    /// one, or the fallback.
-    fn for_symbol(&mut self, bindings: &[(String, usize)], symbol: &str) -> u32 {
+    /// one, or the fallback, which uses vertex colours when a mesh that falls back to it has
+    /// them (`colored`).
+    fn for_symbol(&mut self, bindings: &[(String, usize)], symbol: &str, colored: bool) -> u32 {
         let bound = bindings
             .iter()
             .find(|(s, _)| *s == symbol)
@@ -278,6 +279,10 @@ impl<'t> Materials<'t> {
                 self.fallback = self.list.len() as u32;
                 self.list
                     .push(material(&Material::fallback(), self.textures, false));
+            }
+            if colored {
+                self.list[self.fallback as usize].features |=
+                    format::material_features::VERTEX_COLOR;
             }
             self.fallback
         })
@@ -338,7 +343,7 @@ fn mesh_instances(
         let submesh_materials = mesh
             .submeshes
             .iter()
-            .map(|s| materials.for_symbol(&inst.bindings, &s.material_symbol))
+            .map(|s| materials.for_symbol(&inst.bindings, &s.material_symbol, mesh.colors.is_some()))
             .collect();
         out.push(format::MeshInstance {
             node: inst.node,
