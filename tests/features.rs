@@ -507,7 +507,10 @@ fn vertex_colours_render_as_the_reference_says_and_only_where_a_scene_has_them()
 /// Pixels next to the edge of a hole (a 3 × 3 neighbourhood in the reference holding both
 /// black and lit pixels) take the reference's value in `actual`: where the edge falls inside
 /// a pixel depends on the rasteriser's and the sampler's rounding, not on the rule.
-fn masked_edges(actual: &shadelab_runtime::image::Image, expected: &shadelab_runtime::image::Image) -> (shadelab_runtime::image::Image, usize) {
+fn masked_edges(
+    actual: &shadelab_runtime::image::Image,
+    expected: &shadelab_runtime::image::Image,
+) -> (shadelab_runtime::image::Image, usize) {
     let (w, h) = (expected.width as i64, expected.height as i64);
     let black = |x: i64, y: i64| {
         let i = ((y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) * 4) as usize;
@@ -552,8 +555,15 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
         ["diffuse_map", "alpha_test"]
     );
     let expected = scene.render(W, H);
-    let holes = expected.rgba.chunks_exact(4).filter(|p| p[..3] == [0, 0, 0]).count();
-    assert!(holes > (W * H / 4) as usize, "the reference has holes: {holes}");
+    let holes = expected
+        .rgba
+        .chunks_exact(4)
+        .filter(|p| p[..3] == [0, 0, 0])
+        .count();
+    assert!(
+        holes > (W * H / 4) as usize,
+        "the reference has holes: {holes}"
+    );
     let session = Headless::new().expect("a GPU adapter (lavapipe in CI)");
     for t in Technique::ALL {
         let planned = &info["techniques"][t.name()];
@@ -624,7 +634,13 @@ fn a_cutout_texture_is_alpha_tested_with_holes_in_every_technique() {
     for t in [Technique::Forward, Technique::DeferredShading] {
         let [a, b, c] = packs.each_ref().map(|p| render_camera(&session, p, t));
         assert!(!any_define(&b.shader_variants, "ALPHA_TEST"), "{t}");
-        let black = |r: &RenderReport| r.image.rgba.chunks_exact(4).filter(|p| p[..3] == [0, 0, 0]).count();
+        let black = |r: &RenderReport| {
+            r.image
+                .rgba
+                .chunks_exact(4)
+                .filter(|p| p[..3] == [0, 0, 0])
+                .count()
+        };
         assert!(black(&b) < holes / 10, "{t}: no holes without the test");
         assert_eq!(c.shader_variants, a.shader_variants, "{t}");
         assert_same_image(&format!("features_cutout_back_{t}"), &c, &a);

@@ -343,7 +343,9 @@ fn mesh_instances(
         let submesh_materials = mesh
             .submeshes
             .iter()
-            .map(|s| materials.for_symbol(&inst.bindings, &s.material_symbol, mesh.colors.is_some()))
+            .map(|s| {
+                materials.for_symbol(&inst.bindings, &s.material_symbol, mesh.colors.is_some())
+            })
             .collect();
         out.push(format::MeshInstance {
             node: inst.node,

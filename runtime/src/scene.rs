@@ -13,11 +13,11 @@
 //! `shaders/lighting.inc.wgsl`.
 
 use glam::{DMat4, DVec3, Mat4, Vec3};
+use shadelab_format::material_features;
 use shadelab_format::{
     self as format, ArchivedLightKind, ArchivedPack, ArchivedProjection, ArchivedShadingModel,
     ArchivedTransformOp, TransformOp, NONE,
 };
-use shadelab_format::material_features;
 
 use crate::camera::{self, Lens, View};
 use crate::cull::Bounds;

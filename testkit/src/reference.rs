@@ -1,6 +1,7 @@
 //! A float64 reference renderer for flat analytic scenes, the ground truth of the image tests.
 //!
-//! A [`FlatScene`] is a floor rectangle (plane y = const, normal +Y, one material), lights
+//! A [`FlatScene`] is a floor rectangle (plane y = const, normal +Y, one material, optionally
+//! with a normal map, vertex colours ([`VertexColors`]) or an alpha-tested cutout texture), lights
 //! (point, spot, directional, ambient) and one perspective camera. [`FlatScene::render`]
 //! evaluates docs/SHADING.md at the centre of every pixel in f64: a ray from the eye through the
 //! pixel centre (the same camera maths as [`shadelab_runtime::camera::View`]), its intersection with the

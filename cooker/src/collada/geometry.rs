@@ -1710,7 +1710,11 @@ mod tests {
                  </mesh></geometry>",
                 source("pos", &["X", "Y", "Z"], &QUAD[..9]),
                 source("c1", &["R", "G", "B"], &[0.5; 3]),
-                source("c0", &["R", "G", "B"], &[0.25, 0.5, 1.0, 2.0, f32::NAN, 0.0, 0.0, 0.0, 1.0])
+                source(
+                    "c0",
+                    &["R", "G", "B"],
+                    &[0.25, 0.5, 1.0, 2.0, f32::NAN, 0.0, 0.0, 0.0, 1.0]
+                )
             ),
         );
         let (g, warnings) = lower_str(&xml).unwrap();
@@ -1724,7 +1728,9 @@ mod tests {
             ])
         );
         assert!(
-            warnings.iter().any(|w| w.contains("NaN or infinite vertex colours")),
+            warnings
+                .iter()
+                .any(|w| w.contains("NaN or infinite vertex colours")),
             "{warnings:?}"
         );
         // RGBA in <vertices>, alpha kept and clamped.
@@ -1743,14 +1749,12 @@ mod tests {
         let (g, warnings) = lower_str(&xml).unwrap();
         assert_eq!(
             g[0].parts[0].colors,
-            Some(vec![
-                [1., 0., 0., 0.5],
-                [0., 1., 0., 1.],
-                [0., 0., 1., 1.]
-            ])
+            Some(vec![[1., 0., 0., 0.5], [0., 1., 0., 1.], [0., 0., 1., 1.]])
         );
         assert!(
-            warnings.iter().any(|w| w.contains("out of range") && w.contains("\"c\"")),
+            warnings
+                .iter()
+                .any(|w| w.contains("out of range") && w.contains("\"c\"")),
             "{warnings:?}"
         );
         // No COLOR, no colours.

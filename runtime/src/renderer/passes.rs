@@ -436,14 +436,13 @@ impl SurfacePass {
                         multisample: wgpu::MultisampleState::default(),
                         // A depth-only pass runs the fragment stage (with no colour
                         // target) only to discard an alpha-tested draw's holes.
-                        fragment: (!self.depth_only
-                            || key.variant.has(SurfaceVariant::ALPHA_TEST))
-                        .then_some(wgpu::FragmentState {
-                            module,
-                            entry_point: Some("fs_main"),
-                            compilation_options: Default::default(),
-                            targets: &targets,
-                        }),
+                        fragment: (!self.depth_only || key.variant.has(SurfaceVariant::ALPHA_TEST))
+                            .then_some(wgpu::FragmentState {
+                                module,
+                                entry_point: Some("fs_main"),
+                                compilation_options: Default::default(),
+                                targets: &targets,
+                            }),
                         multiview_mask: None,
                         cache: None,
                     })
