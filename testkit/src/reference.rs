@@ -664,8 +664,8 @@ impl FlatScene {
         }
         if let Some(vc) = &self.vertex_colors {
             let c = vc.at(xm, zm);
-            for k in 0..3 {
-                m.diffuse[k] *= c[k];
+            for (d, c) in m.diffuse.iter_mut().zip(c) {
+                *d *= c;
             }
         }
         let m = &m;
