@@ -315,7 +315,6 @@ mod tests {
     /// validates with naga (CPU only, embedded sources).
     #[test]
     fn every_shader_variant_validates_with_naga() {
-        let lib = ShaderLibrary::with_dir(None);
         let mut keys = vec![
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Rgba8Unorm),
             targets::ResolvePass::shader_key(wgpu::TextureFormat::Bgra8UnormSrgb),
@@ -328,22 +327,39 @@ mod tests {
         let debug_keys = debug::shader_keys();
         let debug_count = debug_keys.len();
         keys.extend(debug_keys);
-        let mut validated = 0;
-        for key in &keys {
-            let src = lib.expand(key).unwrap_or_else(|e| panic!("{key}: {e}"));
-            if let Err(e) = shaders::validate(&key.to_string(), &src) {
-                panic!("{e}");
+        // In parallel: thousands of programs (a panic in a thread fails the scope).
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let validated = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for part in keys.chunks(keys.len().div_ceil(threads).max(1)) {
+                let validated = &validated;
+                scope.spawn(move || {
+                    // One library per thread (it is not `Sync`).
+                    let lib = ShaderLibrary::with_dir(None);
+                    for key in part {
+                        let src = lib.expand(key).unwrap_or_else(|e| panic!("{key}: {e}"));
+                        if let Err(e) = shaders::validate(&key.to_string(), &src) {
+                            panic!("{e}");
+                        }
+                        validated.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                });
             }
-            validated += 1;
-        }
-        // forward: 256 variants; resolve: 2; deferred shading: 3 normal encodings × (16
-        // G-buffer variants + 8 light passes, one per set of light kinds); deferred and
-        // inferred lighting: 3 × (2 G-buffer variants + 8 light passes) + 8 material variants
-        // each. Clustered forward: 2 × 256 variants (with and without the fragment counters) +
-        // the assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 8
-        // light passes, one per set of light kinds). The debug views: 2 output kinds × 15
-        // programs + 8 light-count programs.
+        });
+        let validated = validated.into_inner();
+        // Surface variants: 1024 less the 256 that alpha-test and blend at once
+        // (`SurfaceVariant::is_valid`). forward: 768 variants; resolve: 2; deferred shading: 3
+        // normal encodings × (64 G-buffer variants + 8 light passes, one per set of light
+        // kinds); deferred and inferred lighting: 3 × (4 G-buffer variants + 8 light passes) +
+        // 32 material variants each. Clustered forward: 2 × 768 variants (with and without the
+        // fragment counters) + the assignment + the two depth pre-pass programs (with and
+        // without the alpha test); tiled deferred: 3 × (64 G-buffer variants + 8 light passes,
+        // one per set of light kinds). The debug views: 2 output kinds × 15 programs + 8
+        // light-count programs.
         assert_eq!(debug_count, 2 * 15 + 8);
-        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 72 + debug_count);
+        assert_eq!(
+            validated,
+            768 + 2 + 216 + 68 + 68 + 1539 + 216 + debug_count
+        );
     }
 }
