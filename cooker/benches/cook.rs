@@ -1,20 +1,30 @@
-//! The cooker's speed benchmark (issue 2, "Speed"): one run reports cold cook time and MB/s,
-//! peak memory, no-op re-cook time, and `assimp info` on the same file as the peer.
+//! The cooker's speed benchmark (issues 2 and 14): one run reports cold cook time and MB/s,
+//! peak memory, no-op re-cook time, `assimp info` on the same file as the peer, and the
+//! single-threaded parse floor as the baseline.
 //!
 //! ```text
 //! cargo bench -p shadelab-cooker --bench cook
+//! BENCH_SCALING=1 cargo bench -p shadelab-cooker --bench cook
 //! ```
 //!
 //! It generates `target/bench-data/grid-N.dae` once (`cooker/examples/gen_grid.rs`, N = 1000 by
 //! default: about 100 MB), then spawns the real `cooker` binary:
 //!
-//! 1. **cold**: `cooker build FILE --out DIR --timings` into an empty DIR, best of
-//!    `BENCH_COLD_REPS` (default 3); the phase table of the best run is printed;
-//! 2. **peer**: `assimp info FILE` (Debian's assimp-utils), best of `BENCH_ASSIMP_REPS`
-//!    (default 3), each run right after a cold cook so that both see the same load on a shared
-//!    machine; skipped with a note when assimp is not installed;
-//! 3. **no-op**: the cook command again with the pack in place, median of `BENCH_NOOP_REPS`
+//! 1. **cold**: `cooker build FILE --out DIR --timings` into an empty DIR, `BENCH_COLD_REPS`
+//!    rounds (default 5); the phase table of the median run is printed;
+//! 2. **peer**: `assimp info FILE` (Debian's assimp-utils), in the first `BENCH_ASSIMP_REPS`
+//!    rounds (default 5), each right after the round's cold cook so that both see the same load
+//!    on a shared machine; skipped with a note when assimp is not installed;
+//! 3. **floor**: this benchmark's own binary, run again as a child with `COOK_BENCH_FLOOR=FILE`:
+//!    on one thread, it reads the file, builds roxmltree's DOM with the cooker's options and parses
+//!    every number list (`<float_array>`, `<int_array>`, `<p>`, `<vcount>`, `<h>`) with the
+//!    cooker's parsers, and lowers nothing: what any cook of the file must at least do; one per
+//!    round, after the peer;
+//! 4. **no-op**: the cook command again with the pack in place, median of `BENCH_NOOP_REPS`
 //!    (default 5).
+//!
+//! Ratios are taken per round (the cook and the runs beside it) and their median is reported, so
+//! that a burst of load on a shared machine falls on both sides of a ratio.
 //!
 //! Peak memory is the maximum resident set size of each child, from `wait4(2)`. The input file
 //! is in the OS page cache for every run (it was just written or read), for the cooker and for
@@ -22,8 +32,21 @@
 //! `target/bench-data/cook-report.md`; `docs/BENCHMARKS.md` records the figures.
 //!
 //! Environment: `GRID_N` (grid size), `BENCH_COLD_REPS`, `BENCH_NOOP_REPS`, `BENCH_ASSIMP_REPS`.
-//! Targets (issue 2): cold cook at least 4× faster than assimp, peak memory under 3× the file
-//! size, no-op under 5 % of the cold cook. The benchmark reports; it asserts nothing.
+//! Targets (issue 14): cold cook at least 6× faster than assimp and at most 2× the floor, peak
+//! memory (mapped input pages included: the maximum resident set) at most 2× the file size, no-op
+//! at most 2 % of the cold cook. The benchmark reports; it asserts nothing.
+//!
+//! **Scaling** (`BENCH_SCALING=1`): cold cook and floor of grids of `BENCH_SIZES` (grid N,
+//! default `316,1000,3162`: about 10 MB, 100 MB and 1 GB), `BENCH_SCALING_REPS` rounds each
+//! (default 3; one for files over 500 MB), time and peak memory against size; then the corpus
+//! folder (`BENCH_CORPUS`, default `../shared/corpus` beside the workspace) cooked with `--force`
+//! at each of `BENCH_THREADS` (default `1,2`) worker threads, `BENCH_SCALING_REPS` interleaved
+//! rounds. Charts go to `BENCH_CHART_DIR` (default `target/bench-data`) as SVG and PNG:
+//! `cooker_scaling` (time and peak against size, log–log) and `cooker_corpus_threads`. Grids over
+//! 500 MB are deleted afterwards unless `BENCH_KEEP_DATA=1`.
+
+#[path = "cook/floor.rs"]
+mod floor;
 
 #[path = "../examples/gen_grid.rs"]
 #[allow(
@@ -126,14 +149,52 @@ fn mb(bytes: u64) -> f64 {
     bytes as f64 / 1e6
 }
 
-fn best(runs: &[Run]) -> Option<Run> {
-    runs.iter().copied().filter(|r| r.ok).min_by_key(|r| r.wall)
-}
 
 fn median(runs: &[Run]) -> Option<Run> {
     let mut ok: Vec<Run> = runs.iter().copied().filter(|r| r.ok).collect();
     ok.sort_by_key(|r| r.wall);
     ok.get(ok.len() / 2).copied()
+}
+
+/// The median of some numbers (the upper one of an even count); NaN for none.
+fn median_f64(values: &[f64]) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// `/proc/loadavg`'s three load averages, for the report.
+fn load() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Runs the floor on `dae` in a child (this binary with `COOK_BENCH_FLOOR`).
+fn run_floor(dae: &Path, log: &Path) -> std::io::Result<Run> {
+    let exe = std::env::current_exe()?;
+    let mut c = Command::new(exe);
+    c.env("COOK_BENCH_FLOOR", dae).env_remove("BENCH_SCALING");
+    run(&mut c, log)
+}
+
+/// Writes `target/bench-data/grid-N.dae` once; its path.
+fn grid(data: &Path, n: usize) -> Result<PathBuf, Box<dyn std::error::Error>> {
+    let dae = data.join(format!("grid-{n}.dae"));
+    if !dae.exists() {
+        let start = Instant::now();
+        let tmp = data.join(format!("grid-{n}.dae.tmp"));
+        let bytes = gen_grid::write_grid(&tmp, n)?;
+        std::fs::rename(&tmp, &dae)?;
+        eprintln!(
+            "generated {} ({:.1} MB) in {}",
+            dae.display(),
+            mb(bytes),
+            secs(start.elapsed())
+        );
+    }
+    Ok(dae)
 }
 
 fn packs_in(dir: &Path) -> Vec<PathBuf> {
@@ -163,32 +224,38 @@ fn machine() -> String {
 }
 
 fn main() {
-    if let Err(e) = bench() {
+    if let Some(dae) = std::env::var_os("COOK_BENCH_FLOOR") {
+        match floor::run(Path::new(&dae)) {
+            Ok(values) => println!("floor: {values} numbers parsed"),
+            Err(e) => {
+                eprintln!("floor: {e}");
+                std::process::exit(1);
+            }
+        }
+        return;
+    }
+    let result = if std::env::var_os("BENCH_SCALING").is_some() {
+        scaling::run_all()
+    } else {
+        bench()
+    };
+    if let Err(e) = result {
         eprintln!("cook bench: {e}");
         std::process::exit(1);
     }
 }
 
+#[path = "cook/scaling.rs"]
+mod scaling;
+
 fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let n = env_usize("GRID_N", 1000);
-    let cold_reps = env_usize("BENCH_COLD_REPS", 3);
+    let cold_reps = env_usize("BENCH_COLD_REPS", 5);
     let noop_reps = env_usize("BENCH_NOOP_REPS", 5);
-    let assimp_reps = env_usize("BENCH_ASSIMP_REPS", 3);
+    let assimp_reps = env_usize("BENCH_ASSIMP_REPS", 5);
     let data = target_dir().join("bench-data");
     std::fs::create_dir_all(&data)?;
-    let dae = data.join(format!("grid-{n}.dae"));
-    if !dae.exists() {
-        let start = Instant::now();
-        let tmp = data.join(format!("grid-{n}.dae.tmp"));
-        let bytes = gen_grid::write_grid(&tmp, n)?;
-        std::fs::rename(&tmp, &dae)?;
-        eprintln!(
-            "generated {} ({:.1} MB) in {}",
-            dae.display(),
-            mb(bytes),
-            secs(start.elapsed())
-        );
-    }
+    let dae = grid(&data, n)?;
     let size = std::fs::metadata(&dae)?.len();
     let cooker = env!("CARGO_BIN_EXE_cooker");
     let out = data.join("cook-out");
@@ -201,9 +268,10 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
             .arg("--timings");
         c
     };
+    let load_before = load();
 
-    // 1. Cold cooks (each into an empty output folder), alternating with the peer's runs so
-    //    that both see the same load on a shared machine.
+    // 1. Rounds: a cold cook (into an empty output folder), the peer, the floor, so that the
+    //    runs of one round see about the same load on a shared machine.
     let have_assimp = Command::new("assimp")
         .arg("version")
         .stdout(Stdio::null())
@@ -212,41 +280,51 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
         .is_ok();
     let mut cold = Vec::new();
     let mut assimp = Vec::new();
-    let mut best_log = String::new();
+    let mut floors = Vec::new();
+    let mut logs = Vec::new();
+    let (mut vs_assimp, mut vs_floor) = (Vec::new(), Vec::new());
+    let show = |what: &str, i: usize, r: &Run| {
+        eprintln!(
+            "{what} {}: {} wall, {} CPU ({}), peak {:.0} MB",
+            i + 1,
+            secs(r.wall),
+            secs(r.cpu),
+            if r.ok { "ok" } else { "FAILED" },
+            mb(r.max_rss)
+        );
+    };
     for i in 0..cold_reps.max(assimp_reps) {
+        let mut cook = None;
         if i < cold_reps {
             let _ = std::fs::remove_dir_all(&out);
             let log = data.join(format!("cold-{i}.log"));
             let r = run(&mut build(), &log)?;
             let text = std::fs::read_to_string(&log).unwrap_or_default();
-            eprintln!(
-                "cold cook {}: {} wall, {} CPU ({}), peak {:.0} MB",
-                i + 1,
-                secs(r.wall),
-                secs(r.cpu),
-                if r.ok { "ok" } else { "FAILED" },
-                mb(r.max_rss)
-            );
+            show("cold cook", i, &r);
             if !r.ok {
                 eprintln!("{text}");
-            } else if best(&cold).is_none_or(|b| r.wall < b.wall) {
-                best_log = text;
             }
+            logs.push(text);
             cold.push(r);
+            cook = Some(r).filter(|r| r.ok);
         }
         if have_assimp && i < assimp_reps {
             let mut c = Command::new("assimp");
             c.arg("info").arg(&dae);
             let r = run(&mut c, &data.join(format!("assimp-{i}.log")))?;
-            eprintln!(
-                "assimp info {}: {} wall, {} CPU ({}), peak {:.0} MB",
-                i + 1,
-                secs(r.wall),
-                secs(r.cpu),
-                if r.ok { "ok" } else { "FAILED" },
-                mb(r.max_rss)
-            );
+            show("assimp info", i, &r);
+            if let (Some(c), true) = (cook, r.ok) {
+                vs_assimp.push(r.wall.as_secs_f64() / c.wall.as_secs_f64());
+            }
             assimp.push(r);
+        }
+        if i < cold_reps {
+            let r = run_floor(&dae, &data.join(format!("floor-{i}.log")))?;
+            show("floor", i, &r);
+            if let (Some(c), true) = (cook, r.ok) {
+                vs_floor.push(c.wall.as_secs_f64() / r.wall.as_secs_f64());
+            }
+            floors.push(r);
         }
     }
     // The last cold cook left its pack in place (even when a later assimp run followed).
@@ -255,7 +333,7 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
         run(&mut build(), &data.join("cold-last.log"))?;
     }
     let packs = packs_in(&out);
-    let Some(cold_best) = best(&cold) else {
+    let Some(cold_med) = median(&cold) else {
         return Err(format!("every cold cook failed; see {}", data.display()).into());
     };
     if packs.len() != 1 {
@@ -266,6 +344,12 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
         )
         .into());
     }
+    let median_log = cold
+        .iter()
+        .zip(&logs)
+        .find(|(r, _)| r.ok && r.wall == cold_med.wall)
+        .map(|(_, l)| l.clone())
+        .unwrap_or_default();
     let pack_size = std::fs::metadata(&packs[0])?.len();
     let cold_peak = cold
         .iter()
@@ -285,13 +369,19 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let untouched =
         packs_in(&out).len() == 1 && std::fs::metadata(&packs[0])?.modified()? == before;
 
-    let assimp_best = best(&assimp);
+    let assimp_med = median(&assimp);
+    let floor_med = median(&floors);
 
     // The report.
-    let cold_s = cold_best.wall.as_secs_f64();
+    let cold_s = cold_med.wall.as_secs_f64();
     let yes = |b: bool| if b { "yes" } else { "**no**" };
     let mut md = String::new();
     let _ = writeln!(md, "Machine: {}.", machine());
+    let _ = writeln!(
+        md,
+        "Load average (1, 5, 15 min): {load_before} before, {} after.",
+        load()
+    );
     let _ = writeln!(
         md,
         "Input: `{}`, {n} × {n} quads, {:.1} MB; pack {:.1} MB.\n",
@@ -303,32 +393,33 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let _ = writeln!(md, "|---|---|---|---|");
     let _ = writeln!(
         md,
-        "| cold cook (best of {}) | {} = {:.1} MB/s ({} CPU) | | |",
-        cold_reps,
-        secs(cold_best.wall),
+        "| cold cook (median of {}) | {} = {:.1} MB/s ({} CPU) | | |",
+        cold.iter().filter(|r| r.ok).count(),
+        secs(cold_med.wall),
         mb(size) / cold_s,
-        secs(cold_best.cpu)
+        secs(cold_med.cpu)
     );
-    match assimp_best {
+    match assimp_med {
         Some(a) => {
-            let ratio = a.wall.as_secs_f64() / cold_s;
+            let ratio = median_f64(&vs_assimp);
             let _ = writeln!(
                 md,
-                "| `assimp info` (best of {}) | {} = {:.1} MB/s ({} CPU) | | |",
-                assimp_reps,
+                "| `assimp info` (median of {}) | {} = {:.1} MB/s ({} CPU) | | |",
+                assimp.iter().filter(|r| r.ok).count(),
                 secs(a.wall),
                 mb(size) / a.wall.as_secs_f64(),
                 secs(a.cpu)
             );
             let _ = writeln!(
                 md,
-                "| assimp / cooker, wall time | {ratio:.2}× | ≥ 4× | {} |",
-                yes(ratio >= 4.0)
+                "| assimp / cooker, wall time (median of {} rounds) | {ratio:.2}× | ≥ 6× | {} |",
+                vs_assimp.len(),
+                yes(ratio >= 6.0)
             );
             let _ = writeln!(
                 md,
                 "| assimp / cooker, CPU time (for reference) | {:.2}× | | |",
-                a.cpu.as_secs_f64() / cold_best.cpu.as_secs_f64().max(1e-9)
+                a.cpu.as_secs_f64() / cold_med.cpu.as_secs_f64().max(1e-9)
             );
         }
         None => {
@@ -340,15 +431,33 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
             let _ = writeln!(md, "| `assimp info` | {why} | | |");
         }
     }
+    if let Some(f) = floor_med {
+        let ratio = median_f64(&vs_floor);
+        let _ = writeln!(
+            md,
+            "| floor, 1 thread: read, DOM, every number (median of {}) | {} = {:.1} MB/s ({} CPU), peak {:.0} MB | | |",
+            floors.iter().filter(|r| r.ok).count(),
+            secs(f.wall),
+            mb(size) / f.wall.as_secs_f64(),
+            secs(f.cpu),
+            mb(f.max_rss)
+        );
+        let _ = writeln!(
+            md,
+            "| cooker / floor, wall time (median of {} rounds) | {ratio:.2}× | ≤ 2× | {} |",
+            vs_floor.len(),
+            yes(ratio <= 2.0)
+        );
+    }
     let peak_ratio = cold_peak as f64 / size as f64;
     let _ = writeln!(
         md,
-        "| cooker peak RSS (max over cold cooks) | {:.0} MB = {:.2}× file | < 3× | {} |",
+        "| cooker peak RSS (max over cold cooks, mapped input included) | {:.0} MB = {:.2}× file | ≤ 2× | {} |",
         mb(cold_peak),
         peak_ratio,
-        yes(peak_ratio < 3.0)
+        yes(peak_ratio <= 2.0)
     );
-    if let Some(a) = assimp_best {
+    if let Some(a) = assimp_med {
         let _ = writeln!(
             md,
             "| assimp peak RSS | {:.0} MB = {:.2}× file | | |",
@@ -359,7 +468,7 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
     let noop_ratio = noop_med.wall.as_secs_f64() / cold_s;
     let _ = writeln!(
         md,
-        "| no-op re-cook (median of {}) | {} = {:.2} % of cold{} | < 5 % | {} |",
+        "| no-op re-cook (median of {}) | {} = {:.2} % of cold{} | ≤ 2 % | {} |",
         noop_reps,
         secs(noop_med.wall),
         noop_ratio * 100.0,
@@ -368,15 +477,15 @@ fn bench() -> Result<(), Box<dyn std::error::Error>> {
         } else {
             " (**pack was rewritten**)"
         },
-        yes(noop_ratio < 0.05 && untouched)
+        yes(noop_ratio <= 0.02 && untouched)
     );
     let _ = writeln!(
         md,
         "| no-op peak RSS | {:.0} MB | | |",
         mb(noop_med.max_rss)
     );
-    let _ = writeln!(md, "\n`cooker build --timings` of the best cold cook:\n");
-    let _ = writeln!(md, "```text\n{}\n```", best_log.trim_end());
+    let _ = writeln!(md, "\n`cooker build --timings` of the median cold cook:\n");
+    let _ = writeln!(md, "```text\n{}\n```", median_log.trim_end());
     println!("{md}");
     let report = data.join("cook-report.md");
     std::fs::write(&report, &md)?;

@@ -330,8 +330,8 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
             }
         }
         let bytes = match decision {
-            Decision::UpToDate => Vec::new(),
-            Decision::Cook(_) => entry.read().map_err(io)?,
+            Decision::UpToDate => cache::Bytes::Owned(Vec::new()),
+            Decision::Cook(_) => entry.input().map_err(io)?,
         };
         Ok((entry, decision, details, bytes))
     });
@@ -357,6 +357,16 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
             return finish(report);
         }
     };
+    // A mapped input that changed while it was cooked may have given bytes that are not the
+    // keyed ones: nothing is written under that key.
+    if let Some(what) = entry.input_changed() {
+        report.reason = format!(
+            "{}: the file changed while it was cooked ({what}), so no pack was written; cook it \
+             again",
+            path.display()
+        );
+        return finish(report);
+    }
     report.warnings = packed.warnings;
     report.nothing_to_draw = !packed.drawable;
     match timings.time(Stage::Write, || entry.commit(&packed.bytes)) {
@@ -374,11 +384,11 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
 /// consolidated, so they do not add to the peak memory of the later stages.
 fn front(
     path: &Path,
-    bytes: Vec<u8>,
+    bytes: cache::Bytes,
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Scene, Consolidated, textures::Cooked)> {
-    let mut scene = collada::load_bytes(path, &bytes, timings)?;
+    let mut scene = collada::load_mapped(path, &bytes, bytes.map(), timings)?;
     drop(bytes);
     let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
     let textures = timings.time(Stage::Textures, || {
@@ -389,7 +399,7 @@ fn front(
 
 /// A serialised pack and what the log says of it.
 struct Encoded {
-    bytes: Vec<u8>,
+    bytes: format::PackBytes,
     warnings: Vec<String>,
     /// It has at least one mesh instance.
     drawable: bool,
@@ -398,19 +408,24 @@ struct Encoded {
 /// Parse to encode on a `.dae` already read.
 fn encoded(
     path: &Path,
-    bytes: Vec<u8>,
+    bytes: cache::Bytes,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
 ) -> Result<Encoded> {
     let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
     timings.time(Stage::Encode, || {
-        let pack = encode::encode(&scene, consolidated, textures, source_hash);
+        let mut pack = encode::encode(&scene, consolidated, textures, source_hash);
         drop(scene);
-        let bytes = format::to_bytes(&pack).map_err(|e| CookError::Write {
+        // Header and archive built in one buffer ([`format::to_aligned_bytes`]), and the pack
+        // value dropped before the checks: a large pack is in memory twice at most.
+        let bytes = format::to_aligned_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
             message: e.to_string(),
         })?;
+        let drawable = !pack.mesh_instances.is_empty();
+        let warnings = std::mem::take(&mut pack.warnings);
+        drop(pack);
         // Never write a pack the player refuses: its checks, on the bytes about to be written.
         format::check_pack_bytes(&bytes).map_err(|what| CookError::Unplayable {
             file: path.to_path_buf(),
@@ -418,8 +433,8 @@ fn encoded(
         })?;
         Ok(Encoded {
             bytes,
-            drawable: !pack.mesh_instances.is_empty(),
-            warnings: pack.warnings,
+            drawable,
+            warnings,
         })
     })
 }
@@ -432,8 +447,8 @@ pub fn cook_bytes(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Vec<u8>, Vec<String>)> {
-    let e = encoded(path, bytes, source_hash, settings, timings)?;
-    Ok((e.bytes, e.warnings))
+    let e = encoded(path, cache::Bytes::Owned(bytes), source_hash, settings, timings)?;
+    Ok((e.bytes.to_vec(), e.warnings))
 }
 
 /// Parse to encode up to the [`format::Pack`] value, unserialised (for tests and tools).
@@ -444,7 +459,8 @@ pub fn cook_pack(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<format::Pack> {
-    let (scene, consolidated, textures) = front(path, bytes, settings, timings)?;
+    let (scene, consolidated, textures) =
+        front(path, cache::Bytes::Owned(bytes), settings, timings)?;
     Ok(timings.time(Stage::Encode, || {
         encode::encode(&scene, consolidated, textures, source_hash)
     }))

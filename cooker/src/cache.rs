@@ -921,7 +921,7 @@ pub fn verify_pack(path: &Path) -> Result<(), String> {
 
 /// One cook's way through the cache: [`Entry::open_with`] keys the source (from the recorded
 /// stats where they still hold), [`Entry::decide`] says whether to cook and why,
-/// [`Entry::read`] reads the bytes to cook, and [`Entry::commit`] writes the pack and records
+/// [`Entry::read`] or [`Entry::input`] gives the bytes to cook, and [`Entry::commit`] writes the pack and records
 /// it in the manifest ([`Entry::record_stats`] records a no-op that found new stats).
 #[derive(Debug, Clone)]
 pub struct Entry {
@@ -941,6 +941,38 @@ pub struct Entry {
     refresh: bool,
     /// The pack's stat, when [`Entry::decide`] found it valid.
     pack_stat: Option<Stat>,
+    /// The key's document hash was computed by this entry ([`scan_file`]), not taken from the
+    /// record.
+    hashed: bool,
+    /// The document's stat when [`Entry::input`] mapped it.
+    mapped: Option<Stat>,
+}
+
+/// The bytes of a document to cook ([`Entry::input`]): read into memory, or memory-mapped.
+#[derive(Debug)]
+pub enum Bytes {
+    Owned(Vec<u8>),
+    Mapped(memmap2::Mmap),
+}
+
+impl Bytes {
+    /// The map, for a mapped document.
+    pub fn map(&self) -> Option<&memmap2::Mmap> {
+        match self {
+            Bytes::Owned(_) => None,
+            Bytes::Mapped(m) => Some(m),
+        }
+    }
+}
+
+impl std::ops::Deref for Bytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            Bytes::Owned(v) => v,
+            Bytes::Mapped(m) => m,
+        }
+    }
 }
 
 impl Entry {
@@ -968,6 +1000,7 @@ impl Entry {
         let fast = prev
             .as_ref()
             .and_then(|p| fast_scan(dae, settings, p, verify, at_ns, &mut notes, &mut refresh));
+        let hashed = fast.is_none();
         let scanned = match fast {
             Some(s) => s,
             None => {
@@ -985,8 +1018,10 @@ impl Entry {
             at_ns,
             prev,
             notes,
+            hashed,
             refresh,
             pack_stat: None,
+            mapped: None,
         })
     }
 
@@ -1124,6 +1159,52 @@ impl Entry {
             self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
         }
         Ok(bytes)
+    }
+
+    /// The bytes to cook, as [`Entry::read`] gives them, but a document of [`MAP_AT`] bytes or
+    /// more is memory-mapped instead of copied into memory: its pages are the page cache's, and
+    /// the cook gives back those of the big number lists as it parses them
+    /// ([`crate::collada::load_mapped`]), so the input costs far less than its size at the
+    /// cook's peak. The map is hashed against the key unless this entry hashed the same file (the
+    /// same stat) moments ago ([`scan_file`]), so a cold cook reads its input once.
+    ///
+    /// A mapped file can change under the cook (an editor writing it in place, not by renaming)
+    /// and a truncation makes reads past the new end fault (SIGBUS), as with any memory-mapped
+    /// reader ([`key_of_file`]); [`Entry::input_changed`] tells, after the cook, whether the
+    /// file's stat moved, and the build then writes nothing.
+    pub fn input(&mut self) -> std::io::Result<Bytes> {
+        let file = std::fs::File::open(&self.dae)?;
+        let meta = file.metadata()?;
+        if meta.len() < MAP_AT {
+            drop(file);
+            return self.read().map(Bytes::Owned);
+        }
+        let stat = Stat::of(&meta);
+        // SAFETY: a read-only map of a regular file, read by the cook while `map` lives; a
+        // concurrent truncation is the accepted risk described above.
+        let map = unsafe { memmap2::Mmap::map(&file)? };
+        let keyed = self.scanned.files.first().and_then(|f| f.1);
+        let fresh = self.hashed && keyed == Some(stat);
+        if !fresh {
+            let hash = self.key().inputs.first().and_then(|i| i.hash);
+            if hash != Some(*blake3::hash(&map).as_bytes()) {
+                self.scanned = scan(&self.dae, &map, Some(stat), &self.settings);
+                self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
+            }
+        }
+        self.mapped = Some(stat);
+        Ok(Bytes::Mapped(map))
+    }
+
+    /// After a cook of a mapped document ([`Entry::input`]): what changed in its stat since it
+    /// was mapped, if anything (the bytes cooked may then not be the bytes keyed).
+    pub fn input_changed(&self) -> Option<String> {
+        let was = self.mapped?;
+        match Stat::of_path(&self.dae) {
+            Some(now) if now == was => None,
+            Some(now) => Some(now.differences(&was)),
+            None => Some("it disappeared".into()),
+        }
     }
 
     /// Writes the cooked pack atomically under its name ([`write_atomic`]) and records the

@@ -325,6 +325,17 @@ impl Table {
     fn set(&mut self, slot: usize, id: u32) {
         self.slots[slot] = id;
     }
+
+    /// The same entries in a table twice the size (`hash` gives an entry's hash).
+    fn grown(self, hash: impl Fn(u32) -> u64) -> Table {
+        let mut bigger = Table::new(self.slots.len());
+        for id in self.slots.into_iter().filter(|&id| id != NONE) {
+            if let Err(slot) = bigger.find(hash(id), |_| false) {
+                bigger.set(slot, id);
+            }
+        }
+        bigger
+    }
 }
 
 /// Unit normals for a part's vertices: given ones normalised, missing or broken ones
@@ -457,12 +468,19 @@ impl Welded {
 /// Merges the parts of a geometry into one welded vertex set (step 3). The parts' indices must
 /// be in range, as [`consolidate_geometry`] checks first.
 pub fn weld(g: &Geometry, needs: Needs) -> Welded {
+    weld_with(g, needs, PARALLEL_WELD_CORNERS)
+}
+
+/// [`weld`], with a single part of at least `parallel` corners welded in parallel.
+fn weld_with(g: &Geometry, needs: Needs, parallel: usize) -> Welded {
     let upper: usize = g.parts.iter().map(|p| p.positions.len()).sum();
     let mut out = Welded {
         uvs: needs.uvs.then(Vec::new),
         ..Welded::default()
     };
-    let mut table = Table::new(upper);
+    // A single large part is welded in parallel, with tables of its own (`weld_part_with`).
+    let single = g.parts.len() == 1 && g.parts[0].indices.len() >= parallel;
+    let mut table = Table::new(if single { 0 } else { upper });
     // Symbols in order of first appearance.
     let mut symbols: Vec<&str> = Vec::new();
     for p in &g.parts {
@@ -473,7 +491,7 @@ pub fn weld(g: &Geometry, needs: Needs) -> Welded {
     for symbol in symbols {
         let first = out.indices.len();
         for part in g.parts.iter().filter(|p| p.material_symbol == symbol) {
-            weld_part(part, &mut out, &mut table);
+            weld_part_with(part, &mut out, &mut table, single);
         }
         let count = out.indices.len() - first;
         if count > 0 {
@@ -483,7 +501,13 @@ pub fn weld(g: &Geometry, needs: Needs) -> Welded {
     out
 }
 
-fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
+/// A geometry of one part with at least this many corners is welded in parallel
+/// ([`weld_part_with`]); the result is the serial one.
+pub const PARALLEL_WELD_CORNERS: usize = 1 << 16;
+
+/// Welds a part into `out` through `table`, or, when it is the geometry's only part and
+/// `parallel`, in parallel with tables of its own ([`first_use_by`]).
+fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bool) {
     let (normals, broken) = part_normals(part);
     // Only vertices that a kept triangle uses reach the mesh; the count is of those.
     let mut repaired = vec![false; part.positions.len()];
@@ -506,7 +530,56 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
         })
         .collect();
     let mut dropped = 0;
-    for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
+    if parallel && out.positions.is_empty() && part.indices.len() < NONE as usize {
+        // The corners of the kept triangles, numbered by first use of their welded value: the
+        // vertex ids the serial loop below gives, in the same order.
+        let mut corners: Vec<u32> = part
+            .indices
+            .chunks_exact(3)
+            .zip(&keep)
+            .filter(|(_, &kept)| kept)
+            .flat_map(|(t, _)| [t[0], t[1], t[2]])
+            .collect();
+        dropped += keep.iter().filter(|&&k| !k).count();
+        let uv_of = |i: usize| part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
+        let value = |i: u32| {
+            let i = i as usize;
+            weld_key(p[i], normals[i], uv_of(i), keep_uv)
+        };
+        let firsts = first_use_by(
+            &mut corners,
+            |i| hashes[i as usize],
+            |a, b| a == b || value(a) == value(b),
+            p.len(),
+        );
+        for &i in &firsts {
+            let (p, n, uv) = canonical(p[i as usize], normals[i as usize], uv_of(i as usize));
+            out.positions.push(p);
+            out.normals.push(n);
+            if let Some(u) = out.uvs.as_mut() {
+                u.push(uv);
+            }
+        }
+        for (t, source) in corners.chunks_exact(3).zip(
+            part.indices
+                .chunks_exact(3)
+                .zip(&keep)
+                .filter(|(_, &kept)| kept)
+                .map(|(t, _)| t),
+        ) {
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                out.indices.extend_from_slice(t);
+                if broken > 0 {
+                    for &i in source {
+                        repaired[i as usize] = true;
+                    }
+                }
+            } else {
+                dropped += 1;
+            }
+        }
+    } else {
+        for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
         let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
         if !kept {
             dropped += 1;
@@ -533,6 +606,7 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
             dropped += 1;
         }
     }
+    }
     if broken > 0 {
         let given = part.normals.as_deref().unwrap_or(&[]);
         out.repairs.normals += repaired
@@ -545,6 +619,67 @@ fn weld_part(part: &Part, out: &mut Welded, table: &mut Table) {
             .count();
     }
     out.repairs.degenerate_triangles += dropped;
+}
+
+/// Numbers `items` by first use of their value, as [`crate::collada::geometry`]'s de-indexing
+/// does for index tuples, for values compared through `eq` (true when two items' values are
+/// equal) and hashed by `hash`: each item becomes the number of its value among the distinct
+/// values in order of first occurrence, and the returned list holds, per number, the item that
+/// first had it. One shard of the values per thread (bits 32..56 of the hash; [`Table`] slots
+/// use the low bits), each an open-addressing [`Table`] of first positions for about
+/// `capacity / shards` values, each scanning every item; a serial pass turns positions into
+/// numbers in place. The result does not depend on the thread count.
+fn first_use_by(
+    items: &mut [u32],
+    hash: impl Fn(u32) -> u64 + Sync,
+    eq: impl Fn(u32, u32) -> bool + Sync,
+    capacity: usize,
+) -> Vec<u32> {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    let n = items.len();
+    let shards = rayon::current_num_threads().clamp(1, 64);
+    let first: Vec<AtomicU32> = (0..n).map(|_| AtomicU32::new(0)).collect();
+    {
+        let items = &*items;
+        let first = &first;
+        let shard_capacity = (capacity / shards + capacity / (16 * shards) + 16).min(n);
+        (0..shards).into_par_iter().for_each(|shard| {
+            let mut table = Table::new(shard_capacity);
+            let mut entries = 0usize;
+            for (i, &item) in items.iter().enumerate() {
+                let h = hash(item);
+                let owner = (((h >> 32) & 0xff_ffff) * shards as u64) >> 24;
+                if owner as usize != shard {
+                    continue;
+                }
+                let at = match table.find(h, |pos| eq(items[pos as usize], item)) {
+                    Ok(pos) => pos,
+                    Err(slot) => {
+                        table.set(slot, i as u32);
+                        entries += 1;
+                        if entries * 2 > table.slots.len() {
+                            table = table.grown(|pos| hash(items[pos as usize]));
+                        }
+                        i as u32
+                    }
+                };
+                first[i].store(at, Ordering::Relaxed);
+            }
+        });
+    }
+    let mut firsts = Vec::new();
+    for i in 0..n {
+        let f = first[i].load(Ordering::Relaxed) as usize;
+        let number = if f == i {
+            firsts.push(items[i]);
+            (firsts.len() - 1) as u32
+        } else {
+            first[f].load(Ordering::Relaxed)
+        };
+        first[i].store(number, Ordering::Relaxed);
+        items[i] = number;
+    }
+    firsts
 }
 
 /// The welded vertex's attributes (canonical zeros, non-finite UVs as 0), as bits: the
@@ -1014,6 +1149,50 @@ mod tests {
         p.normals = normals.then_some(ns);
         p.uvs = uvs.then_some(ts);
         p
+    }
+
+    #[test]
+    fn parallel_weld_gives_the_serial_mesh() {
+        // Many soup cubes, shifted so that some coincide, with a degenerate triangle, a -0.0
+        // and a broken normal among them: welded in parallel or one corner at a time, the same
+        // vertices in the same order, the same triangles and the same repairs.
+        let mut big = part("m", vec![], vec![]);
+        let (mut ns, mut ts) = (vec![], vec![]);
+        for k in 0..300usize {
+            let c = soup_cube(true, true);
+            let base = big.positions.len() as u32;
+            let shift = (k % 97) as f32;
+            big.positions
+                .extend(c.positions.iter().map(|p| [p[0] + shift, p[1], p[2]]));
+            ns.extend(c.normals.unwrap());
+            ts.extend(c.uvs.unwrap());
+            big.indices.extend(c.indices.iter().map(|i| i + base));
+        }
+        big.positions[5] = [-0.0, 0.0, 0.0];
+        ns[7] = [0.0; 3];
+        big.indices.extend([0, 0, 1]);
+        big.normals = Some(ns);
+        big.uvs = Some(ts);
+        let g = geometry(vec![big]);
+        let needs = Needs {
+            uvs: true,
+            tangents: false,
+        };
+        let serial = weld_with(&g, needs, usize::MAX);
+        let parallel = weld_with(&g, needs, 0);
+        assert!(serial.positions.len() < g.parts[0].positions.len() / 2);
+        assert_eq!(serial.indices, parallel.indices);
+        assert_eq!(serial.submeshes, parallel.submeshes);
+        assert_eq!(serial.repairs, parallel.repairs);
+        assert!(serial.repairs.degenerate_triangles > 0 && serial.repairs.normals > 0);
+        let bits = |v: &[[f32; 3]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&serial.positions), bits(&parallel.positions));
+        assert_eq!(bits(&serial.normals), bits(&parallel.normals));
+        assert_eq!(serial.uvs.as_ref().map(|u| u.len()), parallel.uvs.as_ref().map(|u| u.len()));
+        assert_eq!(
+            serial.uvs.unwrap().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>(),
+            parallel.uvs.unwrap().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>()
+        );
     }
 
     #[test]

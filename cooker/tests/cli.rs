@@ -147,6 +147,48 @@ fn force_recooks_the_same_bytes() {
         .starts_with("Scene-"));
 }
 
+#[path = "../examples/gen_grid.rs"]
+#[allow(dead_code, reason = "only `write_grid` is used here")]
+mod gen_grid;
+
+#[test]
+fn a_large_grid_cooks_the_same_bytes_on_one_and_two_threads() {
+    // 200 × 200 quads, about 4 MB: the input is memory-mapped and its number lists are parsed
+    // in parallel chunks, its polylist is de-indexed and welded in parallel (160 000 corners),
+    // and meshopt runs on chunks. One thread (RAYON_NUM_THREADS=1, the default pool), two
+    // (--jobs 2), and the library's cook of the bytes read into memory must give one pack.
+    let dir = tempfile::tempdir().unwrap();
+    let dae = dir.path().join("grid.dae");
+    let size = gen_grid::write_grid(&dae, 200).unwrap();
+    assert!(size > 3_000_000, "{size}");
+    let cook = |out: &str, threads: Option<&str>, extra: &[&str]| {
+        let out = dir.path().join(out);
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_cooker"));
+        c.arg("build").arg(&dae).arg("--out").arg(&out).args(extra);
+        if let Some(t) = threads {
+            c.env("RAYON_NUM_THREADS", t);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success() && stdout(&o).contains("1 cooked"), "{}", stdout(&o));
+        std::fs::read(packs(&out).pop().unwrap()).unwrap()
+    };
+    let one = cook("one", Some("1"), &[]);
+    let two = cook("two", None, &["--jobs", "2"]);
+    assert!(one == two, "the pack depends on the thread count");
+    let bytes = std::fs::read(&dae).unwrap();
+    let settings = shadelab_cooker::settings::Settings::default();
+    let key = shadelab_cooker::cache::key(&dae, &bytes, &settings);
+    let (lib, _) = shadelab_cooker::build::cook_bytes(
+        &dae,
+        bytes,
+        key.hash,
+        &settings,
+        &shadelab_cooker::timings::Timings::new(),
+    )
+    .unwrap();
+    assert!(lib == one, "the mapped cook differs from the cook of bytes read");
+}
+
 #[test]
 fn no_temporary_files_are_left_behind() {
     let dir = tempfile::tempdir().unwrap();

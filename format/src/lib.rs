@@ -172,6 +172,30 @@ pub fn to_bytes(pack: &Pack) -> Result<Vec<u8>, PackError> {
     Ok(out)
 }
 
+/// A serialised pack in a 16-byte-aligned buffer ([`to_aligned_bytes`]).
+pub type PackBytes = rkyv::util::AlignedVec<16>;
+
+/// The bytes of [`to_bytes`] in one 16-byte-aligned buffer, built in place: the archive is
+/// serialised after room for the header, which is then filled in, so a large pack costs its size
+/// once, not twice (the archive, then its copy behind the header). The archive's bytes are those
+/// [`to_bytes`] writes: [`HEADER_LEN`] is a multiple of every alignment in the archive, so
+/// rkyv pads alike.
+pub fn to_aligned_bytes(pack: &Pack) -> Result<PackBytes, PackError> {
+    const _: () = assert!(HEADER_LEN % 16 == 0);
+    let mut buffer = PackBytes::new();
+    buffer.extend_from_slice(&[0u8; HEADER_LEN]);
+    let mut buffer = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::BoxedError>(pack, buffer)
+        .map_err(|e| PackError::Serialize(e.to_string()))?;
+    let archive = &buffer[HEADER_LEN..];
+    let header = Header {
+        version: FORMAT_VERSION,
+        archive_len: archive.len() as u64,
+        archive_hash: *blake3::hash(archive).as_bytes(),
+    };
+    buffer[..HEADER_LEN].copy_from_slice(&header.to_bytes());
+    Ok(buffer)
+}
+
 fn archive_slice(bytes: &[u8]) -> Result<&[u8], PackError> {
     Header::read(bytes)?;
     let archive = &bytes[HEADER_LEN..];

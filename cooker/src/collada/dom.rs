@@ -44,6 +44,9 @@ pub struct Ctx<'a, 'i> {
     /// Byte offsets of line starts, built on the first error or warning (roxmltree's own
     /// `text_pos_at` rescans the text from the start on every call).
     line_starts: std::sync::OnceLock<Vec<usize>>,
+    /// The memory map the document's text lies in, when it was mapped rather than read
+    /// ([`Ctx::release`]).
+    pub mapped: Option<&'a memmap2::Mmap>,
 }
 
 impl<'a, 'i> Ctx<'a, 'i> {
@@ -59,6 +62,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             axis: Mat4::IDENTITY,
             warnings: Mutex::new(Vec::new()),
             line_starts: std::sync::OnceLock::new(),
+            mapped: None,
         };
         if tag(&root) != "COLLADA" {
             return Err(ctx.err(
@@ -121,6 +125,31 @@ impl<'a, 'i> Ctx<'a, 'i> {
         }
         ctx.axis = Mat4::from_mat3(ctx.rotation * ctx.unit);
         Ok(ctx)
+    }
+
+    /// Gives back the resident pages of `text` when it lies in the mapped input
+    /// ([`Ctx::mapped`]): called on the big number lists once they are parsed, so that the
+    /// input's pages do not add to the peak memory of the rest of the cook. Nothing changes for
+    /// the reader: the mapping is a private, read-only map of the file, whose pages a later read
+    /// (an error message, the line table) faults in again from the file. Text elsewhere (a
+    /// document read into memory, UTF-16 decoded, or text roxmltree unescaped) is left alone.
+    pub fn release(&self, text: &str) {
+        #[cfg(unix)]
+        if let Some(map) = self.mapped {
+            let (base, start) = (map.as_ptr() as usize, text.as_ptr() as usize);
+            if text.len() >= 1 << 16 && start >= base && start + text.len() <= base + map.len() {
+                // SAFETY: MADV_DONTNEED on a private, read-only file mapping only drops pages
+                // from this process: no byte of the map changes (the next access reads the same
+                // file data back from the page cache), so no reference into it is invalidated.
+                let _ = unsafe {
+                    map.unchecked_advise_range(
+                        memmap2::UncheckedAdvice::DontNeed,
+                        start - base,
+                        text.len(),
+                    )
+                };
+            }
+        }
     }
 
     /// Line (1-based) of an element.

@@ -3,8 +3,9 @@
 //! This is the hot path of a large file: a 100 MB scene is mostly these lists. Floats go through
 //! `fast-float2` (correctly rounded, no allocation); indices through a hand-rolled `u32` loop.
 //! Texts longer than [`PARALLEL_BYTES`] are cut at whitespace into chunks of about
-//! [`CHUNK_BYTES`] that are parsed in parallel with rayon and joined in order, so the result
-//! does not depend on the thread count.
+//! [`CHUNK_BYTES`] whose values are counted, then parsed, in parallel with rayon, each chunk
+//! straight into its place in the one list (no per-chunk lists joined afterwards, so the peak
+//! is the list itself); the result does not depend on the thread count.
 //!
 //! Accepted spellings: XML whitespace (and any other ASCII whitespace) between values; for
 //! floats everything `fast-float2` reads (`1`, `-.5`, `1e-3`, `+2.`, `NaN`, `inf`, `Infinity`,
@@ -56,7 +57,7 @@ pub struct Floats {
 
 /// Whitespace-separated `f32`s.
 pub fn parse_f32s(text: &str) -> Result<Floats, ParseError> {
-    parse_list(text.as_bytes(), f32s_into).map(|(values, decimal_commas)| Floats {
+    parse_list::<F32s>(text.as_bytes()).map(|(values, decimal_commas)| Floats {
         values,
         decimal_commas,
     })
@@ -64,53 +65,138 @@ pub fn parse_f32s(text: &str) -> Result<Floats, ParseError> {
 
 /// Whitespace-separated non-negative integers that fit in `u32` (indices, vertex counts).
 pub fn parse_u32s(text: &str) -> Result<Vec<u32>, ParseError> {
-    parse_list(text.as_bytes(), u32s_into).map(|(v, _)| v)
+    parse_list::<U32s>(text.as_bytes()).map(|(v, _)| v)
 }
 
 /// Whitespace-separated signed integers that fit in `i32` (`<int_array>`).
 pub fn parse_i32s(text: &str) -> Result<Vec<i32>, ParseError> {
-    parse_list(text.as_bytes(), i32s_into).map(|(v, _)| v)
+    parse_list::<I32s>(text.as_bytes()).map(|(v, _)| v)
 }
 
 /// Where a chunk failed: the offending token's byte range within the chunk and what was
 /// expected.
 type Failure = (usize, usize, &'static str);
 
-/// A chunk parser: appends the values of `bytes` to `out` and returns how many were read
-/// leniently (decimal commas).
-type ChunkParser<T> = fn(&[u8], &mut Vec<T>) -> Result<usize, Failure>;
+/// Where a parser puts its values: a list it grows, or a slice of the final list that holds
+/// exactly the values of one chunk.
+trait Sink<T> {
+    fn push(&mut self, value: T);
+    fn reserve(&mut self, _additional: usize) {}
+}
 
-fn parse_list<T: Send>(bytes: &[u8], parse: ChunkParser<T>) -> Result<(Vec<T>, usize), ParseError> {
+impl<T> Sink<T> for Vec<T> {
+    #[inline(always)]
+    fn push(&mut self, value: T) {
+        Vec::push(self, value)
+    }
+    fn reserve(&mut self, additional: usize) {
+        Vec::reserve(self, additional)
+    }
+}
+
+/// A chunk's place in the final list, sized by [`count_tokens`]; a parser writes one value per
+/// token, so it never pushes past the end (a value that would is dropped, and the length then
+/// disagrees with the count).
+struct Slot<'s, T> {
+    slice: &'s mut [T],
+    len: usize,
+}
+
+impl<T> Sink<T> for Slot<'_, T> {
+    #[inline(always)]
+    fn push(&mut self, value: T) {
+        if let Some(slot) = self.slice.get_mut(self.len) {
+            *slot = value;
+        }
+        self.len += 1;
+    }
+}
+
+/// A chunk parser: puts the values of `bytes` into `out` and returns how many were read
+/// leniently (decimal commas).
+trait Parser {
+    type Value: Copy + Default + Send + Sync;
+    fn parse(bytes: &[u8], out: &mut impl Sink<Self::Value>) -> Result<usize, Failure>;
+}
+
+struct F32s;
+struct U32s;
+struct I32s;
+
+impl Parser for F32s {
+    type Value = f32;
+    fn parse(bytes: &[u8], out: &mut impl Sink<f32>) -> Result<usize, Failure> {
+        f32s_into(bytes, out)
+    }
+}
+
+impl Parser for U32s {
+    type Value = u32;
+    fn parse(bytes: &[u8], out: &mut impl Sink<u32>) -> Result<usize, Failure> {
+        u32s_into(bytes, out)
+    }
+}
+
+impl Parser for I32s {
+    type Value = i32;
+    fn parse(bytes: &[u8], out: &mut impl Sink<i32>) -> Result<usize, Failure> {
+        i32s_into(bytes, out)
+    }
+}
+
+/// Whitespace-separated tokens in `bytes`: the number of values a chunk holds when it parses.
+pub fn count_tokens(bytes: &[u8]) -> usize {
+    let mut count = usize::from(bytes.first().is_some_and(|&b| !is_space(b)));
+    for w in bytes.windows(2) {
+        count += usize::from(is_space(w[0]) & !is_space(w[1]));
+    }
+    count
+}
+
+fn parse_list<P: Parser>(bytes: &[u8]) -> Result<(Vec<P::Value>, usize), ParseError> {
     if bytes.len() < PARALLEL_BYTES {
         let mut out = Vec::new();
-        return match parse(bytes, &mut out) {
+        return match P::parse(bytes, &mut out) {
             Ok(lenient) => Ok((out, lenient)),
             Err((start, end, expected)) => Err(error(bytes, start, end, expected, out.len())),
         };
     }
     let chunks = split_at_whitespace(bytes, CHUNK_BYTES);
-    let parsed: Vec<(Vec<T>, Result<usize, Failure>)> = chunks
+    let counts: Vec<usize> = chunks
         .par_iter()
-        .map(|&(start, end)| {
-            let chunk = bytes.get(start..end).unwrap_or_default();
-            let mut out = Vec::new();
-            let result = parse(chunk, &mut out).map_err(|(s, e, x)| (start + s, start + e, x));
-            (out, result)
+        .map(|&(start, end)| count_tokens(&bytes[start..end]))
+        .collect();
+    // Zeroed memory from the allocator: no page is touched before its values are written.
+    let mut out = vec![P::Value::default(); counts.iter().sum()];
+    let mut slots = Vec::with_capacity(chunks.len());
+    let mut rest = out.as_mut_slice();
+    for &n in &counts {
+        let (slot, tail) = rest.split_at_mut(n);
+        slots.push(slot);
+        rest = tail;
+    }
+    // Per chunk: the values read (all of them, or those before the failure) and the outcome.
+    let parsed: Vec<(usize, Result<usize, Failure>)> = chunks
+        .par_iter()
+        .zip(slots)
+        .map(|(&(start, end), slice)| {
+            let mut slot = Slot { slice, len: 0 };
+            let result = P::parse(&bytes[start..end], &mut slot)
+                .map_err(|(s, e, x)| (start + s, start + e, x));
+            (slot.len, result)
         })
         .collect();
     let (mut total, mut lenient) = (0, 0);
-    for (values, result) in &parsed {
+    for ((values, result), &counted) in parsed.iter().zip(&counts) {
         match *result {
             Ok(n) => lenient += n,
             Err((start, end, expected)) => {
-                return Err(error(bytes, start, end, expected, total + values.len()))
+                return Err(error(bytes, start, end, expected, total + values))
             }
         }
-        total += values.len();
-    }
-    let mut out = Vec::with_capacity(total);
-    for (values, _) in parsed {
-        out.extend(values);
+        // One value per token, so only a bug could make these differ.
+        assert_eq!(*values, counted, "values parsed against tokens counted");
+        total += values;
     }
     Ok((out, lenient))
 }
@@ -162,7 +248,7 @@ fn token_end(bytes: &[u8], start: usize) -> usize {
     end
 }
 
-fn f32s_into(bytes: &[u8], out: &mut Vec<f32>) -> Result<usize, Failure> {
+fn f32s_into(bytes: &[u8], out: &mut impl Sink<f32>) -> Result<usize, Failure> {
     const EXPECTED: &str = "a number";
     out.reserve(bytes.len() / 8);
     let mut i = 0;
@@ -259,7 +345,7 @@ pub fn decimal_comma(token: &[u8]) -> Option<f32> {
     fast_float2::parse::<f32, _>(&*text).ok()
 }
 
-fn u32s_into(bytes: &[u8], out: &mut Vec<u32>) -> Result<usize, Failure> {
+fn u32s_into(bytes: &[u8], out: &mut impl Sink<u32>) -> Result<usize, Failure> {
     const EXPECTED: &str = "an index (a whole number from 0 to 4294967295)";
     out.reserve(bytes.len() / 4);
     let n = bytes.len();
@@ -295,7 +381,7 @@ fn u32s_into(bytes: &[u8], out: &mut Vec<u32>) -> Result<usize, Failure> {
     Ok(0)
 }
 
-fn i32s_into(bytes: &[u8], out: &mut Vec<i32>) -> Result<usize, Failure> {
+fn i32s_into(bytes: &[u8], out: &mut impl Sink<i32>) -> Result<usize, Failure> {
     const EXPECTED: &str = "a whole number that fits in 32 bits";
     let n = bytes.len();
     let mut i = 0;

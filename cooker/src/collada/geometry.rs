@@ -57,7 +57,7 @@ use std::borrow::Cow;
 use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// Lowers every `<geometry>` of every `<library_geometries>`, in document order, each part
@@ -98,6 +98,21 @@ pub fn lower(ctx: &Ctx, uv_sets: &UvSets) -> Result<Vec<Geometry>> {
 /// [`WORK_BUDGET`]: ear clipping a sane polygon spends a few dozen per corner, so only hostile
 /// polygons run out and are fanned, and a file of them still lowers in time linear in its size.
 pub const WORK_PER_CORNER: u64 = 64;
+
+/// A `<triangles>` or `<polylist>` with at least this many corners is de-indexed in parallel
+/// ([`Builder::resolve`]); smaller ones corner by corner. Both give the same part.
+pub const PARALLEL_CORNERS: usize = 1 << 16;
+
+/// [`PARALLEL_CORNERS`]; tests set it to 0 or `usize::MAX` to run one path or the other.
+#[cfg(test)]
+static PARALLEL_CORNERS_NOW: AtomicUsize = AtomicUsize::new(PARALLEL_CORNERS);
+
+fn parallel_corners() -> usize {
+    #[cfg(test)]
+    return PARALLEL_CORNERS_NOW.load(Ordering::Relaxed);
+    #[cfg(not(test))]
+    PARALLEL_CORNERS
+}
 
 /// Geometry warnings reported one by one; the rest are counted. (Each names its line, which
 /// costs a scan of the text up to it.)
@@ -216,7 +231,7 @@ fn lower_mesh<'a, 'i>(
 struct Source<'a, 'i> {
     /// The `<source>` element (for errors).
     node: Node<'a, 'i>,
-    values: Arc<[f32]>,
+    values: Arc<Vec<f32>>,
     /// Elements, checked against the values present.
     count: usize,
     stride: usize,
@@ -281,7 +296,7 @@ struct Sources<'c, 'a, 'i> {
     ctx: &'c Ctx<'a, 'i>,
     list: Vec<Source<'a, 'i>>,
     by_node: HashMap<NodeId, usize>,
-    arrays: HashMap<NodeId, Arc<[f32]>>,
+    arrays: HashMap<NodeId, Arc<Vec<f32>>>,
     warnings: Warnings<'a, 'i>,
 }
 
@@ -515,7 +530,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
     }
 
     /// A parsed `<float_array>` or `<int_array>` (each parsed once per mesh).
-    fn array(&mut self, array: Node<'a, 'i>, from: Node<'a, 'i>) -> Result<Arc<[f32]>> {
+    fn array(&mut self, array: Node<'a, 'i>, from: Node<'a, 'i>) -> Result<Arc<Vec<f32>>> {
         let ctx = self.ctx;
         if let Some(values) = self.arrays.get(&array.id()) {
             return Ok(values.clone());
@@ -554,7 +569,9 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                 ));
             }
         }
-        let values: Arc<[f32]> = values.into();
+        // The text is parsed: its pages of a mapped input are given back (`Ctx::release`).
+        ctx.release(&text);
+        let values = Arc::new(values);
         self.arrays.insert(array.id(), values.clone());
         Ok(values)
     }
@@ -635,9 +652,11 @@ fn triangles<'a, 'i>(
         ));
     }
     b.reserve(corners, corners);
+    b.defer(corners);
     for t in 0..corners / 3 {
         b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
     }
+    b.resolve(&p)?;
     Ok(corners / 3)
 }
 
@@ -652,11 +671,17 @@ fn polylist<'a, 'i>(
     let corners = p.len() / layout.stride;
     let vcount_node = child(prim, "vcount");
     let vcount = match vcount_node {
-        Some(v) => floats::parse_u32s(&text_of(v)).map_err(|e| ctx.err(v, e.to_string()))?,
+        Some(v) => {
+            let text = text_of(v);
+            let counts = floats::parse_u32s(&text).map_err(|e| ctx.err(v, e.to_string()))?;
+            ctx.release(&text);
+            counts
+        }
         None if corners == 0 => Vec::new(),
         None => return Err(ctx.err(prim, "missing <vcount>")),
     };
     b.reserve(corners, corners * 3 / 2 + 16);
+    b.defer(corners);
     let mut first = 0usize;
     for &n in &vcount {
         let n = n as usize;
@@ -672,6 +697,7 @@ fn polylist<'a, 'i>(
         b.polygon(&p, first, &[n])?;
         first += n;
     }
+    b.resolve(&p)?;
     if first < corners {
         b.warn(format!(
             "<p> holds {corners} vertices but <vcount> uses {first}; the rest is ignored"
@@ -760,6 +786,11 @@ struct Builder<'s, 'a, 'i> {
     bad_normals: bool,
     bad_uvs: bool,
     warnings: Warnings<'a, 'i>,
+    /// Deferred de-indexing ([`Builder::defer`]): the corners of the kept triangles, in order,
+    /// numbered into vertices afterwards by [`Builder::resolve`].
+    deferred: Option<Vec<u32>>,
+    /// Primitives of at least this many corners are de-indexed in parallel.
+    parallel_corners: usize,
 }
 
 impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
@@ -792,6 +823,8 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             bad_normals: false,
             bad_uvs: false,
             warnings: Vec::new(),
+            deferred: None,
+            parallel_corners: parallel_corners(),
         }
     }
 
@@ -820,8 +853,9 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let stride = self.layout.stride;
         let mut out: Vec<u32> = Vec::new();
         for list in lists {
-            let values =
-                floats::parse_u32s(&text_of(list)).map_err(|e| ctx.err(list, e.to_string()))?;
+            let text = text_of(list);
+            let values = floats::parse_u32s(&text).map_err(|e| ctx.err(list, e.to_string()))?;
+            ctx.release(&text);
             if !values.len().is_multiple_of(stride) {
                 return Err(ctx.err(
                     list,
@@ -898,6 +932,11 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             self.degenerate += 1;
             return Ok(());
         }
+        if let Some(corners) = &mut self.deferred {
+            // Each corner is < 2^32 (see `defer`).
+            corners.extend_from_slice(&c.map(|k| k as u32));
+            return Ok(());
+        }
         let v0 = self.vertex(p, c[0])?;
         let v1 = self.vertex(p, c[1])?;
         let v2 = self.vertex(p, c[2])?;
@@ -966,6 +1005,131 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             self.triangle(p, [q + 1, q + 2, q + 3])?;
             self.triangle(p, [q + 1, q + 3, q])
         }
+    }
+
+    /// Defers de-indexing for a primitive of `corners` corners read from one index list (a
+    /// `<triangles>` or `<polylist>`) when it is large: [`Builder::triangle`] then only records
+    /// each kept triangle's corners, and [`Builder::resolve`] numbers them into vertices, in
+    /// parallel, with the same result as [`Builder::vertex`] one corner at a time.
+    fn defer(&mut self, corners: usize) {
+        if corners >= self.parallel_corners && corners < u32::MAX as usize && self.map.is_some()
+        {
+            // The reserved index list becomes the list of corners, then the indices.
+            self.deferred = Some(std::mem::take(&mut self.part.indices));
+        }
+    }
+
+    /// Numbers the deferred corners of `p` into the part's vertices, in order of first use as
+    /// [`Builder::vertex`] does, and converts their attributes ([`Builder::push_vertex`]'s
+    /// conversion and checks, in parallel): the part is the one the corner-by-corner path
+    /// builds, whatever the thread count.
+    ///
+    /// Memory: the corner list becomes the index list in place; besides it, one `u32` per
+    /// corner ([`first_use`]) and the vertex map, split into shards by key hash (one per
+    /// thread, each scanning every corner and keeping only its own keys), whose entries
+    /// together are those of the one map of the serial path. No per-chunk vertex arrays.
+    fn resolve(&mut self, p: &[u32]) -> Result<()> {
+        let Some(mut corners) = self.deferred.take() else {
+            return Ok(());
+        };
+        let stride = self.layout.stride;
+        let sources = self.sources;
+        // The serial map's capacity hint (`VertexMap::new`), spread over the shards.
+        let largest = self
+            .layout
+            .channels()
+            .map(|(_, c)| sources[c.source].count)
+            .max()
+            .unwrap_or(0);
+        let capacity = (p.len() / stride).min(largest);
+        let map = self.map.take();
+        let vertex_corners = match map {
+            None => Vec::new(),
+            Some(VertexMap::Table { offset, mut table }) => {
+                let mut firsts = Vec::new();
+                for c in corners.iter_mut() {
+                    let slot = &mut table[p[*c as usize * stride + offset] as usize];
+                    if *slot == u32::MAX {
+                        *slot = firsts.len() as u32;
+                        firsts.push(*c);
+                    }
+                    *c = *slot;
+                }
+                firsts
+            }
+            Some(VertexMap::Narrow { key, map }) => {
+                drop(map);
+                first_use(
+                    &mut corners,
+                    |c| key.narrow(p, c as usize * stride),
+                    fmix64,
+                    capacity,
+                )
+            }
+            Some(VertexMap::Wide { key, map }) => {
+                drop(map);
+                first_use(
+                    &mut corners,
+                    |c| key.wide(p, c as usize * stride),
+                    |k: u128| fmix64(fmix64(k as u64) ^ (k >> 64) as u64),
+                    capacity,
+                )
+            }
+        };
+        let ctx = self.ctx;
+        let index = |channel: Channel, c: u32| p[c as usize * stride + channel.offset] as usize;
+        let channel = self.layout.position;
+        let source = &sources[channel.source];
+        let bad = vertex_corners
+            .par_iter()
+            .position_first(|&c| !source.get::<3>(index(channel, c)).iter().all(|v| v.is_finite()));
+        if let Some(at) = bad {
+            let i = index(channel, vertex_corners[at]);
+            let position = source.get::<3>(i);
+            return Err(ctx.err(
+                source.node,
+                format!(
+                    "position {i} is ({}, {}, {}): NaN or infinite positions cannot be cooked",
+                    position[0], position[1], position[2]
+                ),
+            ));
+        }
+        vertex_corners
+            .par_iter()
+            .map(|&c| ctx.point(source.get::<3>(index(channel, c))))
+            .collect_into_vec(&mut self.part.positions);
+        if let (Some(channel), Some(normals)) = (self.layout.normal, &mut self.part.normals) {
+            let source = &sources[channel.source];
+            self.bad_normals |= vertex_corners
+                .par_iter()
+                .any(|&c| !source.get::<3>(index(channel, c)).iter().all(|v| v.is_finite()));
+            vertex_corners
+                .par_iter()
+                .map(|&c| {
+                    let n = source.get::<3>(index(channel, c));
+                    ctx.vector(if n.iter().all(|v| v.is_finite()) { n } else { [0.0; 3] })
+                })
+                .collect_into_vec(normals);
+        }
+        if let (Some(channel), Some(uvs)) = (self.layout.uv, &mut self.part.uvs) {
+            let source = &sources[channel.source];
+            self.bad_uvs |= vertex_corners
+                .par_iter()
+                .any(|&c| !source.get::<2>(index(channel, c)).iter().all(|v| v.is_finite()));
+            vertex_corners
+                .par_iter()
+                .map(|&c| {
+                    let t = source.get::<2>(index(channel, c));
+                    let t = if t.iter().all(|v| v.is_finite()) { t } else { [0.0; 2] };
+                    [t[0], 1.0 - t[1]]
+                })
+                .collect_into_vec(uvs);
+        }
+        if self.flip {
+            corners.par_chunks_exact_mut(3).for_each(|t| t.swap(1, 2));
+        }
+        self.part.indices = corners;
+        Ok(())
     }
 
     /// The part's vertex for corner `corner` of `p`, added on first use.
@@ -1204,6 +1368,57 @@ impl VertexMap {
     }
 }
 
+/// Numbers `items` (indices into some list, whose keys `key` gives) by first use: each item
+/// becomes the number of its key's first occurrence among the distinct keys in order, and the
+/// returned list holds, per number, the item that first had it. The result does not depend on
+/// the thread count: the keys are split into one shard per thread by `hash` (bits 32..56,
+/// which the maps' own bucket and tag bits do not use), each shard's thread scans every item in
+/// order and records, for its own keys, the position of their first occurrence; a last serial
+/// pass turns positions into numbers in place. `capacity` is the expected number of distinct
+/// keys (spread over the shards).
+fn first_use<K: Copy + Eq + std::hash::Hash + Send + Sync>(
+    items: &mut [u32],
+    key: impl Fn(u32) -> K + Sync,
+    hash: impl Fn(K) -> u64 + Sync,
+    capacity: usize,
+) -> Vec<u32> {
+    let n = items.len();
+    let shards = rayon::current_num_threads().clamp(1, 64);
+    let first: Vec<AtomicU32> = (0..n).map(|_| AtomicU32::new(0)).collect();
+    {
+        let items = &*items;
+        let first = &first;
+        let shard_capacity = capacity / shards + capacity / (16 * shards) + 16;
+        (0..shards).into_par_iter().for_each(|shard| {
+            let mut map: HashMap<K, u32, BuildHasherDefault<KeyHasher>> =
+                HashMap::with_capacity_and_hasher(shard_capacity, Default::default());
+            for (i, &item) in items.iter().enumerate() {
+                let k = key(item);
+                let owner = (((hash(k) >> 32) & 0xff_ffff) * shards as u64) >> 24;
+                if owner as usize != shard {
+                    continue;
+                }
+                let at = *map.entry(k).or_insert(i as u32);
+                first[i].store(at, Ordering::Relaxed);
+            }
+        });
+    }
+    // Positions to numbers: `first[i] <= i`, and `first[f]` already holds f's number.
+    let mut firsts = Vec::new();
+    for i in 0..n {
+        let f = first[i].load(Ordering::Relaxed) as usize;
+        let number = if f == i {
+            firsts.push(items[i]);
+            (firsts.len() - 1) as u32
+        } else {
+            first[f].load(Ordering::Relaxed)
+        };
+        first[i].store(number, Ordering::Relaxed);
+        items[i] = number;
+    }
+    firsts
+}
+
 /// A fast hasher for packed index tuples (murmur3's 64-bit finaliser); not DoS-resistant,
 /// which a cooker of local files does not need.
 #[derive(Default)]
@@ -1245,6 +1460,69 @@ mod tests {
     use crate::error::CookError;
     use glam::Mat3;
     use std::path::Path;
+
+    #[test]
+    fn parallel_de_indexing_gives_the_serial_part() {
+        // A polylist of triangles to hexagons over scattered positions (repeated tuples,
+        // degenerate and self-intersecting polygons), normals at their own offset, a NaN normal
+        // and a NaN texture coordinate: the deferred, sharded path must build the very part the
+        // corner-by-corner path builds, and say the same warnings.
+        let side = 40usize;
+        let pos: Vec<f32> = (0..side * side)
+            .flat_map(|i| [(i % side) as f32, (i / side) as f32, ((i * 7) % 5) as f32 * 0.1])
+            .collect();
+        let mut normals: Vec<f32> = (0..7).flat_map(|k| [0.0, k as f32, 1.0]).collect();
+        normals[4] = f32::NAN;
+        let mut uvs: Vec<f32> = (0..side * side).flat_map(|i| [i as f32 * 0.01, 0.5]).collect();
+        uvs[11] = f32::NAN;
+        let (mut vcount, mut p) = (Vec::new(), Vec::new());
+        let mut seed = 12345u64;
+        for j in 0..4000usize {
+            let n = 3 + j % 4;
+            vcount.push(n.to_string());
+            for _ in 0..n {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let v = (seed >> 33) as usize % (side * side / 8);
+                p.extend([v.to_string(), (j % 7).to_string(), v.to_string()]);
+            }
+        }
+        let rest = format!(
+            "{}{}<polylist material=\"m\" count=\"{}\">\n\
+             <input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/>\n\
+             <input semantic=\"NORMAL\" source=\"#n\" offset=\"1\"/>\n\
+             <input semantic=\"TEXCOORD\" source=\"#t\" offset=\"2\"/>\n\
+             <vcount>{}</vcount><p>{}</p></polylist>\n",
+            source("n", &["X", "Y", "Z"], &normals),
+            source("t", &["S", "T"], &uvs),
+            vcount.len(),
+            vcount.join(" "),
+            p.join(" ")
+        );
+        let xml = doc("<up_axis>Z_UP</up_axis>", &geometry(&pos, &rest));
+        let run = |at: usize| {
+            PARALLEL_CORNERS_NOW.store(at, Ordering::Relaxed);
+            let out = lower_str(&xml).unwrap();
+            PARALLEL_CORNERS_NOW.store(PARALLEL_CORNERS, Ordering::Relaxed);
+            out
+        };
+        let (serial, serial_warnings) = run(usize::MAX);
+        let (parallel, parallel_warnings) = run(0);
+        let (a, b) = (&serial[0].parts[0], &parallel[0].parts[0]);
+        assert!(a.indices.len() > 10_000 && a.positions.len() > 100, "{}", a.indices.len());
+        assert_eq!(a.indices, b.indices);
+        let bits = |v: &[[f32; 3]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&a.positions), bits(&b.positions));
+        assert_eq!(bits(a.normals.as_ref().unwrap()), bits(b.normals.as_ref().unwrap()));
+        let uv_bits = |v: &[[f32; 2]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(uv_bits(a.uvs.as_ref().unwrap()), uv_bits(b.uvs.as_ref().unwrap()));
+        assert_eq!(serial_warnings, parallel_warnings);
+        assert!(
+            serial_warnings.iter().any(|w| w.contains("NaN or infinite normals"))
+                && serial_warnings.iter().any(|w| w.contains("texture coordinates"))
+                && serial_warnings.iter().any(|w| w.contains("degenerate")),
+            "{serial_warnings:?}"
+        );
+    }
 
     /// A COLLADA document with `asset` inside `<asset>` and `geometries` inside
     /// `<library_geometries>`.

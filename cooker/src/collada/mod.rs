@@ -40,6 +40,18 @@ pub fn load(path: &Path, timings: &Timings) -> Result<Scene> {
 
 /// As [`load`], from bytes already read (`path` names the file in errors and resolves URIs).
 pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene> {
+    load_mapped(path, bytes, None, timings)
+}
+
+/// As [`load_bytes`]; when `map` is the memory map `bytes` are read from, the pages of the big
+/// number lists are given back to the system as soon as they are parsed ([`dom::Ctx::release`]),
+/// so that the input does not stay resident beside what is made of it.
+pub fn load_mapped(
+    path: &Path,
+    bytes: &[u8],
+    map: Option<&memmap2::Mmap>,
+    timings: &Timings,
+) -> Result<Scene> {
     let text = text::decode(path, bytes)?;
     if let Some((at, added)) = dtd::expansion(&text) {
         if added > dtd::MAX_EXPANSION.saturating_add(text.len() as u64) {
@@ -68,11 +80,12 @@ pub fn load_bytes(path: &Path, bytes: &[u8], timings: &Timings) -> Result<Scene>
             line: e.pos().row,
             message: e.to_string(),
         })?;
-    timings.time(Stage::Lower, || lower(path, &doc))
+    timings.time(Stage::Lower, || lower(path, &doc, map))
 }
 
-fn lower(path: &Path, doc: &roxmltree::Document) -> Result<Scene> {
-    let ctx = Ctx::new(path, doc)?;
+fn lower(path: &Path, doc: &roxmltree::Document, map: Option<&memmap2::Mmap>) -> Result<Scene> {
+    let mut ctx = Ctx::new(path, doc)?;
+    ctx.mapped = map;
     let mut scene = Scene {
         source: path.to_path_buf(),
         axis: ctx.axis.to_cols_array(),
