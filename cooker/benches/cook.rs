@@ -149,7 +149,6 @@ fn mb(bytes: u64) -> f64 {
     bytes as f64 / 1e6
 }
 
-
 fn median(runs: &[Run]) -> Option<Run> {
     let mut ok: Vec<Run> = runs.iter().copied().filter(|r| r.ok).collect();
     ok.sort_by_key(|r| r.wall);

@@ -447,7 +447,13 @@ pub fn cook_bytes(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Vec<u8>, Vec<String>)> {
-    let e = encoded(path, cache::Bytes::Owned(bytes), source_hash, settings, timings)?;
+    let e = encoded(
+        path,
+        cache::Bytes::Owned(bytes),
+        source_hash,
+        settings,
+        timings,
+    )?;
     Ok((e.bytes.to_vec(), e.warnings))
 }
 

@@ -580,32 +580,32 @@ fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bo
         }
     } else {
         for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
-        let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
-        if !kept {
-            dropped += 1;
-            continue;
-        }
-        let mut tri = [0u32; 3];
-        for (k, &i) in [a, b, c].iter().enumerate() {
-            if remap[i] == NONE {
-                let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
-                remap[i] = insert_vertex(out, table, p[i], normals[i], uv, hashes[i]);
+            let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
+            if !kept {
+                dropped += 1;
+                continue;
             }
-            tri[k] = remap[i];
-        }
-        // Equal welded vertices mean equal positions, which `degenerate` has already dropped;
-        // the check stays so that the invariant does not rest on that reasoning alone.
-        if tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2] {
-            out.indices.extend_from_slice(&tri);
-            if broken > 0 {
-                for i in [a, b, c] {
-                    repaired[i] = true;
+            let mut tri = [0u32; 3];
+            for (k, &i) in [a, b, c].iter().enumerate() {
+                if remap[i] == NONE {
+                    let uv = part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
+                    remap[i] = insert_vertex(out, table, p[i], normals[i], uv, hashes[i]);
                 }
+                tri[k] = remap[i];
             }
-        } else {
-            dropped += 1;
+            // Equal welded vertices mean equal positions, which `degenerate` has already dropped;
+            // the check stays so that the invariant does not rest on that reasoning alone.
+            if tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2] {
+                out.indices.extend_from_slice(&tri);
+                if broken > 0 {
+                    for i in [a, b, c] {
+                        repaired[i] = true;
+                    }
+                }
+            } else {
+                dropped += 1;
+            }
         }
-    }
     }
     if broken > 0 {
         let given = part.normals.as_deref().unwrap_or(&[]);
@@ -1188,10 +1188,23 @@ mod tests {
         let bits = |v: &[[f32; 3]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&serial.positions), bits(&parallel.positions));
         assert_eq!(bits(&serial.normals), bits(&parallel.normals));
-        assert_eq!(serial.uvs.as_ref().map(|u| u.len()), parallel.uvs.as_ref().map(|u| u.len()));
         assert_eq!(
-            serial.uvs.unwrap().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>(),
-            parallel.uvs.unwrap().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>()
+            serial.uvs.as_ref().map(|u| u.len()),
+            parallel.uvs.as_ref().map(|u| u.len())
+        );
+        assert_eq!(
+            serial
+                .uvs
+                .unwrap()
+                .iter()
+                .map(|x| x.map(f32::to_bits))
+                .collect::<Vec<_>>(),
+            parallel
+                .uvs
+                .unwrap()
+                .iter()
+                .map(|x| x.map(f32::to_bits))
+                .collect::<Vec<_>>()
         );
     }
 

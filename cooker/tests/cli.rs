@@ -169,7 +169,11 @@ fn a_large_grid_cooks_the_same_bytes_on_one_and_two_threads() {
             c.env("RAYON_NUM_THREADS", t);
         }
         let o = c.output().unwrap();
-        assert!(o.status.success() && stdout(&o).contains("1 cooked"), "{}", stdout(&o));
+        assert!(
+            o.status.success() && stdout(&o).contains("1 cooked"),
+            "{}",
+            stdout(&o)
+        );
         std::fs::read(packs(&out).pop().unwrap()).unwrap()
     };
     let one = cook("one", Some("1"), &[]);
@@ -186,7 +190,10 @@ fn a_large_grid_cooks_the_same_bytes_on_one_and_two_threads() {
         &shadelab_cooker::timings::Timings::new(),
     )
     .unwrap();
-    assert!(lib == one, "the mapped cook differs from the cook of bytes read");
+    assert!(
+        lib == one,
+        "the mapped cook differs from the cook of bytes read"
+    );
 }
 
 #[test]

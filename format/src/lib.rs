@@ -181,7 +181,7 @@ pub type PackBytes = rkyv::util::AlignedVec<16>;
 /// [`to_bytes`] writes: [`HEADER_LEN`] is a multiple of every alignment in the archive, so
 /// rkyv pads alike.
 pub fn to_aligned_bytes(pack: &Pack) -> Result<PackBytes, PackError> {
-    const _: () = assert!(HEADER_LEN % 16 == 0);
+    const _: () = assert!(HEADER_LEN.is_multiple_of(16));
     let mut buffer = PackBytes::new();
     buffer.extend_from_slice(&[0u8; HEADER_LEN]);
     let mut buffer = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::BoxedError>(pack, buffer)

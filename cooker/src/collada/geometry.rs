@@ -1012,8 +1012,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
     /// each kept triangle's corners, and [`Builder::resolve`] numbers them into vertices, in
     /// parallel, with the same result as [`Builder::vertex`] one corner at a time.
     fn defer(&mut self, corners: usize) {
-        if corners >= self.parallel_corners && corners < u32::MAX as usize && self.map.is_some()
-        {
+        if corners >= self.parallel_corners && corners < u32::MAX as usize && self.map.is_some() {
             // The reserved index list becomes the list of corners, then the indices.
             self.deferred = Some(std::mem::take(&mut self.part.indices));
         }
@@ -1080,9 +1079,12 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let index = |channel: Channel, c: u32| p[c as usize * stride + channel.offset] as usize;
         let channel = self.layout.position;
         let source = &sources[channel.source];
-        let bad = vertex_corners
-            .par_iter()
-            .position_first(|&c| !source.get::<3>(index(channel, c)).iter().all(|v| v.is_finite()));
+        let bad = vertex_corners.par_iter().position_first(|&c| {
+            !source
+                .get::<3>(index(channel, c))
+                .iter()
+                .all(|v| v.is_finite())
+        });
         if let Some(at) = bad {
             let i = index(channel, vertex_corners[at]);
             let position = source.get::<3>(i);
@@ -1100,27 +1102,41 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             .collect_into_vec(&mut self.part.positions);
         if let (Some(channel), Some(normals)) = (self.layout.normal, &mut self.part.normals) {
             let source = &sources[channel.source];
-            self.bad_normals |= vertex_corners
-                .par_iter()
-                .any(|&c| !source.get::<3>(index(channel, c)).iter().all(|v| v.is_finite()));
+            self.bad_normals |= vertex_corners.par_iter().any(|&c| {
+                !source
+                    .get::<3>(index(channel, c))
+                    .iter()
+                    .all(|v| v.is_finite())
+            });
             vertex_corners
                 .par_iter()
                 .map(|&c| {
                     let n = source.get::<3>(index(channel, c));
-                    ctx.vector(if n.iter().all(|v| v.is_finite()) { n } else { [0.0; 3] })
+                    ctx.vector(if n.iter().all(|v| v.is_finite()) {
+                        n
+                    } else {
+                        [0.0; 3]
+                    })
                 })
                 .collect_into_vec(normals);
         }
         if let (Some(channel), Some(uvs)) = (self.layout.uv, &mut self.part.uvs) {
             let source = &sources[channel.source];
-            self.bad_uvs |= vertex_corners
-                .par_iter()
-                .any(|&c| !source.get::<2>(index(channel, c)).iter().all(|v| v.is_finite()));
+            self.bad_uvs |= vertex_corners.par_iter().any(|&c| {
+                !source
+                    .get::<2>(index(channel, c))
+                    .iter()
+                    .all(|v| v.is_finite())
+            });
             vertex_corners
                 .par_iter()
                 .map(|&c| {
                     let t = source.get::<2>(index(channel, c));
-                    let t = if t.iter().all(|v| v.is_finite()) { t } else { [0.0; 2] };
+                    let t = if t.iter().all(|v| v.is_finite()) {
+                        t
+                    } else {
+                        [0.0; 2]
+                    };
                     [t[0], 1.0 - t[1]]
                 })
                 .collect_into_vec(uvs);
@@ -1469,11 +1485,19 @@ mod tests {
         // corner-by-corner path builds, and say the same warnings.
         let side = 40usize;
         let pos: Vec<f32> = (0..side * side)
-            .flat_map(|i| [(i % side) as f32, (i / side) as f32, ((i * 7) % 5) as f32 * 0.1])
+            .flat_map(|i| {
+                [
+                    (i % side) as f32,
+                    (i / side) as f32,
+                    ((i * 7) % 5) as f32 * 0.1,
+                ]
+            })
             .collect();
         let mut normals: Vec<f32> = (0..7).flat_map(|k| [0.0, k as f32, 1.0]).collect();
         normals[4] = f32::NAN;
-        let mut uvs: Vec<f32> = (0..side * side).flat_map(|i| [i as f32 * 0.01, 0.5]).collect();
+        let mut uvs: Vec<f32> = (0..side * side)
+            .flat_map(|i| [i as f32 * 0.01, 0.5])
+            .collect();
         uvs[11] = f32::NAN;
         let (mut vcount, mut p) = (Vec::new(), Vec::new());
         let mut seed = 12345u64;
@@ -1481,7 +1505,9 @@ mod tests {
             let n = 3 + j % 4;
             vcount.push(n.to_string());
             for _ in 0..n {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let v = (seed >> 33) as usize % (side * side / 8);
                 p.extend([v.to_string(), (j % 7).to_string(), v.to_string()]);
             }
@@ -1508,17 +1534,31 @@ mod tests {
         let (serial, serial_warnings) = run(usize::MAX);
         let (parallel, parallel_warnings) = run(0);
         let (a, b) = (&serial[0].parts[0], &parallel[0].parts[0]);
-        assert!(a.indices.len() > 10_000 && a.positions.len() > 100, "{}", a.indices.len());
+        assert!(
+            a.indices.len() > 10_000 && a.positions.len() > 100,
+            "{}",
+            a.indices.len()
+        );
         assert_eq!(a.indices, b.indices);
         let bits = |v: &[[f32; 3]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&a.positions), bits(&b.positions));
-        assert_eq!(bits(a.normals.as_ref().unwrap()), bits(b.normals.as_ref().unwrap()));
+        assert_eq!(
+            bits(a.normals.as_ref().unwrap()),
+            bits(b.normals.as_ref().unwrap())
+        );
         let uv_bits = |v: &[[f32; 2]]| v.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>();
-        assert_eq!(uv_bits(a.uvs.as_ref().unwrap()), uv_bits(b.uvs.as_ref().unwrap()));
+        assert_eq!(
+            uv_bits(a.uvs.as_ref().unwrap()),
+            uv_bits(b.uvs.as_ref().unwrap())
+        );
         assert_eq!(serial_warnings, parallel_warnings);
         assert!(
-            serial_warnings.iter().any(|w| w.contains("NaN or infinite normals"))
-                && serial_warnings.iter().any(|w| w.contains("texture coordinates"))
+            serial_warnings
+                .iter()
+                .any(|w| w.contains("NaN or infinite normals"))
+                && serial_warnings
+                    .iter()
+                    .any(|w| w.contains("texture coordinates"))
                 && serial_warnings.iter().any(|w| w.contains("degenerate")),
             "{serial_warnings:?}"
         );
