@@ -315,8 +315,8 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         r
     };
     let io = |e| CookError::io(path, e);
-    // Hash: an up-to-date scene is never read into memory; a scene to cook is then read, and
-    // its bytes checked against the key.
+    // Hash: an up-to-date scene is never read into memory; a scene to cook is then mapped (or
+    // read, when small), and its bytes checked against the key unless they were just hashed.
     let hashed = timings.time(Stage::Hash, || -> Result<_> {
         let mut entry = Entry::open_with(&options.out_dir, path, &options.settings, options.verify)
             .map_err(io)?;
@@ -379,9 +379,11 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
     finish(report)
 }
 
-/// Parse, lower, consolidate and textures on a `.dae` already read: what the encoder takes.
-/// The document's bytes are freed as soon as the scene is lowered, and its vertex arrays once
-/// consolidated, so they do not add to the peak memory of the later stages.
+/// Parse, lower, consolidate and textures on a `.dae` already read or mapped: what the encoder
+/// takes. The pages of a mapped document's big number lists are given back as they are parsed
+/// ([`collada::load_mapped`]), the document's bytes are freed as soon as the scene is lowered,
+/// and its vertex arrays once consolidated, so they do not add to the peak memory of the later
+/// stages.
 fn front(
     path: &Path,
     bytes: cache::Bytes,

@@ -418,8 +418,8 @@ const MAP_AT: u64 = 1 << 20;
 /// The map is read-only and lives only while the key is computed. A file truncated by another
 /// process during those milliseconds would make the reads past its new end fault (SIGBUS), as
 /// with any memory-mapped reader (ripgrep maps files the same way); writers that replace files
-/// by renaming, as editors and exporters do, are safe. The cook itself never reads through a
-/// map: [`crate::build`] reads the bytes it cooks and checks them against this key's hash.
+/// by renaming, as editors and exporters do, are safe. The cook of a large file reads through a
+/// map too ([`Entry::input`]), and writes nothing when the file's stat moved meanwhile.
 pub fn key_of_file(dae: &Path, settings: &Settings) -> std::io::Result<Key> {
     Ok(scan_file(dae, settings)?.key)
 }
@@ -1161,8 +1161,8 @@ impl Entry {
         Ok(bytes)
     }
 
-    /// The bytes to cook, as [`Entry::read`] gives them, but a document of [`MAP_AT`] bytes or
-    /// more is memory-mapped instead of copied into memory: its pages are the page cache's, and
+    /// The bytes to cook, as [`Entry::read`] gives them, but a document of 1 MiB or more is
+    /// memory-mapped instead of copied into memory: its pages are the page cache's, and
     /// the cook gives back those of the big number lists as it parses them
     /// ([`crate::collada::load_mapped`]), so the input costs far less than its size at the
     /// cook's peak. The map is hashed against the key unless this entry hashed the same file (the

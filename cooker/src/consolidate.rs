@@ -501,8 +501,8 @@ fn weld_with(g: &Geometry, needs: Needs, parallel: usize) -> Welded {
     out
 }
 
-/// A geometry of one part with at least this many corners is welded in parallel
-/// ([`weld_part_with`]); the result is the serial one.
+/// A geometry of one part with at least this many corners is welded in parallel (a table of
+/// first uses per thread, sharded by the vertices' weld hash); the result is the serial one.
 pub const PARALLEL_WELD_CORNERS: usize = 1 << 16;
 
 /// Welds a part into `out` through `table`, or, when it is the geometry's only part and

@@ -26,8 +26,11 @@
 //! 7. **write** ([`cache`], [`Stage::Write`]): atomically, a locked temporary file then rename,
 //!    and the manifest with the stats ([`cache::Entry::commit`]).
 //!
-//! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
-//! is deterministic: the same inputs give the same bytes.
+//! Files cook in parallel, and inside a file geometries and textures do too (rayon); so do the
+//! big pieces of one geometry: its number lists (parsed in chunks, [`collada::floats`]), the
+//! de-indexing of a large `<polylist>` or `<triangles>` and the welding of a large part (maps
+//! sharded by key hash, one shard per thread), meshopt's chunks. The output is deterministic:
+//! the same inputs give the same bytes, whatever the thread count.
 //!
 //! [`build`] drives the list for `cooker build` (and for anything else that cooks: tests, the
 //! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`, and

@@ -146,8 +146,8 @@ fn restore_default_sigpipe() {}
 /// Gives freed memory of large allocations back to the system at once: glibc's malloc raises
 /// its mmap threshold after each large block is freed (up to 32 MiB), after which blocks of the
 /// cook's big arrays come from per-thread heaps that keep their pages when freed, so the resident
-/// set of a large cook counts arrays long dropped (on the 100 MB benchmark grid, a peak of 201 MB
-/// against 161 MB with the threshold fixed). Setting it fixes it at 1 MiB (docs/BENCHMARKS.md,
+/// set of a large cook counts arrays long dropped (on the 100 MB benchmark grid, a peak of 206 MB
+/// against 165 MB with the threshold fixed). Setting it fixes it at 1 MiB (docs/BENCHMARKS.md,
 /// "Cooker").
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn fix_mmap_threshold() {

@@ -96,6 +96,7 @@ pub fn run_all() -> Result<(), Box<dyn std::error::Error>> {
     let corpus = std::env::var_os("BENCH_CORPUS")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus"));
+    let corpus = corpus.canonicalize().unwrap_or(corpus);
     let threads = list("BENCH_THREADS", "1,2");
     let mut corpus_runs: Vec<Vec<Run>> = vec![Vec::new(); threads.len()];
     let mut summary = String::new();
@@ -119,7 +120,7 @@ pub fn run_all() -> Result<(), Box<dyn std::error::Error>> {
                 let text = std::fs::read_to_string(&log).unwrap_or_default();
                 if let Some(line) = text.lines().rev().find(|l| l.contains(" cooked, ")) {
                     r.ok = true;
-                    summary = line.to_string();
+                    summary = line.split(';').next().unwrap_or(line).to_string();
                 }
                 eprintln!(
                     "corpus, {t} thread(s), round {}: {} wall, {} CPU, peak {:.0} MB",

@@ -100,7 +100,8 @@ pub fn lower(ctx: &Ctx, uv_sets: &UvSets) -> Result<Vec<Geometry>> {
 pub const WORK_PER_CORNER: u64 = 64;
 
 /// A `<triangles>` or `<polylist>` with at least this many corners is de-indexed in parallel
-/// ([`Builder::resolve`]); smaller ones corner by corner. Both give the same part.
+/// (a vertex map sharded by key hash, one shard per thread); smaller ones corner by corner. Both
+/// give the same part.
 pub const PARALLEL_CORNERS: usize = 1 << 16;
 
 /// [`PARALLEL_CORNERS`]; tests set it to 0 or `usize::MAX` to run one path or the other.
