@@ -1791,6 +1791,48 @@ mod tests {
     }
 
     #[test]
+    fn a_large_input_is_mapped_and_a_change_during_the_cook_is_seen() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cache");
+        let s = Settings::default();
+        let path = dir.path().join("big.dae");
+        // Over the 1 MiB at which documents are mapped; backdated, so its stat is trusted.
+        let bytes: Vec<u8> = b"<COLLADA>"
+            .iter()
+            .copied()
+            .chain(std::iter::repeat_n(b' ', 2 << 20))
+            .chain(b"</COLLADA>".iter().copied())
+            .collect();
+        std::fs::write(&path, &bytes).unwrap();
+        backdate(&path, 10);
+        let mut e = Entry::open(&out, &path, &s).unwrap();
+        let keyed = e.key().clone();
+        let input = e.input().unwrap();
+        assert!(input.map().is_some(), "a 2 MiB document is mapped");
+        assert!(*input == bytes[..]);
+        assert_eq!(e.key(), &keyed, "the bytes mapped are those keyed");
+        assert_eq!(e.input_changed(), None);
+        // Written in place while the map is live (an editor saving over it): the cook must not
+        // be committed under the old key.
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        std::io::Write::write_all(&mut f, b"<!-- more -->").unwrap();
+        drop(f);
+        let changed = e.input_changed().expect("the change is seen");
+        assert!(changed.contains("size"), "{changed}");
+        drop(input);
+        // A small document is read into memory, and never reported as changed by a map.
+        let small = dir.path().join("small.dae");
+        std::fs::write(&small, b"<COLLADA/>").unwrap();
+        let mut e = Entry::open(&out, &small, &s).unwrap();
+        assert!(e.input().unwrap().map().is_none());
+        std::fs::write(&small, b"<COLLADA></COLLADA>").unwrap();
+        assert_eq!(e.input_changed(), None);
+    }
+
+    #[test]
     fn decisions_say_what_changed() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("cache");
