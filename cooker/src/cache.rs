@@ -1818,7 +1818,7 @@ mod tests {
             .append(true)
             .open(&path)
             .unwrap();
-        std::io::Write::write_all(&mut f, b"<!-- more -->").unwrap();
+        Write::write_all(&mut f, b"<!-- more -->").unwrap();
         drop(f);
         let changed = e.input_changed().expect("the change is seen");
         assert!(changed.contains("size"), "{changed}");
