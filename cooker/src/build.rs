@@ -380,8 +380,8 @@ fn cook_scene_with(
         r
     };
     let io = |e| CookError::io(path, e);
-    // Hash: an up-to-date scene is never read into memory; a scene to cook is then read, and
-    // its bytes checked against the key.
+    // Hash: an up-to-date scene is never read into memory; a scene to cook is then mapped (or
+    // read, when small), and its bytes checked against the key unless they were just hashed.
     let hashed = timings.time(Stage::Hash, || -> Result<_> {
         let mut entry = Entry::open_with(&options.out_dir, path, &options.settings, options.verify)
             .map_err(io)?;
@@ -395,8 +395,8 @@ fn cook_scene_with(
             }
         }
         let bytes = match decision {
-            Decision::UpToDate => Vec::new(),
-            Decision::Cook(_) => entry.read().map_err(io)?,
+            Decision::UpToDate => cache::Bytes::Owned(Vec::new()),
+            Decision::Cook(_) => entry.input().map_err(io)?,
         };
         Ok((entry, decision, details, bytes))
     });
@@ -431,6 +431,16 @@ fn cook_scene_with(
     };
     report.details.extend(packed.texture_why);
     entry.set_textures(&packed.texture_keys);
+    // A mapped input that changed while it was cooked may have given bytes that are not the
+    // keyed ones: nothing is written under that key.
+    if let Some(what) = entry.input_changed() {
+        report.reason = format!(
+            "{}: the file changed while it was cooked ({what}), so no pack was written; cook it \
+             again",
+            path.display()
+        );
+        return finish(report);
+    }
     report.warnings = packed.warnings;
     report.nothing_to_draw = !packed.drawable;
     match timings.time(Stage::Write, || entry.commit(&packed.bytes)) {
@@ -443,17 +453,19 @@ fn cook_scene_with(
     finish(report)
 }
 
-/// Parse, lower, consolidate and textures on a `.dae` already read: what the encoder takes.
-/// The document's bytes are freed as soon as the scene is lowered, and its vertex arrays once
-/// consolidated, so they do not add to the peak memory of the later stages.
+/// Parse, lower, consolidate and textures on a `.dae` already read or mapped: what the encoder
+/// takes. The pages of a mapped document's big number lists are given back as they are parsed
+/// ([`collada::load_mapped`]), the document's bytes are freed as soon as the scene is lowered,
+/// and its vertex arrays once consolidated, so they do not add to the peak memory of the later
+/// stages.
 fn front(
     path: &Path,
-    bytes: Vec<u8>,
+    bytes: cache::Bytes,
     settings: &Settings,
     timings: &Timings,
     cache: Option<&Arc<TextureCache>>,
 ) -> Result<(Scene, Consolidated, textures::Cooked)> {
-    let mut scene = collada::load_bytes(path, &bytes, timings)?;
+    let mut scene = collada::load_mapped(path, &bytes, bytes.map(), timings)?;
     drop(bytes);
     let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
     let textures = timings.time(Stage::Textures, || match cache {
@@ -465,7 +477,7 @@ fn front(
 
 /// A serialised pack and what the log says of it.
 struct Encoded {
-    bytes: Vec<u8>,
+    bytes: format::PackBytes,
     warnings: Vec<String>,
     /// It has at least one mesh instance.
     drawable: bool,
@@ -477,7 +489,7 @@ struct Encoded {
 /// Parse to encode on a `.dae` already read.
 fn encoded(
     path: &Path,
-    bytes: Vec<u8>,
+    bytes: cache::Bytes,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
@@ -487,12 +499,17 @@ fn encoded(
     let texture_why = std::mem::take(&mut textures.why);
     let texture_keys = std::mem::take(&mut textures.cache_keys);
     timings.time(Stage::Encode, || {
-        let pack = encode::encode(&scene, consolidated, textures, source_hash);
+        let mut pack = encode::encode(&scene, consolidated, textures, source_hash);
         drop(scene);
-        let bytes = format::to_bytes(&pack).map_err(|e| CookError::Write {
+        // Header and archive built in one buffer ([`format::to_aligned_bytes`]), and the pack
+        // value dropped before the checks: a large pack is in memory twice at most.
+        let bytes = format::to_aligned_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
             message: e.to_string(),
         })?;
+        let drawable = !pack.mesh_instances.is_empty();
+        let warnings = std::mem::take(&mut pack.warnings);
+        drop(pack);
         // Never write a pack the player refuses: its checks, on the bytes about to be written.
         format::check_pack_bytes(&bytes).map_err(|what| CookError::Unplayable {
             file: path.to_path_buf(),
@@ -500,8 +517,8 @@ fn encoded(
         })?;
         Ok(Encoded {
             bytes,
-            drawable: !pack.mesh_instances.is_empty(),
-            warnings: pack.warnings,
+            drawable,
+            warnings,
             texture_why,
             texture_keys,
         })
@@ -516,8 +533,15 @@ pub fn cook_bytes(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<(Vec<u8>, Vec<String>)> {
-    let e = encoded(path, bytes, source_hash, settings, timings, None)?;
-    Ok((e.bytes, e.warnings))
+    let e = encoded(
+        path,
+        cache::Bytes::Owned(bytes),
+        source_hash,
+        settings,
+        timings,
+        None,
+    )?;
+    Ok((e.bytes.to_vec(), e.warnings))
 }
 
 /// Parse to encode up to the [`format::Pack`] value, unserialised (for tests and tools).
@@ -528,7 +552,8 @@ pub fn cook_pack(
     settings: &Settings,
     timings: &Timings,
 ) -> Result<format::Pack> {
-    let (scene, consolidated, textures) = front(path, bytes, settings, timings, None)?;
+    let (scene, consolidated, textures) =
+        front(path, cache::Bytes::Owned(bytes), settings, timings, None)?;
     Ok(timings.time(Stage::Encode, || {
         encode::encode(&scene, consolidated, textures, source_hash)
     }))

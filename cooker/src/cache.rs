@@ -419,8 +419,8 @@ const MAP_AT: u64 = 1 << 20;
 /// The map is read-only and lives only while the key is computed. A file truncated by another
 /// process during those milliseconds would make the reads past its new end fault (SIGBUS), as
 /// with any memory-mapped reader (ripgrep maps files the same way); writers that replace files
-/// by renaming, as editors and exporters do, are safe. The cook itself never reads through a
-/// map: [`crate::build`] reads the bytes it cooks and checks them against this key's hash.
+/// by renaming, as editors and exporters do, are safe. The cook of a large file reads through a
+/// map too ([`Entry::input`]), and writes nothing when the file's stat moved meanwhile.
 pub fn key_of_file(dae: &Path, settings: &Settings) -> std::io::Result<Key> {
     Ok(scan_file(dae, settings)?.key)
 }
@@ -957,7 +957,7 @@ pub fn verify_pack(path: &Path) -> Result<(), String> {
 
 /// One cook's way through the cache: [`Entry::open_with`] keys the source (from the recorded
 /// stats where they still hold), [`Entry::decide`] says whether to cook and why,
-/// [`Entry::read`] reads the bytes to cook, and [`Entry::commit`] writes the pack and records
+/// [`Entry::read`] or [`Entry::input`] gives the bytes to cook, and [`Entry::commit`] writes the pack and records
 /// it in the manifest ([`Entry::record_stats`] records a no-op that found new stats).
 #[derive(Debug, Clone)]
 pub struct Entry {
@@ -979,6 +979,38 @@ pub struct Entry {
     pack_stat: Option<Stat>,
     /// The texture cache entries of the pack to commit ([`Entry::set_textures`]).
     textures: Vec<String>,
+    /// The key's document hash was computed by this entry ([`scan_file`]), not taken from the
+    /// record.
+    hashed: bool,
+    /// The document's stat when [`Entry::input`] mapped it.
+    mapped: Option<Stat>,
+}
+
+/// The bytes of a document to cook ([`Entry::input`]): read into memory, or memory-mapped.
+#[derive(Debug)]
+pub enum Bytes {
+    Owned(Vec<u8>),
+    Mapped(memmap2::Mmap),
+}
+
+impl Bytes {
+    /// The map, for a mapped document.
+    pub fn map(&self) -> Option<&memmap2::Mmap> {
+        match self {
+            Bytes::Owned(_) => None,
+            Bytes::Mapped(m) => Some(m),
+        }
+    }
+}
+
+impl std::ops::Deref for Bytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            Bytes::Owned(v) => v,
+            Bytes::Mapped(m) => m,
+        }
+    }
 }
 
 impl Entry {
@@ -1006,6 +1038,7 @@ impl Entry {
         let fast = prev
             .as_ref()
             .and_then(|p| fast_scan(dae, settings, p, verify, at_ns, &mut notes, &mut refresh));
+        let hashed = fast.is_none();
         let scanned = match fast {
             Some(s) => s,
             None => {
@@ -1023,9 +1056,11 @@ impl Entry {
             at_ns,
             prev,
             notes,
+            hashed,
             refresh,
             pack_stat: None,
             textures: Vec::new(),
+            mapped: None,
         })
     }
 
@@ -1197,6 +1232,52 @@ impl Entry {
             self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
         }
         Ok(bytes)
+    }
+
+    /// The bytes to cook, as [`Entry::read`] gives them, but a document of 1 MiB or more is
+    /// memory-mapped instead of copied into memory: its pages are the page cache's, and
+    /// the cook gives back those of the big number lists as it parses them
+    /// ([`crate::collada::load_mapped`]), so the input costs far less than its size at the
+    /// cook's peak. The map is hashed against the key unless this entry hashed the same file (the
+    /// same stat) moments ago ([`scan_file`]), so a cold cook reads its input once.
+    ///
+    /// A mapped file can change under the cook (an editor writing it in place, not by renaming)
+    /// and a truncation makes reads past the new end fault (SIGBUS), as with any memory-mapped
+    /// reader ([`key_of_file`]); [`Entry::input_changed`] tells, after the cook, whether the
+    /// file's stat moved, and the build then writes nothing.
+    pub fn input(&mut self) -> std::io::Result<Bytes> {
+        let file = std::fs::File::open(&self.dae)?;
+        let meta = file.metadata()?;
+        if meta.len() < MAP_AT {
+            drop(file);
+            return self.read().map(Bytes::Owned);
+        }
+        let stat = Stat::of(&meta);
+        // SAFETY: a read-only map of a regular file, read by the cook while `map` lives; a
+        // concurrent truncation is the accepted risk described above.
+        let map = unsafe { memmap2::Mmap::map(&file)? };
+        let keyed = self.scanned.files.first().and_then(|f| f.1);
+        let fresh = self.hashed && keyed == Some(stat);
+        if !fresh {
+            let hash = self.key().inputs.first().and_then(|i| i.hash);
+            if hash != Some(*blake3::hash(&map).as_bytes()) {
+                self.scanned = scan(&self.dae, &map, Some(stat), &self.settings);
+                self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
+            }
+        }
+        self.mapped = Some(stat);
+        Ok(Bytes::Mapped(map))
+    }
+
+    /// After a cook of a mapped document ([`Entry::input`]): what changed in its stat since it
+    /// was mapped, if anything (the bytes cooked may then not be the bytes keyed).
+    pub fn input_changed(&self) -> Option<String> {
+        let was = self.mapped?;
+        match Stat::of_path(&self.dae) {
+            Some(now) if now == was => None,
+            Some(now) => Some(now.differences(&was)),
+            None => Some("it disappeared".into()),
+        }
     }
 
     /// Writes the cooked pack atomically under its name ([`write_atomic`]) and records the
@@ -2038,6 +2119,48 @@ mod tests {
         assert_eq!(pack_state(&p), PackState::Damaged);
         std::fs::write(&p, b"SHDL").unwrap();
         assert_eq!(pack_state(&p), PackState::Damaged);
+    }
+
+    #[test]
+    fn a_large_input_is_mapped_and_a_change_during_the_cook_is_seen() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cache");
+        let s = Settings::default();
+        let path = dir.path().join("big.dae");
+        // Over the 1 MiB at which documents are mapped; backdated, so its stat is trusted.
+        let bytes: Vec<u8> = b"<COLLADA>"
+            .iter()
+            .copied()
+            .chain(std::iter::repeat_n(b' ', 2 << 20))
+            .chain(b"</COLLADA>".iter().copied())
+            .collect();
+        std::fs::write(&path, &bytes).unwrap();
+        backdate(&path, 10);
+        let mut e = Entry::open(&out, &path, &s).unwrap();
+        let keyed = e.key().clone();
+        let input = e.input().unwrap();
+        assert!(input.map().is_some(), "a 2 MiB document is mapped");
+        assert!(*input == bytes[..]);
+        assert_eq!(e.key(), &keyed, "the bytes mapped are those keyed");
+        assert_eq!(e.input_changed(), None);
+        // Written in place while the map is live (an editor saving over it): the cook must not
+        // be committed under the old key.
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        Write::write_all(&mut f, b"<!-- more -->").unwrap();
+        drop(f);
+        let changed = e.input_changed().expect("the change is seen");
+        assert!(changed.contains("size"), "{changed}");
+        drop(input);
+        // A small document is read into memory, and never reported as changed by a map.
+        let small = dir.path().join("small.dae");
+        std::fs::write(&small, b"<COLLADA/>").unwrap();
+        let mut e = Entry::open(&out, &small, &s).unwrap();
+        assert!(e.input().unwrap().map().is_none());
+        std::fs::write(&small, b"<COLLADA></COLLADA>").unwrap();
+        assert_eq!(e.input_changed(), None);
     }
 
     #[test]
