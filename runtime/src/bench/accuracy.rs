@@ -73,13 +73,13 @@ pub fn variants(technique: Technique) -> Vec<Variant> {
         let g = base.grid;
         let grid = |grid| GBufferSettings { grid, ..base };
         push(
-            "depth-prepass=on".into(),
+            "depth-prepass=off".into(),
             grid(GridSettings {
-                depth_prepass: true,
+                depth_prepass: false,
                 ..g
             }),
         );
-        for slices in [8, 32] {
+        for slices in [16, 32] {
             push(
                 format!("cluster-slices={slices}"),
                 grid(GridSettings { slices, ..g }),

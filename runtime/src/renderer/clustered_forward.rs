@@ -70,7 +70,7 @@
 //! times with the depth pre-pass.
 
 use crate::gpu::GpuContext;
-use crate::renderer::gpu_scene::{FrameData, GpuScene};
+use crate::renderer::gpu_scene::{DrawItem, FrameData, GpuScene};
 use crate::renderer::light_grid::{
     self, ComputeProgram, DebugView, GridCounters, GridFrame, GrowBuffer,
 };
@@ -124,9 +124,15 @@ pub fn prepass_spec() -> SurfaceSpec {
     }
 }
 
-/// The assignment pass's program.
-pub fn assign_key() -> ShaderKey {
-    ShaderKey::new("cluster_assign.wgsl", &[])
+/// Pixels per side of the light count's workgroups (`cs_count` in
+/// `shaders/cluster_assign.wgsl`: 8 × 8 threads of 2 × 2 pixels).
+pub const COUNT_GROUP: u32 = 16;
+
+/// The assignment pass's program for the light kinds of the frame (the light-kind bits of
+/// `kinds`, [`super::tiled_deferred::light_kinds`]): without spot lights the cone test is left out.
+pub fn assign_key(kinds: SurfaceVariant) -> ShaderKey {
+    let spots = SurfaceVariant(kinds.0 & SurfaceVariant::SPOT_LIGHTS);
+    ShaderKey::new("cluster_assign.wgsl", &spots.defines())
 }
 
 /// The cluster grid of an output size.
@@ -200,9 +206,13 @@ pub struct ClusteredForward {
     pass: SurfacePass,
     assign_layout: wgpu::BindGroupLayout,
     shade_layout: wgpu::BindGroupLayout,
+    count_layout: wgpu::BindGroupLayout,
     program: ComputeProgram,
+    count_program: ComputeProgram,
     counts: GrowBuffer,
     lists: GrowBuffer,
+    /// The frame's [`light_grid::tile_bins`] at the cluster tiles.
+    bins: GrowBuffer,
     grid: GridFrame,
     resolve: ResolvePass,
     profiler: GpuProfiler,
@@ -240,6 +250,7 @@ impl ClusteredForward {
                     entry::storage(4, c, false),
                     entry::storage(5, c, false),
                     entry::storage(6, c, true),
+                    entry::storage(7, c, true),
                 ],
             });
         let f = wgpu::ShaderStages::FRAGMENT;
@@ -253,6 +264,17 @@ impl ClusteredForward {
                     entry::storage(3, f, true),
                     entry::storage(4, f, true),
                     entry::storage(5, f, false),
+                ],
+            });
+        let count_layout = ctx
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("clustered forward light count bind group layout"),
+                entries: &[
+                    entry::uniform(1, c),
+                    entry::storage(3, c, false),
+                    entry::storage(5, c, false),
+                    entry::texture(8, wgpu::TextureSampleType::Depth),
                 ],
             });
         let storage = wgpu::BufferUsages::STORAGE;
@@ -276,10 +298,13 @@ impl ClusteredForward {
                 &shade_layout,
             ),
             program: ComputeProgram::new(ctx, "clustered forward assign", &assign_layout),
+            count_program: ComputeProgram::new(ctx, "clustered forward light count", &count_layout),
             assign_layout,
             shade_layout,
+            count_layout,
             counts: GrowBuffer::new(&ctx.device, "clustered forward cluster counts", storage),
             lists: GrowBuffer::new(&ctx.device, "clustered forward cluster lists", storage),
+            bins: GrowBuffer::new(&ctx.device, "clustered forward light bins", storage),
             grid: GridFrame::new(&ctx.device, LABEL),
             resolve: ResolvePass::new(&ctx.device),
             profiler: GpuProfiler::new(ctx, LABEL),
@@ -296,7 +321,8 @@ impl ClusteredForward {
                     .map(|v| SurfacePass::shader_key_of(FILE, &pass_defines(prepass), v)),
             );
         }
-        keys.push(assign_key());
+        keys.push(assign_key(SurfaceVariant(0)));
+        keys.push(assign_key(SurfaceVariant(SurfaceVariant::SPOT_LIGHTS)));
         keys.push(SurfacePass::forward_key(SurfaceVariant(0)));
         keys
     }
@@ -323,6 +349,7 @@ impl ClusteredForward {
                 self.lists.buffer.as_entire_binding(),
                 self.grid.counters.as_entire_binding(),
                 self.grid.bounds.buffer.as_entire_binding(),
+                self.bins.buffer.as_entire_binding(),
             ],
         );
         let shade = passes::bind_group_at(
@@ -353,6 +380,14 @@ impl ClusteredForward {
             g.budget,
             self.settings.grid.debug_view,
         );
+        let bins = light_grid::tile_bins(
+            &self.grid.frame_bounds,
+            light_grid::clip_from_view(frame),
+            (frame.width.max(1), frame.height.max(1)),
+            g.tile_size,
+            (g.tiles_x, g.tiles_y),
+        );
+        self.bins.write(ctx, &bins);
     }
 }
 
@@ -391,21 +426,24 @@ impl Renderer for ClusteredForward {
             frame,
             inputs.output_format,
         );
-        let assign = plan.records("cluster assign");
+        // The assignment program the plan chose (the one `player info` lists).
+        let assign = plan.compute_shader("cluster assign").cloned();
+        let count = plan.compute_shader("light count").cloned();
         self.plan = Some(plan);
         let prepass = self.settings.grid.depth_prepass;
         if prepass {
             self.prepass.prepare(ctx, shaders, frame.opaque())?;
         }
         self.pass.prepare(ctx, shaders, &frame.items)?;
-        let pipeline = if assign {
-            Some(
-                self.program
-                    .get(ctx, shaders, &assign_key(), "cs_assign")?
-                    .clone(),
-            )
-        } else {
-            None
+        let items = front_to_back(frame);
+        let opaque = &items[..frame.opaque().len()];
+        let pipeline = match &assign {
+            Some(key) => Some(self.program.get(ctx, shaders, key, "cs_assign")?.clone()),
+            None => None,
+        };
+        let count = match &count {
+            Some(key) => Some(self.count_program.get(ctx, shaders, key, "cs_count")?.clone()),
+            None => None,
         };
         self.write_grid(ctx, frame);
         let (assign_group, shade_group) = self.bind_groups(ctx, scene);
@@ -413,20 +451,6 @@ impl Renderer for ClusteredForward {
         let mut encoder = passes::begin_frame(ctx, &mut self.profiler, LABEL);
         self.grid.clear(&mut encoder);
         let t = &self.targets;
-        if prepass {
-            profiled_pass(
-                &mut encoder,
-                &mut self.profiler,
-                "depth prepass",
-                "clustered forward depth prepass",
-                &[],
-                passes::depth_clear(&t.depth.view),
-                |pass| {
-                    pass.set_bind_group(0, scene.frame_bind_group(), &[]);
-                    self.prepass.draw(pass, scene, frame.opaque());
-                },
-            );
-        }
         if let Some(pipeline) = &pipeline {
             passes::profiled_compute_pass(
                 &mut encoder,
@@ -442,6 +466,20 @@ impl Renderer for ClusteredForward {
         } else {
             // No point or spot light in view: every cluster is empty.
             encoder.clear_buffer(&self.counts.buffer, 0, None);
+        }
+        if prepass {
+            profiled_pass(
+                &mut encoder,
+                &mut self.profiler,
+                "depth prepass",
+                "clustered forward depth prepass",
+                &[],
+                passes::depth_clear(&t.depth.view),
+                |pass| {
+                    pass.set_bind_group(0, scene.frame_bind_group(), &[]);
+                    self.prepass.draw(pass, scene, opaque);
+                },
+            );
         }
         let depth = if prepass {
             passes::depth_load(&t.depth.view)
@@ -461,9 +499,48 @@ impl Renderer for ClusteredForward {
             |pass| {
                 pass.set_bind_group(0, scene.frame_bind_group(), &[]);
                 pass.set_bind_group(2, &shade_group, &[]);
-                self.pass.draw(pass, scene, &frame.items);
+                self.pass.draw(pass, scene, &items);
             },
         );
+        if let Some(count) = &count {
+            let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("clustered forward light count bind group"),
+                layout: &self.count_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: self.grid.uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: self.counts.buffer.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: self.grid.counters.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 8,
+                        resource: wgpu::BindingResource::TextureView(&t.depth.view),
+                    },
+                ],
+            });
+            passes::profiled_compute_pass(
+                &mut encoder,
+                &mut self.profiler,
+                "light count",
+                "clustered forward light count pass",
+                |pass| {
+                    pass.set_pipeline(count);
+                    pass.set_bind_group(2, &group, &[]);
+                    pass.dispatch_workgroups(
+                        t.depth.width.div_ceil(COUNT_GROUP),
+                        t.depth.height.div_ceil(COUNT_GROUP),
+                        1,
+                    );
+                },
+            );
+        }
         self.grid.finish_frame(
             ctx,
             shaders,
@@ -506,6 +583,17 @@ impl Renderer for ClusteredForward {
     fn debug_views(&self) -> &'static [DebugView] {
         &[DebugView::LightHeatmap]
     }
+}
+
+/// The frame's draws with the opaque ones front to back (by the distance of their box's
+/// centre along the view; ties keep the frame's order, which groups pipelines and
+/// materials), then the transparent ones back to front as the frame has them: the depth test
+/// then rejects most occluded fragments before they are shaded.
+pub fn front_to_back(frame: &FrameData) -> Vec<DrawItem> {
+    let mut items = frame.items.clone();
+    let opaque = frame.opaque().len();
+    items[..opaque].sort_by(|a, b| a.depth.total_cmp(&b.depth));
+    items
 }
 
 #[cfg(test)]

@@ -287,23 +287,35 @@ pub fn plan(
         }
         Technique::ClusteredForward => {
             let prepass = settings.grid.depth_prepass;
+            b.optional(
+                "cluster assign",
+                Work::Compute(clustered_forward::assign_key(
+                    tiled_deferred::light_kinds(&frame.lights),
+                )),
+                has_kind(frame, &[LightKind::Point, LightKind::Spot]),
+                "no point or spot light in view",
+                force,
+            );
             if prepass {
                 b.pass(
                     "depth prepass",
                     Work::Surface(clustered_forward::prepass_spec(), Draws::Opaque),
                 );
             }
-            b.optional(
-                "cluster assign",
-                Work::Compute(clustered_forward::assign_key()),
-                has_kind(frame, &[LightKind::Point, LightKind::Spot]),
-                "no point or spot light in view",
-                force,
-            );
             b.pass(
                 "clustered forward",
                 Work::Surface(clustered_forward::pass_spec(prepass), Draws::All),
             );
+            if prepass {
+                // The forward pass counts nothing with the pre-pass: this pass counts from the
+                // depth buffer (the assignment's program, its `cs_count`).
+                b.pass(
+                    "light count",
+                    Work::Compute(clustered_forward::assign_key(
+                        tiled_deferred::light_kinds(&frame.lights),
+                    )),
+                );
+            }
         }
     }
     b.pass(

@@ -9,10 +9,10 @@
 //! | [`LightFormat`] | `Rgba16Float`, `Rgba32Float`, `Rg11b10Float` | `Rgba16Float` | each light buffer of deferred and inferred lighting: 8, 16 or 4 bytes per pixel |
 //! | `inferred_scale` | 0.1 ..= 1.0 per axis | 0.7 | inferred lighting's G-buffer and light-buffer resolution |
 //! | [`GridSettings`] `tile_size` | 4 ..= 256 pixels | 16 | clustered forward's screen tiles |
-//! | [`GridSettings`] `slices` | 1 ..= 64 | 16 | clustered forward's exponential depth slices |
-//! | [`GridSettings`] `cluster_budget` | 2 ..= 1024, even | 128 | lights one cluster holds (more are counted as overflow) |
+//! | [`GridSettings`] `slices` | 1 ..= 64 | 64 | clustered forward's exponential depth slices |
+//! | [`GridSettings`] `cluster_budget` | 2 ..= 1024, even | 64 | lights one cluster holds (more are counted as overflow) |
 //! | [`GridSettings`] `tile_budget` | 1 ..= 1024 | 1024 | lights one tile of tiled deferred holds (more are counted as overflow) |
-//! | [`GridSettings`] `depth_prepass` | on, off | off | clustered forward draws opaque depth first |
+//! | [`GridSettings`] `depth_prepass` | on, off | on | clustered forward draws opaque depth first |
 //! | [`GridSettings`] `debug_view` | `none`, `light-heatmap` | `none` | tiled and clustered techniques: lights per tile or cluster instead of the picture |
 //!
 //! Clustered forward's defaults are justified in [its module doc](super::clustered_forward).
@@ -76,9 +76,14 @@ pub struct SettingsArgs {
     #[arg(long, default_value_t = GridSettings::DEFAULT.tile_budget,
           value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub tile_budget: u32,
-    /// Clustered forward: draw the opaque depth first, then shade only the visible fragments.
-    #[arg(long)]
+    /// Clustered forward: draw the opaque depth first, then shade only the visible fragments
+    /// (the default).
+    #[arg(long, overrides_with = "no_depth_prepass")]
     pub depth_prepass: bool,
+    /// Clustered forward without its depth pre-pass: every fragment that passes the depth test
+    /// is shaded (and counted by the forward pass itself).
+    #[arg(long, overrides_with = "depth_prepass")]
+    pub no_depth_prepass: bool,
     /// Tiled deferred and clustered forward: show lights per tile or cluster as a heat map.
     #[arg(long, default_value = "none", ignore_case = true)]
     pub debug_view: DebugView,
@@ -116,7 +121,7 @@ impl SettingsArgs {
                 slices: self.cluster_slices,
                 cluster_budget: self.cluster_budget,
                 tile_budget: self.tile_budget,
-                depth_prepass: self.depth_prepass,
+                depth_prepass: !self.no_depth_prepass,
                 debug_view: self.debug_view,
             },
         }
@@ -145,10 +150,10 @@ pub struct GridSettings {
 impl GridSettings {
     pub const DEFAULT: GridSettings = GridSettings {
         tile_size: 16,
-        slices: 16,
-        cluster_budget: 128,
+        slices: 64,
+        cluster_budget: 64,
         tile_budget: 1024,
-        depth_prepass: false,
+        depth_prepass: true,
         debug_view: DebugView::None,
     };
 
