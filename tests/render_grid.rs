@@ -270,6 +270,29 @@ fn the_counters_of_a_frame_are_consistent() {
             // One per pixel with a surface.
             assert!(g.fragments <= 320 * 180, "{t}: {}", g.line());
         }
+        if t == Technique::ClusteredForward {
+            // With the depth pre-pass (the default) the light count pass counts one fragment
+            // per pixel with a surface, from the depth buffer; without it the forward pass
+            // counts every fragment it shades, the occluded ones included. Both count the lights
+            // of the fragment's cluster, so the means agree (within a quarter: the occluded
+            // fragments lie in other clusters).
+            assert!(GridSettings::DEFAULT.depth_prepass);
+            assert!(g.fragments <= 320 * 180, "{t}: {}", g.line());
+            let off = render(
+                &pack,
+                t,
+                GridSettings {
+                    depth_prepass: false,
+                    ..GridSettings::DEFAULT
+                },
+            );
+            let o = off.grid.expect("grid counters");
+            println!("{t} without the pre-pass: {}", o.line());
+            assert!(o.fragments >= g.fragments, "{}", o.line());
+            let (a, b) = (g.evaluations_per_fragment(), o.evaluations_per_fragment());
+            assert!((a - b).abs() <= 0.25 * b.max(a), "{a} against {b}");
+            assert_eq!(o.assigned, g.assigned, "the same clusters either way");
+        }
         assert!(r.text(false).contains("light grid:"), "{}", r.text(false));
     }
 }

@@ -604,9 +604,9 @@ mod tests {
     fn the_grid_covers_the_output_and_grows_its_tiles_to_fit_the_binding() {
         let s = GridSettings::DEFAULT;
         let (g, why) = ClusterGrid::new(&s, 320, 180, 128 << 20);
-        assert_eq!((g.tiles_x, g.tiles_y, g.slices), (20, 12, 16));
+        assert_eq!((g.tiles_x, g.tiles_y, g.slices), (20, 12, 64));
         assert!(why.is_none());
-        assert_eq!(g.list_bytes(), 20 * 12 * 16 * 128 * 2);
+        assert_eq!(g.list_bytes(), 20 * 12 * 64 * 64 * 2);
         let (g, why) = ClusterGrid::new(&s, 1920, 1080, 128 << 20);
         assert_eq!(g.tile_size, 16);
         assert!(why.is_none(), "{why:?}");

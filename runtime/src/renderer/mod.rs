@@ -314,8 +314,8 @@ mod tests {
         // G-buffer variants + 8 light passes, one per set of light kinds); deferred and
         // inferred lighting: 3 × (2 G-buffer variants + 8 light passes) + 8 material variants
         // each. Clustered forward: 2 × 256 variants (with and without the fragment counters) +
-        // the assignment + the depth pre-pass; tiled deferred: 3 × (16 G-buffer variants + 8
-        // light passes, one per set of light kinds).
-        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 514 + 72);
+        // the assignment with and without spot lights + the depth pre-pass; tiled deferred: 3 ×
+        // (16 G-buffer variants + 8 light passes, one per set of light kinds).
+        assert_eq!(validated, 256 + 2 + 72 + 38 + 38 + 515 + 72);
     }
 }
