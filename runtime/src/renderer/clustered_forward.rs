@@ -4,44 +4,71 @@
 //!
 //! # Passes
 //!
-//! 1. **depth prepass** (only with [`GridSettings::depth_prepass`]) — the opaque draws, depth
-//!    only, so that the forward pass shades each visible pixel once.
-//! 2. **cluster assign** — one compute workgroup per screen tile
-//!    (`shaders/cluster_assign.wgsl`): the frame's local lights are culled against the tile's
-//!    side planes and the slices' depth range into a bit mask in workgroup memory, then one
-//!    thread per slice tests the tile's lights against its cluster's view-space box (point
-//!    lights as spheres, spot lights as their cone clipped to the radius;
+//! Before the passes, the CPU bins the frame's local lights to the cluster tiles
+//! ([`light_grid::tile_bins`], as tiled deferred does: each light's view-space bounding sphere
+//! projected to a conservative rectangle of tiles), so that a tile's assignment looks only at
+//! the lights whose rectangle holds it, not at every light of the frame.
+//!
+//! 1. **cluster assign** — one compute workgroup per screen tile
+//!    (`shaders/cluster_assign.wgsl`, `cs_assign`): the lights of the tile's bin are culled
+//!    against the tile's side planes and the slices' depth range, and each light that passes
+//!    is marked in the bit mask (workgroup memory) of every group of 8 slices its depth
+//!    interval reaches (a light touches a contiguous range of slices); then one thread per
+//!    slice walks its group's mask, tests those lights against its cluster's view-space box
+//!    (point lights as spheres, spot lights as their cone clipped to the radius;
 //!    [`super::light_grid`]) and writes the cluster's count and list (16-bit indices, in the
-//!    frame's light order) to storage buffers.
-//! 3. **clustered forward** — forward shading's geometry pass (opaque, then transparent back
-//!    to front) with `shaders/clustered_forward.wgsl`: each fragment finds its cluster from
-//!    its pixel and view distance and sums the global list (directional lights and lights
-//!    without a finite radius) and its cluster's list with `light_terms` of the shared
-//!    lighting include. Transparent surfaces read the same clusters, so they get every light
-//!    that reaches them.
-//! 4. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
+//!    frame's light order) to storage buffers. The program is compiled without the cone test
+//!    when the frame has no spot light ([`assign_key`]).
+//! 2. **depth prepass** (with [`GridSettings::depth_prepass`], the default) — the opaque
+//!    draws, depth only, so that the forward pass shades each visible pixel once.
+//! 3. **clustered forward** — forward shading's geometry pass (opaque front to back
+//!    ([`front_to_back`]), then transparent back to front) with
+//!    `shaders/clustered_forward.wgsl`: each fragment finds its cluster from its pixel and
+//!    view distance and sums the global list (directional lights and lights without a finite
+//!    radius) and its cluster's list with `light_terms` of the shared lighting include.
+//!    Transparent surfaces read the same clusters, so they get every light that reaches them.
+//! 4. **light count** (with the depth pre-pass) — a compute pass over the depth buffer
+//!    (`cs_count` in `shaders/cluster_assign.wgsl`, one workgroup per 16 × 16 pixels): for every
+//!    pixel with an opaque surface, the lights of its cluster (found from the depth: the
+//!    pixel's view distance) and the global ones, summed into the frame's counters. The
+//!    forward pass counts nothing itself then, since its storage writes would turn the early
+//!    depth test off. Without the pre-pass the forward pass counts every fragment it shades.
+//!    Skipped, like the assignment, when no point or spot light reaches the view (the frame's
+//!    evaluations are then not counted).
+//! 5. **resolve** — HDR → clamped [0, 1] → 8-bit sRGB ([`super::targets::ResolvePass`]).
 //!
 //! # The grid and its defaults
 //!
 //! - Tiles of [`GridSettings::tile_size`] pixels, 16 by default: the size tiled deferred
-//!   shading uses too, small enough that a tile of 1 024 small lights holds a few of them
-//!   (the lists stay short at every pixel), large enough that the grid's memory stays small
-//!   (1080p: 120 × 68 tiles).
-//! - [`GridSettings::slices`] exponential depth slices, 16 by default, from the near plane to
-//!   the farthest visible box ([`FrameData::depth_range`]): slice k starts at
-//!   `near · (far / near)^(k / slices)`, so every cluster is about as deep as it is wide
-//!   relative to its distance (for near 0.1 m and far 100 m, each slice is 1.54 times as deep
-//!   as the one before); 16 keep the grid's memory at a quarter of Olsson's 64 with lists
-//!   only slightly longer.
-//! - A budget of [`GridSettings::cluster_budget`] lights per cluster, 128 by default (two
-//!   16-bit indices per word: 256 bytes a cluster; 1080p at the defaults: 130 560 clusters,
-//!   33 MiB). A cluster reached by more lights keeps the first `budget` of them in the frame's
-//!   order and the rest are counted as overflow in the frame's [`GridCounters`]: any
-//!   overflow changes the picture, so the image tests fail on it. When the lists would not
-//!   fit the adapter's largest storage binding, the tiles grow (a fallback the renderer
-//!   reports).
+//!   shading uses too, small enough that a tile of 1 024 small lights holds a few of them,
+//!   large enough that the assignment's workgroups stay few (on lavapipe, 8-pixel tiles made
+//!   the assignment about 4 times as slow, more than their shorter lists saved in the forward
+//!   pass; docs/BENCHMARKS.md).
+//! - [`GridSettings::slices`] exponential depth slices, 64 by default (as Olsson's), from
+//!   the near plane to the farthest visible box ([`FrameData::depth_range`]): slice k starts
+//!   at `near · (far / near)^(k / slices)`, so every cluster is about as deep as it is wide
+//!   relative to its distance (for near 0.1 m and far 100 m, each slice is 1.11 times as deep
+//!   as the one before). The fragments pay for the lights of their cluster: on the box field
+//!   at 1 024 lights, 16 slices gave 9.5 light evaluations per fragment, 32 gave 7.5 and 64
+//!   gave 5.0, and the forward pass's time fell with them; the assignment, which works per
+//!   group of 8 slices, grew less than that saved.
+//! - A budget of [`GridSettings::cluster_budget`] lights per cluster, 64 by default (two
+//!   16-bit indices per word: 128 bytes a cluster; 1080p at the defaults: 522 240 clusters,
+//!   64 MiB, within the 128 MiB storage binding every adapter offers). A 64-slice cluster is a
+//!   quarter as deep as a 16-slice one, so 64 lights in it are as dense as 256 in those; the box
+//!   field's fullest cluster holds 18 at 1 024 lights. A cluster reached by more lights keeps
+//!   the first `budget` of them in the frame's order and the rest are counted as overflow in
+//!   the frame's [`GridCounters`]: any overflow changes the picture, so the image tests fail
+//!   on it. When the lists would not fit the adapter's largest storage binding, the tiles
+//!   grow (a fallback the renderer reports).
 //! - At most [`MAX_FRAME_LIGHTS`](super::light_grid::MAX_FRAME_LIGHTS) lights per frame reach
-//!   the clusters (the tile masks); the rest are counted as overflow.
+//!   the clusters (the masks); the rest are counted as overflow.
+//! - The depth pre-pass is on by default. Without it the forward pass shades every fragment
+//!   that passes the depth test when it is drawn, and the box field's overdraw (1.8 fragments
+//!   per pixel) multiplies the cost of the light loop, which is most of the frame; the
+//!   pre-pass costs one more depth-only draw of the opaque geometry (about 2 % of the frame on
+//!   the box field) and the light count pass (about 3 %). The opaque draws go front to back
+//!   either way, so that without the pre-pass the depth test rejects what it can.
 //!
 //! # Render targets
 //!
@@ -51,23 +78,24 @@
 //! | depth | `Depth32Float`, reversed Z | 4 |
 //!
 //! 12 bytes per pixel, as forward shading, plus the cluster buffers (clusters × (4 + budget ×
-//! 2) bytes).
+//! 2) bytes) and the tile bins.
 //!
 //! # Costs and limits
 //!
-//! The geometry is drawn once (twice with the depth pre-pass); each fragment pays for the
-//! lights of its cluster, overdraw included unless the pre-pass is on. Fragments and light
-//! evaluations are counted with atomics, a storage write that turns the early depth test off;
-//! with the pre-pass they are not counted (the counters' fragments read 0), so that it saves
-//! the occluded fragments' shading. The assignment costs
-//! (tiles × local lights) plane tests plus (clusters × the tile's lights) box tests on the
-//! GPU, and nothing per object on the CPU. The counters of every fragment are atomics on one
-//! word, which serialises a little on some GPUs. Matches forward shading up to the order of
-//! the sum. Measured (lavapipe, 320 × 180, `tests/render_techniques.rs`): held to the exact
-//! techniques' bounds against the float64 reference, and on 1 024 small lights within 1 step
-//! of forward shading at every pixel. On the box field at 1 024 lights (640 × 360,
-//! docs/BENCHMARKS.md) it was 1.5 times faster than deferred shading with light volumes, 2
-//! times with the depth pre-pass.
+//! The geometry is drawn twice (once without the pre-pass); each visible fragment pays for
+//! the lights of its cluster (each fragment that passes the depth test, without the pre-pass).
+//! The counters' light evaluations are the cluster's list and the global list per counted
+//! fragment: with the pre-pass one fragment per pixel with an opaque surface, from the depth
+//! buffer (transparent fragments are not counted); without it every fragment shaded, counted
+//! with atomics on one word, a storage write that turns the early depth test off. The
+//! assignment costs a plane test per light of each tile's bin plus, per slice, a box test per
+//! light of its slice group, on the GPU, and a screen rectangle per local light on the CPU;
+//! nothing per object. Matches forward shading up to the order of the sum. Measured
+//! (lavapipe, 320 × 180, `tests/render_techniques.rs`): held to the exact techniques' bounds
+//! against the float64 reference, and on 1 024 small lights within 1 step of forward shading
+//! at every pixel. On the box field at 1 024 lights (640 × 360, docs/BENCHMARKS.md, which
+//! lists what each change was worth) it is faster than deferred shading with light volumes
+//! in the same run.
 
 use crate::gpu::GpuContext;
 use crate::renderer::gpu_scene::{DrawItem, FrameData, GpuScene};

@@ -16,6 +16,7 @@
 //! | `lights` | deferred shading, deferred and inferred lighting | no point, spot or directional light reaches the view (deferred and inferred lighting then only clear their light buffers) |
 //! | `transparent` | deferred shading, deferred and inferred lighting, tiled deferred | no transparent draw in view |
 //! | `cluster assign` | clustered forward | no point or spot light reaches the view (the cluster counts are cleared instead) |
+//! | `light count` | clustered forward with its depth pre-pass | no point or spot light reaches the view (the frame's light evaluations are then not counted) |
 //!
 //! Within the light pass, each light kind's volume pipelines are built and drawn only when the
 //! view has a light of that kind, and the light program is compiled for the scene's light
@@ -308,12 +309,16 @@ pub fn plan(
             );
             if prepass {
                 // The forward pass counts nothing with the pre-pass: this pass counts from the
-                // depth buffer (the assignment's program, its `cs_count`).
-                b.pass(
+                // depth buffer (the assignment's program, its `cs_count`); with no cluster to
+                // count, the frame's evaluations are not counted.
+                b.optional(
                     "light count",
                     Work::Compute(clustered_forward::assign_key(
                         tiled_deferred::light_kinds(&frame.lights),
                     )),
+                    has_kind(frame, &[LightKind::Point, LightKind::Spot]),
+                    "no point or spot light in view",
+                    force,
                 );
             }
         }
