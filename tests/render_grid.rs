@@ -276,7 +276,11 @@ fn the_counters_of_a_frame_are_consistent() {
             // counts every fragment it shades, the occluded ones included. Both count the lights
             // of the fragment's cluster, so the means agree (within a quarter: the occluded
             // fragments lie in other clusters).
-            assert!(GridSettings::DEFAULT.depth_prepass);
+            assert!(
+                r.passes_recorded.contains(&"light count"),
+                "{:?}",
+                r.passes_recorded
+            );
             assert!(g.fragments <= 320 * 180, "{t}: {}", g.line());
             let off = render(
                 &pack,

@@ -470,7 +470,11 @@ impl Renderer for ClusteredForward {
             None => None,
         };
         let count = match &count {
-            Some(key) => Some(self.count_program.get(ctx, shaders, key, "cs_count")?.clone()),
+            Some(key) => Some(
+                self.count_program
+                    .get(ctx, shaders, key, "cs_count")?
+                    .clone(),
+            ),
             None => None,
         };
         self.write_grid(ctx, frame);

@@ -290,9 +290,9 @@ pub fn plan(
             let prepass = settings.grid.depth_prepass;
             b.optional(
                 "cluster assign",
-                Work::Compute(clustered_forward::assign_key(
-                    tiled_deferred::light_kinds(&frame.lights),
-                )),
+                Work::Compute(clustered_forward::assign_key(tiled_deferred::light_kinds(
+                    &frame.lights,
+                ))),
                 has_kind(frame, &[LightKind::Point, LightKind::Spot]),
                 "no point or spot light in view",
                 force,
@@ -313,9 +313,9 @@ pub fn plan(
                 // count, the frame's evaluations are not counted.
                 b.optional(
                     "light count",
-                    Work::Compute(clustered_forward::assign_key(
-                        tiled_deferred::light_kinds(&frame.lights),
-                    )),
+                    Work::Compute(clustered_forward::assign_key(tiled_deferred::light_kinds(
+                        &frame.lights,
+                    ))),
                     has_kind(frame, &[LightKind::Point, LightKind::Spot]),
                     "no point or spot light in view",
                     force,
