@@ -211,13 +211,14 @@ pub fn light_bounds(lights: &[GpuLight], rotation: glam::DMat3) -> Vec<[f32; 4]>
         .collect()
 }
 
-/// The tiled pass's screen bins (`bins` in `shaders/tiled_deferred.wgsl`): for each of the
+/// The screen bins of tiled deferred's light pass and of clustered forward's assignment
+/// (`bins` in `shaders/tiled_deferred.wgsl` and `shaders/cluster_assign.wgsl`): for each of the
 /// `tiles` (row by row) the local lights whose bounding sphere (`bounds`, as [`light_bounds`])
 /// can cover it by [`sphere_tiles`], in the frame's order. Laid out as `tiles + 1` offsets
 /// (tile t's lights are entries `offsets[t] .. offsets[t + 1]`), then the entries (light
 /// indices). A coarse, conservative screen-space binning on the CPU: the tiled pass still
-/// culls each binned light against its tile's frustum and depth range; a tile only no longer
-/// loops over the lights that cannot reach it.
+/// culls each binned light against its tile's frustum and depth range (the assignment against
+/// its clusters); a tile only no longer loops over the lights that cannot reach it.
 pub fn tile_bins(
     bounds: &[[f32; 4]],
     clip_from_view: glam::DMat4,
