@@ -352,14 +352,14 @@ mod tests {
         // normal encodings × (64 G-buffer variants + 8 light passes, one per set of light
         // kinds); deferred and inferred lighting: 3 × (4 G-buffer variants + 8 light passes) +
         // 32 material variants each. Clustered forward: 2 × 768 variants (with and without the
-        // fragment counters) + the assignment + the two depth pre-pass programs (with and
-        // without the alpha test); tiled deferred: 3 × (64 G-buffer variants + 8 light passes,
+        // fragment counters) + the assignment with and without spot lights + the two depth
+        // pre-pass programs (with and without the alpha test); tiled deferred: 3 × (64 G-buffer variants + 8 light passes,
         // one per set of light kinds). The debug views: 2 output kinds × 15 programs + 8
         // light-count programs.
         assert_eq!(debug_count, 2 * 15 + 8);
         assert_eq!(
             validated,
-            768 + 2 + 216 + 68 + 68 + 1539 + 216 + debug_count
+            768 + 2 + 216 + 68 + 68 + 1540 + 216 + debug_count
         );
     }
 }
