@@ -137,7 +137,7 @@ fn cook(cli: &Cli) -> Result<(Vec<BenchScene>, bool)> {
     // "up to date", as the cooker says.
     let log = |scene: &SceneReport| match scene.status {
         Status::Skipped => eprintln!("up to date {}", scene.source.display()),
-        Status::Cooked | Status::Failed => eprintln!(
+        Status::Cooked | Status::Fetched | Status::Failed => eprintln!(
             "{} {} ({}, {:.2} s)",
             if scene.status == Status::Cooked {
                 "cooked"

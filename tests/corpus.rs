@@ -144,7 +144,7 @@ fn cook(file: &Path, out: &Path) -> Outcome {
     };
     let report = cook_scene(file, &options, &Timings::new());
     match report.status {
-        Status::Cooked | Status::Skipped => {
+        Status::Cooked | Status::Skipped | Status::Fetched => {
             let Some(pack) = report.pack else {
                 return Outcome::BadPack("status is cooked but no pack path".into());
             };

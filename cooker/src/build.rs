@@ -7,18 +7,20 @@
 //! that fails does not stop the others; a scene that panics is caught ([`std::panic::catch_unwind`],
 //! the last line of defence) and reported as an internal error naming its file.
 
-use crate::cache::{self, Decision, Entry};
+use crate::cache::{self, Entry};
 use crate::consolidate::{self, Consolidated};
 use crate::error::{CookError, Result};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::timings::{Stage, Timings};
 use crate::warnings::Tally;
+use crate::remote::{Fetch, Remote};
 use crate::{collada, encode, textures};
 use rayon::prelude::*;
 use shadelab_format as format;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Options of one build.
@@ -34,6 +36,9 @@ pub struct Options {
     /// Rehash every input and check every pack instead of trusting the recorded stats
     /// (`--verify`, see [`cache::Entry::open_with`]).
     pub verify: bool,
+    /// The remote cache behind the local one (`--remote-cache`, [`crate::remote`]): a scene to
+    /// cook is looked up there first, and a scene cooked here is uploaded.
+    pub remote: Option<Arc<Remote>>,
 }
 
 impl Default for Options {
@@ -44,6 +49,7 @@ impl Default for Options {
             jobs: 0,
             settings: Settings::default(),
             verify: false,
+            remote: None,
         }
     }
 }
@@ -54,6 +60,8 @@ pub enum Status {
     Cooked,
     /// Up to date: nothing was written.
     Skipped,
+    /// Not cooked here: a verified pack from the remote cache was written.
+    Fetched,
     Failed,
 }
 
@@ -64,6 +72,7 @@ impl Status {
         match self {
             Status::Cooked => "cooked",
             Status::Skipped => "up to date",
+            Status::Fetched => "fetched",
             Status::Failed => "failed",
         }
     }
@@ -85,6 +94,9 @@ pub struct SceneReport {
     /// The cooked pack has no mesh instance: nothing would be drawn (cooked scenes only; the
     /// log says so, with the kinds of the warnings that explain it).
     pub nothing_to_draw: bool,
+    /// What the remote cache did for this scene (None without one, or when the local pack was
+    /// up to date): "fetched from remote …", or why the scene cooked here, and the upload.
+    pub remote: Option<String>,
     pub seconds: f64,
 }
 
@@ -289,6 +301,7 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
                 details: Vec::new(),
                 warnings: Vec::new(),
                 nothing_to_draw: false,
+                remote: None,
                 seconds: start.elapsed().as_secs_f64(),
             }
         }
@@ -308,6 +321,7 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         details: Vec::new(),
         warnings: Vec::new(),
         nothing_to_draw: false,
+        remote: None,
         seconds: 0.0,
     };
     let finish = |mut r: SceneReport| {
@@ -329,13 +343,9 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
                 details.push(format!("cannot update the cache manifest: {e}"));
             }
         }
-        let bytes = match decision {
-            Decision::UpToDate => Vec::new(),
-            Decision::Cook(_) => entry.read().map_err(io)?,
-        };
-        Ok((entry, decision, details, bytes))
+        Ok((entry, decision, details))
     });
-    let (entry, decision, details, bytes) = match hashed {
+    let (mut entry, decision, details) = match hashed {
         Ok(h) => h,
         Err(e) => {
             report.reason = e.to_string();
@@ -349,6 +359,58 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         report.status = Status::Skipped;
         return finish(report);
     }
+    // The remote cache, before anything is read: a verified pack from it is written as a
+    // cooked one would be (`--force` cooks here).
+    let remote = options.remote.as_deref().filter(|_| !options.force);
+    if let Some(remote) = remote {
+        match remote.fetch(entry.key()) {
+            Fetch::Hit(hit) => {
+                report.warnings = hit.warnings;
+                report.nothing_to_draw = !hit.drawable;
+                let line = format!(
+                    "fetched from remote ({}, {:.2} s, hash verified)",
+                    crate::remote::size(hit.bytes.len() as u64),
+                    hit.seconds
+                );
+                // The line says where the pack came from; `--why` why it was not here.
+                report
+                    .details
+                    .push(format!("not up to date here: {}", report.reason));
+                report.reason = line.clone();
+                report.remote = Some(line);
+                match timings.time(Stage::Write, || entry.commit(&hit.bytes)) {
+                    Ok(warning) => {
+                        report.warnings.extend(warning);
+                        report.status = Status::Fetched;
+                    }
+                    Err(e) => report.reason = e.to_string(),
+                }
+                return finish(report);
+            }
+            Fetch::Miss => report.remote = Some("not in the remote cache".into()),
+            Fetch::Rejected(why) => {
+                report.remote = Some(format!("remote pack not used ({why}), cooked here"))
+            }
+            Fetch::Failed(why) => {
+                report.remote = Some(format!(
+                    "remote failed ({why}), cooked here; remote off for the rest of this build"
+                ))
+            }
+            Fetch::Off => report.remote = Some("remote off (see below), cooked here".into()),
+        }
+    }
+    // The bytes to cook (part of the hash stage: they are checked against the key).
+    let read_start = Instant::now();
+    let bytes = entry.read();
+    timings.extend(Stage::Hash, read_start.elapsed());
+    let bytes = match bytes {
+        Ok(b) => b,
+        Err(e) => {
+            report.reason = io(e).to_string();
+            return finish(report);
+        }
+    };
+    report.pack = Some(entry.pack().to_path_buf());
     // Parse, lower, consolidate, textures, encode.
     let packed = match encoded(path, bytes, entry.key().hash, &options.settings, timings) {
         Ok(c) => c,
@@ -363,6 +425,19 @@ pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneRep
         Ok(warning) => {
             report.warnings.extend(warning);
             report.status = Status::Cooked;
+            if let Some(remote) = options.remote.as_deref() {
+                let upload = match remote.upload(entry.key(), &packed.bytes) {
+                    Ok(true) => "uploaded".to_string(),
+                    Ok(false) => String::new(),
+                    Err(why) => format!("upload failed ({why}); uploads off for this build"),
+                };
+                if !upload.is_empty() {
+                    report.remote = Some(match report.remote.take() {
+                        Some(r) => format!("{r}; {upload}"),
+                        None => upload,
+                    });
+                }
+            }
         }
         Err(e) => report.reason = e.to_string(),
     }
@@ -519,6 +594,7 @@ mod tests {
             details: vec![],
             warnings: vec![],
             nothing_to_draw: false,
+            remote: None,
             seconds: 0.0,
         });
         assert_eq!(fine.status, Status::Skipped);

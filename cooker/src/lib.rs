@@ -26,13 +26,17 @@
 //! 7. **write** ([`cache`], [`Stage::Write`]): atomically, a locked temporary file then rename,
 //!    and the manifest with the stats ([`cache::Entry::commit`]).
 //!
+//! With a remote cache ([`remote`], `--remote-cache`), a scene that would cook is looked up
+//! there by its key between the hash and parse stages, and a verified pack from it is written as
+//! the write stage writes a cooked one; a scene cooked here is uploaded after the write.
+//!
 //! Files cook in parallel, and inside a file geometries and textures do too (rayon). The output
 //! is deterministic: the same inputs give the same bytes.
 //!
 //! [`build`] drives the list for `cooker build` (and for anything else that cooks: tests, the
 //! top-level crate), with the cook [`settings`]; [`inspect`] is `cooker inspect`, and
 //! [`texture_report`] is `cooker textures` (encode time against PSNR per BC7 quality level).
-//! [`warnings`] counts the warnings of every stage by kind for the log and `cooker inspect`.
+//! [`remote`] is also `cooker remote-clean`. [`warnings`] counts the warnings of every stage by kind for the log and `cooker inspect`.
 
 pub mod build;
 pub mod cache;
@@ -41,6 +45,7 @@ pub mod consolidate;
 pub mod encode;
 pub mod error;
 pub mod inspect;
+pub mod remote;
 pub mod scene;
 pub mod settings;
 pub mod texture_report;

@@ -47,6 +47,9 @@ enum Command {
     /// "megapixels_per_second": M, "psnr_db": P (null when exact)}, ...]}, ...]}
     #[command(verbatim_doc_comment)]
     Textures(TexturesArgs),
+    /// Bound a remote cache's size: remove the least recently used packs (by their record's
+    /// last-modified time, which each hit renews) until the store holds at most --max-size.
+    RemoteClean(RemoteCleanArgs),
 }
 
 #[derive(clap::Args)]
@@ -94,6 +97,38 @@ struct BuildArgs {
     /// counts them by kind).
     #[arg(long, short = 'v')]
     verbose: bool,
+    /// A remote cache behind the local one: a scene to cook is looked up there by its key
+    /// first (a pack is used only if its hash matches the key's record and it passes the
+    /// player's checks), a scene cooked here is uploaded. file:///PATH or a folder, s3://,
+    /// az://, gs://, https://, with credentials from the environment (docs/REMOTE_CACHE.md).
+    /// A missing, slow or failing remote never fails a cook: it cooks here and says so.
+    #[arg(long, value_name = "URL")]
+    remote_cache: Option<String>,
+    /// Seconds the remote may take to answer a request (or to send the next piece of a
+    /// download) before it counts as failed (then the scene cooks here, and the remote is off
+    /// for the rest of the build).
+    #[arg(long, value_name = "SECONDS", default_value = "5", value_parser = parse_timeout)]
+    remote_timeout: std::time::Duration,
+    /// Use the remote cache for lookups only: upload nothing (for machines that may read the
+    /// team's store but not write it).
+    #[arg(long)]
+    remote_read_only: bool,
+}
+
+#[derive(clap::Args)]
+struct RemoteCleanArgs {
+    /// The remote cache, as for `cooker build --remote-cache`.
+    #[arg(value_name = "URL")]
+    url: String,
+    /// The size to bring the store down to: bytes, or with a unit (500M, 20G, 1.5TiB).
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    max_size: u64,
+    /// Say what would be removed, remove nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Seconds the remote may take to answer each request.
+    #[arg(long, value_name = "SECONDS", default_value = "5", value_parser = parse_timeout)]
+    remote_timeout: std::time::Duration,
 }
 
 #[derive(clap::Args)]
@@ -130,6 +165,19 @@ fn parse_texture_format(s: &str) -> Result<TextureEncoding, String> {
     s.parse()
 }
 
+fn parse_timeout(s: &str) -> Result<std::time::Duration, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() && v <= 86_400.0 => {
+            Ok(std::time::Duration::from_secs_f64(v))
+        }
+        _ => Err(format!("{s:?} is not a number of seconds in (0, 86400]")),
+    }
+}
+
+fn parse_size(s: &str) -> Result<u64, String> {
+    shadelab_cooker::remote::parse_size(s)
+}
+
 /// Restores the default `SIGPIPE` disposition, so that a closed output pipe (`cooker inspect
 /// PACK | head -1`) ends the process quietly instead of a panic in `print!`.
 #[cfg(unix)]
@@ -150,6 +198,7 @@ fn main() -> ExitCode {
         Command::Build(args) => run_build(args),
         Command::Inspect(args) => run_inspect(args),
         Command::Textures(args) => run_textures(args),
+        Command::RemoteClean(args) => run_remote_clean(args),
     };
     match result {
         Ok(code) => code,
@@ -211,7 +260,7 @@ fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
     let mut out = match r.status {
         Status::Failed => return None, // printed to stderr by the caller
         _ if args.quiet => return None,
-        Status::Cooked => {
+        Status::Cooked | Status::Fetched => {
             let warnings = match r.warnings.len() {
                 0 => String::new(),
                 1 => ", 1 warning".into(),
@@ -222,8 +271,16 @@ fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
             } else {
                 String::new()
             };
+            // A fetched pack's reason is the local cache's (why it was not up to date); the
+            // remote's part says where the pack came from.
+            let remote = r
+                .remote
+                .as_ref()
+                .filter(|_| r.status != Status::Fetched)
+                .map(|m| format!("; {m}"))
+                .unwrap_or_default();
             format!(
-                "{:<STATUS_WIDTH$} {} → {pack} ({:.2} s{warnings}): {}{empty}",
+                "{:<STATUS_WIDTH$} {} → {pack} ({:.2} s{warnings}): {}{remote}{empty}",
                 r.status.word(),
                 r.source.display(),
                 r.seconds,
@@ -253,6 +310,17 @@ fn log_line(r: &SceneReport, args: &BuildArgs) -> Option<String> {
 
 fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
+    // The remote's runtime is started only when there is one: a plain cook pays nothing.
+    let remote = match &args.remote_cache {
+        Some(url) => Some(std::sync::Arc::new(
+            shadelab_cooker::remote::Remote::open(
+                url,
+                args.remote_timeout,
+                args.remote_read_only,
+            )?,
+        )),
+        None => None,
+    };
     let options = Options {
         out_dir: args.out.clone(),
         force: args.force,
@@ -262,6 +330,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
             texture_quality: args.texture_quality,
             texture_format: args.texture_format,
         },
+        remote: remote.clone(),
     };
     build::check_out_dir(&args.out)?;
     let scenes = build::find_scenes(&args.paths)?;
@@ -313,8 +382,16 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         report.count(Status::Skipped),
         report.count(Status::Failed),
     );
+    // With a remote, the summary counts the fetched scenes too, and the remote has a line.
+    let fetched = match &remote {
+        Some(_) => format!(", {} fetched", report.count(Status::Fetched)),
+        None => String::new(),
+    };
+    if let Some(remote) = &remote {
+        out(&format!("{}\n", remote.summary()));
+    }
     out(&format!(
-        "{}: {cooked} cooked, {skipped} up to date, {failed} failed ({:.2} s){}\n",
+        "{}: {cooked} cooked{fetched}, {skipped} up to date, {failed} failed ({:.2} s){}\n",
         shadelab_format::count(report.scenes.len() as u64, "scene", "scenes"),
         start.elapsed().as_secs_f64(),
         findings(&report)
@@ -414,6 +491,41 @@ fn run_textures(args: TexturesArgs) -> anyhow::Result<ExitCode> {
         })?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn run_remote_clean(args: RemoteCleanArgs) -> anyhow::Result<ExitCode> {
+    use shadelab_cooker::remote::{size, Remote};
+    let remote = Remote::open(&args.url, args.remote_timeout, false)?;
+    let pruned = remote
+        .prune(args.max_size, args.dry_run)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let verb = if args.dry_run { "would remove" } else { "removed" };
+    for s in &pruned.removed {
+        out(&format!(
+            "{verb} {} ({}, last used {} s before now)\n",
+            s.key,
+            size(s.bytes),
+            now_s().saturating_sub(s.last_used)
+        ));
+    }
+    out(&format!(
+        "remote cache {}: {} in {}; {verb} {} ({}); limit {}\n",
+        remote.name(),
+        shadelab_format::count(pruned.keys as u64, "pack", "packs"),
+        size(pruned.bytes),
+        shadelab_format::count(pruned.removed.len() as u64, "pack", "packs"),
+        size(pruned.removed_bytes),
+        size(args.max_size)
+    ));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Seconds since the epoch.
+fn now_s() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0)
 }
 
 /// A byte count for the log: `512 B`, `12.3 kB`, `132.0 MB`.

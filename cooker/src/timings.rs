@@ -70,6 +70,11 @@ impl Timings {
         out
     }
 
+    /// Adds `d` to `stage` without counting another call (more of a call already counted).
+    pub fn extend(&self, stage: Stage, d: Duration) {
+        self.phases.lock().unwrap().entry(stage).or_default().0 += d;
+    }
+
     pub fn add(&self, stage: Stage, d: Duration) {
         let mut m = self.phases.lock().unwrap();
         let e = m.entry(stage).or_default();
