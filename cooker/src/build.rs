@@ -10,11 +10,11 @@
 use crate::cache::{self, Entry};
 use crate::consolidate::{self, Consolidated};
 use crate::error::{CookError, Result};
+use crate::remote::{Fetch, Remote};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::timings::{Stage, Timings};
 use crate::warnings::Tally;
-use crate::remote::{Fetch, Remote};
 use crate::{collada, encode, textures};
 use rayon::prelude::*;
 use shadelab_format as format;

@@ -312,13 +312,11 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
     // The remote's runtime is started only when there is one: a plain cook pays nothing.
     let remote = match &args.remote_cache {
-        Some(url) => Some(std::sync::Arc::new(
-            shadelab_cooker::remote::Remote::open(
-                url,
-                args.remote_timeout,
-                args.remote_read_only,
-            )?,
-        )),
+        Some(url) => Some(std::sync::Arc::new(shadelab_cooker::remote::Remote::open(
+            url,
+            args.remote_timeout,
+            args.remote_read_only,
+        )?)),
         None => None,
     };
     let options = Options {
@@ -499,7 +497,11 @@ fn run_remote_clean(args: RemoteCleanArgs) -> anyhow::Result<ExitCode> {
     let pruned = remote
         .prune(args.max_size, args.dry_run)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let verb = if args.dry_run { "would remove" } else { "removed" };
+    let verb = if args.dry_run {
+        "would remove"
+    } else {
+        "removed"
+    };
     for s in &pruned.removed {
         out(&format!(
             "{verb} {} ({}, last used {} s before now)\n",

@@ -189,7 +189,13 @@ impl Remote {
         let parsed = parse_url(url).map_err(bad)?;
         let (store, prefix) = object_store::parse_url_opts(&parsed, std::env::vars())
             .map_err(|e| bad(store_kind_error(&parsed, e)))?;
-        Remote::with_store(Arc::from(store), prefix, &shown(&parsed), timeout, read_only)
+        Remote::with_store(
+            Arc::from(store),
+            prefix,
+            &shown(&parsed),
+            timeout,
+            read_only,
+        )
     }
 
     /// A remote over any store (the tests use [`object_store::memory::InMemory`] and failing
@@ -268,7 +274,30 @@ impl Remote {
     /// `limit` bytes.
     async fn read(&self, what: &str, path: &StorePath, limit: u64) -> Result<Vec<u8>, Failure> {
         let got = self.timed(what, self.store.get(path)).await?;
-        let mut out = Vec::with_capacity(got.meta.size.min(limit) as usize);
+        if got.range.end.saturating_sub(got.range.start) > limit {
+            return Err(Failure::Invalid(format!(
+                "{what}: longer than the {} its record gives",
+                size(limit)
+            )));
+        }
+        let (range, got) = match got.payload {
+            // A local file (a `file://` store, a mounted share): read in big pieces, not in
+            // the 8 KiB steps of `GetResult::into_stream` (a blocking-pool round trip each).
+            object_store::GetResultPayload::File(file, _) => {
+                return self.read_file(what, file, got.range).await
+            }
+            payload => (
+                got.range,
+                object_store::GetResult {
+                    payload,
+                    meta: got.meta,
+                    range: Default::default(),
+                    attributes: got.attributes,
+                    extensions: got.extensions,
+                },
+            ),
+        };
+        let mut out = Vec::with_capacity(range.end.saturating_sub(range.start) as usize);
         let mut stream = got.into_stream();
         loop {
             let piece = match tokio::time::timeout(self.timeout, stream.next()).await {
@@ -299,6 +328,63 @@ impl Remote {
         Ok(out)
     }
 
+    /// [`Remote::read`] of a local file: 4 MiB a piece on the blocking pool, each piece
+    /// within the timeout.
+    async fn read_file(
+        &self,
+        what: &str,
+        file: std::fs::File,
+        range: std::ops::Range<u64>,
+    ) -> Result<Vec<u8>, Failure> {
+        use std::io::{Read as _, Seek as _};
+        const PIECE: u64 = 4 << 20;
+        let total = range.end.saturating_sub(range.start);
+        let mut out = Vec::with_capacity(total as usize);
+        let mut file = Some(file);
+        let mut first = true;
+        while (out.len() as u64) < total {
+            let want = (total - out.len() as u64).min(PIECE) as usize;
+            let Some(mut f) = file.take() else { break };
+            let seek = first.then_some(range.start);
+            first = false;
+            let task = tokio::task::spawn_blocking(move || {
+                if let Some(at) = seek {
+                    f.seek(std::io::SeekFrom::Start(at))?;
+                }
+                let mut buf = vec![0u8; want];
+                let n = f.read(&mut buf)?;
+                buf.truncate(n);
+                Ok::<_, std::io::Error>((f, buf))
+            });
+            let piece = match tokio::time::timeout(self.timeout, task).await {
+                Err(_) => {
+                    return Err(Failure::Store(format!(
+                        "{what}: no data for {} after {} (--remote-timeout)",
+                        seconds(self.timeout),
+                        size(out.len() as u64)
+                    )))
+                }
+                Ok(Err(e)) => return Err(Failure::Store(format!("{what}: {e}"))),
+                Ok(Ok(Err(e))) => {
+                    return Err(Failure::Store(format!(
+                        "{what}: failed after {}: {e}",
+                        size(out.len() as u64)
+                    )))
+                }
+                Ok(Ok(Ok((f, piece)))) => {
+                    file = Some(f);
+                    piece
+                }
+            };
+            if piece.is_empty() {
+                // Shorter than the store said: the length check of the verification says so.
+                break;
+            }
+            out.extend_from_slice(&piece);
+        }
+        Ok(out)
+    }
+
     /// Looks up the pack of `key` (see the module doc): a verified pack, a miss, a rejected
     /// pack or a failure of the store, each said.
     pub fn fetch(&self, key: &Key) -> Fetch {
@@ -309,7 +395,11 @@ impl Remote {
         let k = key.hex();
         let out = self.runtime.block_on(async {
             let record = self
-                .read("reading the record", &self.record_path(&k), RECORD_MAX as u64)
+                .read(
+                    "reading the record",
+                    &self.record_path(&k),
+                    RECORD_MAX as u64,
+                )
                 .await?;
             let record = Record::parse(&record, &k).map_err(Failure::Invalid)?;
             let pack = self
@@ -322,7 +412,8 @@ impl Remote {
                 let _ = self
                     .timed(
                         "touching the record",
-                        self.store.put(&self.record_path(&k), record.to_json().into()),
+                        self.store
+                            .put(&self.record_path(&k), record.to_json().into()),
                     )
                     .await;
             }
@@ -411,7 +502,10 @@ impl Remote {
         let what = "uploading the pack";
         if bytes.len() <= PART {
             let payload = PutPayload::from(bytes.to_vec());
-            return self.timed(what, self.store.put(path, payload)).await.map(|_| ());
+            return self
+                .timed(what, self.store.put(path, payload))
+                .await
+                .map(|_| ());
         }
         let mut upload = self.timed(what, self.store.put_multipart(path)).await?;
         for part in bytes.chunks(PART) {
@@ -594,13 +688,14 @@ impl Record {
     }
 
     fn parse(bytes: &[u8], key: &str) -> Result<Record, String> {
-        let v: Value = serde_json::from_slice(bytes)
-            .map_err(|e| format!("its record is not JSON: {e}"))?;
+        let v: Value =
+            serde_json::from_slice(bytes).map_err(|e| format!("its record is not JSON: {e}"))?;
         let version = v.get("version").and_then(Value::as_u64);
         if version != Some(RECORD_VERSION) {
             return Err(format!(
                 "its record has version {}, this cooker reads version {RECORD_VERSION}",
-                v.get("version").map_or("none".to_string(), Value::to_string)
+                v.get("version")
+                    .map_or("none".to_string(), Value::to_string)
             ));
         }
         let field = |name: &str| {
@@ -756,7 +851,11 @@ pub fn parse_size(s: &str) -> Result<u64, String> {
         "mi" => 1024.0 * 1024.0,
         "gi" => 1024.0 * 1024.0 * 1024.0,
         "ti" => 1024.0 * 1024.0 * 1024.0 * 1024.0,
-        _ => return Err(format!("{s:?}: unknown unit {unit:?} (use k, M, G, T or KiB, MiB, GiB, TiB)")),
+        _ => {
+            return Err(format!(
+                "{s:?}: unknown unit {unit:?} (use k, M, G, T or KiB, MiB, GiB, TiB)"
+            ))
+        }
     };
     Ok((number * scale).round() as u64)
 }
@@ -773,7 +872,9 @@ mod tests {
         assert_eq!(parse_size("1.5KiB"), Ok(1536));
         assert_eq!(parse_size("2 MiB"), Ok(2 << 20));
         assert!(parse_size("lots").unwrap_err().contains("not a size"));
-        assert!(parse_size("5 parsecs").unwrap_err().contains("unknown unit"));
+        assert!(parse_size("5 parsecs")
+            .unwrap_err()
+            .contains("unknown unit"));
     }
 
     #[test]

@@ -10,9 +10,8 @@ use futures_util::stream::{BoxStream, StreamExt as _};
 use object_store::memory::InMemory;
 use object_store::path::Path as StorePath;
 use object_store::{
-    CopyOptions, GetOptions, GetResult, GetResultPayload, ListResult, MultipartUpload,
-    ObjectMeta, ObjectStore, ObjectStoreExt as _, PutMultipartOptions, PutOptions, PutPayload,
-    PutResult,
+    CopyOptions, GetOptions, GetResult, GetResultPayload, ListResult, MultipartUpload, ObjectMeta,
+    ObjectStore, ObjectStoreExt as _, PutMultipartOptions, PutOptions, PutPayload, PutResult,
 };
 use shadelab_cooker::build::{build_scenes, Options, Report, Status};
 use shadelab_cooker::remote::Remote;
@@ -65,8 +64,15 @@ fn two_cooker_processes_share_one_file_store() {
     let (one, two) = (dir.path().join("one"), dir.path().join("two"));
     let first = build(&[&src], &one, &["--remote-cache", &url], true);
     let log = stdout(&first);
-    assert!(log.contains("2 scenes: 2 cooked, 0 fetched, 0 up to date, 0 failed"), "{log}");
-    assert_eq!(log.matches("not in the remote cache; uploaded").count(), 2, "{log}");
+    assert!(
+        log.contains("2 scenes: 2 cooked, 0 fetched, 0 up to date, 0 failed"),
+        "{log}"
+    );
+    assert_eq!(
+        log.matches("not in the remote cache; uploaded").count(),
+        2,
+        "{log}"
+    );
     // KEY.pack and KEY.json per scene, named by all 64 digits of the key.
     let objects = store_files(&store);
     assert_eq!(objects.len(), 4, "{objects:?}");
@@ -75,7 +81,10 @@ fn two_cooker_processes_share_one_file_store() {
     // The second process, with its own local cache, downloads instead of cooking.
     let second = build(&[&src], &two, &["--remote-cache", &url, "--why"], true);
     let log = stdout(&second);
-    assert!(log.contains("2 scenes: 0 cooked, 2 fetched, 0 up to date, 0 failed"), "{log}");
+    assert!(
+        log.contains("2 scenes: 0 cooked, 2 fetched, 0 up to date, 0 failed"),
+        "{log}"
+    );
     assert_eq!(
         log.lines()
             .filter(|l| l.starts_with("fetched ") && l.contains("fetched from remote"))
@@ -83,14 +92,25 @@ fn two_cooker_processes_share_one_file_store() {
         2,
         "{log}"
     );
-    assert!(log.contains("why: not up to date here: no pack for key"), "{log}");
+    assert!(
+        log.contains("why: not up to date here: no pack for key"),
+        "{log}"
+    );
     assert!(log.contains("2 fetched"), "{log}");
-    assert_eq!(read_packs(&one), read_packs(&two), "the same packs, byte for byte");
+    assert_eq!(
+        read_packs(&one),
+        read_packs(&two),
+        "the same packs, byte for byte"
+    );
     assert!(temporaries(&two).is_empty());
     // The fetched packs are in the local cache's manifest: a build without the remote finds
     // them up to date.
     let third = build(&[&src], &two, &[], true);
-    assert!(stdout(&third).contains("0 cooked, 2 up to date"), "{}", stdout(&third));
+    assert!(
+        stdout(&third).contains("0 cooked, 2 up to date"),
+        "{}",
+        stdout(&third)
+    );
     // A plain path works as a folder URL too; --force cooks here (and uploads again).
     let forced = build(
         &[&src],
@@ -98,7 +118,11 @@ fn two_cooker_processes_share_one_file_store() {
         &["--remote-cache", store.to_str().unwrap(), "--force"],
         true,
     );
-    assert!(stdout(&forced).contains("2 cooked, 0 fetched"), "{}", stdout(&forced));
+    assert!(
+        stdout(&forced).contains("2 cooked, 0 fetched"),
+        "{}",
+        stdout(&forced)
+    );
 }
 
 #[test]
@@ -124,7 +148,11 @@ fn a_missing_or_broken_store_never_fails_the_cook() {
         &["--remote-cache", ro.to_str().unwrap(), "--remote-read-only"],
         true,
     );
-    assert!(stdout(&o).contains("(read-only): 0 fetched"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("(read-only): 0 fetched"),
+        "{}",
+        stdout(&o)
+    );
     assert!(!ro.exists());
     // A store the requests fail on (its root is a file): the scenes cook here, the line says
     // so, and the exit status is success.
@@ -166,7 +194,12 @@ fn remote_clean_evicts_the_least_recently_used() {
     let files = scenes(&src);
     let store = dir.path().join("store");
     let url = store.to_str().unwrap();
-    build(&[&src], &dir.path().join("one"), &["--remote-cache", url], true);
+    build(
+        &[&src],
+        &dir.path().join("one"),
+        &["--remote-cache", url],
+        true,
+    );
     let objects = store_files(&store);
     assert_eq!(objects.len(), 4);
     // Both uploaded long ago, b after a; then a hit on a renews a's record.
@@ -181,12 +214,21 @@ fn remote_clean_evicts_the_least_recently_used() {
             backdate(&store.join(format!("{key}.{ext}")), age);
         }
     }
-    let o = build(&[&files[0]], &dir.path().join("two"), &["--remote-cache", url], true);
+    let o = build(
+        &[&files[0]],
+        &dir.path().join("two"),
+        &["--remote-cache", url],
+        true,
+    );
     assert!(stdout(&o).contains("1 fetched"), "{}", stdout(&o));
     let size = |key: &str| {
         ["pack", "json"]
             .iter()
-            .map(|e| std::fs::metadata(store.join(format!("{key}.{e}"))).unwrap().len())
+            .map(|e| {
+                std::fs::metadata(store.join(format!("{key}.{e}")))
+                    .unwrap()
+                    .len()
+            })
             .sum::<u64>()
     };
     let limit = size(&a).to_string();
@@ -198,7 +240,11 @@ fn remote_clean_evicts_the_least_recently_used() {
     assert_eq!(store_files(&store).len(), 4, "a dry run removes nothing");
     let real = cooker(&["remote-clean", url, "--max-size", &limit]);
     assert!(real.status.success());
-    assert!(stdout(&real).contains("removed 1 pack"), "{}", stdout(&real));
+    assert!(
+        stdout(&real).contains("removed 1 pack"),
+        "{}",
+        stdout(&real)
+    );
     assert_eq!(
         store_files(&store),
         vec![format!("{a}.json"), format!("{a}.pack")],
@@ -206,7 +252,11 @@ fn remote_clean_evicts_the_least_recently_used() {
     );
     // A limit already met removes nothing.
     let none = cooker(&["remote-clean", url, "--max-size", "1G"]);
-    assert!(stdout(&none).contains("removed 0 packs"), "{}", stdout(&none));
+    assert!(
+        stdout(&none).contains("removed 0 packs"),
+        "{}",
+        stdout(&none)
+    );
 }
 
 // In-process: the build over object_store's in-memory store and failing wrappers of it.
@@ -282,7 +332,8 @@ impl ObjectStore for Faulty {
         if !(fails && location.as_ref().ends_with(".pack")) {
             return Ok(got);
         }
-        let (meta, range, attributes) = (got.meta.clone(), got.range.clone(), got.attributes.clone());
+        let (meta, range, attributes) =
+            (got.meta.clone(), got.range.clone(), got.attributes.clone());
         let bytes = got.bytes().await?;
         let half = bytes.slice(..bytes.len() / 2);
         let pieces = match self.fault {
@@ -331,7 +382,14 @@ impl ObjectStore for Faulty {
 
 fn remote(store: Arc<dyn ObjectStore>, timeout: Duration) -> Arc<Remote> {
     Arc::new(
-        Remote::with_store(store, StorePath::from("cache"), "test store", timeout, false).unwrap(),
+        Remote::with_store(
+            store,
+            StorePath::from("cache"),
+            "test store",
+            timeout,
+            false,
+        )
+        .unwrap(),
     )
 }
 
@@ -381,7 +439,12 @@ fn memory_store_hits_give_the_same_packs_and_warnings() {
     assert_eq!(statuses(&report), vec![Status::Fetched, Status::Fetched]);
     assert_eq!(read_packs(&out), good);
     for (fetched, cooked) in report.scenes.iter().zip(&seed_report.scenes) {
-        assert_eq!(fetched.warnings, cooked.warnings, "{}", fetched.source.display());
+        assert_eq!(
+            fetched.warnings,
+            cooked.warnings,
+            "{}",
+            fetched.source.display()
+        );
         assert_eq!(fetched.nothing_to_draw, cooked.nothing_to_draw);
     }
     assert!(r.summary().contains("2 fetched"), "{}", r.summary());
@@ -412,7 +475,11 @@ fn a_store_that_fails_mid_transfer_never_fails_the_cook() {
     // The remote is off after the failure: the next scene does not try it.
     assert!(lines[1].starts_with("remote off"), "{lines:?}");
     assert!(r.off().is_some());
-    assert!(r.summary().contains("off after a failure"), "{}", r.summary());
+    assert!(
+        r.summary().contains("off after a failure"),
+        "{}",
+        r.summary()
+    );
     // Nothing half-downloaded in the local cache: the packs are the cooked ones.
     assert!(temporaries(&out).is_empty());
     assert_eq!(read_packs(&out), good);
@@ -436,7 +503,10 @@ fn a_truncated_or_tampered_pack_is_not_used() {
     let line = &remote_lines(&report)[0];
     assert!(line.contains("remote pack not used (the pack is"), "{line}");
     assert!(line.contains("its record says"), "{line}");
-    assert!(r.off().is_none(), "a bad pack is not a failure of the store");
+    assert!(
+        r.off().is_none(),
+        "a bad pack is not a failure of the store"
+    );
 
     let key = shadelab_cooker::cache::key_of_file(&files[1], &Default::default()).unwrap();
     let pack_path = StorePath::from(format!("cache/{}.pack", key.hex()));
@@ -462,27 +532,40 @@ fn a_truncated_or_tampered_pack_is_not_used() {
         assert_eq!(statuses(&report), vec![Status::Cooked], "{name}");
         let line = &remote_lines(&report)[0];
         assert!(line.contains(expect), "{name}: {line}");
-        assert!(line.contains("; uploaded"), "{name}: the good pack replaces it: {line}");
+        assert!(
+            line.contains("; uploaded"),
+            "{name}: the good pack replaces it: {line}"
+        );
     };
     // One byte flipped in the stored pack: its blake3 no longer matches the record.
     let mut bad = good_b.clone();
     let last = bad.len() - 1;
     bad[last] ^= 1;
     put(&pack_path, bad.clone());
-    check("flipped", "the pack's blake3 hash does not match its record");
-    assert_eq!(get(&pack_path), good_b, "the cook's upload replaced the damaged pack");
+    check(
+        "flipped",
+        "the pack's blake3 hash does not match its record",
+    );
+    assert_eq!(
+        get(&pack_path),
+        good_b,
+        "the cook's upload replaced the damaged pack"
+    );
     // The same damage with a record forged to match it: the pack's own header hash refuses it.
     put(&pack_path, bad.clone());
-    let forged = String::from_utf8(record.clone())
-        .unwrap()
-        .replace(
-            &blake3::hash(&good_b).to_hex().to_string(),
-            &blake3::hash(&bad).to_hex().to_string(),
-        );
+    let forged = String::from_utf8(record.clone()).unwrap().replace(
+        &blake3::hash(&good_b).to_hex().to_string(),
+        &blake3::hash(&bad).to_hex().to_string(),
+    );
     put(&record_path, forged.into_bytes());
     check("forged", "the pack fails its check");
     // A whole, valid pack of another scene filed under this key, with a matching record.
-    let other = good.iter().find(|(n, _)| n.starts_with("a-")).unwrap().1.clone();
+    let other = good
+        .iter()
+        .find(|(n, _)| n.starts_with("a-"))
+        .unwrap()
+        .1
+        .clone();
     put(&pack_path, other.clone());
     let forged = String::from_utf8(record)
         .unwrap()
@@ -522,7 +605,10 @@ fn a_store_that_does_not_answer_times_out_once() {
         lines[0].contains("reading the record: no answer within 0.2 s (--remote-timeout)"),
         "{lines:?}"
     );
-    assert!(lines[1].starts_with("remote off"), "one timeout, not one per scene: {lines:?}");
+    assert!(
+        lines[1].starts_with("remote off"),
+        "one timeout, not one per scene: {lines:?}"
+    );
     assert_eq!(read_packs(&out), good);
 }
 
@@ -541,9 +627,16 @@ fn a_refused_upload_turns_off_uploads_only() {
     let report = cook(&files, &dir.path().join("out"), &r);
     assert_eq!(statuses(&report), vec![Status::Cooked, Status::Cooked]);
     let lines = remote_lines(&report);
-    assert!(lines[0].contains("upload failed") && lines[0].contains("access denied"), "{lines:?}");
+    assert!(
+        lines[0].contains("upload failed") && lines[0].contains("access denied"),
+        "{lines:?}"
+    );
     // Lookups go on (a miss each), uploads are not tried again.
     assert_eq!(lines[1], "not in the remote cache", "{lines:?}");
     assert!(r.off().is_none());
-    assert!(r.summary().contains("uploads off after a failure"), "{}", r.summary());
+    assert!(
+        r.summary().contains("uploads off after a failure"),
+        "{}",
+        r.summary()
+    );
 }
