@@ -555,7 +555,7 @@ fn a_truncated_or_tampered_pack_is_not_used() {
     put(&pack_path, bad.clone());
     let forged = String::from_utf8(record.clone()).unwrap().replace(
         &blake3::hash(&good_b).to_hex().to_string(),
-        &blake3::hash(&bad).to_hex().to_string(),
+        blake3::hash(&bad).to_hex().as_str(),
     );
     put(&record_path, forged.into_bytes());
     check("forged", "the pack fails its check");
@@ -571,7 +571,7 @@ fn a_truncated_or_tampered_pack_is_not_used() {
         .unwrap()
         .replace(
             &blake3::hash(&good_b).to_hex().to_string(),
-            &blake3::hash(&other).to_hex().to_string(),
+            blake3::hash(&other).to_hex().as_str(),
         )
         .replace(
             &format!("\"pack_bytes\": {}", good_b.len()),
