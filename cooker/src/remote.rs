@@ -107,6 +107,13 @@ struct Counts {
     upload_ns: AtomicU64,
 }
 
+// A panic in a cook (caught per scene, `build::guarded`) leaves a `Remote` usable: its state is
+// counters and two reasons behind mutexes that no code holds across anything that can panic. So
+// `build::Options`, which holds one, can cross `catch_unwind` as it did before (the store behind
+// `dyn ObjectStore` is not `RefUnwindSafe` by itself).
+impl std::panic::RefUnwindSafe for Remote {}
+impl std::panic::UnwindSafe for Remote {}
+
 impl fmt::Debug for Remote {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Remote")
