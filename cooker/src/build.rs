@@ -7,9 +7,10 @@
 //! that fails does not stop the others; a scene that panics is caught ([`std::panic::catch_unwind`],
 //! the last line of defence) and reported as an internal error naming its file.
 
-use crate::cache::{self, CacheLimit, Decision, Entry};
+use crate::cache::{self, CacheLimit, Entry};
 use crate::consolidate::{self, Consolidated};
 use crate::error::{CookError, Result};
+use crate::remote::{Fetch, Remote};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::texcache::{self, TextureCache};
@@ -45,6 +46,9 @@ pub struct Options {
     pub pack_limit: CacheLimit,
     /// Size limit of the texture cache (`--texture-cache-limit`).
     pub texture_limit: CacheLimit,
+    /// The remote cache behind the local one (`--remote-cache`, [`crate::remote`]): a scene to
+    /// cook is looked up there first, and a scene cooked here is uploaded.
+    pub remote: Option<Arc<Remote>>,
 }
 
 impl Default for Options {
@@ -59,6 +63,7 @@ impl Default for Options {
             prune: false,
             pack_limit: prune::DEFAULT_PACK_LIMIT,
             texture_limit: prune::DEFAULT_TEXTURE_LIMIT,
+            remote: None,
         }
     }
 }
@@ -69,6 +74,8 @@ pub enum Status {
     Cooked,
     /// Up to date: nothing was written.
     Skipped,
+    /// Not cooked here: a verified pack from the remote cache was written.
+    Fetched,
     Failed,
 }
 
@@ -79,6 +86,7 @@ impl Status {
         match self {
             Status::Cooked => "cooked",
             Status::Skipped => "up to date",
+            Status::Fetched => "fetched",
             Status::Failed => "failed",
         }
     }
@@ -100,6 +108,9 @@ pub struct SceneReport {
     /// The cooked pack has no mesh instance: nothing would be drawn (cooked scenes only; the
     /// log says so, with the kinds of the warnings that explain it).
     pub nothing_to_draw: bool,
+    /// What the remote cache did for this scene (None without one, or when the local pack was
+    /// up to date): "fetched from remote …", or why the scene cooked here, and the upload.
+    pub remote: Option<String>,
     pub seconds: f64,
 }
 
@@ -343,6 +354,7 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
                 details: Vec::new(),
                 warnings: Vec::new(),
                 nothing_to_draw: false,
+                remote: None,
                 seconds: start.elapsed().as_secs_f64(),
             }
         }
@@ -373,6 +385,7 @@ fn cook_scene_with(
         details: Vec::new(),
         warnings: Vec::new(),
         nothing_to_draw: false,
+        remote: None,
         seconds: 0.0,
     };
     let finish = |mut r: SceneReport| {
@@ -394,13 +407,9 @@ fn cook_scene_with(
                 details.push(format!("cannot update the cache manifest: {e}"));
             }
         }
-        let bytes = match decision {
-            Decision::UpToDate => cache::Bytes::Owned(Vec::new()),
-            Decision::Cook(_) => entry.input().map_err(io)?,
-        };
-        Ok((entry, decision, details, bytes))
+        Ok((entry, decision, details))
     });
-    let (mut entry, decision, details, bytes) = match hashed {
+    let (mut entry, decision, details) = match hashed {
         Ok(h) => h,
         Err(e) => {
             report.reason = e.to_string();
@@ -414,6 +423,58 @@ fn cook_scene_with(
         report.status = Status::Skipped;
         return finish(report);
     }
+    // The remote cache, before anything is read: a verified pack from it is written as a
+    // cooked one would be (`--force` cooks here).
+    let remote = options.remote.as_deref().filter(|_| !options.force);
+    if let Some(remote) = remote {
+        match remote.fetch(entry.key()) {
+            Fetch::Hit(hit) => {
+                report.warnings = hit.warnings;
+                report.nothing_to_draw = !hit.drawable;
+                let line = format!(
+                    "fetched from remote ({}, {:.2} s, hash verified)",
+                    crate::remote::size(hit.bytes.len() as u64),
+                    hit.seconds
+                );
+                // The line says where the pack came from; `--why` why it was not here.
+                report
+                    .details
+                    .push(format!("not up to date here: {}", report.reason));
+                report.reason = line.clone();
+                report.remote = Some(line);
+                match timings.time(Stage::Write, || entry.commit(&hit.bytes)) {
+                    Ok(warning) => {
+                        report.warnings.extend(warning);
+                        report.status = Status::Fetched;
+                    }
+                    Err(e) => report.reason = e.to_string(),
+                }
+                return finish(report);
+            }
+            Fetch::Miss => report.remote = Some("not in the remote cache".into()),
+            Fetch::Rejected(why) => {
+                report.remote = Some(format!("remote pack not used ({why}), cooked here"))
+            }
+            Fetch::Failed(why) => {
+                report.remote = Some(format!(
+                    "remote failed ({why}), cooked here; remote off for the rest of this build"
+                ))
+            }
+            Fetch::Off => report.remote = Some("remote off (see below), cooked here".into()),
+        }
+    }
+    // The bytes to cook (part of the hash stage: they are checked against the key).
+    let read_start = Instant::now();
+    let bytes = entry.input();
+    timings.extend(Stage::Hash, read_start.elapsed());
+    let bytes = match bytes {
+        Ok(b) => b,
+        Err(e) => {
+            report.reason = io(e).to_string();
+            return finish(report);
+        }
+    };
+    report.pack = Some(entry.pack().to_path_buf());
     // Parse, lower, consolidate, textures, encode.
     let packed = match encoded(
         path,
@@ -447,6 +508,19 @@ fn cook_scene_with(
         Ok(warning) => {
             report.warnings.extend(warning);
             report.status = Status::Cooked;
+            if let Some(remote) = options.remote.as_deref() {
+                let upload = match remote.upload(entry.key(), &packed.bytes) {
+                    Ok(true) => "uploaded".to_string(),
+                    Ok(false) => String::new(),
+                    Err(why) => format!("upload failed ({why}); uploads off for this build"),
+                };
+                if !upload.is_empty() {
+                    report.remote = Some(match report.remote.take() {
+                        Some(r) => format!("{r}; {upload}"),
+                        None => upload,
+                    });
+                }
+            }
         }
         Err(e) => report.reason = e.to_string(),
     }
@@ -628,6 +702,7 @@ mod tests {
             details: vec![],
             warnings: vec![],
             nothing_to_draw: false,
+            remote: None,
             seconds: 0.0,
         });
         assert_eq!(fine.status, Status::Skipped);
