@@ -705,61 +705,40 @@ fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bo
 /// does for index tuples, for values compared through `eq` (true when two items' values are
 /// equal) and hashed by `hash`: each item becomes the number of its value among the distinct
 /// values in order of first occurrence, and the returned list holds, per number, the item that
-/// first had it. One shard of the values per thread (bits 32..56 of the hash; [`Table`] slots
-/// use the low bits), each an open-addressing [`Table`] of first positions for about
-/// `capacity / shards` values, each scanning every item; a serial pass turns positions into
-/// numbers in place. The result does not depend on the thread count.
+/// first had it, whatever the thread count: one open-addressing [`Table`] of first positions
+/// per shard of the values ([`crate::shard`]; the slots use the hash's low bits), for about
+/// `capacity / shards` values each.
 fn first_use_by(
     items: &mut [u32],
     hash: impl Fn(u32) -> u64 + Sync,
     eq: impl Fn(u32, u32) -> bool + Sync,
     capacity: usize,
 ) -> Vec<u32> {
-    use std::sync::atomic::{AtomicU32, Ordering};
+    use std::sync::atomic::Ordering;
     let n = items.len();
-    let shards = rayon::current_num_threads().clamp(1, 64);
-    let first: Vec<AtomicU32> = (0..n).map(|_| AtomicU32::new(0)).collect();
-    {
-        let items = &*items;
-        let first = &first;
+    crate::shard::first_uses(items, |shard, shards, items, first| {
         let shard_capacity = (capacity / shards + capacity / (16 * shards) + 16).min(n);
-        (0..shards).into_par_iter().for_each(|shard| {
-            let mut table = Table::new(shard_capacity);
-            let mut entries = 0usize;
-            for (i, &item) in items.iter().enumerate() {
-                let h = hash(item);
-                let owner = (((h >> 32) & 0xff_ffff) * shards as u64) >> 24;
-                if owner as usize != shard {
-                    continue;
-                }
-                let at = match table.find(h, |pos| eq(items[pos as usize], item)) {
-                    Ok(pos) => pos,
-                    Err(slot) => {
-                        table.set(slot, i as u32);
-                        entries += 1;
-                        if entries * 2 > table.slots.len() {
-                            table = table.grown(|pos| hash(items[pos as usize]));
-                        }
-                        i as u32
-                    }
-                };
-                first[i].store(at, Ordering::Relaxed);
+        let mut table = Table::new(shard_capacity);
+        let mut entries = 0usize;
+        for (i, &item) in items.iter().enumerate() {
+            let h = hash(item);
+            if crate::shard::owner(h, shards) != shard {
+                continue;
             }
-        });
-    }
-    let mut firsts = Vec::new();
-    for i in 0..n {
-        let f = first[i].load(Ordering::Relaxed) as usize;
-        let number = if f == i {
-            firsts.push(items[i]);
-            (firsts.len() - 1) as u32
-        } else {
-            first[f].load(Ordering::Relaxed)
-        };
-        first[i].store(number, Ordering::Relaxed);
-        items[i] = number;
-    }
-    firsts
+            let at = match table.find(h, |pos| eq(items[pos as usize], item)) {
+                Ok(pos) => pos,
+                Err(slot) => {
+                    table.set(slot, i as u32);
+                    entries += 1;
+                    if entries * 2 > table.slots.len() {
+                        table = table.grown(|pos| hash(items[pos as usize]));
+                    }
+                    i as u32
+                }
+            };
+            first[i].store(at, Ordering::Relaxed);
+        }
+    })
 }
 
 /// The welded vertex's attributes (canonical zeros, non-finite UVs as 0), as bits: the

@@ -53,6 +53,7 @@ pub mod prune;
 pub mod remote;
 pub mod scene;
 pub mod settings;
+mod shard;
 pub mod texcache;
 pub mod texture_report;
 pub mod textures;

@@ -353,34 +353,8 @@ fn window_opens_renders_switches_and_quits_on_escape() {
         eprintln!("skipped: Xvfb or xdotool not installed");
         return;
     }
-    // A display number nobody uses.
-    let Some(n) = (90..140).find(|n| {
-        !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-            && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
-    }) else {
-        panic!("no free X display number in 90..140");
-    };
-    let display = format!(":{n}");
-    let _xvfb = Killed(
-        Command::new("Xvfb")
-            .args([
-                display.as_str(),
-                "-screen",
-                "0",
-                "640x480x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
-    assert!(
-        wait_for(Duration::from_secs(20), || socket.exists().then_some(())).is_some(),
-        "Xvfb did not start on {display}"
-    );
+    let display = free_display(90..115);
+    let _xvfb = start_xvfb(&display, "640x480x24");
     let dir = tempfile::tempdir().unwrap();
     let pack = analytic_pack(dir.path());
     // A second scene, as a .dae the window cooks when it is "dropped" (`open PATH` on stdin,
@@ -1313,16 +1287,36 @@ fn measure_load_takes_a_dae_and_a_folder() {
     assert!(all.len() >= 2, "{all:?}");
 }
 
-/// A free X display number (no socket, no lock file).
-fn free_display() -> String {
-    let n = (90..140)
-        .rev()
+/// A free X display number in `range` (no socket, no lock file); each window test searches a
+/// range of its own, so that tests running at once do not pick the same number.
+fn free_display(range: std::ops::Range<u32>) -> String {
+    let n = range
+        .clone()
         .find(|n| {
             !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
                 && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
         })
-        .expect("no free X display number in 90..140");
+        .unwrap_or_else(|| panic!("no free X display number in {range:?}"));
     format!(":{n}")
+}
+
+/// Starts Xvfb on `display` with one screen of `geometry` (`WxHxDEPTH`) and waits for its
+/// socket.
+fn start_xvfb(display: &str, geometry: &str) -> Killed {
+    let xvfb = Killed(
+        Command::new("Xvfb")
+            .args([display, "-screen", "0", geometry, "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{}", &display[1..]));
+    assert!(
+        wait_for(Duration::from_secs(20), || socket.exists().then_some(())).is_some(),
+        "Xvfb did not start on {display}"
+    );
+    xvfb
 }
 
 /// Width and height of a PNG.
@@ -1344,27 +1338,8 @@ fn window_resizes_goes_full_screen_reloads_saved_shaders_and_sweeps_under_a_wind
         eprintln!("skipped: Xvfb, xdotool or openbox not installed");
         return;
     }
-    let display = free_display();
-    let _xvfb = Killed(
-        Command::new("Xvfb")
-            .args([
-                display.as_str(),
-                "-screen",
-                "0",
-                "800x600x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{}", &display[1..]));
-    assert!(
-        wait_for(Duration::from_secs(20), || socket.exists().then_some(())).is_some(),
-        "Xvfb did not start on {display}"
-    );
+    let display = free_display(115..140);
+    let _xvfb = start_xvfb(&display, "800x600x24");
     let dir = tempfile::tempdir().unwrap();
     let _wm = Killed(
         Command::new("openbox")

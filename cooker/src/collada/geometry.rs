@@ -60,7 +60,7 @@ use std::borrow::Cow;
 use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// Lowers every `<geometry>` of every `<library_geometries>`, in document order, each part
@@ -1452,53 +1452,28 @@ impl VertexMap {
 
 /// Numbers `items` (indices into some list, whose keys `key` gives) by first use: each item
 /// becomes the number of its key's first occurrence among the distinct keys in order, and the
-/// returned list holds, per number, the item that first had it. The result does not depend on
-/// the thread count: the keys are split into one shard per thread by `hash` (bits 32..56,
-/// which the maps' own bucket and tag bits do not use), each shard's thread scans every item in
-/// order and records, for its own keys, the position of their first occurrence; a last serial
-/// pass turns positions into numbers in place. `capacity` is the expected number of distinct
-/// keys (spread over the shards).
+/// returned list holds, per number, the item that first had it, whatever the thread count: one
+/// `HashMap` per shard of the keys split by `hash` ([`crate::shard`]). `capacity` is the
+/// expected number of distinct keys (spread over the shards).
 fn first_use<K: Copy + Eq + std::hash::Hash + Send + Sync>(
     items: &mut [u32],
     key: impl Fn(u32) -> K + Sync,
     hash: impl Fn(K) -> u64 + Sync,
     capacity: usize,
 ) -> Vec<u32> {
-    let n = items.len();
-    let shards = rayon::current_num_threads().clamp(1, 64);
-    let first: Vec<AtomicU32> = (0..n).map(|_| AtomicU32::new(0)).collect();
-    {
-        let items = &*items;
-        let first = &first;
+    crate::shard::first_uses(items, |shard, shards, items, first| {
         let shard_capacity = capacity / shards + capacity / (16 * shards) + 16;
-        (0..shards).into_par_iter().for_each(|shard| {
-            let mut map: HashMap<K, u32, BuildHasherDefault<KeyHasher>> =
-                HashMap::with_capacity_and_hasher(shard_capacity, Default::default());
-            for (i, &item) in items.iter().enumerate() {
-                let k = key(item);
-                let owner = (((hash(k) >> 32) & 0xff_ffff) * shards as u64) >> 24;
-                if owner as usize != shard {
-                    continue;
-                }
-                let at = *map.entry(k).or_insert(i as u32);
-                first[i].store(at, Ordering::Relaxed);
+        let mut map: HashMap<K, u32, BuildHasherDefault<KeyHasher>> =
+            HashMap::with_capacity_and_hasher(shard_capacity, Default::default());
+        for (i, &item) in items.iter().enumerate() {
+            let k = key(item);
+            if crate::shard::owner(hash(k), shards) != shard {
+                continue;
             }
-        });
-    }
-    // Positions to numbers: `first[i] <= i`, and `first[f]` already holds f's number.
-    let mut firsts = Vec::new();
-    for i in 0..n {
-        let f = first[i].load(Ordering::Relaxed) as usize;
-        let number = if f == i {
-            firsts.push(items[i]);
-            (firsts.len() - 1) as u32
-        } else {
-            first[f].load(Ordering::Relaxed)
-        };
-        first[i].store(number, Ordering::Relaxed);
-        items[i] = number;
-    }
-    firsts
+            let at = *map.entry(k).or_insert(i as u32);
+            first[i].store(at, Ordering::Relaxed);
+        }
+    })
 }
 
 /// A fast hasher for packed index tuples (murmur3's 64-bit finaliser); not DoS-resistant,
