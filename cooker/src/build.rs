@@ -541,7 +541,9 @@ fn front(
 ) -> Result<(Scene, Consolidated, textures::Cooked)> {
     let mut scene = collada::load_mapped(path, &bytes, bytes.map(), timings)?;
     drop(bytes);
-    let consolidated = timings.time(Stage::Consolidate, || consolidate::consolidate(&mut scene))?;
+    let consolidated = timings.time(Stage::Consolidate, || {
+        consolidate::consolidate(&mut scene, settings.vertex_cache)
+    })?;
     let textures = timings.time(Stage::Textures, || match cache {
         Some(c) => textures::cook_cached(&scene, &consolidated.materials, settings, c),
         None => textures::cook(&scene, &consolidated.materials, settings),

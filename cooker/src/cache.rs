@@ -5,9 +5,9 @@
 //!
 //! [`key`] is a blake3 hash over, in this order and each length-prefixed: a domain string,
 //! [`FORMAT_VERSION`](shadelab_format::FORMAT_VERSION), the cooker's `CARGO_PKG_VERSION`, the
-//! settings ([`Settings::to_bytes`]; for a document without images, which no setting can
-//! change, the default settings' bytes whatever the settings are, see
-//! [`collada::may_have_images`]), the `.dae` file name and the blake3 hash of its bytes,
+//! settings ([`Settings::to_bytes`]; for a document without images, which no texture setting
+//! can change, the default texture settings' bytes whatever they are, see
+//! [`Settings::without_textures`] and [`collada::may_have_images`]), the `.dae` file name and the blake3 hash of its bytes,
 //! then for every file the document references ([`crate::collada::referenced_files`]), sorted
 //! by its path relative to the `.dae`'s folder, that path and the blake3 hash of its bytes, or
 //! a "missing" marker. (Hashing each file's digest rather than its bytes lets the document be
@@ -77,9 +77,10 @@ use std::sync::Mutex;
 /// the cook's recipe: it goes up whenever the same inputs and settings cook to a different
 /// pack within one cooker version (v2: lights without falloff keep radius 0 instead of the
 /// scene's diagonal; v3: materials record their features, pack format version 2; v4: vertex colours and alpha
-/// test, pack format version 3), so packs
+/// test, pack format version 3; v5: the vertex cache optimiser is a setting, FIFO by default,
+/// and the table one's linearity guard is per chunk), so packs
 /// cooked the old way are re-cooked, not reused.
-pub const DOMAIN: &str = "shadelab cooker cache key v4";
+pub const DOMAIN: &str = "shadelab cooker cache key v5";
 
 /// One input of a cook and the hash of its bytes (`None`: missing or unreadable).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -278,7 +279,7 @@ pub fn scan(dae: &Path, bytes: &[u8], dae_stat: Option<Stat>, settings: &Setting
     // The two costs of a full key, side by side: hashing the document, and finding and
     // hashing the files it references.
     let (dae_hash, (mut refs, uris, textured)) = rayon::join(
-        || *blake3::hash(bytes).as_bytes(),
+        || shadelab_format::hash_bytes(bytes),
         || {
             let (uris, textured): (Vec<String>, bool) = match collada::text::decode(dae, bytes) {
                 Ok(text) => (
@@ -328,13 +329,13 @@ fn compose(
     textured: bool,
     settings: &Settings,
 ) -> Key {
-    // The settings only change textures: a document without images keys with the default
-    // settings whatever they are, so that no texture option re-cooks it (and its key is the
+    // The texture settings only change textures: a document without images keys with their
+    // defaults whatever they are, so that no texture option re-cooks it (and its key is the
     // one a default cook always gave it).
     let settings = if textured {
         settings.to_bytes()
     } else {
-        Settings::default().to_bytes()
+        settings.without_textures().to_bytes()
     };
     let dae_name = dae
         .file_name()
@@ -445,11 +446,11 @@ pub fn scan_file(dae: &Path, settings: &Settings) -> std::io::Result<Scanned> {
 fn hash_mapped(path: &Path) -> std::io::Result<[u8; 32]> {
     let file = std::fs::File::open(path)?;
     if file.metadata()?.len() < MAP_AT {
-        return Ok(*blake3::hash(&std::fs::read(path)?).as_bytes());
+        return Ok(shadelab_format::hash_bytes(&std::fs::read(path)?));
     }
     // SAFETY: as in `scan_file`: read-only, only while `file` is open, only hashed.
     let map = unsafe { memmap2::Mmap::map(&file)? };
-    Ok(*blake3::hash(&map).as_bytes())
+    Ok(shadelab_format::hash_bytes(&map))
 }
 
 /// The file stem of a `.dae` (`scene` for `scene.DAE`).
@@ -1227,7 +1228,7 @@ impl Entry {
         let stat = Stat::of_path(&self.dae);
         let bytes = read_file(&self.dae)?;
         let hash = self.key().inputs.first().and_then(|i| i.hash);
-        if hash != Some(*blake3::hash(&bytes).as_bytes()) {
+        if hash != Some(shadelab_format::hash_bytes(&bytes)) {
             self.scanned = scan(&self.dae, &bytes, stat, &self.settings);
             self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
         }
@@ -1260,7 +1261,7 @@ impl Entry {
         let fresh = self.hashed && keyed == Some(stat);
         if !fresh {
             let hash = self.key().inputs.first().and_then(|i| i.hash);
-            if hash != Some(*blake3::hash(&map).as_bytes()) {
+            if hash != Some(shadelab_format::hash_bytes(&map)) {
                 self.scanned = scan(&self.dae, &map, Some(stat), &self.settings);
                 self.pack = pack_path(&self.out, &self.dae, &self.scanned.key);
             }
@@ -1847,7 +1848,7 @@ pub fn rewrite_manifest(path: &Path, keep: &dyn Fn(&Recorded) -> bool) -> std::i
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::settings::{TextureEncoding, TextureQuality};
+    use crate::settings::{TextureEncoding, TextureQuality, VertexCache};
 
     fn dae(dir: &Path, texture: &str) -> (PathBuf, Vec<u8>) {
         let path = dir.join("s.dae");
@@ -1865,9 +1866,16 @@ mod tests {
         let fast_rgba8 = Settings {
             texture_quality: TextureQuality::Fast,
             texture_format: TextureEncoding::Rgba8,
+            ..Settings::default()
         };
         let a = key(&plain, text, &Settings::default());
         assert_eq!(a, key(&plain, text, &fast_rgba8));
+        // The vertex cache optimiser orders every mesh: it keys every scene.
+        let table = Settings {
+            vertex_cache: VertexCache::Table,
+            ..fast_rgba8
+        };
+        assert_ne!(a.hash, key(&plain, text, &table).hash);
         let (textured, bytes) = dae(dir.path(), "t.png");
         assert_ne!(
             key(&textured, &bytes, &Settings::default()).hash,

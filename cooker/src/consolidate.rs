@@ -27,10 +27,10 @@
 //!
 //! Nothing is repaired or dropped silently: each geometry's [`Repairs`] become warnings
 //! ([`Consolidated::warnings`]), which the pack keeps and the log counts by kind.
-//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh
-//!    (the vertex cache step only where vertex valences keep it linear, see
-//!    [`MAX_VERTEX_CACHE_COST_PER_INDEX`]), then vertex-fetch order over the whole mesh
-//!    (vertices in order of first use).
+//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh,
+//!    in fixed chunks of [`OPTIMISE_CHUNK_TRIANGLES`] (the vertex cache step only where vertex
+//!    valences keep it linear, see [`MAX_VERTEX_CACHE_COST_PER_INDEX`]), then vertex-fetch
+//!    order over the whole mesh (vertices in order of first use).
 //! 6. **pack** ([`pack`]): separate streams as blobs, u16 indices when
 //!    `vertex_count <= 65535`, mesh-space bounds per mesh and per submesh.
 //!
@@ -39,6 +39,7 @@
 
 use crate::error::{CookError, Result};
 use crate::scene::{Geometry, Part, Scene};
+use crate::settings::VertexCache;
 use glam::Vec3;
 use rayon::prelude::*;
 use shadelab_format::{self as format, Aabb, Blob, IndexFormat};
@@ -212,7 +213,7 @@ impl Repairs {
 /// the later stages read only the meshes and [`Consolidated::materials`]). A geometry whose
 /// triangles are all degenerate gives a mesh with no vertices and no submeshes (the encoder
 /// skips its instances).
-pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
+pub fn consolidate(scene: &mut Scene, vertex_cache: VertexCache) -> Result<Consolidated> {
     let bound = bound_materials(scene);
     let materials = used_materials(&bound);
     let colored = colored_geometries(scene);
@@ -227,7 +228,7 @@ pub fn consolidate(scene: &mut Scene) -> Result<Consolidated> {
                 colors,
                 ..needs(scene, m)
             };
-            consolidate_geometry(&scene.source, &g, needs)
+            consolidate_geometry(&scene.source, &g, needs, vertex_cache)
         })
         .collect();
     // The first error in document order, whatever the schedule.
@@ -251,6 +252,7 @@ pub fn consolidate_geometry(
     file: &Path,
     g: &Geometry,
     needs: Needs,
+    vertex_cache: VertexCache,
 ) -> Result<(format::Mesh, Repairs)> {
     for part in &g.parts {
         check_part(file, g, part)?;
@@ -259,7 +261,7 @@ pub fn consolidate_geometry(
     if needs.tangents {
         welded = tangents(welded);
     }
-    optimise(&mut welded);
+    optimise(&mut welded, vertex_cache);
     let repairs = welded.repairs;
     Ok((pack(&g.id, welded), repairs))
 }
@@ -343,18 +345,24 @@ fn hash_words(words: &[u32]) -> u64 {
 }
 
 /// An open-addressing hash set of vertex indices. The keys live in the caller's vertex
-/// arrays, so the table costs 8 bytes per vertex at most. Sized once for an upper bound of
-/// the entries, so it never grows and its load factor stays at or below one half.
+/// arrays; each slot also keeps 32 bits of the key's hash, so a probe compares keys only when
+/// those match (a comparison reads the caller's arrays at a scattered index, the cost of a
+/// probe). 16 bytes per vertex at most. Sized once for an upper bound of the entries, so its
+/// load factor stays at or below one half (or grown, [`Table::grown`]).
 struct Table {
-    slots: Vec<u32>,
+    /// `tag << 32 | id`, or [`EMPTY`].
+    slots: Vec<u64>,
     mask: usize,
 }
+
+/// An empty [`Table`] slot.
+const EMPTY: u64 = u64::MAX;
 
 impl Table {
     fn new(max_entries: usize) -> Table {
         let size = (max_entries.max(8) * 2).next_power_of_two();
         Table {
-            slots: vec![NONE; size],
+            slots: vec![EMPTY; size],
             mask: size - 1,
         }
     }
@@ -362,31 +370,38 @@ impl Table {
     /// The index equal to the key (`eq`), or the empty slot where the key belongs.
     #[inline]
     fn find(&self, hash: u64, eq: impl Fn(u32) -> bool) -> Result<u32, usize> {
+        let tag = hash >> 32;
         let mut slot = hash as usize & self.mask;
         loop {
-            let id = self.slots[slot];
-            if id == NONE {
+            let e = self.slots[slot];
+            if e == EMPTY {
                 return Err(slot);
             }
-            if eq(id) {
-                return Ok(id);
+            if e >> 32 == tag && eq(e as u32) {
+                return Ok(e as u32);
             }
             slot = (slot + 1) & self.mask;
         }
     }
 
-    /// Fills an empty slot that [`Table::find`] returned.
+    /// Fills an empty slot that [`Table::find`] returned for `hash`.
     #[inline]
-    fn set(&mut self, slot: usize, id: u32) {
-        self.slots[slot] = id;
+    fn set(&mut self, slot: usize, id: u32, hash: u64) {
+        self.slots[slot] = (hash >> 32) << 32 | u64::from(id);
     }
 
     /// The same entries in a table twice the size (`hash` gives an entry's hash).
     fn grown(self, hash: impl Fn(u32) -> u64) -> Table {
         let mut bigger = Table::new(self.slots.len());
-        for id in self.slots.into_iter().filter(|&id| id != NONE) {
-            if let Err(slot) = bigger.find(hash(id), |_| false) {
-                bigger.set(slot, id);
+        for id in self
+            .slots
+            .into_iter()
+            .filter(|&e| e != EMPTY)
+            .map(|e| e as u32)
+        {
+            let h = hash(id);
+            if let Err(slot) = bigger.find(h, |_| false) {
+                bigger.set(slot, id, h);
             }
         }
         bigger
@@ -441,12 +456,13 @@ fn generate_normals(part: &Part) -> Vec<[f32; 3]> {
     let pos_id: Vec<u32> = (0..p.len())
         .map(|i| {
             let k = key(p[i]);
-            match table.find(hash_words(&k), |id| key(p[rep[id as usize] as usize]) == k) {
+            let h = hash_words(&k);
+            match table.find(h, |id| key(p[rep[id as usize] as usize]) == k) {
                 Ok(id) => id,
                 Err(slot) => {
                     let id = rep.len() as u32;
                     rep.push(i as u32);
-                    table.set(slot, id);
+                    table.set(slot, id, h);
                     id
                 }
             }
@@ -599,16 +615,22 @@ fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bo
         .collect();
     let mut dropped = 0;
     if parallel && out.positions.is_empty() && part.indices.len() < NONE as usize {
-        // The corners of the kept triangles, numbered by first use of their welded value: the
-        // vertex ids the serial loop below gives, in the same order.
-        let mut corners: Vec<u32> = part
-            .indices
-            .chunks_exact(3)
-            .zip(&keep)
-            .filter(|(_, &kept)| kept)
-            .flat_map(|(t, _)| [t[0], t[1], t[2]])
-            .collect();
-        dropped += keep.iter().filter(|&&k| !k).count();
+        // The part's vertices in order of first use by a kept triangle (`remap` holds each
+        // one's place in that order). Numbering them by first use of their welded value gives
+        // the vertex ids the serial loop below gives the corners, in the same order: a value's
+        // first corner is the first corner of the first of its vertices in this order. So the
+        // parallel numbering sees each vertex once, not each corner (six times as many on a
+        // typical mesh).
+        let mut order: Vec<u32> = Vec::with_capacity(p.len());
+        for (t, _) in part.indices.chunks_exact(3).zip(&keep).filter(|(_, &k)| k) {
+            for &i in t {
+                let slot = &mut remap[i as usize];
+                if *slot == NONE {
+                    *slot = order.len() as u32;
+                    order.push(i);
+                }
+            }
+        }
         let uv_of = |i: usize| part.uvs.as_ref().map_or([0.0; 2], |u| u[i]);
         // The welded value: the weld key's words, then the colour's when the mesh keeps
         // colours (as `insert_vertex` compares them).
@@ -622,41 +644,61 @@ fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bo
             };
             (key, len, color)
         };
+        let mut numbers = order.clone();
         let firsts = first_use_by(
-            &mut corners,
+            &mut numbers,
             |i| hashes[i as usize],
             |a, b| a == b || value(a) == value(b),
-            p.len(),
+            order.len(),
         );
-        for &i in &firsts {
-            let (p, n, uv) = canonical(p[i as usize], normals[i as usize], uv_of(i as usize));
-            out.positions.push(p);
-            out.normals.push(n);
-            if let Some(u) = out.uvs.as_mut() {
-                u.push(uv);
-            }
-            if let Some(c) = out.colors.as_mut() {
-                c.push(color_of(i as usize).map(canon));
-            }
+        drop(order);
+        let canonical_of = |i: u32| {
+            let i = i as usize;
+            canonical(p[i], normals[i], uv_of(i))
+        };
+        out.positions = firsts.par_iter().map(|&i| canonical_of(i).0).collect();
+        out.normals = firsts.par_iter().map(|&i| canonical_of(i).1).collect();
+        if let Some(u) = out.uvs.as_mut() {
+            *u = firsts.par_iter().map(|&i| canonical_of(i).2).collect();
         }
-        for (t, source) in corners.chunks_exact(3).zip(
-            part.indices
-                .chunks_exact(3)
-                .zip(&keep)
-                .filter(|(_, &kept)| kept)
-                .map(|(t, _)| t),
-        ) {
-            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-                out.indices.extend_from_slice(t);
-                if broken > 0 {
+        if let Some(c) = out.colors.as_mut() {
+            *c = firsts
+                .par_iter()
+                .map(|&i| color_of(i as usize).map(canon))
+                .collect();
+        }
+        // A source vertex's welded id, for the vertices that a kept triangle uses. A welded
+        // triangle with a repeated vertex is dropped.
+        let welded = |i: u32| numbers[remap[i as usize] as usize];
+        let distinct = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
+        let mut tris: Vec<[u32; 3]> = Vec::new();
+        part.indices
+            .par_chunks_exact(3)
+            .zip(keep.par_iter())
+            .map(|(t, &k)| {
+                if !k {
+                    return [NONE; 3];
+                }
+                let t = [welded(t[0]), welded(t[1]), welded(t[2])];
+                if distinct(&t) {
+                    t
+                } else {
+                    [NONE; 3]
+                }
+            })
+            .collect_into_vec(&mut tris);
+        if broken > 0 {
+            for (source, t) in part.indices.chunks_exact(3).zip(&tris) {
+                if t[0] != NONE {
                     for &i in source {
                         repaired[i as usize] = true;
                     }
                 }
-            } else {
-                dropped += 1;
             }
         }
+        tris.retain(|t| t[0] != NONE);
+        dropped = keep.len() - tris.len();
+        out.indices = tris.into_flattened();
     } else {
         for (t, &kept) in part.indices.chunks_exact(3).zip(&keep) {
             let [a, b, c] = [t[0] as usize, t[1] as usize, t[2] as usize];
@@ -728,7 +770,7 @@ fn first_use_by(
             let at = match table.find(h, |pos| eq(items[pos as usize], item)) {
                 Ok(pos) => pos,
                 Err(slot) => {
-                    table.set(slot, i as u32);
+                    table.set(slot, i as u32, h);
                     entries += 1;
                     if entries * 2 > table.slots.len() {
                         table = table.grown(|pos| hash(items[pos as usize]));
@@ -809,7 +851,7 @@ fn insert_vertex(
             if let Some(c) = out.colors.as_mut() {
                 c.push(color);
             }
-            table.set(slot, id);
+            table.set(slot, id, hash);
             id
         }
     }
@@ -916,7 +958,8 @@ pub fn tangents(w: Welded) -> Welded {
         let (t, replaced) = sane_tangent(corner_tangents[corner], w.normals[v as usize]);
         let tb = t.map(f32::to_bits);
         let key = [v, tb[0], tb[1], tb[2], tb[3]];
-        let found = table.find(hash_words(&key), |id| {
+        let h = hash_words(&key);
+        let found = table.find(h, |id| {
             source[id as usize] == v && new_tangents[id as usize].map(f32::to_bits) == tb
         });
         let id = match found {
@@ -925,7 +968,7 @@ pub fn tangents(w: Welded) -> Welded {
                 let id = source.len() as u32;
                 source.push(v);
                 new_tangents.push(t);
-                table.set(slot, id);
+                table.set(slot, id, h);
                 out.repairs.tangents += usize::from(replaced || !framed[v as usize]);
                 id
             }
@@ -950,7 +993,7 @@ pub fn tangents(w: Welded) -> Welded {
 /// [`vertex_cache_cost`]. Each triangle it emits rescores the live triangles of the vertices in
 /// its cache, so its time grows with the sum of squared vertex valences: linear for real meshes
 /// (valence about 6), quadratic for a fan of a million triangles or a million copies of one
-/// triangle, which would take hours. Such submeshes keep their order.
+/// triangle, which would take hours. Such chunks of triangles keep their order.
 pub const MAX_VERTEX_CACHE_COST_PER_INDEX: u64 = 256;
 
 /// The sum of squared vertex valences of a triangle list (`valence` is scratch, one slot per
@@ -974,10 +1017,19 @@ pub fn vertex_cache_cost(indices: &[u32], valence: &mut [u64]) -> u64 {
 /// depend on the thread count.
 pub const OPTIMISE_CHUNK_TRIANGLES: usize = 1 << 18;
 
-/// Vertex cache (when `cache`) and overdraw optimisation of one chunk of triangles, on a
-/// compact local numbering of its vertices. `local` is scratch, one slot per mesh vertex, all
-/// [`NONE`]; it is left so.
-fn optimise_chunk(chunk: &mut [u32], positions: &[[f32; 3]], local: &mut [u32], cache: bool) {
+/// The FIFO size [`VertexCache::Fifo`] orders for: 16 entries, the size meshoptimizer's
+/// documentation suggests and its analysis models as a plain FIFO.
+pub const FIFO_SIZE: u32 = 16;
+
+/// Vertex cache (where its cost is linear, [`MAX_VERTEX_CACHE_COST_PER_INDEX`]) and overdraw
+/// optimisation of one chunk of triangles, on a compact local numbering of its vertices.
+/// `local` is scratch, one slot per mesh vertex, all [`NONE`]; it is left so.
+fn optimise_chunk(
+    chunk: &mut [u32],
+    positions: &[[f32; 3]],
+    local: &mut [u32],
+    vertex_cache: VertexCache,
+) {
     let mut global: Vec<u32> = Vec::new();
     for i in chunk.iter_mut() {
         let slot = &mut local[*i as usize];
@@ -990,9 +1042,18 @@ fn optimise_chunk(chunk: &mut [u32], positions: &[[f32; 3]], local: &mut [u32], 
     for &g in &global {
         local[g as usize] = NONE;
     }
-    if cache {
-        meshopt::optimize_vertex_cache_in_place(chunk, global.len());
+    let mut valence = vec![0u64; global.len()];
+    if vertex_cache_cost(chunk, &mut valence)
+        <= MAX_VERTEX_CACHE_COST_PER_INDEX * chunk.len() as u64
+    {
+        match vertex_cache {
+            VertexCache::Fifo => {
+                meshopt::optimize_vertex_cache_fifo_in_place(chunk, global.len(), FIFO_SIZE)
+            }
+            VertexCache::Table => meshopt::optimize_vertex_cache_in_place(chunk, global.len()),
+        }
     }
+    drop(valence);
     let local_positions: Vec<[f32; 3]> = global.iter().map(|&g| positions[g as usize]).collect();
     if let Ok(adapter) =
         meshopt::VertexDataAdapter::new(meshopt::typed_to_bytes(&local_positions), 12, 0)
@@ -1007,54 +1068,51 @@ fn optimise_chunk(chunk: &mut [u32], positions: &[[f32; 3]], local: &mut [u32], 
 /// Step 5: meshopt vertex cache and overdraw (threshold 1.05) per submesh, then vertex fetch
 /// order: vertices renumbered in order of first use, which is what meshopt's
 /// `optimizeVertexFetchRemap` computes, applied here to each of the separate streams.
-pub fn optimise(w: &mut Welded) {
+pub fn optimise(w: &mut Welded, vertex_cache: VertexCache) {
     let n = w.vertex_count();
     if n == 0 {
         return;
     }
     let positions = &w.positions;
-    let mut valence = vec![0u64; n];
     for &(_, first, count) in &w.submeshes {
-        let range = &mut w.indices[first..first + count];
-        let cache = vertex_cache_cost(range, &mut valence)
-            <= MAX_VERTEX_CACHE_COST_PER_INDEX * count as u64;
-        range
-            .par_chunks_mut(3 * OPTIMISE_CHUNK_TRIANGLES)
+        w.indices[first..first + count]
+            .par_chunks_mut(
+                3 * std::env::var("CHUNK")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(OPTIMISE_CHUNK_TRIANGLES),
+            )
             .for_each_init(
                 || vec![NONE; n],
-                |local, chunk| optimise_chunk(chunk, positions, local, cache),
+                |local, chunk| optimise_chunk(chunk, positions, local, vertex_cache),
             );
     }
-    // Vertex fetch: number vertices in order of first use (every vertex is used).
+    // Vertex fetch: number vertices in order of first use (every vertex is used); `old[new]`
+    // is the vertex that becomes `new`.
     let mut remap = vec![NONE; n];
-    let mut next = 0u32;
+    let mut old: Vec<u32> = Vec::with_capacity(n);
     for i in w.indices.iter_mut() {
         let r = &mut remap[*i as usize];
         if *r == NONE {
-            *r = next;
-            next += 1;
+            *r = old.len() as u32;
+            old.push(*i);
         }
         *i = *r;
     }
-    fn permute<T: Copy + Default>(v: &mut Vec<T>, remap: &[u32]) {
-        let mut out = vec![T::default(); v.len()];
-        for (old, &new) in remap.iter().enumerate() {
-            if let Some(slot) = out.get_mut(new as usize) {
-                *slot = v[old];
-            }
-        }
-        *v = out;
+    drop(remap);
+    fn permute<T: Copy + Send + Sync>(v: &mut Vec<T>, old: &[u32]) {
+        *v = old.par_iter().map(|&o| v[o as usize]).collect();
     }
-    permute(&mut w.positions, &remap);
-    permute(&mut w.normals, &remap);
+    permute(&mut w.positions, &old);
+    permute(&mut w.normals, &old);
     if let Some(u) = w.uvs.as_mut() {
-        permute(u, &remap);
+        permute(u, &old);
     }
     if let Some(t) = w.tangents.as_mut() {
-        permute(t, &remap);
+        permute(t, &old);
     }
     if let Some(c) = w.colors.as_mut() {
-        permute(c, &remap);
+        permute(c, &old);
     }
 }
 
@@ -1071,17 +1129,26 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
         submeshes,
         repairs: _,
     } = w;
-    let aabb_of = |indices: &[u32]| {
+    // Bounds in parallel: min and max are exact, so the reduction's order does not matter.
+    fn bounds(points: impl Iterator<Item = [f32; 3]>) -> Aabb {
         let mut b = Aabb::EMPTY;
-        for &i in indices {
-            b.extend(positions[i as usize]);
+        for p in points {
+            b.extend(p);
         }
         b
-    };
-    let mut aabb = Aabb::EMPTY;
-    for &p in &positions {
-        aabb.extend(p);
     }
+    const PIECE: usize = 1 << 15;
+    let union = |a: Aabb, b: Aabb| a.union(&b);
+    let aabb_of = |indices: &[u32]| {
+        indices
+            .par_chunks(PIECE)
+            .map(|c| bounds(c.iter().map(|&i| positions[i as usize])))
+            .reduce(|| Aabb::EMPTY, union)
+    };
+    let aabb = positions
+        .par_chunks(PIECE)
+        .map(|c| bounds(c.iter().copied()))
+        .reduce(|| Aabb::EMPTY, union);
     let submeshes = submeshes
         .iter()
         .map(|(symbol, first, count)| format::Submesh {
@@ -1176,15 +1243,25 @@ mod tests {
     }
 
     fn mesh(parts: Vec<Part>, needs: Needs) -> format::Mesh {
-        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs)
-            .unwrap()
-            .0
+        consolidate_geometry(
+            Path::new("t.dae"),
+            &geometry(parts),
+            needs,
+            VertexCache::default(),
+        )
+        .unwrap()
+        .0
     }
 
     fn repairs(parts: Vec<Part>, needs: Needs) -> Repairs {
-        consolidate_geometry(Path::new("t.dae"), &geometry(parts), needs)
-            .unwrap()
-            .1
+        consolidate_geometry(
+            Path::new("t.dae"),
+            &geometry(parts),
+            needs,
+            VertexCache::default(),
+        )
+        .unwrap()
+        .1
     }
 
     fn f32s(b: &Blob) -> Vec<f32> {
@@ -1568,9 +1645,14 @@ mod tests {
     #[test]
     fn out_of_range_index_is_an_error() {
         let p = part("m", vec![[0.0; 3]; 3], vec![0, 1, 3]);
-        let err = consolidate_geometry(Path::new("t.dae"), &geometry(vec![p]), Needs::default())
-            .unwrap_err()
-            .to_string();
+        let err = consolidate_geometry(
+            Path::new("t.dae"),
+            &geometry(vec![p]),
+            Needs::default(),
+            VertexCache::default(),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             err.contains("geometry[@id=g]") && err.contains("index 3"),
             "{err}"
@@ -1646,6 +1728,50 @@ mod tests {
             if i == seen {
                 seen += 1;
             }
+        }
+    }
+
+    #[test]
+    fn both_vertex_cache_optimisers_keep_every_triangle_and_improve_a_scrambled_order() {
+        // A 60 × 60 grid with its triangles in a scrambled order: each optimiser keeps the
+        // same set of triangles (with their winding) and brings the transformed vertices per
+        // triangle of a 16-entry FIFO well below the scrambled order's.
+        let mut g = grid(60, 60);
+        let mut tris: Vec<[u32; 3]> = g
+            .indices
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            .collect();
+        let n = tris.len();
+        for k in 0..n {
+            tris.swap(k, (k * 7919 + 13) % n);
+        }
+        g.indices = tris.into_flattened();
+        let welded = weld(&geometry(vec![g]), Needs::default());
+        let atvr = |w: &Welded| {
+            meshopt::analyze_vertex_cache(&w.indices, w.vertex_count(), FIFO_SIZE, 0, 0).atvr
+        };
+        let before = atvr(&welded);
+        let sorted = |w: &Welded| {
+            let mut t: Vec<[[u32; 3]; 3]> = w
+                .indices
+                .chunks_exact(3)
+                .map(|t| {
+                    // A triangle by its positions, rotated to start at its least corner.
+                    let c = [0, 1, 2].map(|k| w.positions[t[k] as usize].map(f32::to_bits));
+                    let r = (0..3).min_by_key(|&k| c[k]).unwrap();
+                    [c[r], c[(r + 1) % 3], c[(r + 2) % 3]]
+                })
+                .collect();
+            t.sort();
+            t
+        };
+        for vc in VertexCache::ALL {
+            let mut w = welded.clone();
+            optimise(&mut w, vc);
+            assert_eq!(sorted(&w), sorted(&welded), "{vc}");
+            let after = atvr(&w);
+            assert!(after < 0.75 * before, "{vc}: ATVR {before} -> {after}");
         }
     }
 
@@ -1780,7 +1906,7 @@ mod tests {
         assert_eq!(bound_materials(&scene), vec![vec![0], vec![1], vec![0, 2]]);
         let Consolidated {
             meshes, materials, ..
-        } = consolidate(&mut scene).unwrap();
+        } = consolidate(&mut scene, VertexCache::default()).unwrap();
         assert_eq!(materials, [0, 1, 2]);
         assert!(scene.geometries.is_empty());
         assert!(meshes[0].uvs.is_none() && meshes[0].tangents.is_none());
@@ -1801,7 +1927,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| consolidate(&mut scene.clone()).unwrap())
+                .install(|| consolidate(&mut scene.clone(), VertexCache::default()).unwrap())
         };
         assert_eq!(run(1), run(4));
     }

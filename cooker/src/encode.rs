@@ -540,7 +540,7 @@ mod tests {
 
     fn pack_of(scene: &Scene) -> format::Pack {
         let mut scene = scene.clone();
-        let consolidated = consolidate(&mut scene).unwrap();
+        let consolidated = consolidate(&mut scene, Default::default()).unwrap();
         encode(&scene, consolidated, Cooked::default(), [1; 32])
     }
 

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use shadelab_cooker::build::{self, Options, SceneReport, Status};
 use shadelab_cooker::cache::CacheLimit;
-use shadelab_cooker::settings::{Settings, TextureEncoding, TextureQuality};
+use shadelab_cooker::settings::{Settings, TextureEncoding, TextureQuality, VertexCache};
 use shadelab_cooker::warnings;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -97,6 +97,11 @@ struct BuildArgs {
     /// of the two live side by side in the cache; a scene without images has one pack for both.
     #[arg(long, value_name = "FORMAT", default_value = "bc", value_parser = parse_texture_format)]
     texture_format: TextureEncoding,
+    /// Triangle order: `fifo` (the default, meshoptimizer's FIFO optimiser) or `table` (its
+    /// table-scored one: about twice the time of that step, within 3 % on vertex shading by
+    /// meshoptimizer's cache models; docs/BENCHMARKS.md). Part of every scene's key.
+    #[arg(long, value_name = "OPTIMISER", default_value = "fifo", value_parser = parse_vertex_cache)]
+    vertex_cache: VertexCache,
     /// Print the per-phase timing table at the end.
     #[arg(long)]
     timings: bool,
@@ -192,6 +197,10 @@ fn parse_quality(s: &str) -> Result<TextureQuality, String> {
 }
 
 fn parse_texture_format(s: &str) -> Result<TextureEncoding, String> {
+    s.parse()
+}
+
+fn parse_vertex_cache(s: &str) -> Result<VertexCache, String> {
     s.parse()
 }
 
@@ -377,6 +386,7 @@ fn run_build(args: BuildArgs) -> anyhow::Result<ExitCode> {
         settings: Settings {
             texture_quality: args.texture_quality,
             texture_format: args.texture_format,
+            vertex_cache: args.vertex_cache,
         },
         prune: args.prune,
         pack_limit: args.cache_limit,

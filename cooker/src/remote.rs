@@ -676,7 +676,9 @@ impl Record {
         Record {
             key: key.to_string(),
             pack_bytes: pack.len() as u64,
-            pack_blake3: blake3::hash(pack).to_hex().to_string(),
+            pack_blake3: blake3::Hash::from(shadelab_format::hash_bytes(pack))
+                .to_hex()
+                .to_string(),
         }
     }
 
@@ -742,7 +744,11 @@ fn verify(pack: &[u8], record: &Record, key: &Key) -> Result<(Vec<String>, bool)
             record.pack_bytes
         ));
     }
-    if blake3::hash(pack).to_hex().as_str() != record.pack_blake3 {
+    if blake3::Hash::from(shadelab_format::hash_bytes(pack))
+        .to_hex()
+        .as_str()
+        != record.pack_blake3
+    {
         return Err("the pack's blake3 hash does not match its record".into());
     }
     let mut aligned = rkyv::util::AlignedVec::<16>::with_capacity(pack.len());

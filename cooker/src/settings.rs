@@ -126,44 +126,124 @@ impl FromStr for TextureEncoding {
     }
 }
 
+/// Which of meshoptimizer's vertex cache optimisers orders a mesh's triangles
+/// (`--vertex-cache`).
+///
+/// **The default is [`VertexCache::Fifo`]**, chosen from cook time against the vertex shading
+/// it saves (docs/BENCHMARKS.md, "The vertex cache optimiser", issue 14): on the 100 MB grid the
+/// table optimiser's step takes about twice the FIFO one's (0.15 s more of a 1.5 s cook), and
+/// meshoptimizer's own cache models rate the two within 3 % of each other on the corpus
+/// (transformed vertices per triangle: FIFO 1.1 % fewer on a 16-entry FIFO, 0.9 % more on the
+/// AMD model, 2.9 % more on the NVIDIA model). `table` remains for a final build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+pub enum VertexCache {
+    /// `meshopt_optimizeVertexCacheFifo` for a 16-entry FIFO (Sander, Nehab and Barczak's
+    /// Tipsify): linear and fast. The default.
+    #[default]
+    Fifo,
+    /// `meshopt_optimizeVertexCache`: the adaptive table-scored optimiser, a few per cent fewer
+    /// vertex shader runs on the hardware models that favour it, twice the time.
+    Table,
+}
+
+impl VertexCache {
+    /// Every value, in the order of the command-line help.
+    pub const ALL: [VertexCache; 2] = [VertexCache::Fifo, VertexCache::Table];
+
+    /// The command-line name (`fifo`, `table`).
+    pub fn name(self) -> &'static str {
+        match self {
+            VertexCache::Fifo => "fifo",
+            VertexCache::Table => "table",
+        }
+    }
+
+    /// The byte this value has in [`Settings::to_bytes`]. Never renumber.
+    fn code(self) -> u8 {
+        match self {
+            VertexCache::Fifo => 1,
+            VertexCache::Table => 2,
+        }
+    }
+}
+
+impl fmt::Display for VertexCache {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for VertexCache {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        VertexCache::ALL
+            .into_iter()
+            .find(|q| q.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                format!("unknown vertex cache optimiser \"{s}\" (expected fifo or table)")
+            })
+    }
+}
+
 /// The settings of one cook.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct Settings {
     pub texture_quality: TextureQuality,
     /// BC7/BC5 or uncompressed RGBA8 (`--texture-format`).
     pub texture_format: TextureEncoding,
+    /// The triangle order's optimiser (`--vertex-cache`): every mesh depends on it.
+    pub vertex_cache: VertexCache,
 }
 
 impl Settings {
-    /// Version of the encoding below; bump when a field's meaning changes.
-    const ENCODING: u8 = 1;
+    /// Version of the encoding below; bump when a field's meaning changes. Version 1 had no
+    /// vertex cache byte (its packs were ordered by the table optimiser).
+    const ENCODING: u8 = 2;
 
-    /// Stable encoding for the cache key: a version byte, the texture quality's byte, then the
-    /// texture format's byte only when it is not the default [`TextureEncoding::Bc`]. The
-    /// format was added after the first packs were cooked; leaving the default out keeps their
-    /// keys (a BC cook is not re-cooked for the new field), and the lengths differ, so the two
-    /// formats never share a key. Independent of platform, Rust version and `Debug` output.
+    /// Stable encoding for the cache key: a version byte, then the texture quality's, the
+    /// texture format's and the vertex cache optimiser's bytes. Independent of platform, Rust
+    /// version and `Debug` output.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = vec![Self::ENCODING, self.texture_quality.code()];
-        if self.texture_format != TextureEncoding::Bc {
-            out.push(self.texture_format.code());
+        vec![
+            Self::ENCODING,
+            self.texture_quality.code(),
+            self.texture_format.code(),
+            self.vertex_cache.code(),
+        ]
+    }
+
+    /// These settings with the texture ones at their defaults: what keys a document without
+    /// images, which no texture setting can change.
+    pub fn without_textures(&self) -> Settings {
+        Settings {
+            vertex_cache: self.vertex_cache,
+            ..Settings::default()
         }
-        out
     }
 
     /// The settings whose [`Settings::to_bytes`] are `bytes` (None for bytes no version of it
-    /// wrote): how `cooker clean` keys a recorded cook again.
+    /// wrote): how `cooker clean` keys a recorded cook again. Version 1's bytes (two, or three
+    /// with a non-default format) read as the table optimiser, which cooked them.
     pub fn from_bytes(bytes: &[u8]) -> Option<Settings> {
         let quality = |c: u8| TextureQuality::ALL.into_iter().find(|q| q.code() == c);
         let format = |c: u8| TextureEncoding::ALL.into_iter().find(|f| f.code() == c);
+        let vertex_cache = |c: u8| VertexCache::ALL.into_iter().find(|v| v.code() == c);
         match *bytes {
-            [Self::ENCODING, q] => Some(Settings {
+            [1, q] => Some(Settings {
                 texture_quality: quality(q)?,
                 texture_format: TextureEncoding::Bc,
+                vertex_cache: VertexCache::Table,
             }),
-            [Self::ENCODING, q, f] if f != TextureEncoding::Bc.code() => Some(Settings {
+            [1, q, f] if f != TextureEncoding::Bc.code() => Some(Settings {
                 texture_quality: quality(q)?,
                 texture_format: format(f)?,
+                vertex_cache: VertexCache::Table,
+            }),
+            [Self::ENCODING, q, f, v] => Some(Settings {
+                texture_quality: quality(q)?,
+                texture_format: format(f)?,
+                vertex_cache: vertex_cache(v)?,
             }),
             _ => None,
         }
@@ -173,7 +253,7 @@ impl Settings {
     /// coexist in a cache folder (each has its own manifest record, and a re-cook replaces only
     /// the pack of its own variant). `None` for BC textures (the records written before the
     /// variant existed), `Some("rgba8")` for uncompressed ones. The texture quality is not a
-    /// variant: cooking with another quality replaces the pack.
+    /// variant, nor is the vertex cache optimiser: cooking with another replaces the pack.
     pub fn variant(&self) -> Option<&'static str> {
         match self.texture_format {
             TextureEncoding::Bc => None,
@@ -199,25 +279,57 @@ mod tests {
                 .to_bytes()
             })
             .collect();
-        assert_eq!(bytes, vec![vec![1, 1], vec![1, 2], vec![1, 3]]);
+        assert_eq!(
+            bytes,
+            vec![vec![2, 1, 1, 1], vec![2, 2, 1, 1], vec![2, 3, 1, 1]]
+        );
         assert_eq!(Settings::default().texture_quality, TextureQuality::Fast);
         assert_eq!(Settings::default().texture_format, TextureEncoding::Bc);
-        let rgba8 = Settings {
+        assert_eq!(Settings::default().vertex_cache, VertexCache::Fifo);
+        let other = Settings {
             texture_format: TextureEncoding::Rgba8,
+            vertex_cache: VertexCache::Table,
             ..Settings::default()
         };
-        assert_eq!(rgba8.to_bytes(), vec![1, 1, 2]);
+        assert_eq!(other.to_bytes(), vec![2, 1, 2, 2]);
+        assert_eq!(
+            other.without_textures(),
+            Settings {
+                vertex_cache: VertexCache::Table,
+                ..Settings::default()
+            }
+        );
+        let mut all = std::collections::HashSet::new();
         for q in TextureQuality::ALL {
             for f in TextureEncoding::ALL {
-                let s = Settings {
-                    texture_quality: q,
-                    texture_format: f,
-                };
-                assert_eq!(Settings::from_bytes(&s.to_bytes()), Some(s));
+                for v in VertexCache::ALL {
+                    let s = Settings {
+                        texture_quality: q,
+                        texture_format: f,
+                        vertex_cache: v,
+                    };
+                    assert_eq!(Settings::from_bytes(&s.to_bytes()), Some(s));
+                    assert!(all.insert(s.to_bytes()));
+                }
             }
         }
+        // Version 1's records: the table optimiser cooked them.
+        let v1 = Settings::from_bytes(&[1, 2]).unwrap();
+        assert_eq!(
+            (v1.texture_quality, v1.texture_format, v1.vertex_cache),
+            (
+                TextureQuality::Balanced,
+                TextureEncoding::Bc,
+                VertexCache::Table
+            )
+        );
+        assert_eq!(
+            Settings::from_bytes(&[1, 1, 2]).unwrap().texture_format,
+            TextureEncoding::Rgba8
+        );
         assert_eq!(Settings::from_bytes(&[1, 2, 1]), None);
         assert_eq!(Settings::from_bytes(&[2, 2]), None);
+        assert_eq!(Settings::from_bytes(&[2, 1, 1, 3]), None);
     }
 
     #[test]
@@ -234,5 +346,9 @@ mod tests {
             assert_eq!(f.name().parse::<TextureEncoding>().unwrap(), f);
         }
         assert!("bc1".parse::<TextureEncoding>().is_err());
+        for v in VertexCache::ALL {
+            assert_eq!(v.name().parse::<VertexCache>().unwrap(), v);
+        }
+        assert!("forsyth".parse::<VertexCache>().is_err());
     }
 }

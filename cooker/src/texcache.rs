@@ -565,6 +565,7 @@ mod tests {
         Settings {
             texture_quality: q,
             texture_format: f,
+            ..Settings::default()
         }
     }
 

@@ -164,7 +164,7 @@ pub fn to_bytes(pack: &Pack) -> Result<Vec<u8>, PackError> {
     let header = Header {
         version: FORMAT_VERSION,
         archive_len: archive.len() as u64,
-        archive_hash: *blake3::hash(&archive).as_bytes(),
+        archive_hash: hash_bytes(&archive),
     };
     let mut out = Vec::with_capacity(HEADER_LEN + archive.len());
     out.extend_from_slice(&header.to_bytes());
@@ -190,7 +190,7 @@ pub fn to_aligned_bytes(pack: &Pack) -> Result<PackBytes, PackError> {
     let header = Header {
         version: FORMAT_VERSION,
         archive_len: archive.len() as u64,
-        archive_hash: *blake3::hash(archive).as_bytes(),
+        archive_hash: hash_bytes(archive),
     };
     buffer[..HEADER_LEN].copy_from_slice(&header.to_bytes());
     Ok(buffer)
@@ -236,6 +236,22 @@ pub fn check_pack_bytes(bytes: &[u8]) -> Result<(), String> {
     check_ranges(pack)
 }
 
+/// Inputs at least this long are hashed on every core ([`hash_bytes`]); below it, threads cost
+/// more than they save (blake3's documentation puts the break-even near 128 KiB).
+pub const PARALLEL_HASH_BYTES: usize = 1 << 20;
+
+/// The blake3 hash of `bytes`, on every core (rayon) when they are large: the same hash as
+/// `blake3::hash`, which the packs and the cooker's keys use.
+pub fn hash_bytes(bytes: &[u8]) -> [u8; 32] {
+    if bytes.len() < PARALLEL_HASH_BYTES {
+        return *blake3::hash(bytes).as_bytes();
+    }
+    *blake3::Hasher::new()
+        .update_rayon(bytes)
+        .finalize()
+        .as_bytes()
+}
+
 /// Checks the archive's blake3 hash against the header.
 pub fn verify_hash(bytes: &[u8]) -> Result<(), PackError> {
     verify_hash_in_pieces(bytes, usize::MAX, |_| {})
@@ -252,7 +268,11 @@ pub fn verify_hash_in_pieces(
     let header = Header::read(bytes)?;
     let mut hasher = blake3::Hasher::new();
     for p in bytes[HEADER_LEN..].chunks(piece.max(1)) {
-        hasher.update(p);
+        if p.len() >= PARALLEL_HASH_BYTES {
+            hasher.update_rayon(p);
+        } else {
+            hasher.update(p);
+        }
         done(p);
     }
     if *hasher.finalize().as_bytes() != header.archive_hash {
@@ -354,10 +374,12 @@ impl Aabb {
         max: [f32::NEG_INFINITY; 3],
     };
 
+    #[inline]
     pub fn is_empty(&self) -> bool {
         (0..3).any(|i| self.min[i] > self.max[i])
     }
 
+    #[inline]
     pub fn extend(&mut self, p: [f32; 3]) {
         for (i, v) in p.into_iter().enumerate() {
             self.min[i] = self.min[i].min(v);
@@ -365,6 +387,7 @@ impl Aabb {
         }
     }
 
+    #[inline]
     pub fn union(&self, other: &Aabb) -> Aabb {
         let mut out = *self;
         if !other.is_empty() {

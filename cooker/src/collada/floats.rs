@@ -146,8 +146,28 @@ impl Parser for I32s {
 
 /// Whitespace-separated tokens in `bytes`: the number of values a chunk holds when it parses.
 pub fn count_tokens(bytes: &[u8]) -> usize {
+    // A token starts at a byte that is not a space after one that is (or at the start). Blocks
+    // of 64 bytes whose starts are counted in byte lanes, so that the compiler vectorises it:
+    // this pass reads every byte of every big list once more before the parse.
+    #[inline(always)]
+    fn space(b: u8) -> u8 {
+        u8::from(b == b' ')
+            | u8::from(b == b'\n')
+            | u8::from(b == b'\t')
+            | u8::from(b == b'\r')
+            | u8::from(b == 0x0c)
+    }
     let mut count = usize::from(bytes.first().is_some_and(|&b| !is_space(b)));
-    for w in bytes.windows(2) {
+    let mut blocks = bytes.windows(65).step_by(64);
+    let full = bytes.len().saturating_sub(1) / 64;
+    for block in blocks.by_ref().take(full) {
+        let mut starts = 0u32;
+        for k in 0..64 {
+            starts += u32::from(space(block[k]) & (1 ^ space(block[k + 1])));
+        }
+        count += starts as usize;
+    }
+    for w in bytes[(full * 64).min(bytes.len())..].windows(2) {
         count += usize::from(is_space(w[0]) & !is_space(w[1]));
     }
     count
@@ -448,6 +468,36 @@ mod tests {
         assert!(v[7].is_nan() && v[8].is_nan());
         assert_eq!(floats(""), Vec::<f32>::new());
         assert_eq!(floats(" \n "), Vec::<f32>::new());
+    }
+
+    #[test]
+    fn token_count_matches_a_plain_count_at_every_length_and_alignment() {
+        // Every kind of whitespace, runs of it, tokens across the 64-byte blocks, and texts that
+        // start and end either way.
+        let alphabet = b" \t\n\r\x0c1a.-";
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for len in 0..300usize {
+            for _ in 0..8 {
+                let text: Vec<u8> = (0..len)
+                    .map(|_| {
+                        state ^= state << 13;
+                        state ^= state >> 7;
+                        state ^= state << 17;
+                        alphabet[(state % alphabet.len() as u64) as usize]
+                    })
+                    .collect();
+                let plain = text
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|t| !t.is_empty())
+                    .count();
+                assert_eq!(
+                    count_tokens(&text),
+                    plain,
+                    "{:?}",
+                    String::from_utf8_lossy(&text)
+                );
+            }
+        }
     }
 
     #[test]

@@ -680,9 +680,7 @@ fn triangles<'a, 'i>(
     }
     b.reserve(corners, corners);
     b.defer(corners);
-    for t in 0..corners / 3 {
-        b.triangle(&p, [3 * t, 3 * t + 1, 3 * t + 2])?;
-    }
+    b.polygons(&p, corners / 3, |_| 3)?;
     b.resolve(&p)?;
     Ok(corners / 3)
 }
@@ -709,21 +707,15 @@ fn polylist<'a, 'i>(
     };
     b.reserve(corners, corners * 3 / 2 + 16);
     b.defer(corners);
-    let mut first = 0usize;
-    for &n in &vcount {
-        let n = n as usize;
-        if first + n > corners {
-            return Err(ctx.err(
-                vcount_node.unwrap_or(prim),
-                format!(
-                    "<vcount> sums to {} vertices, but <p> holds {corners}",
-                    vcount.iter().map(|&v| v as u64).sum::<u64>()
-                ),
-            ));
-        }
-        b.polygon(&p, first, &[n])?;
-        first += n;
+    let used: u64 = vcount.iter().map(|&v| u64::from(v)).sum();
+    if used > corners as u64 {
+        return Err(ctx.err(
+            vcount_node.unwrap_or(prim),
+            format!("<vcount> sums to {used} vertices, but <p> holds {corners}"),
+        ));
     }
+    let first = used as usize;
+    b.polygons(&p, vcount.len(), |k| vcount[k] as usize)?;
     b.resolve(&p)?;
     if first < corners {
         b.warn(format!(
@@ -792,6 +784,10 @@ fn strips_or_fans<'a, 'i>(
     }
     Ok(n)
 }
+
+/// Polygons per chunk of a large primitive split in parallel ([`Builder::polygons`]): fixed,
+/// so that the result does not depend on the thread count.
+const POLYGON_CHUNK: usize = 1 << 15;
 
 /// Accumulates one part: the vertex map, the converted attributes, the triangles.
 struct Builder<'s, 'a, 'i> {
@@ -904,12 +900,19 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             }
             for (semantic, channel) in self.layout.channels() {
                 let source = &self.sources[channel.source];
+                // The first index out of range, in parallel (a large list holds millions).
+                const PIECE: usize = 1 << 16;
                 let bad = values
-                    .iter()
+                    .par_chunks(stride * PIECE)
                     .enumerate()
-                    .skip(channel.offset)
-                    .step_by(stride)
-                    .find(|(_, &v)| v as usize >= source.count);
+                    .filter_map(|(k, piece)| {
+                        let c = piece
+                            .chunks_exact(stride)
+                            .position(|c| c[channel.offset] as usize >= source.count)?;
+                        Some((k * PIECE + c) * stride + channel.offset)
+                    })
+                    .min()
+                    .map(|at| (at, &values[at]));
                 if let Some((at, &index)) = bad {
                     return Err(ctx.err(
                         self.prim,
@@ -946,25 +949,19 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         p[corner * self.layout.stride + self.layout.position.offset]
     }
 
+    /// The positions of the corners of `p`.
+    fn corners<'p>(&'p self, p: &'p [u32]) -> Corners<'p, 'a, 'i> {
+        Corners {
+            p,
+            stride: self.layout.stride,
+            offset: self.layout.position.offset,
+            source: &self.sources[self.layout.position.source],
+        }
+    }
+
     /// Adds triangle (corners of `p`), unless it repeats a position or has no area.
     fn triangle(&mut self, p: &[u32], c: [usize; 3]) -> Result<()> {
-        let ip = c.map(|k| self.position_index(p, k));
-        if ip[0] == ip[1] || ip[1] == ip[2] || ip[0] == ip[2] {
-            self.degenerate += 1;
-            return Ok(());
-        }
-        let source = &self.sources[self.layout.position.source];
-        let [a, b, d] = ip.map(|i| source.get::<3>(i as usize));
-        let (u, v) = (
-            [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-            [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
-        );
-        let n = [
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ];
-        if n == [0.0; 3] {
+        if !self.corners(p).keeps(c) {
             self.degenerate += 1;
             return Ok(());
         }
@@ -980,6 +977,88 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             self.part.indices.extend_from_slice(&[v0, v2, v1]);
         } else {
             self.part.indices.extend_from_slice(&[v0, v1, v2]);
+        }
+        Ok(())
+    }
+
+    /// Adds `count` polygons without holes of `p`, in order, polygon `k` having `size(k)`
+    /// corners (which together are at most `p`'s). When de-indexing is deferred (a large
+    /// primitive), fixed chunks of [`POLYGON_CHUNK`] polygons of at most four corners are split
+    /// in parallel ([`Corners`]' tests, as [`Builder::polygon`] applies them); chunks with a larger
+    /// polygon go through the triangulator in order, one after the other, as its work budget is
+    /// shared. The triangles are those of the serial path, in its order.
+    fn polygons(
+        &mut self,
+        p: &[u32],
+        count: usize,
+        size: impl Fn(usize) -> usize + Sync,
+    ) -> Result<()> {
+        if self.deferred.is_none() {
+            let mut first = 0;
+            for k in 0..count {
+                self.polygon(p, first, &[size(k)])?;
+                first += size(k);
+            }
+            return Ok(());
+        }
+        let chunks: Vec<(usize, usize)> = (0..count)
+            .step_by(POLYGON_CHUNK)
+            .scan(0, |first, k| {
+                let start = *first;
+                *first += (k..count.min(k + POLYGON_CHUNK)).map(&size).sum::<usize>();
+                Some((k, start))
+            })
+            .collect();
+        let sources = self.sources;
+        let corners = Corners {
+            p,
+            stride: self.layout.stride,
+            offset: self.layout.position.offset,
+            source: &sources[self.layout.position.source],
+        };
+        let split: Vec<Option<(Vec<u32>, usize)>> = chunks
+            .par_iter()
+            .map(|&(k0, mut first)| {
+                let polygons = k0..count.min(k0 + POLYGON_CHUNK);
+                if polygons.clone().any(|k| size(k) > 4) {
+                    return None;
+                }
+                let mut out = Vec::with_capacity(6 * (polygons.end - k0));
+                let mut degenerate = 0;
+                for k in polygons {
+                    let n = size(k);
+                    let tris = match n {
+                        3 => [[first, first + 1, first + 2], [0; 3]],
+                        4 => corners.quad(first),
+                        _ => [[0; 3]; 2],
+                    };
+                    for t in &tris[..n.saturating_sub(2).min(2)] {
+                        if corners.keeps(*t) {
+                            out.extend(t.map(|c| c as u32));
+                        } else {
+                            degenerate += 1;
+                        }
+                    }
+                    first += n;
+                }
+                Some((out, degenerate))
+            })
+            .collect();
+        for (&(k0, mut first), split) in chunks.iter().zip(split) {
+            match split {
+                Some((tris, degenerate)) => {
+                    self.degenerate += degenerate;
+                    if let Some(d) = &mut self.deferred {
+                        d.extend_from_slice(&tris);
+                    }
+                }
+                None => {
+                    for k in k0..count.min(k0 + POLYGON_CHUNK) {
+                        self.polygon(p, first, &[size(k)])?;
+                        first += size(k);
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -1020,27 +1099,12 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         result
     }
 
-    /// Adds quad `first..first + 4` of `p`, the commonest polygon, without the general
-    /// triangulator: split along the diagonal 0–2 when its two triangles face the same way,
-    /// else along 1–3 (a simple quad has at most one reflex corner, and only a diagonal from
-    /// it can be outside).
+    /// Adds quad `first..first + 4` of `p`, the commonest polygon, as [`Corners::quad`]
+    /// splits it.
     fn quad(&mut self, p: &[u32], first: usize) -> Result<()> {
-        let source = &self.sources[self.layout.position.source];
-        let [a, b, c, d] = [0, 1, 2, 3].map(|k| {
-            source
-                .get::<3>(self.position_index(p, first + k) as usize)
-                .map(f64::from)
-        });
-        let n1 = cross3(sub3(b, a), sub3(c, a));
-        let n2 = cross3(sub3(c, a), sub3(d, a));
-        let q = first;
-        if n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] > 0.0 {
-            self.triangle(p, [q, q + 1, q + 2])?;
-            self.triangle(p, [q, q + 2, q + 3])
-        } else {
-            self.triangle(p, [q + 1, q + 2, q + 3])?;
-            self.triangle(p, [q + 1, q + 3, q])
-        }
+        let [t1, t2] = self.corners(p).quad(first);
+        self.triangle(p, t1)?;
+        self.triangle(p, t2)
     }
 
     /// Defers de-indexing for a primitive of `corners` corners read from one index list (a
@@ -1077,6 +1141,9 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             .max()
             .unwrap_or(0);
         let capacity = (p.len() / stride).min(largest);
+        let anchor_offset = self.layout.position.offset;
+        let anchor_count = sources[self.layout.position.source].count;
+        let anchored = anchor_count <= (p.len() / stride).saturating_mul(4).saturating_add(1024);
         let map = self.map.take();
         let vertex_corners = match map {
             None => Vec::new(),
@@ -1091,6 +1158,28 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                     *c = *slot;
                 }
                 firsts
+            }
+            // Positions are the anchor when their source is not much larger than the part
+            // (as for `VertexMap::Table`): a tuple is looked up among those of its position.
+            Some(VertexMap::Narrow { key, map }) if anchored => {
+                drop(map);
+                first_use_anchored(
+                    &mut corners,
+                    |c| p[c as usize * stride + anchor_offset],
+                    |c| key.narrow(p, c as usize * stride),
+                    anchor_count,
+                    capacity,
+                )
+            }
+            Some(VertexMap::Wide { key, map }) if anchored => {
+                drop(map);
+                first_use_anchored(
+                    &mut corners,
+                    |c| p[c as usize * stride + anchor_offset],
+                    |c| key.wide(p, c as usize * stride),
+                    anchor_count,
+                    capacity,
+                )
             }
             Some(VertexMap::Narrow { key, map }) => {
                 drop(map);
@@ -1314,6 +1403,64 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
     }
 }
 
+/// The corners of an index list, as their positions: the tests that keep or split the
+/// polygons of a primitive, the same on the serial path ([`Builder::triangle`]) and the
+/// parallel one ([`small_polygons`]).
+#[derive(Clone, Copy)]
+struct Corners<'p, 'a, 'i> {
+    p: &'p [u32],
+    stride: usize,
+    offset: usize,
+    source: &'p Source<'a, 'i>,
+}
+
+impl Corners<'_, '_, '_> {
+    #[inline]
+    fn index(&self, corner: usize) -> u32 {
+        self.p[corner * self.stride + self.offset]
+    }
+
+    /// Whether triangle `c` is kept: three distinct positions and an area at f32 precision.
+    #[inline]
+    fn keeps(&self, c: [usize; 3]) -> bool {
+        let ip = c.map(|k| self.index(k));
+        if ip[0] == ip[1] || ip[1] == ip[2] || ip[0] == ip[2] {
+            return false;
+        }
+        let [a, b, d] = ip.map(|i| self.source.get::<3>(i as usize));
+        let (u, v) = (
+            [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+            [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
+        );
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        n != [0.0; 3]
+    }
+
+    /// Quad `first..first + 4` as two triangles, without the general triangulator: split along
+    /// the diagonal 0–2 when its two triangles face the same way, else along 1–3 (a simple quad
+    /// has at most one reflex corner, and only a diagonal from it can be outside).
+    #[inline]
+    fn quad(&self, first: usize) -> [[usize; 3]; 2] {
+        let [a, b, c, d] = [0, 1, 2, 3].map(|k| {
+            self.source
+                .get::<3>(self.index(first + k) as usize)
+                .map(f64::from)
+        });
+        let n1 = cross3(sub3(b, a), sub3(c, a));
+        let n2 = cross3(sub3(c, a), sub3(d, a));
+        let q = first;
+        if n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] > 0.0 {
+            [[q, q + 1, q + 2], [q, q + 2, q + 3]]
+        } else {
+            [[q + 1, q + 2, q + 3], [q + 1, q + 3, q]]
+        }
+    }
+}
+
 fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -1476,6 +1623,62 @@ fn first_use<K: Copy + Eq + std::hash::Hash + Send + Sync>(
     })
 }
 
+/// [`first_use`] for keys that each have an anchor below `count` (a tuple's position index):
+/// a key is looked up among the earlier keys of its anchor, in a table indexed by the anchor,
+/// instead of in a hash map. On a mesh whose corners use nearby positions (as exporters write
+/// them) the lookups stay in cache, which a hash's scattered slots do not. The shards own
+/// ranges of anchors. An anchor's first [`CHAIN`] keys are chained from its slot; later ones
+/// (a position with that many distinct tuples) go to a hash map of the shard's, so a lookup
+/// costs at most `CHAIN` comparisons and a probe.
+fn first_use_anchored<K: Copy + Eq + std::hash::Hash + Send + Sync>(
+    items: &mut [u32],
+    anchor: impl Fn(u32) -> u32 + Sync,
+    key: impl Fn(u32) -> K + Sync,
+    count: usize,
+    capacity: usize,
+) -> Vec<u32> {
+    const CHAIN: usize = 8;
+    const END: u32 = u32::MAX;
+    crate::shard::first_uses(items, |shard, shards, items, first| {
+        // Anchors `lo..hi`: those with `anchor * shards / count == shard`.
+        let (lo, hi) = (
+            (shard * count).div_ceil(shards),
+            ((shard + 1) * count).div_ceil(shards),
+        );
+        let mut head = vec![END; hi - lo];
+        // (key, its first position, the next entry of the anchor's chain)
+        let mut entries: Vec<(K, u32, u32)> = Vec::with_capacity(capacity / shards + 16);
+        let mut overflow: HashMap<K, u32, BuildHasherDefault<KeyHasher>> = HashMap::default();
+        for (i, &item) in items.iter().enumerate() {
+            let a = anchor(item) as usize;
+            if a < lo || a >= hi {
+                continue;
+            }
+            let k = key(item);
+            let slot = &mut head[a - lo];
+            let mut e = *slot;
+            let mut walked = 0;
+            let at = loop {
+                if e == END {
+                    if walked < CHAIN {
+                        entries.push((k, i as u32, *slot));
+                        *slot = (entries.len() - 1) as u32;
+                        break i as u32;
+                    }
+                    break *overflow.entry(k).or_insert(i as u32);
+                }
+                let (ek, at, next) = entries[e as usize];
+                if ek == k {
+                    break at;
+                }
+                e = next;
+                walked += 1;
+            };
+            first[i].store(at, Ordering::Relaxed);
+        }
+    })
+}
+
 /// A fast hasher for packed index tuples (murmur3's 64-bit finaliser); not DoS-resistant,
 /// which a cooker of local files does not need.
 #[derive(Default)]
@@ -1524,6 +1727,36 @@ mod tests {
         // degenerate and self-intersecting polygons), normals at their own offset, a NaN normal
         // and a NaN texture coordinate: the deferred, sharded path must build the very part the
         // corner-by-corner path builds, and say the same warnings.
+        de_index_both_ways(4000, |j| 3 + j % 4, 7);
+    }
+
+    #[test]
+    fn parallel_de_indexing_of_quad_chunks_and_crowded_positions_gives_the_serial_part() {
+        // More polygons than one chunk of the parallel split holds: chunks of triangles and
+        // quads only (split in parallel) before chunks with pentagons and hexagons (through the
+        // triangulator), and 13 tuples for some positions, past the anchored map's chains.
+        de_index_both_ways(
+            3 * POLYGON_CHUNK / 2,
+            |j| {
+                if j < POLYGON_CHUNK {
+                    3 + j % 2
+                } else {
+                    3 + j % 4
+                }
+            },
+            13,
+        );
+    }
+
+    /// Lowers a polylist of `polygons` polygons of `size(j)` corners over scattered positions
+    /// (repeated tuples, degenerate and self-intersecting polygons), `normal_count` normals at
+    /// their own offset, a NaN normal and a NaN texture coordinate, corner by corner and deferred:
+    /// the two parts and their warnings must be the same.
+    fn de_index_both_ways(polygons: usize, size: impl Fn(usize) -> usize, normal_count: usize) {
+        // A polylist of triangles to hexagons over scattered positions (repeated tuples,
+        // degenerate and self-intersecting polygons), normals at their own offset, a NaN normal
+        // and a NaN texture coordinate: the deferred, sharded path must build the very part the
+        // corner-by-corner path builds, and say the same warnings.
         let side = 40usize;
         let pos: Vec<f32> = (0..side * side)
             .flat_map(|i| {
@@ -1534,7 +1767,9 @@ mod tests {
                 ]
             })
             .collect();
-        let mut normals: Vec<f32> = (0..7).flat_map(|k| [0.0, k as f32, 1.0]).collect();
+        let mut normals: Vec<f32> = (0..normal_count)
+            .flat_map(|k| [0.0, k as f32, 1.0])
+            .collect();
         normals[4] = f32::NAN;
         let mut uvs: Vec<f32> = (0..side * side)
             .flat_map(|i| [i as f32 * 0.01, 0.5])
@@ -1542,15 +1777,15 @@ mod tests {
         uvs[11] = f32::NAN;
         let (mut vcount, mut p) = (Vec::new(), Vec::new());
         let mut seed = 12345u64;
-        for j in 0..4000usize {
-            let n = 3 + j % 4;
+        for j in 0..polygons {
+            let n = size(j);
             vcount.push(n.to_string());
             for _ in 0..n {
                 seed = seed
                     .wrapping_mul(6364136223846793005)
                     .wrapping_add(1442695040888963407);
                 let v = (seed >> 33) as usize % (side * side / 8);
-                p.extend([v.to_string(), (j % 7).to_string(), v.to_string()]);
+                p.extend([v.to_string(), (j % normal_count).to_string(), v.to_string()]);
             }
         }
         let rest = format!(

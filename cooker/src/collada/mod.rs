@@ -114,9 +114,12 @@ pub fn referenced_files(dae: &Path, text: &str) -> Vec<PathBuf> {
 /// is unchanged resolves them again ([`resolve_references`]: which file a URI names can depend
 /// on which files exist) without reading the document.
 pub fn referenced_uris(text: &str) -> Vec<String> {
+    // memchr's vectorised search: the text is the whole document (100 MB and more), where
+    // `str::find`'s two-way search took most of the key's time.
+    let open = memchr::memmem::Finder::new("<init_from");
     let mut out = Vec::new();
     let mut rest = text;
-    while let Some(start) = rest.find("<init_from") {
+    while let Some(start) = open.find(rest.as_bytes()) {
         rest = &rest[start..];
         let Some(open_end) = rest.find('>') else {
             break;
@@ -154,7 +157,7 @@ pub fn resolve_references(dae: &Path, uris: &[String]) -> Vec<PathBuf> {
 /// for the cache key: only images make the cook settings matter (textures are the only thing
 /// they change). Errs on the side of yes: any `<image` or `:image` start tag counts.
 pub fn may_have_images(text: &str) -> bool {
-    text.match_indices("image").any(|(at, _)| {
+    memchr::memmem::find_iter(text.as_bytes(), "image").any(|at| {
         let before = text[..at].chars().next_back();
         let after = text[at + 5..].chars().next();
         matches!(before, Some('<' | ':'))
