@@ -582,7 +582,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
             std::thread::sleep(std::time::Duration::from_millis(ms));
             f.write_all(&bytes[half..])?;
         } else {
-            f.write_all(bytes)?;
+            write_with_writeback(&mut f, bytes)?;
         }
         f.sync_all()?;
         let stat = Stat::of(&f.metadata()?);
@@ -601,6 +601,35 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
     }
     drop(f);
     result
+}
+
+/// Writes `bytes` to `f`; on Linux in pieces, starting each piece's writeback to the disk as
+/// soon as it is written (`sync_file_range`, which does not wait), so that the `fsync` after it
+/// waits for the last pieces only, not for a whole pack's worth of writeback that began there.
+fn write_with_writeback(f: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        const PIECE: usize = 8 << 20;
+        let mut offset = 0usize;
+        for piece in bytes.chunks(PIECE) {
+            f.write_all(piece)?;
+            // SAFETY: a plain syscall on an open descriptor, with a range inside the file;
+            // its failure only means the fsync below has more to do.
+            unsafe {
+                libc::sync_file_range(
+                    f.as_raw_fd(),
+                    offset as libc::off64_t,
+                    piece.len() as libc::off64_t,
+                    libc::SYNC_FILE_RANGE_WRITE,
+                );
+            }
+            offset += piece.len();
+        }
+        Ok(())
+    }
+    #[cfg(not(target_os = "linux"))]
+    f.write_all(bytes)
 }
 
 /// `SHADELAB_COOKER_WRITE_STALL_MS`: a test hook that makes [`write_atomic`] stop half way
