@@ -146,9 +146,10 @@ impl Parser for I32s {
 
 /// Whitespace-separated tokens in `bytes`: the number of values a chunk holds when it parses.
 pub fn count_tokens(bytes: &[u8]) -> usize {
-    // A token starts at a byte that is not a space after one that is (or at the start). Blocks
-    // of 64 bytes whose starts are counted in byte lanes, so that the compiler vectorises it:
-    // this pass reads every byte of every big list once more before the parse.
+    // A token starts at a byte that is not a space after one that is (or at the start). Fixed
+    // blocks of 64 bytes, each byte's test in a lane of its own and the block's last one carried
+    // to the next, so that the compiler vectorises it: this pass reads every byte of every big
+    // list once more before the parse.
     #[inline(always)]
     fn space(b: u8) -> u8 {
         u8::from(b == b' ')
@@ -157,18 +158,27 @@ pub fn count_tokens(bytes: &[u8]) -> usize {
             | u8::from(b == b'\r')
             | u8::from(b == 0x0c)
     }
-    let mut count = usize::from(bytes.first().is_some_and(|&b| !is_space(b)));
-    let mut blocks = bytes.windows(65).step_by(64);
-    let full = bytes.len().saturating_sub(1) / 64;
-    for block in blocks.by_ref().take(full) {
-        let mut starts = 0u32;
+    let mut count = 0usize;
+    // Whether the byte before the next one is a space (the start counts as one).
+    let mut after_space = 1u8;
+    let mut blocks = bytes.chunks_exact(64);
+    for block in blocks.by_ref() {
+        let block: &[u8; 64] = block.try_into().expect("64-byte block");
+        let mut spaces = [0u8; 64];
         for k in 0..64 {
-            starts += u32::from(space(block[k]) & (1 ^ space(block[k + 1])));
+            spaces[k] = space(block[k]);
+        }
+        let mut starts = u32::from((1 ^ spaces[0]) & after_space);
+        for k in 1..64 {
+            starts += u32::from((1 ^ spaces[k]) & spaces[k - 1]);
         }
         count += starts as usize;
+        after_space = spaces[63];
     }
-    for w in bytes[(full * 64).min(bytes.len())..].windows(2) {
-        count += usize::from(is_space(w[0]) & !is_space(w[1]));
+    for &b in blocks.remainder() {
+        let s = space(b);
+        count += usize::from((1 ^ s) & after_space);
+        after_space = s;
     }
     count
 }
