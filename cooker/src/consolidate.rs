@@ -16,7 +16,8 @@
 //! 3. **weld** ([`weld`]): the parts are merged into one vertex set, one submesh per material
 //!    symbol (parts with the same symbol share a submesh, in order of first appearance).
 //!    Vertices equal in every attribute the mesh keeps (colours included) become one, compared by bit pattern
-//!    with −0.0 equal to 0.0, through a hash table of vertex indices (no per-corner copies).
+//!    with −0.0 equal to 0.0, through a hash table of vertex indices (no per-corner copies;
+//!    a single large part is numbered in parallel, each distinct vertex once).
 //!    Degenerate triangles (a repeated vertex or zero area, see [`degenerate`]) are dropped,
 //!    and only vertices of the remaining triangles are kept (counted:
 //!    [`Repairs::degenerate_triangles`]).
@@ -27,7 +28,8 @@
 //!
 //! Nothing is repaired or dropped silently: each geometry's [`Repairs`] become warnings
 //! ([`Consolidated::warnings`]), which the pack keeps and the log counts by kind.
-//! 5. **optimise** ([`optimise`]): meshopt vertex-cache then overdraw optimisation per submesh,
+//! 5. **optimise** ([`optimise`]): meshopt vertex-cache (the FIFO optimiser, or the table one:
+//!    [`VertexCache`], `--vertex-cache`) then overdraw optimisation per submesh,
 //!    in fixed chunks of [`OPTIMISE_CHUNK_TRIANGLES`] (the vertex cache step only where vertex
 //!    valences keep it linear, see [`MAX_VERTEX_CACHE_COST_PER_INDEX`]), then vertex-fetch
 //!    order over the whole mesh (vertices in order of first use).

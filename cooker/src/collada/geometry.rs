@@ -102,9 +102,9 @@ pub fn lower(ctx: &Ctx, uv_sets: &UvSets) -> Result<Vec<Geometry>> {
 /// polygons run out and are fanned, and a file of them still lowers in time linear in its size.
 pub const WORK_PER_CORNER: u64 = 64;
 
-/// A `<triangles>` or `<polylist>` with at least this many corners is de-indexed in parallel
-/// (a vertex map sharded by key hash, one shard per thread); smaller ones corner by corner. Both
-/// give the same part.
+/// A `<triangles>` or `<polylist>` with at least this many corners is split into triangles and
+/// de-indexed in parallel (a vertex map sharded by position ranges or by key hash, one shard per
+/// thread); smaller ones corner by corner. Both give the same part.
 pub const PARALLEL_CORNERS: usize = 1 << 16;
 
 /// [`PARALLEL_CORNERS`]; tests set it to 0 or `usize::MAX` to run one path or the other.
@@ -1123,10 +1123,15 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
     /// conversion and checks, in parallel): the part is the one the corner-by-corner path
     /// builds, whatever the thread count.
     ///
+    /// The map: when the position source is not much larger than the part, a table indexed
+    /// by position whose slots chain that position's tuples ([`first_use_anchored`]; meshes
+    /// use nearby positions one after the other, so the lookups stay in cache), sharded by
+    /// ranges of positions; otherwise a hash map sharded by key hash ([`first_use`]). Each
+    /// shard's thread scans every corner and keeps only its own keys.
+    ///
     /// Memory: the corner list becomes the index list in place; besides it, one `u32` per
-    /// corner ([`first_use`]) and the vertex map, split into shards by key hash (one per
-    /// thread, each scanning every corner and keeping only its own keys), whose entries
-    /// together are those of the one map of the serial path. No per-chunk vertex arrays.
+    /// corner and the shards' maps, whose entries together are those of the one map of the
+    /// serial path. No per-chunk vertex arrays.
     fn resolve(&mut self, p: &[u32]) -> Result<()> {
         let Some(mut corners) = self.deferred.take() else {
             return Ok(());
