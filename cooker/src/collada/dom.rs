@@ -2,7 +2,7 @@
 //! shared state of one lowering ([`Ctx`]: the document, its id index, the `<asset>` frame
 //! conversion, errors and warnings that name the element path and line).
 
-use super::floats;
+use super::floats::{self, Parsed};
 use crate::error::{CookError, Result};
 use glam::{Mat3, Mat4, Vec3};
 use roxmltree::Node;
@@ -47,6 +47,8 @@ pub struct Ctx<'a, 'i> {
     /// The memory map the document's text lies in, when it was mapped rather than read
     /// ([`Ctx::release`]).
     pub mapped: Option<&'a memmap2::Mmap>,
+    /// Number lists parsed while the DOM was built ([`super::ahead`]); empty when none were.
+    pub ahead: super::ahead::Ahead,
 }
 
 impl<'a, 'i> Ctx<'a, 'i> {
@@ -63,6 +65,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
             warnings: Mutex::new(Vec::new()),
             line_starts: std::sync::OnceLock::new(),
             mapped: None,
+            ahead: Default::default(),
         };
         if tag(&root) != "COLLADA" {
             return Err(ctx.err(
@@ -149,6 +152,41 @@ impl<'a, 'i> Ctx<'a, 'i> {
                     )
                 };
             }
+        }
+    }
+
+    /// The number list of `text` (an element's text) from what was parsed of it ahead
+    /// ([`super::ahead`]) and the rest, when it was parsed ahead as `kind`.
+    fn ahead(&self, text: &str, kind: floats::Kind) -> Option<Result<Parsed, floats::ParseError>> {
+        let (head, done) = self.ahead.take(self.doc.input_text(), text)?;
+        (head.kind() == kind).then(|| floats::finish(text, head, done))
+    }
+
+    /// [`floats::parse_f32s`] of an element's text, from the part parsed ahead when there is
+    /// one: the same values and errors either way.
+    pub fn f32s(&self, text: &str) -> Result<floats::Floats, floats::ParseError> {
+        match self.ahead(text, floats::Kind::F32) {
+            Some(Ok(Parsed::F32(f))) => Ok(f),
+            Some(Err(e)) => Err(e),
+            _ => floats::parse_f32s(text),
+        }
+    }
+
+    /// [`floats::parse_u32s`], as [`Ctx::f32s`].
+    pub fn u32s(&self, text: &str) -> Result<Vec<u32>, floats::ParseError> {
+        match self.ahead(text, floats::Kind::U32) {
+            Some(Ok(Parsed::U32(v))) => Ok(v),
+            Some(Err(e)) => Err(e),
+            _ => floats::parse_u32s(text),
+        }
+    }
+
+    /// [`floats::parse_i32s`], as [`Ctx::f32s`].
+    pub fn i32s(&self, text: &str) -> Result<Vec<i32>, floats::ParseError> {
+        match self.ahead(text, floats::Kind::I32) {
+            Some(Ok(Parsed::I32(v))) => Ok(v),
+            Some(Err(e)) => Err(e),
+            _ => floats::parse_i32s(text),
         }
     }
 

@@ -63,6 +63,118 @@ pub fn parse_f32s(text: &str) -> Result<Floats, ParseError> {
     })
 }
 
+/// A list parsed ahead on one thread ([`super::ahead`]): the values that [`parse_f32s`],
+/// [`parse_u32s`] or [`parse_i32s`] give for the same text.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Parsed {
+    F32(Floats),
+    U32(Vec<u32>),
+    I32(Vec<i32>),
+}
+
+impl Parsed {
+    /// The parser that gave it.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Parsed::F32(_) => Kind::F32,
+            Parsed::U32(_) => Kind::U32,
+            Parsed::I32(_) => Kind::I32,
+        }
+    }
+}
+
+/// Which parser a list's element calls for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    F32,
+    U32,
+    I32,
+}
+
+/// Parses `text` as `kind` on this thread only, [`CHUNK_BYTES`] at a time, until `stop` is
+/// set between two chunks: the values of the chunks read and how many bytes of `text` they
+/// cover (all of it unless stopped; [`finish`] parses the rest). None when a value does not
+/// parse (the caller then parses the text as usual, which reports the error). The values are
+/// those of the parallel parse: chunks end at whitespace, so each token is read whole, once.
+pub fn parse_serial_until(
+    text: &str,
+    kind: Kind,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Option<(Parsed, usize)> {
+    fn run<P: Parser>(
+        bytes: &[u8],
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> Option<(Vec<P::Value>, usize, usize)> {
+        let mut out = Vec::new();
+        let (mut lenient, mut done) = (0, 0);
+        for (start, end) in split_at_whitespace(bytes, CHUNK_BYTES) {
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                break;
+            }
+            lenient += P::parse(&bytes[start..end], &mut out).ok()?;
+            done = end;
+        }
+        out.shrink_to_fit();
+        Some((out, lenient, done))
+    }
+    let bytes = text.as_bytes();
+    Some(match kind {
+        Kind::F32 => {
+            let (values, decimal_commas, done) = run::<F32s>(bytes, stop)?;
+            let floats = Floats {
+                values,
+                decimal_commas,
+            };
+            (Parsed::F32(floats), done)
+        }
+        Kind::U32 => {
+            let (v, _, done) = run::<U32s>(bytes, stop)?;
+            (Parsed::U32(v), done)
+        }
+        Kind::I32 => {
+            let (v, _, done) = run::<I32s>(bytes, stop)?;
+            (Parsed::I32(v), done)
+        }
+    })
+}
+
+/// The list of `text` from the part parsed ahead (`head`: the values of its first `done`
+/// bytes, which end at whitespace, as [`parse_serial_until`] gives them) and the rest, parsed
+/// as usual: the values, or the error (its index counted from the list's start), that the
+/// whole text parsed at once gives.
+pub fn finish(text: &str, head: Parsed, done: usize) -> Result<Parsed, ParseError> {
+    let rest = &text[done..];
+    let offset = |mut e: ParseError, n: usize| {
+        e.index += n;
+        e
+    };
+    Ok(match head {
+        Parsed::F32(mut f) => {
+            if !rest.is_empty() {
+                let n = f.values.len();
+                let more = parse_f32s(rest).map_err(|e| offset(e, n))?;
+                f.values.extend_from_slice(&more.values);
+                f.decimal_commas += more.decimal_commas;
+            }
+            Parsed::F32(f)
+        }
+        Parsed::U32(mut v) => {
+            if !rest.is_empty() {
+                let n = v.len();
+                v.extend_from_slice(&parse_u32s(rest).map_err(|e| offset(e, n))?);
+            }
+            Parsed::U32(v)
+        }
+        Parsed::I32(mut v) => {
+            if !rest.is_empty() {
+                let n = v.len();
+                v.extend_from_slice(&parse_i32s(rest).map_err(|e| offset(e, n))?);
+            }
+            Parsed::I32(v)
+        }
+    })
+}
+
 /// Whitespace-separated non-negative integers that fit in `u32` (indices, vertex counts).
 pub fn parse_u32s(text: &str) -> Result<Vec<u32>, ParseError> {
     parse_list::<U32s>(text.as_bytes()).map(|(v, _)| v)

@@ -49,7 +49,6 @@
 //! `material` symbol.
 
 use super::dom::{child, children, tag, Ctx};
-use super::floats;
 use super::texcoords::UvSets;
 use super::triangulate::{Triangulator, WORK_BUDGET};
 use crate::error::Result;
@@ -565,8 +564,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
         let text = text_of(array);
         let values: Vec<f32> = match tag(&array) {
             "float_array" => {
-                let floats =
-                    floats::parse_f32s(&text).map_err(|e| ctx.err(array, e.to_string()))?;
+                let floats = ctx.f32s(&text).map_err(|e| ctx.err(array, e.to_string()))?;
                 if floats.decimal_commas > 0 {
                     self.warnings.push((
                         array,
@@ -578,7 +576,8 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                 }
                 floats.values
             }
-            "int_array" => floats::parse_i32s(&text)
+            "int_array" => ctx
+                .i32s(&text)
                 .map_err(|e| ctx.err(array, e.to_string()))?
                 .into_iter()
                 .map(|v| v as f32)
@@ -698,7 +697,7 @@ fn polylist<'a, 'i>(
     let vcount = match vcount_node {
         Some(v) => {
             let text = text_of(v);
-            let counts = floats::parse_u32s(&text).map_err(|e| ctx.err(v, e.to_string()))?;
+            let counts = ctx.u32s(&text).map_err(|e| ctx.err(v, e.to_string()))?;
             ctx.release(&text);
             counts
         }
@@ -886,7 +885,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let mut out: Vec<u32> = Vec::new();
         for list in lists {
             let text = text_of(list);
-            let values = floats::parse_u32s(&text).map_err(|e| ctx.err(list, e.to_string()))?;
+            let values = ctx.u32s(&text).map_err(|e| ctx.err(list, e.to_string()))?;
             ctx.release(&text);
             if !values.len().is_multiple_of(stride) {
                 return Err(ctx.err(

@@ -13,6 +13,7 @@
 //! Every error names the file, the element path and the line ([`Ctx::err`]). No `count`
 //! attribute is ever trusted for an allocation: sizes come from the data actually present.
 
+pub mod ahead;
 pub mod animation;
 pub mod dom;
 pub mod dtd;
@@ -71,21 +72,36 @@ pub fn load_mapped(
         nodes_limit: u32::MAX,
         ..Default::default()
     };
-    let doc = timings
-        .time(Stage::Parse, || {
-            roxmltree::Document::parse_with_options(&text, opts)
+    // The DOM on this thread; beside it, on a thread of its own, the large number lists
+    // ([`ahead`]), when there is a core for it.
+    let (doc, ahead) = timings.time(Stage::Parse, || {
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let beside = rayon::current_num_threads() > 1 && text.len() >= 2 * ahead::AHEAD_BYTES;
+        std::thread::scope(|s| {
+            let lists = beside.then(|| s.spawn(|| ahead::parse_ahead(&text, &stop)));
+            let doc = roxmltree::Document::parse_with_options(&text, opts);
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            let ahead = lists.and_then(|h| h.join().ok()).unwrap_or_default();
+            (doc, ahead)
         })
-        .map_err(|e| CookError::Xml {
-            file: path.to_path_buf(),
-            line: e.pos().row,
-            message: e.to_string(),
-        })?;
-    timings.time(Stage::Lower, || lower(path, &doc, map))
+    });
+    let doc = doc.map_err(|e| CookError::Xml {
+        file: path.to_path_buf(),
+        line: e.pos().row,
+        message: e.to_string(),
+    })?;
+    timings.time(Stage::Lower, || lower(path, &doc, map, ahead))
 }
 
-fn lower(path: &Path, doc: &roxmltree::Document, map: Option<&memmap2::Mmap>) -> Result<Scene> {
+fn lower(
+    path: &Path,
+    doc: &roxmltree::Document,
+    map: Option<&memmap2::Mmap>,
+    ahead: ahead::Ahead,
+) -> Result<Scene> {
     let mut ctx = Ctx::new(path, doc)?;
     ctx.mapped = map;
+    ctx.ahead = ahead;
     let mut scene = Scene {
         source: path.to_path_buf(),
         axis: ctx.axis.to_cols_array(),
