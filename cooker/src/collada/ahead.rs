@@ -74,7 +74,10 @@ fn kind_of(name: &[u8]) -> Option<Kind> {
 /// Scans `document` in order for number lists of at least [`AHEAD_BYTES`] and parses them on
 /// this thread, until `stop` is set (checked between chunks of a list, so it returns within a
 /// chunk's parse of being told).
-pub fn parse_ahead(document: &str, stop: &AtomicBool) -> Ahead {
+/// The text of each list parsed is given back (`dom::release`) when it lies in `mapped`, as the
+/// lowering gives back the lists it parses: the tree is built past it by then (it reads faster
+/// than a list parses), and a page read again is only faulted in again.
+pub fn parse_ahead(document: &str, mapped: Option<&memmap2::Mmap>, stop: &AtomicBool) -> Ahead {
     use std::sync::atomic::Ordering;
     let bytes = document.as_bytes();
     let mut lists = HashMap::new();
@@ -108,6 +111,7 @@ pub fn parse_ahead(document: &str, stop: &AtomicBool) -> Ahead {
         }
         if let Some((parsed, done)) = floats::parse_serial_until(text, kind, stop) {
             if done > 0 {
+                super::dom::release(mapped, &text[..done]);
                 lists.insert(start, (text.len(), parsed, done));
             }
         }
@@ -140,7 +144,7 @@ mod tests {
             "<a><float_array id=\"x\" count=\"3\">{floats}</float_array>\
              <p>{ints}</p><p>1 2 3</p><int_array/><vcount>{ints}&amp;</vcount></a>"
         );
-        let ahead = parse_ahead(&doc, &AtomicBool::new(false));
+        let ahead = parse_ahead(&doc, None, &AtomicBool::new(false));
         // The float list and the first <p>; not the short <p>, the empty element or the list
         // with an entity.
         assert_eq!(ahead.len(), 2);
@@ -170,13 +174,13 @@ mod tests {
         let mut bad = floats_text(AHEAD_BYTES + 10);
         bad.push_str("x1 ");
         let doc = format!("<float_array>{bad}</float_array>");
-        assert!(parse_ahead(&doc, &AtomicBool::new(false)).is_empty());
+        assert!(parse_ahead(&doc, None, &AtomicBool::new(false)).is_empty());
         let good = format!(
             "<float_array>{}</float_array>",
             floats_text(AHEAD_BYTES + 10)
         );
-        assert!(parse_ahead(&good, &AtomicBool::new(true)).is_empty());
-        assert_eq!(parse_ahead(&good, &AtomicBool::new(false)).len(), 1);
+        assert!(parse_ahead(&good, None, &AtomicBool::new(true)).is_empty());
+        assert_eq!(parse_ahead(&good, None, &AtomicBool::new(false)).len(), 1);
     }
 
     #[test]

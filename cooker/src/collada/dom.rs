@@ -51,6 +51,29 @@ pub struct Ctx<'a, 'i> {
     pub ahead: super::ahead::Ahead,
 }
 
+/// [`Ctx::release`] on a map, for the lists parsed ahead ([`super::ahead`]) before a `Ctx`
+/// exists.
+pub fn release(mapped: Option<&memmap2::Mmap>, text: &str) {
+    #[cfg(unix)]
+    if let Some(map) = mapped {
+        let (base, start) = (map.as_ptr() as usize, text.as_ptr() as usize);
+        if text.len() >= 1 << 16 && start >= base && start + text.len() <= base + map.len() {
+            // SAFETY: MADV_DONTNEED on a private, read-only file mapping only drops pages
+            // from this process: no byte of the map changes (the next access reads the same
+            // file data back from the page cache), so no reference into it is invalidated.
+            let _ = unsafe {
+                map.unchecked_advise_range(
+                    memmap2::UncheckedAdvice::DontNeed,
+                    start - base,
+                    text.len(),
+                )
+            };
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = (mapped, text);
+}
+
 impl<'a, 'i> Ctx<'a, 'i> {
     /// Reads `<asset>` (up axis, unit) and indexes ids.
     pub fn new(file: &'a Path, doc: &'a roxmltree::Document<'i>) -> Result<Ctx<'a, 'i>> {
@@ -137,22 +160,7 @@ impl<'a, 'i> Ctx<'a, 'i> {
     /// (an error message, the line table) faults in again from the file. Text elsewhere (a
     /// document read into memory, UTF-16 decoded, or text roxmltree unescaped) is left alone.
     pub fn release(&self, text: &str) {
-        #[cfg(unix)]
-        if let Some(map) = self.mapped {
-            let (base, start) = (map.as_ptr() as usize, text.as_ptr() as usize);
-            if text.len() >= 1 << 16 && start >= base && start + text.len() <= base + map.len() {
-                // SAFETY: MADV_DONTNEED on a private, read-only file mapping only drops pages
-                // from this process: no byte of the map changes (the next access reads the same
-                // file data back from the page cache), so no reference into it is invalidated.
-                let _ = unsafe {
-                    map.unchecked_advise_range(
-                        memmap2::UncheckedAdvice::DontNeed,
-                        start - base,
-                        text.len(),
-                    )
-                };
-            }
-        }
+        release(self.mapped, text);
     }
 
     /// The number list of `text` (an element's text) from what was parsed of it ahead

@@ -78,7 +78,7 @@ pub fn load_mapped(
         let stop = std::sync::atomic::AtomicBool::new(false);
         let beside = rayon::current_num_threads() > 1 && text.len() >= 2 * ahead::AHEAD_BYTES;
         std::thread::scope(|s| {
-            let lists = beside.then(|| s.spawn(|| ahead::parse_ahead(&text, &stop)));
+            let lists = beside.then(|| s.spawn(|| ahead::parse_ahead(&text, map, &stop)));
             let doc = roxmltree::Document::parse_with_options(&text, opts);
             stop.store(true, std::sync::atomic::Ordering::Relaxed);
             let ahead = lists.and_then(|h| h.join().ok()).unwrap_or_default();
