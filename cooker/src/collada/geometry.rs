@@ -21,7 +21,7 @@
 //! 2. **Sources**, read once per mesh and only when a kept input names them:
 //!    `<source><float_array|int_array>` through `<technique_common><accessor count stride offset
 //!    source>`. A `<param>` with a name is an output component, one without is skipped; an
-//!    accessor without params yields its whole stride. Arrays are parsed by [`floats`], in
+//!    accessor without params yields its whole stride. Arrays are parsed by [`super::floats`], in
 //!    parallel when large. An array's `count` must equal its number of values; an accessor's
 //!    `count` may not need more values than the array has. Counts are checked against the data,
 //!    never used to size anything.
