@@ -646,14 +646,15 @@ fn weld_part_with(part: &Part, out: &mut Welded, table: &mut Table, parallel: bo
             };
             (key, len, color)
         };
-        let mut numbers = order.clone();
+        // `order` becomes each of its vertices' welded number, in place.
+        let capacity = order.len();
+        let mut numbers = order;
         let firsts = first_use_by(
             &mut numbers,
             |i| hashes[i as usize],
             |a, b| a == b || value(a) == value(b),
-            order.len(),
+            capacity,
         );
-        drop(order);
         let canonical_of = |i: u32| {
             let i = i as usize;
             canonical(p[i], normals[i], uv_of(i))
@@ -1244,7 +1245,7 @@ mod tests {
         }
     }
 
-    fn mesh(parts: Vec<Part>, needs: Needs) -> format::Mesh {
+    fn consolidated(parts: Vec<Part>, needs: Needs) -> (format::Mesh, Repairs) {
         consolidate_geometry(
             Path::new("t.dae"),
             &geometry(parts),
@@ -1252,18 +1253,14 @@ mod tests {
             VertexCache::default(),
         )
         .unwrap()
-        .0
+    }
+
+    fn mesh(parts: Vec<Part>, needs: Needs) -> format::Mesh {
+        consolidated(parts, needs).0
     }
 
     fn repairs(parts: Vec<Part>, needs: Needs) -> Repairs {
-        consolidate_geometry(
-            Path::new("t.dae"),
-            &geometry(parts),
-            needs,
-            VertexCache::default(),
-        )
-        .unwrap()
-        .1
+        consolidated(parts, needs).1
     }
 
     fn f32s(b: &Blob) -> Vec<f32> {

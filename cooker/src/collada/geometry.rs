@@ -942,12 +942,6 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         Ok(out)
     }
 
-    /// Position of the corner `corner` of `p`, in the source frame.
-    #[inline]
-    fn position_index(&self, p: &[u32], corner: usize) -> u32 {
-        p[corner * self.layout.stride + self.layout.position.offset]
-    }
-
     /// The positions of the corners of `p`.
     fn corners<'p>(&'p self, p: &'p [u32]) -> Corners<'p, 'a, 'i> {
         Corners {
@@ -1008,13 +1002,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 Some((k, start))
             })
             .collect();
-        let sources = self.sources;
-        let corners = Corners {
-            p,
-            stride: self.layout.stride,
-            offset: self.layout.position.offset,
-            source: &sources[self.layout.position.source],
-        };
+        let corners = self.corners(p);
         let split: Vec<Option<(Vec<u32>, usize)>> = chunks
             .par_iter()
             .map(|&(k0, mut first)| {
@@ -1077,9 +1065,9 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let mut tris = std::mem::take(&mut self.tris);
         points.clear();
         tris.clear();
-        let source = &self.sources[self.layout.position.source];
+        let corners = self.corners(p);
         points.extend((first..first + total).map(|k| {
-            let [x, y, z] = source.get::<3>(self.position_index(p, k) as usize);
+            let [x, y, z] = corners.source.get::<3>(corners.index(k) as usize);
             [f64::from(x), f64::from(y), f64::from(z)]
         }));
         self.triangulator.allow(WORK_PER_CORNER * total as u64);
@@ -1148,6 +1136,10 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let anchor_offset = self.layout.position.offset;
         let anchor_count = sources[self.layout.position.source].count;
         let anchored = anchor_count <= (p.len() / stride).saturating_mul(4).saturating_add(1024);
+        let anchor = anchored.then_some((
+            |c: u32| p[c as usize * stride + anchor_offset],
+            anchor_count,
+        ));
         let map = self.map.take();
         let vertex_corners = match map {
             None => Vec::new(),
@@ -1165,41 +1157,23 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             }
             // Positions are the anchor when their source is not much larger than the part
             // (as for `VertexMap::Table`): a tuple is looked up among those of its position.
-            Some(VertexMap::Narrow { key, map }) if anchored => {
-                drop(map);
-                first_use_anchored(
-                    &mut corners,
-                    |c| p[c as usize * stride + anchor_offset],
-                    |c| key.narrow(p, c as usize * stride),
-                    anchor_count,
-                    capacity,
-                )
-            }
-            Some(VertexMap::Wide { key, map }) if anchored => {
-                drop(map);
-                first_use_anchored(
-                    &mut corners,
-                    |c| p[c as usize * stride + anchor_offset],
-                    |c| key.wide(p, c as usize * stride),
-                    anchor_count,
-                    capacity,
-                )
-            }
             Some(VertexMap::Narrow { key, map }) => {
                 drop(map);
-                first_use(
+                first_use_either(
                     &mut corners,
                     |c| key.narrow(p, c as usize * stride),
                     fmix64,
+                    anchor,
                     capacity,
                 )
             }
             Some(VertexMap::Wide { key, map }) => {
                 drop(map);
-                first_use(
+                first_use_either(
                     &mut corners,
                     |c| key.wide(p, c as usize * stride),
                     |k: u128| fmix64(fmix64(k as u64) ^ (k >> 64) as u64),
+                    anchor,
                     capacity,
                 )
             }
@@ -1625,6 +1599,21 @@ fn first_use<K: Copy + Eq + std::hash::Hash + Send + Sync>(
             first[i].store(at, Ordering::Relaxed);
         }
     })
+}
+
+/// [`first_use_anchored`] when `anchor` gives each item's anchor and their count, else
+/// [`first_use`] with `hash`.
+fn first_use_either<K: Copy + Eq + std::hash::Hash + Send + Sync>(
+    items: &mut [u32],
+    key: impl Fn(u32) -> K + Sync,
+    hash: impl Fn(K) -> u64 + Sync,
+    anchor: Option<(impl Fn(u32) -> u32 + Sync, usize)>,
+    capacity: usize,
+) -> Vec<u32> {
+    match anchor {
+        Some((anchor, count)) => first_use_anchored(items, anchor, key, count, capacity),
+        None => first_use(items, key, hash, capacity),
+    }
 }
 
 /// [`first_use`] for keys that each have an anchor below `count` (a tuple's position index):
