@@ -1079,12 +1079,7 @@ pub fn optimise(w: &mut Welded, vertex_cache: VertexCache) {
     let positions = &w.positions;
     for &(_, first, count) in &w.submeshes {
         w.indices[first..first + count]
-            .par_chunks_mut(
-                3 * std::env::var("CHUNK")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(OPTIMISE_CHUNK_TRIANGLES),
-            )
+            .par_chunks_mut(3 * OPTIMISE_CHUNK_TRIANGLES)
             .for_each_init(
                 || vec![NONE; n],
                 |local, chunk| optimise_chunk(chunk, positions, local, vertex_cache),
@@ -1163,12 +1158,11 @@ pub fn pack(name: &str, w: Welded) -> format::Mesh {
         .collect();
     let vertex_count = positions.len();
     let index_count = indices.len();
-    let blob3 = |v: Vec<[f32; 3]>| Blob::from_f32s(v.as_flattened());
-    let positions = blob3(positions);
-    let normals = blob3(normals);
-    let tangents = tangents.map(|t| Blob::from_f32s(t.as_flattened()));
-    let uvs = uvs.map(|u| Blob::from_f32s(u.as_flattened()));
-    let colors = colors.map(|c| Blob::from_f32s(c.as_flattened()));
+    let positions = Blob::from_f32_vec(positions);
+    let normals = Blob::from_f32_vec(normals);
+    let tangents = tangents.map(Blob::from_f32_vec);
+    let uvs = uvs.map(Blob::from_f32_vec);
+    let colors = colors.map(Blob::from_f32_vec);
     let (index_format, indices) = if vertex_count <= 65535 {
         (IndexFormat::U16, u16_blob(&indices))
     } else {

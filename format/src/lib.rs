@@ -332,6 +332,22 @@ impl Blob {
         }
     }
 
+    /// Blob of little-endian f32 tuples (positions, normals, ...), taking over their memory
+    /// instead of copying it: the same blob as [`Blob::from_f32s`] of the flattened values.
+    pub fn from_f32_vec<const N: usize>(values: Vec<[f32; N]>) -> Blob
+    where
+        [f32; N]: bytemuck::Pod,
+    {
+        let len = (values.len() * N * 4) as u32;
+        // Each word is an f32's bits, as `f32::to_bits` gives them (rkyv stores the words
+        // little-endian). The cast cannot fail ([f32; N] and u32 share their alignment, and
+        // both lengths are whole words); were it to, the copy gives the same blob.
+        match bytemuck::allocation::try_cast_vec::<[f32; N], u32>(values) {
+            Ok(words) => Blob { words, len },
+            Err((_, values)) => Blob::from_f32s(values.as_flattened()),
+        }
+    }
+
     /// The bytes (little endian).
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out: Vec<u8> = self.words.iter().flat_map(|w| w.to_le_bytes()).collect();
@@ -852,6 +868,29 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn a_blob_of_tuples_is_the_blob_of_their_values() {
+        // Spare capacity, -0.0, a NaN payload and a denormal: the words are the bits.
+        let mut points = Vec::with_capacity(7);
+        points.extend([
+            [1.5f32, -0.0, 3.0],
+            [f32::from_bits(0x7fc0_1234), 1e-40, -7.25],
+        ]);
+        let flat: Vec<f32> = points.as_flattened().to_vec();
+        let blob = Blob::from_f32_vec(points);
+        assert_eq!(blob, Blob::from_f32s(&flat));
+        assert_eq!(blob.len, 24);
+        let uvs = vec![[0.25f32, 0.75]; 3];
+        assert_eq!(
+            Blob::from_f32_vec(uvs),
+            Blob::from_f32s(&[0.25, 0.75].repeat(3))
+        );
+        assert_eq!(
+            Blob::from_f32_vec(Vec::<[f32; 4]>::new()),
+            Blob::from_f32s(&[])
+        );
+    }
 
     fn sample() -> Pack {
         Pack {

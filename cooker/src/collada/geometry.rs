@@ -242,14 +242,24 @@ struct Source<'a, 'i> {
     /// Slots of the named params (the output components), first `ncomps` of them.
     comps: [usize; 4],
     ncomps: usize,
+    /// How many of the first components are slots 0, 1, ... in order (all of them for the
+    /// usual X Y Z accessors): [`Source::get`] copies those as one slice.
+    leading: usize,
 }
 
 impl Source<'_, '_> {
     /// Element `i` (its first N components; missing ones are 0).
-    #[inline]
+    #[inline(always)]
     fn get<const N: usize>(&self, i: usize) -> [f32; N] {
         let base = self.offset + i * self.stride;
         let mut out = [0.0; N];
+        if N <= self.leading {
+            // The common layout, as one bounds check: the same values as the loop below.
+            if let Some(values) = self.values.get(base..base + N) {
+                out.copy_from_slice(values);
+                return out;
+            }
+        }
         for (k, o) in out.iter_mut().enumerate().take(self.ncomps) {
             *o = self
                 .values
@@ -484,6 +494,7 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
             offset,
             comps: [0, 1, 2, 3],
             ncomps: 0,
+            leading: 0,
         };
         // An empty source (exporters write count="0" stride="0") needs no layout.
         if !(source.values.is_empty() && count_attr.unwrap_or(0) == 0) {
@@ -519,6 +530,9 @@ impl<'c, 'a, 'i> Sources<'c, 'a, 'i> {
                     ));
                 }
             }
+            source.leading = (0..source.ncomps)
+                .take_while(|&k| source.comps[k] == k)
+                .count();
             let last = source.comps[..source.ncomps]
                 .iter()
                 .copied()
@@ -958,6 +972,11 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
             self.degenerate += 1;
             return Ok(());
         }
+        self.kept_triangle(p, c)
+    }
+
+    /// Adds triangle `c` (corners of `p`) that [`Corners::keeps`].
+    fn kept_triangle(&mut self, p: &[u32], c: [usize; 3]) -> Result<()> {
         if let Some(corners) = &mut self.deferred {
             // Each corner is < 2^32 (see `defer`).
             corners.extend_from_slice(&c.map(|k| k as u32));
@@ -1015,12 +1034,15 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 for k in polygons {
                     let n = size(k);
                     let tris = match n {
-                        3 => [[first, first + 1, first + 2], [0; 3]],
+                        3 => {
+                            let t = [first, first + 1, first + 2];
+                            [(t, corners.keeps(t)), ([0; 3], false)]
+                        }
                         4 => corners.quad(first),
-                        _ => [[0; 3]; 2],
+                        _ => [([0; 3], false); 2],
                     };
-                    for t in &tris[..n.saturating_sub(2).min(2)] {
-                        if corners.keeps(*t) {
+                    for &(t, kept) in &tris[..n.saturating_sub(2).min(2)] {
+                        if kept {
                             out.extend(t.map(|c| c as u32));
                         } else {
                             degenerate += 1;
@@ -1087,11 +1109,16 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
     }
 
     /// Adds quad `first..first + 4` of `p`, the commonest polygon, as [`Corners::quad`]
-    /// splits it.
+    /// splits and keeps it.
     fn quad(&mut self, p: &[u32], first: usize) -> Result<()> {
-        let [t1, t2] = self.corners(p).quad(first);
-        self.triangle(p, t1)?;
-        self.triangle(p, t2)
+        for (t, kept) in self.corners(p).quad(first) {
+            if kept {
+                self.kept_triangle(p, t)?;
+            } else {
+                self.degenerate += 1;
+            }
+        }
+        Ok(())
     }
 
     /// Defers de-indexing for a primitive of `corners` corners read from one index list (a
@@ -1383,7 +1410,7 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
 
 /// The corners of an index list, as their positions: the tests that keep or split the
 /// polygons of a primitive, the same on the serial path ([`Builder::triangle`]) and the
-/// parallel one ([`small_polygons`]).
+/// parallel one ([`Builder::polygons`]).
 #[derive(Clone, Copy)]
 struct Corners<'p, 'a, 'i> {
     p: &'p [u32],
@@ -1398,44 +1425,72 @@ impl Corners<'_, '_, '_> {
         self.p[corner * self.stride + self.offset]
     }
 
+    /// Corner `corner`'s position index and position.
+    #[inline(always)]
+    fn point(&self, corner: usize) -> (u32, [f32; 3]) {
+        let i = self.index(corner);
+        (i, self.source.get::<3>(i as usize))
+    }
+
     /// Whether triangle `c` is kept: three distinct positions and an area at f32 precision.
     #[inline]
     fn keeps(&self, c: [usize; 3]) -> bool {
-        let ip = c.map(|k| self.index(k));
-        if ip[0] == ip[1] || ip[1] == ip[2] || ip[0] == ip[2] {
-            return false;
-        }
-        let [a, b, d] = ip.map(|i| self.source.get::<3>(i as usize));
-        let (u, v) = (
-            [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
-            [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
-        );
-        let n = [
-            u[1] * v[2] - u[2] * v[1],
-            u[2] * v[0] - u[0] * v[2],
-            u[0] * v[1] - u[1] * v[0],
-        ];
-        n != [0.0; 3]
+        let (i0, a) = self.point(c[0]);
+        let (i1, b) = self.point(c[1]);
+        let (i2, d) = self.point(c[2]);
+        i0 != i1 && i1 != i2 && i0 != i2 && has_area(a, b, d)
     }
 
-    /// Quad `first..first + 4` as two triangles, without the general triangulator: split along
-    /// the diagonal 0–2 when its two triangles face the same way, else along 1–3 (a simple quad
-    /// has at most one reflex corner, and only a diagonal from it can be outside).
+    /// Quad `first..first + 4` as two triangles (corners of `p`), each with whether it is
+    /// kept ([`Corners::keeps`]); the quad's corners are read once. (Plain indexing, not
+    /// closures over arrays, which this hot loop does not inline.)
     #[inline]
-    fn quad(&self, first: usize) -> [[usize; 3]; 2] {
-        let [a, b, c, d] = [0, 1, 2, 3].map(|k| {
-            self.source
-                .get::<3>(self.index(first + k) as usize)
-                .map(f64::from)
-        });
-        let n1 = cross3(sub3(b, a), sub3(c, a));
-        let n2 = cross3(sub3(c, a), sub3(d, a));
-        let q = first;
-        if n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] > 0.0 {
-            [[q, q + 1, q + 2], [q, q + 2, q + 3]]
-        } else {
-            [[q + 1, q + 2, q + 3], [q + 1, q + 3, q]]
-        }
+    fn quad(&self, first: usize) -> [([usize; 3], bool); 2] {
+        let (i0, p0) = self.point(first);
+        let (i1, p1) = self.point(first + 1);
+        let (i2, p2) = self.point(first + 2);
+        let (i3, p3) = self.point(first + 3);
+        let (ip, pts) = ([i0, i1, i2, i3], [p0, p1, p2, p3]);
+        let kept = |[a, b, c]: [usize; 3]| {
+            ip[a] != ip[b] && ip[b] != ip[c] && ip[a] != ip[c] && has_area(pts[a], pts[b], pts[c])
+        };
+        let [t1, t2] = quad_split(&pts);
+        let corners = |[a, b, c]: [usize; 3]| [first + a, first + b, first + c];
+        [(corners(t1), kept(t1)), (corners(t2), kept(t2))]
+    }
+}
+
+/// Whether a triangle of distinct positions has an area at f32 precision.
+#[inline(always)]
+fn has_area(a: [f32; 3], b: [f32; 3], d: [f32; 3]) -> bool {
+    let (u, v) = (
+        [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+        [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
+    );
+    let n = [
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ];
+    n != [0.0; 3]
+}
+
+/// A quad's two triangles, as corners 0–3 of it: split along the diagonal 0–2 when its two
+/// triangles face the same way, else along 1–3 (a simple quad has at most one reflex corner,
+/// and only a diagonal from it can be outside), without the general triangulator.
+#[inline(always)]
+fn quad_split(corners: &[[f32; 3]; 4]) -> [[usize; 3]; 2] {
+    let f = |k: usize| {
+        let p = corners[k];
+        [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]
+    };
+    let (a, b, c, d) = (f(0), f(1), f(2), f(3));
+    let n1 = cross3(sub3(b, a), sub3(c, a));
+    let n2 = cross3(sub3(c, a), sub3(d, a));
+    if n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] > 0.0 {
+        [[0, 1, 2], [0, 2, 3]]
+    } else {
+        [[1, 2, 3], [1, 3, 0]]
     }
 }
 
