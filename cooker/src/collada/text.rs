@@ -54,7 +54,7 @@ pub fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<Cow<'a, str>> {
         return utf16(false, bytes);
     }
     let body = bytes.strip_prefix(&[0xef, 0xbb, 0xbf]).unwrap_or(bytes);
-    match std::str::from_utf8(body) {
+    match utf8(body) {
         Ok(s) => Ok(Cow::Borrowed(s)),
         Err(e) => {
             // Latin-1 files exist in the wild: decode bytes as code points, with a clear line.
@@ -77,6 +77,41 @@ pub fn decode<'a>(path: &Path, bytes: &'a [u8]) -> Result<Cow<'a, str>> {
 
 /// roxmltree reads only UTF-8 text; after decoding UTF-16 the declaration's
 /// `encoding="UTF-16"` would be a lie, so it is dropped.
+/// Documents at least this big are checked for UTF-8 in pieces on every core.
+const PARALLEL_UTF8: usize = 4 << 20;
+
+/// [`std::str::from_utf8`], on every core for a large document: it is cut into pieces just
+/// before a byte that starts a character, and is valid when every piece is (a valid string is a
+/// concatenation of whole characters). When one is not, the serial check finds the error.
+fn utf8(bytes: &[u8]) -> std::result::Result<&str, std::str::Utf8Error> {
+    use rayon::prelude::*;
+    const PIECE: usize = 1 << 20;
+    if bytes.len() < PARALLEL_UTF8 || rayon::current_num_threads() < 2 {
+        return std::str::from_utf8(bytes);
+    }
+    let starts_char = |b: u8| (b as i8) >= -0x40;
+    let start = |k: usize| {
+        let mut at = (k * PIECE).min(bytes.len());
+        while at < bytes.len() && !starts_char(bytes[at]) {
+            at += 1;
+        }
+        at
+    };
+    let pieces = bytes.len().div_ceil(PIECE);
+    let valid = (0..pieces).into_par_iter().all(|k| {
+        let (from, to) = (if k == 0 { 0 } else { start(k) }, start(k + 1));
+        from >= to || std::str::from_utf8(&bytes[from..to]).is_ok()
+    });
+    if valid {
+        // SAFETY: the pieces are consecutive (each ends where the next starts) and cover
+        // every byte, and each is valid UTF-8: a concatenation of valid UTF-8 strings is
+        // valid UTF-8, which is what `from_utf8` checks.
+        Ok(unsafe { std::str::from_utf8_unchecked(bytes) })
+    } else {
+        std::str::from_utf8(bytes)
+    }
+}
+
 fn strip_decl_encoding(s: String) -> String {
     if let Some(end) = s.find("?>") {
         if s.starts_with("<?xml") {
@@ -114,6 +149,41 @@ mod tests {
         let mut be = vec![0xfe, 0xff];
         be.extend(s.encode_utf16().flat_map(|u| u.to_be_bytes()));
         assert!(decode(p, &be).unwrap().ends_with("<a/>"));
+    }
+
+    #[test]
+    fn large_documents_are_checked_in_pieces_with_the_serial_answer() {
+        // Characters of 1 to 4 bytes, so that piece boundaries fall inside them.
+        let text: String = "<a>é€𝄞x</a>\n".repeat((PARALLEL_UTF8 + 3 * (1 << 20)) / 16);
+        assert!(text.len() > PARALLEL_UTF8);
+        let bytes = text.as_bytes();
+        assert_eq!(utf8(bytes).unwrap(), text);
+        // One bad byte anywhere (here: in each of the first pieces, near a boundary, and the
+        // last byte): the same error, at the same place, as the serial check.
+        for at in [
+            3,
+            (1 << 20) - 1,
+            1 << 20,
+            (1 << 20) + 1,
+            5 << 20,
+            bytes.len() - 1,
+        ] {
+            for bad in [0xff, 0x80, 0xf0] {
+                let mut b = bytes.to_vec();
+                b[at] = bad;
+                let serial = std::str::from_utf8(&b)
+                    .map(|_| ())
+                    .map_err(|e| e.valid_up_to());
+                let pieces = utf8(&b).map(|_| ()).map_err(|e| e.valid_up_to());
+                assert_eq!(pieces, serial, "byte {bad:#x} at {at}");
+            }
+        }
+        // A document that ends inside a character.
+        let cut = &bytes[..bytes.len() - 12];
+        assert_eq!(
+            utf8(cut).map_err(|e| e.valid_up_to()),
+            std::str::from_utf8(cut).map_err(|e| e.valid_up_to())
+        );
     }
 
     #[test]
