@@ -475,8 +475,8 @@ fn cook_scene_with(
         }
     };
     report.pack = Some(entry.pack().to_path_buf());
-    // Parse, lower, consolidate, textures, encode.
-    let packed = match encoded(
+    // Parse, lower, consolidate, textures, and the pack value.
+    let assembled = match assembled(
         path,
         bytes,
         entry.key().hash,
@@ -490,8 +490,8 @@ fn cook_scene_with(
             return finish(report);
         }
     };
-    report.details.extend(packed.texture_why);
-    entry.set_textures(&packed.texture_keys);
+    report.details.extend(assembled.texture_why);
+    entry.set_textures(&assembled.texture_keys);
     // A mapped input that changed while it was cooked may have given bytes that are not the
     // keyed ones: nothing is written under that key.
     if let Some(what) = entry.input_changed() {
@@ -502,14 +502,20 @@ fn cook_scene_with(
         );
         return finish(report);
     }
-    report.warnings = packed.warnings;
-    report.nothing_to_draw = !packed.drawable;
-    match timings.time(Stage::Write, || entry.commit(&packed.bytes)) {
-        Ok(warning) => {
+    report.warnings = assembled.warnings;
+    report.nothing_to_draw = !assembled.drawable;
+    let pack = assembled.pack;
+    // Serialised straight into the pack's temporary file, checked there, then renamed.
+    let written = timings.time(Stage::Write, || {
+        entry.commit_with(|file| write_checked(path, entry.pack(), &pack, file))
+    });
+    drop(pack);
+    match written {
+        Ok((warning, bytes)) => {
             report.warnings.extend(warning);
             report.status = Status::Cooked;
             if let Some(remote) = options.remote.as_deref() {
-                let upload = match remote.upload(entry.key(), &packed.bytes) {
+                let upload = match remote.upload(entry.key(), &bytes) {
                     Ok(true) => "uploaded".to_string(),
                     Ok(false) => String::new(),
                     Err(why) => format!("upload failed ({why}); uploads off for this build"),
@@ -551,9 +557,9 @@ fn front(
     Ok((scene, consolidated, textures))
 }
 
-/// A serialised pack and what the log says of it.
-struct Encoded {
-    bytes: format::PackBytes,
+/// A cooked pack, not yet serialised, and what the log says of it.
+struct Assembled {
+    pack: format::Pack,
     warnings: Vec<String>,
     /// It has at least one mesh instance.
     drawable: bool,
@@ -562,7 +568,69 @@ struct Encoded {
     texture_keys: Vec<[u8; 32]>,
 }
 
-/// Parse to encode on a `.dae` already read.
+/// Parse to the pack value on a `.dae` already read.
+fn assembled(
+    path: &Path,
+    bytes: cache::Bytes,
+    source_hash: [u8; 32],
+    settings: &Settings,
+    timings: &Timings,
+    cache: Option<&Arc<TextureCache>>,
+) -> Result<Assembled> {
+    let (scene, consolidated, mut textures) = front(path, bytes, settings, timings, cache)?;
+    let texture_why = std::mem::take(&mut textures.why);
+    let texture_keys = std::mem::take(&mut textures.cache_keys);
+    Ok(timings.time(Stage::Encode, || {
+        let pack = encode::encode(&scene, consolidated, textures, source_hash);
+        drop(scene);
+        Assembled {
+            drawable: !pack.mesh_instances.is_empty(),
+            warnings: pack.warnings.clone(),
+            pack,
+            texture_why,
+            texture_keys,
+        }
+    }))
+}
+
+/// Serialises `pack` into `file` (the temporary file of `pack_path`, [`format::write_pack`]),
+/// its writeback started piece by piece, and runs the player's checks on the bytes written
+/// (mapped back, not copied): a pack the player would refuse is an error, never renamed into
+/// place. Returns the map of the bytes written.
+fn write_checked(
+    dae: &Path,
+    pack_path: &Path,
+    pack: &format::Pack,
+    file: &mut std::fs::File,
+) -> Result<memmap2::Mmap> {
+    let failed = |message: String| CookError::Write {
+        file: pack_path.to_path_buf(),
+        message,
+    };
+    use std::io::Write;
+    let mut out = cache::Writeback::new(file);
+    format::write_pack(pack, &mut out).map_err(|e| failed(e.to_string()))?;
+    out.flush().map_err(|e| failed(e.to_string()))?;
+    drop(out);
+    // SAFETY: a read-only map of the temporary file this build created, still holds open and
+    // locked, and has just written; nothing else writes it (other writers use files of their
+    // own, and the orphan sweep leaves locked files alone).
+    let map = unsafe { memmap2::Mmap::map(&*file) }.map_err(|e| failed(e.to_string()))?;
+    format::check_pack_bytes(&map).map_err(|what| CookError::Unplayable {
+        file: dae.to_path_buf(),
+        what,
+    })?;
+    Ok(map)
+}
+
+/// A serialised pack and what the log says of it.
+struct Encoded {
+    bytes: format::PackBytes,
+    warnings: Vec<String>,
+}
+
+/// Parse to encode on a `.dae` already read, into memory (for tests and tools; the build
+/// streams its packs into their files, [`write_checked`]).
 fn encoded(
     path: &Path,
     bytes: cache::Bytes,
@@ -571,33 +639,22 @@ fn encoded(
     timings: &Timings,
     cache: Option<&Arc<TextureCache>>,
 ) -> Result<Encoded> {
-    let (scene, consolidated, mut textures) = front(path, bytes, settings, timings, cache)?;
-    let texture_why = std::mem::take(&mut textures.why);
-    let texture_keys = std::mem::take(&mut textures.cache_keys);
+    let Assembled { pack, warnings, .. } =
+        assembled(path, bytes, source_hash, settings, timings, cache)?;
     timings.time(Stage::Encode, || {
-        let mut pack = encode::encode(&scene, consolidated, textures, source_hash);
-        drop(scene);
         // Header and archive built in one buffer ([`format::to_aligned_bytes`]), and the pack
         // value dropped before the checks: a large pack is in memory twice at most.
         let bytes = format::to_aligned_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        let drawable = !pack.mesh_instances.is_empty();
-        let warnings = std::mem::take(&mut pack.warnings);
         drop(pack);
-        // Never write a pack the player refuses: its checks, on the bytes about to be written.
+        // Never give out a pack the player refuses: its checks, on the bytes.
         format::check_pack_bytes(&bytes).map_err(|what| CookError::Unplayable {
             file: path.to_path_buf(),
             what,
         })?;
-        Ok(Encoded {
-            bytes,
-            drawable,
-            warnings,
-            texture_why,
-            texture_keys,
-        })
+        Ok(Encoded { bytes, warnings })
     })
 }
 

@@ -540,7 +540,9 @@ fn locked_temp(dir: &Path, name: &str) -> std::io::Result<(PathBuf, std::fs::Fil
             std::process::id(),
             TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
+        // Readable too: a streamed pack is mapped back for its checks before the rename.
         let f = std::fs::OpenOptions::new()
+            .read(true)
             .write(true)
             .create_new(true)
             .open(&tmp)?;
@@ -563,33 +565,48 @@ fn locked_temp(dir: &Path, name: &str) -> std::io::Result<(PathBuf, std::fs::Fil
 /// (taken from the written handle, so it describes these bytes even if another writer replaces
 /// the file meanwhile).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let (tmp, mut f) = locked_temp(dir, &name)?;
-    let result = (|| {
+    let fill = |f: &mut std::fs::File| {
         if let Some(ms) = write_stall_ms() {
             // The kill tests' hook: half the bytes, then a pause while the file is locked.
             let half = bytes.len() / 2;
             f.write_all(&bytes[..half])?;
             f.flush()?;
             std::thread::sleep(std::time::Duration::from_millis(ms));
-            f.write_all(&bytes[half..])?;
+            f.write_all(&bytes[half..])
         } else {
-            write_with_writeback(&mut f, bytes)?;
+            write_with_writeback(f, bytes)
         }
-        f.sync_all()?;
-        let stat = Stat::of(&f.metadata()?);
+    };
+    write_atomic_with(path, fill, |e| e).map(|(stat, ())| stat)
+}
+
+/// [`write_atomic`] of whatever `fill` writes into the temporary file (from its start; it may
+/// seek), which it may also refuse: then nothing is renamed, the temporary file is removed, and
+/// its error is returned. `io` turns the I/O errors of the steps around it into `E`. Returns the
+/// stat of the file written and what `fill` returned.
+pub fn write_atomic_with<T, E>(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> Result<T, E>,
+    io: impl Fn(std::io::Error) -> E,
+) -> Result<(Stat, T), E> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(&io)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let (tmp, mut f) = locked_temp(dir, &name).map_err(&io)?;
+    let result = (|| {
+        let filled = fill(&mut f)?;
+        f.sync_all().map_err(&io)?;
+        let stat = Stat::of(&f.metadata().map_err(&io)?);
         // Renamed while still open and locked: the lock goes with the file, which is no longer
         // a temporary one.
-        std::fs::rename(&tmp, path)?;
-        Ok(stat)
+        std::fs::rename(&tmp, path).map_err(&io)?;
+        Ok((stat, filled))
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -603,37 +620,96 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
     result
 }
 
-/// Writes `bytes` to `f`; on Linux in pieces, starting each piece's writeback to the disk as
-/// soon as it is written (`sync_file_range`, which does not wait), so that the `fsync` after it
-/// waits for the last pieces only, not for a whole pack's worth of writeback that began there.
-fn write_with_writeback(f: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
-    #[cfg(target_os = "linux")]
-    {
-        use std::os::fd::AsRawFd;
-        const PIECE: usize = 8 << 20;
-        let mut offset = 0usize;
-        for piece in bytes.chunks(PIECE) {
-            f.write_all(piece)?;
+/// A file written front to back (with seeks allowed), each 8 MiB written starting its
+/// writeback to the disk at once (`sync_file_range` on Linux, which does not wait): the fsync
+/// after a large write then waits for its last pieces only ([`write_with_writeback`]).
+pub struct Writeback<'f> {
+    file: &'f mut std::fs::File,
+    /// Where the next write goes, and the start of the range not yet sent to the disk.
+    at: u64,
+    pending: u64,
+    /// The kill tests' hook ([`write_stall_ms`]): a pause after the first write.
+    stall: Option<u64>,
+}
+
+impl<'f> Writeback<'f> {
+    pub const PIECE: u64 = 8 << 20;
+
+    pub fn new(file: &'f mut std::fs::File) -> Self {
+        Writeback {
+            file,
+            at: 0,
+            pending: 0,
+            stall: write_stall_ms(),
+        }
+    }
+
+    /// Starts the writeback of `[pending, at)`.
+    fn send(&mut self) {
+        #[cfg(target_os = "linux")]
+        if self.at > self.pending {
+            use std::os::fd::AsRawFd;
             // SAFETY: a plain syscall on an open descriptor, with a range inside the file;
-            // its failure only means the fsync below has more to do.
+            // its failure only means the fsync after it has more to do.
             unsafe {
                 libc::sync_file_range(
-                    f.as_raw_fd(),
-                    offset as libc::off64_t,
-                    piece.len() as libc::off64_t,
+                    self.file.as_raw_fd(),
+                    self.pending as libc::off64_t,
+                    (self.at - self.pending) as libc::off64_t,
                     libc::SYNC_FILE_RANGE_WRITE,
                 );
             }
-            offset += piece.len();
         }
-        Ok(())
+        self.pending = self.at;
     }
-    #[cfg(not(target_os = "linux"))]
-    f.write_all(bytes)
+}
+
+impl Write for Writeback<'_> {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        // At most up to the end of the current piece, so that its writeback starts before the
+        // rest is copied.
+        let room = (self.pending + Self::PIECE).saturating_sub(self.at).max(1);
+        let n = self.file.write(&bytes[..bytes.len().min(room as usize)])?;
+        self.at += n as u64;
+        if self.at >= self.pending + Self::PIECE {
+            self.send();
+        }
+        if let Some(ms) = self.stall.take() {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl std::io::Seek for Writeback<'_> {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.send();
+        self.at = self.file.seek(to)?;
+        self.pending = self.at;
+        Ok(self.at)
+    }
+}
+
+/// Writes `bytes` to `f` through a [`Writeback`] (pieces sent to the disk as they are
+/// written), so that the `fsync` after it waits for the last pieces only, not for a whole
+/// pack's worth of writeback that began there.
+fn write_with_writeback(f: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
+    let mut w = Writeback {
+        stall: None,
+        ..Writeback::new(f)
+    };
+    w.write_all(bytes)?;
+    w.send();
+    Ok(())
 }
 
 /// `SHADELAB_COOKER_WRITE_STALL_MS`: a test hook that makes [`write_atomic`] stop half way
-/// through each write for that long, so that tests can kill a cooker in the middle of one.
+/// through each write (and [`Writeback`] after its first piece) for that long, so that tests
+/// can kill a cooker in the middle of one.
 fn write_stall_ms() -> Option<u64> {
     std::env::var("SHADELAB_COOKER_WRITE_STALL_MS")
         .ok()?
@@ -1315,10 +1391,19 @@ impl Entry {
     /// the pack it replaces. Failing to update the manifest only costs a log detail (and a
     /// verification of the pack by the next build): it is returned as a warning.
     pub fn commit(&self, pack_bytes: &[u8]) -> crate::Result<Option<String>> {
-        let stat = write_atomic(&self.pack, pack_bytes).map_err(|e| crate::CookError::Write {
-            file: self.pack.clone(),
-            message: e.to_string(),
-        })?;
+        let fill =
+            |f: &mut std::fs::File| write_with_writeback(f, pack_bytes).map_err(self.write_error());
+        self.commit_with(fill).map(|(warning, ())| warning)
+    }
+
+    /// [`Entry::commit`] of the pack that `fill` writes into the temporary file
+    /// ([`write_atomic_with`]; a pack it refuses is never renamed into place), with what it
+    /// returned.
+    pub fn commit_with<T>(
+        &self,
+        fill: impl FnOnce(&mut std::fs::File) -> crate::Result<T>,
+    ) -> crate::Result<(Option<String>, T)> {
+        let (stat, filled) = write_atomic_with(&self.pack, fill, self.write_error())?;
         let new = Record::new(
             &self.scanned,
             &self.pack,
@@ -1334,6 +1419,15 @@ impl Entry {
                     self.out.display()
                 )
             }))
+        .map(|warning| (warning, filled))
+    }
+
+    /// An I/O error writing this entry's pack, as the build reports it.
+    fn write_error(&self) -> impl Fn(std::io::Error) -> crate::CookError + '_ {
+        |e| crate::CookError::Write {
+            file: self.pack.clone(),
+            message: e.to_string(),
+        }
     }
 }
 

@@ -20,11 +20,13 @@
 //!    the pack holds.
 //! 5. **textures** ([`textures`], [`Stage::Textures`]): decode, mip chains in linear light,
 //!    BC7/BC5, for those materials.
-//! 6. **encode** ([`encode`], [`Stage::Encode`]): assemble the [`shadelab_format::Pack`],
-//!    serialise it, and run the player's checks on it ([`shadelab_format::check_pack_bytes`]):
-//!    a pack the player would refuse is an error, never written.
-//! 7. **write** ([`cache`], [`Stage::Write`]): atomically, a locked temporary file then rename,
-//!    and the manifest with the stats ([`cache::Entry::commit`]).
+//! 6. **encode** ([`encode`], [`Stage::Encode`]): assemble the [`shadelab_format::Pack`].
+//! 7. **write** ([`cache`], [`Stage::Write`]): atomically: the pack is serialised straight into
+//!    a locked temporary file ([`shadelab_format::write_pack`]: hashed as it is written, its
+//!    writeback to the disk started piece by piece), the player's checks run on the bytes
+//!    written ([`shadelab_format::check_pack_bytes`]; a pack the player would refuse is an error
+//!    and never renamed into place), then fsync, rename, and the manifest with the stats
+//!    ([`cache::Entry::commit_with`]).
 //!
 //! With a remote cache ([`remote`], `--remote-cache`), a scene that would cook is looked up
 //! there by its key between the hash and parse stages, and a verified pack from it is written as

@@ -196,6 +196,104 @@ pub fn to_aligned_bytes(pack: &Pack) -> Result<PackBytes, PackError> {
     Ok(buffer)
 }
 
+/// Serialises a pack into `out` as the bytes of [`to_aligned_bytes`], streamed: room for the
+/// header, then the archive as rkyv produces it (its large pieces hashed on one core while
+/// they are written on another), then the header, written last at the start. A pack written
+/// this way is never in memory whole, and the writer's I/O overlaps the serialisation (the
+/// cooker starts each piece's writeback as it arrives). Returns `out`, positioned at the end.
+pub fn write_pack<W: std::io::Write + std::io::Seek + Send>(
+    pack: &Pack,
+    out: W,
+) -> Result<W, PackError> {
+    let io = |e: std::io::Error| PackError::Serialize(e.to_string());
+    let mut out = HashingWriter {
+        inner: out,
+        hasher: blake3::Hasher::new(),
+        buffer: Vec::with_capacity(HashingWriter::<W>::PIECE),
+        len: 0,
+    };
+    out.inner.write_all(&[0u8; HEADER_LEN]).map_err(io)?;
+    let writer = rkyv::ser::writer::IoWriter::new(out);
+    let mut out = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::BoxedError>(pack, writer)
+        .map_err(|e| PackError::Serialize(e.to_string()))?
+        .into_inner();
+    out.drain().map_err(io)?;
+    let header = Header {
+        version: FORMAT_VERSION,
+        archive_len: out.len,
+        archive_hash: *out.hasher.finalize().as_bytes(),
+    };
+    let mut inner = out.inner;
+    inner.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
+    inner.write_all(&header.to_bytes()).map_err(io)?;
+    inner
+        .seek(std::io::SeekFrom::Start(
+            HEADER_LEN as u64 + header.archive_len,
+        ))
+        .map_err(io)?;
+    Ok(inner)
+}
+
+/// The archive's bytes on their way to [`write_pack`]'s writer: small writes gathered into
+/// pieces, each piece (and each large write) hashed and written side by side.
+struct HashingWriter<W> {
+    inner: W,
+    hasher: blake3::Hasher,
+    buffer: Vec<u8>,
+    /// Archive bytes so far.
+    len: u64,
+}
+
+impl<W: std::io::Write + Send> HashingWriter<W> {
+    const PIECE: usize = 1 << 20;
+
+    fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        let (hasher, inner) = (&mut self.hasher, &mut self.inner);
+        let (_, written) = rayon::join(
+            || {
+                if bytes.len() >= PARALLEL_HASH_BYTES {
+                    hasher.update_rayon(bytes);
+                } else {
+                    hasher.update(bytes);
+                }
+            },
+            || inner.write_all(bytes),
+        );
+        written
+    }
+
+    /// Writes what is gathered.
+    fn drain(&mut self) -> std::io::Result<()> {
+        let buffer = std::mem::take(&mut self.buffer);
+        let result = self.put(&buffer);
+        self.buffer = buffer;
+        self.buffer.clear();
+        result
+    }
+}
+
+impl<W: std::io::Write + Send> std::io::Write for HashingWriter<W> {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        self.len += bytes.len() as u64;
+        if self.buffer.len() + bytes.len() <= Self::PIECE {
+            self.buffer.extend_from_slice(bytes);
+        } else {
+            self.drain()?;
+            if bytes.len() >= Self::PIECE {
+                self.put(bytes)?;
+            } else {
+                self.buffer.extend_from_slice(bytes);
+            }
+        }
+        Ok(bytes.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.drain()?;
+        self.inner.flush()
+    }
+}
+
 fn archive_slice(bytes: &[u8]) -> Result<&[u8], PackError> {
     Header::read(bytes)?;
     let archive = &bytes[HEADER_LEN..];
@@ -955,6 +1053,31 @@ mod tests {
         let mut refs = sample();
         refs.meshes[0].index_count = 6;
         assert!(check_pack_bytes(&to_bytes(&refs).unwrap()).is_err());
+    }
+
+    #[test]
+    fn a_streamed_pack_is_the_pack_in_memory() {
+        // Small, and with blobs larger than a piece, so both paths of the writer run, and
+        // with small writes gathered around the large ones.
+        let mut big = sample();
+        let words: Vec<u32> = (0..700_000u32)
+            .map(|i| i.wrapping_mul(2_654_435_761))
+            .collect();
+        big.meshes[0].positions = Blob {
+            len: (words.len() * 4) as u32,
+            words: words.clone(),
+        };
+        big.meshes.push(big.meshes[0].clone());
+        big.meshes[1].name = "n".repeat(3000);
+        big.meshes[1].normals.words = words[..300_001].to_vec();
+        for pack in [sample(), big] {
+            let mut out = std::io::Cursor::new(vec![0xAAu8; 7]);
+            let out = write_pack(&pack, &mut out).unwrap().get_ref().clone();
+            let expected = to_aligned_bytes(&pack).unwrap();
+            assert_eq!(out.len(), expected.len());
+            assert!(out[..] == expected[..], "the streamed bytes differ");
+            verify_hash(&aligned(&out)).unwrap();
+        }
     }
 
     #[test]
