@@ -762,7 +762,7 @@ fn first_use_by(
     use std::sync::atomic::Ordering;
     let n = items.len();
     crate::shard::first_uses(items, |shard, shards, items, first| {
-        let shard_capacity = (capacity / shards + capacity / (16 * shards) + 16).min(n);
+        let shard_capacity = (capacity / shards + 16).min(n);
         let mut table = Table::new(shard_capacity);
         let mut entries = 0usize;
         for (i, &item) in items.iter().enumerate() {

@@ -59,7 +59,7 @@ use std::borrow::Cow;
 use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// Lowers every `<geometry>` of every `<library_geometries>`, in document order, each part
@@ -1209,14 +1209,29 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
         let index = |channel: Channel, c: u32| p[c as usize * stride + channel.offset] as usize;
         let channel = self.layout.position;
         let source = &sources[channel.source];
-        let bad = vertex_corners.par_iter().position_first(|&c| {
-            !source
-                .get::<3>(index(channel, c))
-                .iter()
-                .all(|v| v.is_finite())
-        });
-        if let Some(at) = bad {
-            let i = index(channel, vertex_corners[at]);
+        // One pass per attribute, each noting whether it met a value that is not finite (the
+        // first bad position is then looked for, for the error).
+        let finite = |v: &[f32]| v.iter().all(|v| v.is_finite());
+        let unfinite = AtomicBool::new(false);
+        let note = |ok: bool| {
+            if !ok {
+                unfinite.store(true, Ordering::Relaxed);
+            }
+        };
+        vertex_corners
+            .par_iter()
+            .map(|&c| {
+                let position = source.get::<3>(index(channel, c));
+                note(finite(&position));
+                ctx.point(position)
+            })
+            .collect_into_vec(&mut self.part.positions);
+        if unfinite.load(Ordering::Relaxed) {
+            let bad = vertex_corners
+                .par_iter()
+                .position_first(|&c| !finite(&source.get::<3>(index(channel, c))))
+                .unwrap_or(0);
+            let i = index(channel, vertex_corners[bad]);
             let position = source.get::<3>(i);
             return Err(ctx.err(
                 source.node,
@@ -1226,50 +1241,32 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 ),
             ));
         }
-        vertex_corners
-            .par_iter()
-            .map(|&c| ctx.point(source.get::<3>(index(channel, c))))
-            .collect_into_vec(&mut self.part.positions);
         if let (Some(channel), Some(normals)) = (self.layout.normal, &mut self.part.normals) {
             let source = &sources[channel.source];
-            self.bad_normals |= vertex_corners.par_iter().any(|&c| {
-                !source
-                    .get::<3>(index(channel, c))
-                    .iter()
-                    .all(|v| v.is_finite())
-            });
             vertex_corners
                 .par_iter()
                 .map(|&c| {
                     let n = source.get::<3>(index(channel, c));
-                    ctx.vector(if n.iter().all(|v| v.is_finite()) {
-                        n
-                    } else {
-                        [0.0; 3]
-                    })
+                    let ok = finite(&n);
+                    note(ok);
+                    ctx.vector(if ok { n } else { [0.0; 3] })
                 })
                 .collect_into_vec(normals);
+            self.bad_normals |= unfinite.swap(false, Ordering::Relaxed);
         }
         if let (Some(channel), Some(uvs)) = (self.layout.uv, &mut self.part.uvs) {
             let source = &sources[channel.source];
-            self.bad_uvs |= vertex_corners.par_iter().any(|&c| {
-                !source
-                    .get::<2>(index(channel, c))
-                    .iter()
-                    .all(|v| v.is_finite())
-            });
             vertex_corners
                 .par_iter()
                 .map(|&c| {
                     let t = source.get::<2>(index(channel, c));
-                    let t = if t.iter().all(|v| v.is_finite()) {
-                        t
-                    } else {
-                        [0.0; 2]
-                    };
+                    let ok = finite(&t);
+                    note(ok);
+                    let t = if ok { t } else { [0.0; 2] };
                     [t[0], 1.0 - t[1]]
                 })
                 .collect_into_vec(uvs);
+            self.bad_uvs |= unfinite.swap(false, Ordering::Relaxed);
         }
         if self.flip {
             corners.par_chunks_exact_mut(3).for_each(|t| t.swap(1, 2));
