@@ -1053,6 +1053,33 @@ impl<'s, 'a, 'i> Builder<'s, 'a, 'i> {
                 Some((out, degenerate))
             })
             .collect();
+        if split.iter().all(Option::is_some) {
+            // Every chunk split here: their triangles join the deferred corners in parallel,
+            // each chunk copied to its place.
+            if let Some(d) = &mut self.deferred {
+                let total: usize = split.iter().flatten().map(|(t, _)| t.len()).sum();
+                d.reserve(total);
+                // Written in place, not zeroed first: the fresh pages are touched once, by
+                // the thread that fills them.
+                let mut rest = &mut d.spare_capacity_mut()[..total];
+                let mut places = Vec::with_capacity(split.len());
+                for (tris, degenerate) in split.iter().flatten() {
+                    self.degenerate += degenerate;
+                    let (place, after) = std::mem::take(&mut rest).split_at_mut(tris.len());
+                    places.push((place, tris));
+                    rest = after;
+                }
+                places.into_par_iter().for_each(|(place, tris)| {
+                    for (slot, &c) in place.iter_mut().zip(tris) {
+                        slot.write(c);
+                    }
+                });
+                // SAFETY: the places are consecutive, split off the first `total` slots of the
+                // spare capacity, and each was given exactly `tris.len()` values above.
+                unsafe { d.set_len(d.len() + total) };
+            }
+            return Ok(());
+        }
         for (&(k0, mut first), split) in chunks.iter().zip(split) {
             match split {
                 Some((tris, degenerate)) => {
