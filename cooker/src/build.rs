@@ -362,8 +362,9 @@ fn guarded(path: &Path, f: impl FnOnce() -> SceneReport) -> SceneReport {
 }
 
 /// Cooks one scene through the stages of the crate doc, in their order: [`Stage::Hash`]
-/// decides through the scene's [`cache::Entry`] whether to cook at all, [`cook_bytes`] runs
-/// parse to encode, [`Stage::Write`] commits the pack. Its textures go through the texture
+/// decides through the scene's [`cache::Entry`] whether to cook at all, parse to encode build
+/// the pack value (as [`cook_pack`] does), and [`Stage::Write`] serialises it into its file and
+/// commits it ([`shadelab_format::write_pack`], [`cache::Entry::commit_with`]). Its textures go through the texture
 /// cache of `options.out_dir` (a build shares one between its scenes: [`build_scenes`]).
 pub fn cook_scene(path: &Path, options: &Options, timings: &Timings) -> SceneReport {
     cook_scene_with(path, options, timings, &texture_cache(options))
@@ -611,7 +612,6 @@ fn write_checked(
     let mut out = cache::Writeback::new(file);
     format::write_pack(pack, &mut out).map_err(|e| failed(e.to_string()))?;
     out.flush().map_err(|e| failed(e.to_string()))?;
-    drop(out);
     // SAFETY: a read-only map of the temporary file this build created, still holds open and
     // locked, and has just written; nothing else writes it (other writers use files of their
     // own, and the orphan sweep leaves locked files alone).
@@ -623,27 +623,19 @@ fn write_checked(
     Ok(map)
 }
 
-/// A serialised pack and what the log says of it.
-struct Encoded {
-    bytes: format::PackBytes,
-    warnings: Vec<String>,
-}
-
-/// Parse to encode on a `.dae` already read, into memory (for tests and tools; the build
-/// streams its packs into their files, [`write_checked`]).
-fn encoded(
+/// Parse to encode on a `.dae` already read, into memory: the serialised pack and its warnings
+/// (for tests and tools; the build streams its packs into their files instead, [`cook_scene`]).
+pub fn cook_bytes(
     path: &Path,
-    bytes: cache::Bytes,
+    bytes: Vec<u8>,
     source_hash: [u8; 32],
     settings: &Settings,
     timings: &Timings,
-    cache: Option<&Arc<TextureCache>>,
-) -> Result<Encoded> {
+) -> Result<(Vec<u8>, Vec<String>)> {
+    let bytes = cache::Bytes::Owned(bytes);
     let Assembled { pack, warnings, .. } =
-        assembled(path, bytes, source_hash, settings, timings, cache)?;
+        assembled(path, bytes, source_hash, settings, timings, None)?;
     timings.time(Stage::Encode, || {
-        // Header and archive built in one buffer ([`format::to_aligned_bytes`]), and the pack
-        // value dropped before the checks: a large pack is in memory twice at most.
         let bytes = format::to_aligned_bytes(&pack).map_err(|e| CookError::Write {
             file: path.to_path_buf(),
             message: e.to_string(),
@@ -654,27 +646,8 @@ fn encoded(
             file: path.to_path_buf(),
             what,
         })?;
-        Ok(Encoded { bytes, warnings })
+        Ok((bytes.to_vec(), warnings))
     })
-}
-
-/// Parse to encode on a `.dae` already read: the serialised pack and its warnings.
-pub fn cook_bytes(
-    path: &Path,
-    bytes: Vec<u8>,
-    source_hash: [u8; 32],
-    settings: &Settings,
-    timings: &Timings,
-) -> Result<(Vec<u8>, Vec<String>)> {
-    let e = encoded(
-        path,
-        cache::Bytes::Owned(bytes),
-        source_hash,
-        settings,
-        timings,
-        None,
-    )?;
-    Ok((e.bytes.to_vec(), e.warnings))
 }
 
 /// Parse to encode up to the [`format::Pack`] value, unserialised (for tests and tools).

@@ -622,7 +622,7 @@ pub fn write_atomic_with<T, E>(
 
 /// A file written front to back (with seeks allowed), each 8 MiB written starting its
 /// writeback to the disk at once (`sync_file_range` on Linux, which does not wait): the fsync
-/// after a large write then waits for its last pieces only ([`write_with_writeback`]).
+/// after a large write then waits for its last pieces only.
 pub struct Writeback<'f> {
     file: &'f mut std::fs::File,
     /// Where the next write goes, and the start of the range not yet sent to the disk.
