@@ -1,7 +1,9 @@
 //! `BENCH_SCALING=1`: cold-cook time and peak memory against input size, and the corpus against
 //! the thread count, with charts (see the benchmark's module doc).
 
-use super::{env_usize, grid, load, machine, mb, median, run, run_floor, secs, target_dir, Run};
+use super::{
+    env_usize, grid, load, machine, mb, median, median_f64, run, run_floor, secs, target_dir, Run,
+};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,6 +15,9 @@ struct Size {
     bytes: u64,
     cook: Run,
     floor: Option<Run>,
+    /// The median of the rounds' cook / floor ratios (as the main report takes its ratios: a
+    /// drift of the machine's speed then falls on both sides of each).
+    ratio: Option<f64>,
     /// Peak over the cold cooks.
     peak: u64,
     rounds: usize,
@@ -82,11 +87,18 @@ pub fn run_all() -> Result<(), Box<dyn std::error::Error>> {
             .map(|r| r.max_rss)
             .max()
             .unwrap_or(0);
+        let ratios: Vec<f64> = cooks
+            .iter()
+            .zip(&floors)
+            .filter(|(c, f)| c.ok && f.ok)
+            .map(|(c, f)| c.wall.as_secs_f64() / f.wall.as_secs_f64())
+            .collect();
         sizes.push(Size {
             n,
             bytes,
             cook,
             floor: median(&floors),
+            ratio: (!ratios.is_empty()).then(|| median_f64(&ratios)),
             peak,
             rounds,
         });
@@ -147,11 +159,10 @@ pub fn run_all() -> Result<(), Box<dyn std::error::Error>> {
     );
     let _ = writeln!(
         md,
-        "| grid N | file | rounds | cold cook (median) | MB/s | CPU | floor, 1 thread (median) | cook / floor | peak RSS | peak / file |"
+        "| grid N | file | rounds | cold cook (median) | MB/s | CPU | floor, 1 thread (median) | cook / floor (median of the rounds' ratios) | peak RSS | peak / file |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for s in &sizes {
-        let floor = s.floor.map(|f| f.wall.as_secs_f64());
         let _ = writeln!(
             md,
             "| {} | {:.1} MB | {} | {} | {:.1} | {} | {} | {} | {:.0} MB | {:.2}× |",
@@ -162,10 +173,7 @@ pub fn run_all() -> Result<(), Box<dyn std::error::Error>> {
             mb(s.bytes) / s.cook.wall.as_secs_f64(),
             secs(s.cook.cpu),
             s.floor.map_or("failed".into(), |f| secs(f.wall)),
-            floor.map_or("".into(), |f| format!(
-                "{:.2}×",
-                s.cook.wall.as_secs_f64() / f
-            )),
+            s.ratio.map_or("".into(), |r| format!("{r:.2}×")),
             mb(s.peak),
             s.peak as f64 / s.bytes as f64
         );
