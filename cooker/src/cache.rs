@@ -565,19 +565,7 @@ fn locked_temp(dir: &Path, name: &str) -> std::io::Result<(PathBuf, std::fs::Fil
 /// (taken from the written handle, so it describes these bytes even if another writer replaces
 /// the file meanwhile).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<Stat> {
-    let fill = |f: &mut std::fs::File| {
-        if let Some(ms) = write_stall_ms() {
-            // The kill tests' hook: half the bytes, then a pause while the file is locked.
-            let half = bytes.len() / 2;
-            f.write_all(&bytes[..half])?;
-            f.flush()?;
-            std::thread::sleep(std::time::Duration::from_millis(ms));
-            f.write_all(&bytes[half..])
-        } else {
-            write_with_writeback(f, bytes)
-        }
-    };
-    write_atomic_with(path, fill, |e| e).map(|(stat, ())| stat)
+    write_atomic_with(path, |f| write_with_writeback(f, bytes), |e| e).map(|(stat, ())| stat)
 }
 
 /// [`write_atomic`] of whatever `fill` writes into the temporary file (from its start; it may
@@ -628,7 +616,7 @@ pub struct Writeback<'f> {
     /// Where the next write goes, and the start of the range not yet sent to the disk.
     at: u64,
     pending: u64,
-    /// The kill tests' hook ([`write_stall_ms`]): a pause after the first write.
+    /// The kill tests' hook ([`write_stall_ms`]): the first write stops half way, then pauses.
     stall: Option<u64>,
 }
 
@@ -669,19 +657,27 @@ impl Write for Writeback<'_> {
         // At most up to the end of the current piece, so that its writeback starts before the
         // rest is copied.
         let room = (self.pending + Self::PIECE).saturating_sub(self.at).max(1);
-        let n = self.file.write(&bytes[..bytes.len().min(room as usize)])?;
+        let mut len = bytes.len().min(room as usize);
+        let stall = self.stall.take();
+        if stall.is_some() {
+            len = len.div_ceil(2);
+        }
+        let n = self.file.write(&bytes[..len])?;
         self.at += n as u64;
         if self.at >= self.pending + Self::PIECE {
             self.send();
         }
-        if let Some(ms) = self.stall.take() {
+        if let Some(ms) = stall {
             std::thread::sleep(std::time::Duration::from_millis(ms));
         }
         Ok(n)
     }
 
+    /// Flushes, and starts the writeback of what is not yet sent.
     fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
+        self.file.flush()?;
+        self.send();
+        Ok(())
     }
 }
 
@@ -698,18 +694,14 @@ impl std::io::Seek for Writeback<'_> {
 /// written), so that the `fsync` after it waits for the last pieces only, not for a whole
 /// pack's worth of writeback that began there.
 fn write_with_writeback(f: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
-    let mut w = Writeback {
-        stall: None,
-        ..Writeback::new(f)
-    };
+    let mut w = Writeback::new(f);
     w.write_all(bytes)?;
-    w.send();
-    Ok(())
+    w.flush()
 }
 
-/// `SHADELAB_COOKER_WRITE_STALL_MS`: a test hook that makes [`write_atomic`] stop half way
-/// through each write (and [`Writeback`] after its first piece) for that long, so that tests
-/// can kill a cooker in the middle of one.
+/// `SHADELAB_COOKER_WRITE_STALL_MS`: a test hook that makes each [`Writeback`] (every
+/// [`write_atomic`], and the streamed packs) stop half way through its first write for that
+/// long, so that tests can kill a cooker in the middle of one.
 fn write_stall_ms() -> Option<u64> {
     std::env::var("SHADELAB_COOKER_WRITE_STALL_MS")
         .ok()?

@@ -247,28 +247,17 @@ struct HashingWriter<W> {
 impl<W: std::io::Write + Send> HashingWriter<W> {
     const PIECE: usize = 1 << 20;
 
-    fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
-        let (hasher, inner) = (&mut self.hasher, &mut self.inner);
-        let (_, written) = rayon::join(
-            || {
-                if bytes.len() >= PARALLEL_HASH_BYTES {
-                    hasher.update_rayon(bytes);
-                } else {
-                    hasher.update(bytes);
-                }
-            },
-            || inner.write_all(bytes),
-        );
+    /// Hashes `bytes` and writes them, side by side.
+    fn put(hasher: &mut blake3::Hasher, inner: &mut W, bytes: &[u8]) -> std::io::Result<()> {
+        let (_, written) = rayon::join(|| hash_more(hasher, bytes), || inner.write_all(bytes));
         written
     }
 
     /// Writes what is gathered.
     fn drain(&mut self) -> std::io::Result<()> {
-        let buffer = std::mem::take(&mut self.buffer);
-        let result = self.put(&buffer);
-        self.buffer = buffer;
+        Self::put(&mut self.hasher, &mut self.inner, &self.buffer)?;
         self.buffer.clear();
-        result
+        Ok(())
     }
 }
 
@@ -280,7 +269,7 @@ impl<W: std::io::Write + Send> std::io::Write for HashingWriter<W> {
         } else {
             self.drain()?;
             if bytes.len() >= Self::PIECE {
-                self.put(bytes)?;
+                Self::put(&mut self.hasher, &mut self.inner, bytes)?;
             } else {
                 self.buffer.extend_from_slice(bytes);
             }
@@ -341,13 +330,18 @@ pub const PARALLEL_HASH_BYTES: usize = 1 << 20;
 /// The blake3 hash of `bytes`, on every core (rayon) when they are large: the same hash as
 /// `blake3::hash`, which the packs and the cooker's keys use.
 pub fn hash_bytes(bytes: &[u8]) -> [u8; 32] {
-    if bytes.len() < PARALLEL_HASH_BYTES {
-        return *blake3::hash(bytes).as_bytes();
+    let mut hasher = blake3::Hasher::new();
+    hash_more(&mut hasher, bytes);
+    *hasher.finalize().as_bytes()
+}
+
+/// Adds `bytes` to `hasher`, on every core when they are large ([`PARALLEL_HASH_BYTES`]).
+fn hash_more(hasher: &mut blake3::Hasher, bytes: &[u8]) {
+    if bytes.len() >= PARALLEL_HASH_BYTES {
+        hasher.update_rayon(bytes);
+    } else {
+        hasher.update(bytes);
     }
-    *blake3::Hasher::new()
-        .update_rayon(bytes)
-        .finalize()
-        .as_bytes()
 }
 
 /// Checks the archive's blake3 hash against the header.
@@ -366,11 +360,7 @@ pub fn verify_hash_in_pieces(
     let header = Header::read(bytes)?;
     let mut hasher = blake3::Hasher::new();
     for p in bytes[HEADER_LEN..].chunks(piece.max(1)) {
-        if p.len() >= PARALLEL_HASH_BYTES {
-            hasher.update_rayon(p);
-        } else {
-            hasher.update(p);
-        }
+        hash_more(&mut hasher, p);
         done(p);
     }
     if *hasher.finalize().as_bytes() != header.archive_hash {

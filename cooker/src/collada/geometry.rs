@@ -1462,7 +1462,7 @@ impl Corners<'_, '_, '_> {
         let (i0, a) = self.point(c[0]);
         let (i1, b) = self.point(c[1]);
         let (i2, d) = self.point(c[2]);
-        i0 != i1 && i1 != i2 && i0 != i2 && has_area(a, b, d)
+        kept([i0, i1, i2], [a, b, d])
     }
 
     /// Quad `first..first + 4` as two triangles (corners of `p`), each with whether it is
@@ -1475,18 +1475,20 @@ impl Corners<'_, '_, '_> {
         let (i2, p2) = self.point(first + 2);
         let (i3, p3) = self.point(first + 3);
         let (ip, pts) = ([i0, i1, i2, i3], [p0, p1, p2, p3]);
-        let kept = |[a, b, c]: [usize; 3]| {
-            ip[a] != ip[b] && ip[b] != ip[c] && ip[a] != ip[c] && has_area(pts[a], pts[b], pts[c])
-        };
+        let keeps = |[a, b, c]: [usize; 3]| kept([ip[a], ip[b], ip[c]], [pts[a], pts[b], pts[c]]);
         let [t1, t2] = quad_split(&pts);
         let corners = |[a, b, c]: [usize; 3]| [first + a, first + b, first + c];
-        [(corners(t1), kept(t1)), (corners(t2), kept(t2))]
+        [(corners(t1), keeps(t1)), (corners(t2), keeps(t2))]
     }
 }
 
-/// Whether a triangle of distinct positions has an area at f32 precision.
+/// Whether a triangle with position indices `i` and positions `[a, b, d]` is kept ([`Corners::keeps`]):
+/// three distinct position indices and an area at f32 precision.
 #[inline(always)]
-fn has_area(a: [f32; 3], b: [f32; 3], d: [f32; 3]) -> bool {
+fn kept(i: [u32; 3], [a, b, d]: [[f32; 3]; 3]) -> bool {
+    if i[0] == i[1] || i[1] == i[2] || i[0] == i[2] {
+        return false;
+    }
     let (u, v) = (
         [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
         [d[0] - a[0], d[1] - a[1], d[2] - a[2]],
